@@ -1,0 +1,177 @@
+"""The `finrocket-sim` command line. Nothing imports this module.
+
+Exit codes: 0 success, 1 a failed check (a regression, a diverged run, a rig fault),
+2 a user mistake (bad preset, scenario or option), with a message and no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from finrocket_sim.params import ParamError
+
+
+class UserError(Exception):
+    """A mistake in the user's input: reported in one message, exit code 2."""
+
+
+class CheckFailed(Exception):
+    """A check that ran and failed (regression, divergence, rig fault): exit code 1."""
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _finite_or_none(x):
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+# --- params ----------------------------------------------------------------------------
+def cmd_params(args) -> int:
+    from finrocket_sim.params import describe, load_preset
+
+    print(describe(load_preset(args.preset)))
+    return 0
+
+
+# --- analyze ---------------------------------------------------------------------------
+def analyze_report(preset: str) -> dict:
+    """Margins, step information and poles of the paper preset, as a JSON-ready dict."""
+    from finrocket_sim import analysis, paper
+    from finrocket_sim.linear_model import linear_model
+    from finrocket_sim.params import load_preset
+
+    p = load_preset(preset)
+    model = linear_model(p)
+    mg = analysis.channel_margins(model)
+    steps = analysis.step_information(model)
+    roll_rate_10 = math.degrees(steps["roll"].dc_gain * math.radians(10.0))
+    return {
+        "preset": p.name,
+        "air_speed_m_s": p.air.speed,
+        "margins": {
+            axis: {"gm_db": _finite_or_none(m.gm_db), "pm_deg": m.pm_deg,
+                   "wc_rad_s": m.wc_rad_s, "dm_ms": m.dm_ms, "wpc_rad_s": m.wpc_rad_s,
+                   "gain_crossovers_rad_s": list(m.crossovers_rad_s),
+                   "pm_at_crossovers_deg": list(m.pms_deg)}
+            for axis, m in mg.items()
+        },
+        "paper_margins": paper.MARGINS,
+        "step_info": {axis: s.__dict__ for axis, s in steps.items()},
+        "roll_rate_at_10deg_deg_s": roll_rate_10,
+        "poles": {axis: [[z.real, z.imag] for z in v]
+                  for axis, v in analysis.poles(model).items()},
+        "A": model.A.tolist(),
+        "B": model.B.tolist(),
+        "state_names": list(model.state_names),
+        "input_names": list(model.input_names),
+        "convention": ("pm_deg, wc_rad_s, dm_ms: inverted channel -G (the paper inverts the "
+                       "input for its Bode analysis); gm_db: channel G as it is, phase "
+                       "crossover searched including w = 0 (pitch/yaw: G(0) < 0)"),
+    }
+
+
+def _table_row(name, ours, theirs, unit):
+    if ours is None and theirs is None:
+        return f"  {name:<26} {'none':>12} {'none':>12} {'':>8} {unit}"
+    if ours is None or theirs is None:
+        return f"  {name:<26} {ours!s:>12} {theirs!s:>12} {'':>8} {unit}"
+    dev = 100 * (ours - theirs) / theirs
+    return f"  {name:<26} {ours:>12.4g} {theirs:>12.4g} {dev:>+7.2f}% {unit}"
+
+
+def cmd_analyze(args) -> int:
+    from finrocket_sim import paper
+
+    report = analyze_report(args.preset)
+    if args.json:
+        print(json.dumps(report, default=_json_default))
+        return 0
+    print(f"preset {report['preset']}: air speed {report['air_speed_m_s']:.4f} m/s")
+    print(f"  {'quantity':<26} {'ours':>12} {'paper':>12} {'diff':>8}")
+    for axis in ("pitch", "yaw", "roll"):
+        ours, theirs = report["margins"][axis], paper.MARGINS[axis]
+        print(f" {axis}")
+        print(_table_row("phase margin", ours["pm_deg"], theirs["pm_deg"], "deg"))
+        print(_table_row("gain crossover", ours["wc_rad_s"], theirs["wc_rad_s"], "rad/s"))
+        print(_table_row("gain margin", ours["gm_db"], theirs["gm_db"], "dB"))
+        print(_table_row("delay margin", ours["dm_ms"], theirs["dm_ms"], "ms"))
+    print(" checks")
+    print(_table_row("roll rate at 10 deg", abs(report["roll_rate_at_10deg_deg_s"]),
+                     paper.ROLL_RATE_AT_10DEG_DEG_S, "deg/s"))
+    print(_table_row("pitch settling (2 %)", report["step_info"]["pitch"]["settling_time_s"],
+                     paper.PITCH_SETTLING_S, "s"))
+    print("  note: the paper's delay margins are about 0.7 % above PM/w_c of its own "
+          "PM and w_c (NOTES.md)")
+    out = _analyze_plots(args.preset, Path(args.out))
+    for path in out:
+        print(f"wrote {path}")
+    return 0
+
+
+def _analyze_plots(preset: str, out: Path) -> list[Path]:
+    from finrocket_sim import plots
+    from finrocket_sim.linear_model import linear_model
+    from finrocket_sim.params import load_preset
+
+    model = linear_model(load_preset(preset))
+    return [plots.step_figure(model, out / "step_responses.png"),
+            plots.bode_figure(model, out / "bode.png"),
+            plots.nyquist_figure(model, out / "nyquist.png")]
+
+
+# --- entry point -----------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="finrocket-sim",
+        description="Cross-check simulator for a four-fin rocket on a 3-axis gimbal.")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    sp = sub.add_parser("params", help="print the resolved parameters with units")
+    sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
+    sp.set_defaults(func=cmd_params)
+
+    sp = sub.add_parser("analyze", help="margins, step responses, Bode and Nyquist plots")
+    sp.add_argument("--preset", default="paper")
+    sp.add_argument("--out", default="out/analyze", help="folder for the PNG plots")
+    sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    sp.set_defaults(func=cmd_analyze)
+
+    for register in _extra_commands():
+        register(sub)
+    return ap
+
+
+def _extra_commands():
+    """Sub-command registrars of the other modules (added as they land)."""
+    return []
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ParamError, UserError) as exc:
+        print(f"finrocket-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except CheckFailed as exc:
+        print(f"finrocket-sim: check failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("finrocket-sim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

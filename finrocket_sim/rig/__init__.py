@@ -1,0 +1,1 @@
+"""Rig adapter: log format, serial protocol, emulator, drive and replay."""

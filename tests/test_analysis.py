@@ -1,0 +1,88 @@
+"""The paper's published stability numbers, reproduced within 1 %."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import control
+import numpy as np
+import pytest
+
+from finrocket_sim import analysis, paper
+from finrocket_sim.linear_model import CHANNELS, LinearModel, linear_model
+from finrocket_sim.params import load_preset
+from tests.conftest import params_with
+
+REL = 0.01  # the issue's acceptance band: each published number within 1 %
+
+
+@pytest.fixture(scope="module")
+def model():
+    return linear_model(load_preset("paper"))
+
+
+@pytest.mark.parametrize("axis", ["pitch", "yaw", "roll"])
+def test_margins_match_paper(model, axis):
+    ours = analysis.margins(model.channel(axis))
+    ref = paper.MARGINS[axis]
+    assert ours.pm_deg == pytest.approx(ref["pm_deg"], rel=REL)
+    assert ours.wc_rad_s == pytest.approx(ref["wc_rad_s"], rel=REL)
+    assert ours.dm_ms == pytest.approx(ref["dm_ms"], rel=REL)
+    if ref["gm_db"] is None:
+        assert ours.gm_db is None
+    else:
+        assert ours.gm_db == pytest.approx(ref["gm_db"], rel=REL)
+
+
+def test_pitch_has_two_crossovers_and_reports_the_smaller_margin(model):
+    m = analysis.margins(model.channel("pitch"))
+    assert len(m.crossovers_rad_s) == 2
+    assert m.crossovers_rad_s[0] == pytest.approx(0.85, abs=0.01)
+    assert m.pm_deg == min(m.pms_deg)
+
+
+def test_margins_agree_with_python_control_where_it_applies(model):
+    # python-control on the inverted reduced channel: its PM is the minimum over crossovers
+    for axis in ("pitch", "roll"):
+        g = model.channel(axis)
+        gm, pm, _, _, wgc, _ = control.stability_margins(-g)
+        ours = analysis.margins(g)
+        assert pm == pytest.approx(ours.pm_deg, rel=1e-6)
+        assert wgc == pytest.approx(ours.wc_rad_s, rel=1e-6)
+    # the DC phase crossover, by hand: GM = -20 log10 |G(0)|
+    g = model.channel("pitch")
+    dc = control.dcgain(g)
+    assert dc < 0
+    assert analysis.margins(g).gm_db == pytest.approx(-20 * math.log10(abs(dc)), rel=1e-12)
+
+
+def test_roll_rate_and_pitch_settling_checks(model):
+    info = analysis.step_information(model)
+    rate_10 = abs(math.degrees(info["roll"].dc_gain * math.radians(10)))
+    assert rate_10 == pytest.approx(paper.ROLL_RATE_AT_10DEG_DEG_S, rel=REL)
+    # "settles in about 13 s": the 2 % settling time is within 10 % of it
+    assert info["pitch"].settling_time_s == pytest.approx(paper.PITCH_SETTLING_S, rel=0.10)
+    assert info["pitch"].dc_gain < 0  # converges opposite to the input
+    assert info["yaw"] == info["yaw"].__class__(**{**info["pitch"].__dict__, "axis": "yaw"})
+
+
+def test_margins_recomputed_from_printed_matrices_alone(model):
+    """The A, B the CLI prints reproduce the margins with nothing but the matrices."""
+    from finrocket_sim.cli import analyze_report
+
+    report = json.loads(json.dumps(analyze_report("paper")))
+    rebuilt = LinearModel(A=np.array(report["A"]), B=np.array(report["B"]), speed=np.nan)
+    for axis in CHANNELS:
+        m = analysis.margins(rebuilt.channel(axis))
+        assert m.pm_deg == pytest.approx(report["margins"][axis]["pm_deg"], rel=1e-12)
+        assert m.dm_ms == pytest.approx(report["margins"][axis]["dm_ms"], rel=1e-12)
+
+
+def test_margins_move_with_air_speed_as_physics_says():
+    # faster air: stiffer pitch (higher crossover); roll rate per unit input scales with v
+    slow = analysis.step_information(linear_model(load_preset("paper"), speed=10.0))
+    fast = analysis.step_information(linear_model(load_preset("paper"), speed=20.0))
+    assert fast["roll"].dc_gain / slow["roll"].dc_gain == pytest.approx(2.0, rel=1e-12)
+    p = params_with({"air.speed": 20.0})
+    assert analysis.margins(linear_model(p).channel("pitch")).wc_rad_s > 3.87

@@ -1,0 +1,377 @@
+"""Tests for finrocket_sim.metrics: hand-computed cases and the paper's numbers."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import control
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+from scipy import signal
+
+from finrocket_sim import metrics as m
+
+# --------------------------------------------------------------------------
+# e, e_p, e_m (Eq. 48)
+# --------------------------------------------------------------------------
+
+
+def test_error_is_model_minus_reference():
+    y_model = [1.0, 2.0, 4.0]
+    y_ref = [1.5, 2.0, 3.0]
+    np.testing.assert_array_equal(m.error(y_model, y_ref), [-0.5, 0.0, 1.0])
+
+
+def test_peak_and_rms_error_hand_computed():
+    e = np.array([3.0, -4.0, 0.0, 1.0])
+    assert m.peak_error(e) == 4.0  # |-4|
+    # sqrt((9 + 16 + 0 + 1) / 4) = sqrt(6.5)
+    assert m.rms_error(e) == pytest.approx(math.sqrt(6.5), rel=1e-15)
+    assert m.rms_error([0.0, 0.0]) == 0.0
+    assert m.rms_error([-2.0]) == 2.0
+
+
+def test_rms_error_does_not_overflow():
+    assert m.rms_error([1e300, -1e300]) == pytest.approx(1e300, rel=1e-15)
+
+
+def test_peak_value_keeps_sign():
+    assert m.peak_value([0.0, 1.0, -3.0, 2.0]) == -3.0
+    assert m.peak_value([0.0, 12.5, -1.0]) == 12.5
+    assert m.peak_value([2.0, -2.0]) == 2.0  # first occurrence on a tie
+
+
+def test_steady_state_default_window_is_last_ten_percent():
+    t = np.arange(11.0)  # 0..10 s: last 10 % is t >= 9 s -> samples 9 and 10
+    y = np.zeros(11)
+    y[9], y[10] = 2.0, 4.0
+    assert m.steady_state(t, y) == pytest.approx(3.0)
+    assert m.steady_state(t, y, window_s=0.0) == 4.0  # at least the last sample
+    assert m.steady_state(t, y, window_s=0.5) == 4.0
+    assert m.steady_state(t, y, window_s=10.0) == pytest.approx(6.0 / 11.0)
+    assert m.steady_state([0.0], [7.0]) == 7.0
+    with pytest.raises(ValueError, match="longer than the record"):
+        m.steady_state(t, y, window_s=11.0)
+    with pytest.raises(ValueError, match=">= 0"):
+        m.steady_state(t, y, window_s=-1.0)
+
+
+# --------------------------------------------------------------------------
+# fit_low against the paper's table (Sec. V-B)
+# --------------------------------------------------------------------------
+# The paper gives e_p and Y_p to 0.1 (roll Y_p = 1483 deg/s to 1), and the fit
+# itself to 0.1 %. With half-steps de (e_p) and dy (Y_p), first-order
+# propagation through 100 (1 - e_p/Y_p) bounds the effect of the input rounding:
+#     |d fit| <= 100 (dy e_p / Y_p^2 + de / Y_p)    (brief: de = dy = 0.05).
+# The published fit is in addition rounded to 0.1 %, which adds 0.05.
+# Measured residuals |fit_low - published| (see report):
+#   pitch 60.80 vs 61.2 -> 0.40 <= bound 0.557 (inside the input bound alone)
+#   yaw   30.61 vs 30.4 -> 0.21 <= bound 0.864
+#   roll   9.40 vs  9.4 -> 0.0002 <= bound 0.034 (dy = 0.5: Y_p printed to 1)
+# All three lie inside the input-rounding bound even without the 0.05
+# allowance for the fit's own rounding, so that tighter bound is asserted.
+PAPER_LOW_FITS = [
+    # (name, e_p, de, Y_p, dy, published fit %)
+    ("pitch", 4.9, 0.05, 12.5, 0.05, 61.2),
+    ("yaw", 6.8, 0.05, 9.8, 0.05, 30.4),
+    ("roll", 1343.6, 0.05, 1483.0, 0.5, 9.4),
+]
+
+
+@pytest.mark.parametrize(("name", "e_p", "de", "y_p", "dy", "published"), PAPER_LOW_FITS)
+def test_fit_low_reproduces_paper_within_rounding(name, e_p, de, y_p, dy, published):
+    fit = m.fit_low(e_p, y_p)
+    bound = 100.0 * (dy * e_p / y_p**2 + de / y_p)
+    residual = abs(fit - published)
+    assert residual <= bound, f"{name}: |{fit:.3f} - {published}| = {residual:.3f} > {bound:.3f}"
+    # Exact check over the rounding box (the fit is monotone in e_p and Y_p,
+    # so the extremes sit at corners): the published value is attainable.
+    corners = [m.fit_low(e_p + a, y_p + b) for a in (-de, de) for b in (-dy, dy)]
+    assert min(corners) <= published <= max(corners)
+
+
+def test_fit_low_values_hand_computed():
+    assert m.fit_low(4.9, 12.5) == pytest.approx(60.8)
+    assert m.fit_low(6.8, 9.8) == pytest.approx(100.0 * 3.0 / 9.8)
+    assert m.fit_low(0.0, 5.0) == 100.0
+    assert m.fit_low(-1.0, -4.0) == pytest.approx(75.0)  # magnitudes are used
+    assert m.fit_low(8.0, 4.0) == pytest.approx(-100.0)
+
+
+def test_fit_mean_hand_computed():
+    # Y_s is not published: only hand-made cases, never backed out of the paper.
+    assert m.fit_mean(1.0, 4.0) == pytest.approx(75.0)
+    assert m.fit_mean(0.5, -2.0) == pytest.approx(75.0)
+    assert m.fit_mean(0.0, 3.0) == 100.0
+    e = m.error([1.0, 3.0], [2.0, 2.0])  # [-1, 1] -> e_m = 1
+    assert m.fit_mean(m.rms_error(e), 10.0) == pytest.approx(90.0)
+
+
+@pytest.mark.parametrize("func", [m.fit_low, m.fit_mean])
+def test_fits_reject_zero_reference(func):
+    with pytest.raises(ValueError, match="zero"):
+        func(1.0, 0.0)
+    with pytest.raises(ValueError, match="finite"):
+        func(float("nan"), 1.0)
+
+
+# --------------------------------------------------------------------------
+# nrmse_fit
+# --------------------------------------------------------------------------
+
+
+def test_nrmse_fit_identical_is_100():
+    y = np.sin(np.linspace(0, 3, 50))
+    assert m.nrmse_fit(y, y.copy()) == 100.0
+
+
+def test_nrmse_fit_mean_model_is_0():
+    y = np.array([0.0, 1.0, 2.0, 3.0])
+    assert m.nrmse_fit(y, np.full(4, 1.5)) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_nrmse_fit_hand_computed():
+    y = np.array([0.0, 1.0, 2.0, 3.0])  # y - mean = [-1.5, -.5, .5, 1.5], norm sqrt(5)
+    y_hat = y + np.array([1.0, 0.0, 0.0, 0.0])  # ||y - y_hat|| = 1
+    assert m.nrmse_fit(y, y_hat) == pytest.approx(100.0 * (1.0 - 1.0 / math.sqrt(5.0)))
+
+
+@pytest.mark.parametrize("c", [0.25, -0.5, 2.0])
+def test_nrmse_fit_scaled_error(c):
+    y = np.cos(np.linspace(0, 7, 200)) + 0.3
+    y_hat = y + c * (y - np.mean(y))  # error norm = |c| * ||y - mean(y)||
+    assert m.nrmse_fit(y, y_hat) == pytest.approx(100.0 * (1.0 - abs(c)), abs=1e-10)
+
+
+def test_nrmse_fit_constant_reference_raises():
+    with pytest.raises(ValueError, match="constant"):
+        m.nrmse_fit([0.1, 0.1, 0.1], [0.0, 0.1, 0.2])
+
+
+# --------------------------------------------------------------------------
+# step_info vs python-control
+# --------------------------------------------------------------------------
+# Both are fed the same samples and the same y_final. Peak, peak time and
+# overshoot use the same sample-based definitions and must agree to rounding.
+# Rise/settling crossings: python-control takes the first sample at or past
+# the threshold, step_info interpolates inside the preceding interval, so each
+# crossing time differs by [0, dt) and the rise time (a difference of two
+# crossings) and settling time by less than one grid step dt.
+
+
+def _second_order(gain, wn, zeta, t):
+    _, y = signal.step(([gain * wn**2], [1.0, 2.0 * zeta * wn, wn**2]), T=t)
+    return y
+
+
+def _compare_with_control(t, y, y_final):
+    dt = t[1] - t[0]
+    ours = m.step_info(t, y, y_final=y_final)
+    ref = control.step_info(y, T=t, yfinal=y_final)
+    assert abs(ours.peak) == pytest.approx(ref["Peak"], rel=1e-12)
+    assert ours.peak_time_s == pytest.approx(ref["PeakTime"], rel=1e-12)
+    assert ours.steady_state == pytest.approx(ref["SteadyStateValue"], rel=1e-12)
+    assert ours.overshoot_pct == pytest.approx(ref["Overshoot"], rel=1e-9)
+    assert abs(ours.rise_time_s - ref["RiseTime"]) <= dt
+    assert abs(ours.settling_time_s - ref["SettlingTime"]) <= dt
+    return ours
+
+
+def test_step_info_matches_control_second_order():
+    wn, zeta = 2.0, 0.3
+    t = np.linspace(0.0, 15.0, 3001)  # dt = 5 ms
+    y = _second_order(1.0, wn, zeta, t)
+    info = _compare_with_control(t, y, 1.0)
+    # analytic checks: Mp = exp(-pi zeta / sqrt(1 - zeta^2)), t_p = pi / wd.
+    # Sampling the peak within dt/2 costs about 0.5 * wn^2 Mp (dt/2)^2 ~ 2e-5.
+    wd = wn * math.sqrt(1.0 - zeta**2)
+    assert info.overshoot_pct == pytest.approx(
+        100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), abs=1e-2
+    )
+    assert abs(info.peak_time_s - math.pi / wd) <= (t[1] - t[0]) / 2 + 1e-12
+    assert info.peak > 0
+
+
+def test_step_info_negative_gain_step():
+    # the paper's pitch channel: wn ~ 2.83 rad/s, zeta ~ 0.097, DC gain ~ -0.91
+    gain, wn, zeta = -0.91, 2.83, 0.097
+    t = np.linspace(0.0, 30.0, 6001)
+    y = _second_order(gain, wn, zeta, t)
+    info = _compare_with_control(t, y, gain)
+    assert info.peak < 0
+    assert info.steady_state == gain
+    assert info.overshoot_pct == pytest.approx(
+        100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), abs=1e-2
+    )
+    assert info.rise_time_s > 0
+    assert 10.0 < info.settling_time_s < 16.0  # envelope: ln(50)/(zeta wn) ~ 14.2 s
+
+
+def test_step_info_default_final_value_and_unsettled():
+    t = np.linspace(0.0, 10.0, 1001)
+    y = 1.0 - np.exp(-t / 0.5)  # settled well before 9 s
+    info = m.step_info(t, y)
+    assert info.steady_state == pytest.approx(m.steady_state(t, y))
+    assert info.overshoot_pct == pytest.approx(0.0, abs=1e-5)  # mean of window < last sample
+    # 10-90 % rise of a first-order lag: tau ln 9; settling (2 %): tau ln 50
+    assert info.rise_time_s == pytest.approx(0.5 * math.log(9.0), abs=1e-4)
+    assert info.settling_time_s == pytest.approx(0.5 * math.log(50.0), abs=1e-4)
+    ramp = m.step_info(t, t, y_final=5.0)  # still rising at the end
+    assert math.isnan(ramp.settling_time_s)
+    assert dataclasses.is_dataclass(info)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        info.peak = 0.0  # type: ignore[misc]
+    with pytest.raises(ValueError, match="zero"):
+        m.step_info(t, y, y_final=0.0)
+
+
+# --------------------------------------------------------------------------
+# frequency_response_estimate
+# --------------------------------------------------------------------------
+# A log chirp 0.02 -> 5 Hz, 200 s at 50 Hz, starting at u = 0 (phi = -90 deg,
+# no step at t = 0). The default nperseg is 1024 samples, so the bin spacing
+# is dw = 2 pi fs / nperseg = 0.307 rad/s. Tolerance: an H1 estimate at w is a
+# window-weighted average of H over the Hann main lobe, w +- 2 dw, so on
+# noise-free data its magnitude must lie between the extremes of |H| over that
+# interval; a 0.05 dB margin is allowed for rounding/leakage (measured excess:
+# 0 dB). The phase gets 2 deg beyond the same bracket: the chirp is
+# non-stationary over a segment, which scatters the phase (measured <= 0.6
+# deg for these filters); the convention errors this test is for (conjugated
+# CSD, Hz vs rad/s) are >= 20 deg off near the corners. Checked only inside
+# the chirp band (2 f0 .. f1/2) where coherence > 0.95.
+FS, T_END, F0, F1 = 50.0, 200.0, 0.02, 5.0
+FILTERS = {
+    "first_order_tau_0.5s": ([1.0], [0.5, 1.0]),
+    "second_order_negative": ([-0.91 * 2.83**2], [1.0, 2 * 0.3 * 2.83, 2.83**2]),
+}
+
+
+def _chirp_run(num, den, noise=0.0):
+    t = np.arange(0.0, T_END, 1.0 / FS)
+    u = signal.chirp(t, f0=F0, t1=t[-1], f1=F1, method="logarithmic", phi=-90)
+    _, y, _ = signal.lsim((num, den), u, t)
+    if noise:
+        y = y + noise * np.random.default_rng(1).standard_normal(y.size)
+    return t, u, y
+
+
+@pytest.mark.parametrize("name", list(FILTERS))
+def test_frequency_response_estimate_matches_filter(name):
+    num, den = FILTERS[name]
+    t, u, y = _chirp_run(num, den)
+    est = m.frequency_response_estimate(t, u, y)
+    dw = est.w[1] - est.w[0]
+    assert dw == pytest.approx(2 * np.pi * FS / 1024)
+    np.testing.assert_allclose(est.mag_db, 20 * np.log10(np.abs(est.H)))
+    sel = (est.w >= 2 * np.pi * 2 * F0) & (est.w <= 2 * np.pi * F1 / 2) & (est.coherence > 0.95)
+    assert sel.sum() > 30
+    for k in np.nonzero(sel)[0]:
+        wg = np.linspace(max(est.w[k] - 2 * dw, 1e-3), est.w[k] + 2 * dw, 101)
+        _, hg = signal.freqs(num, den, worN=wg)
+        mag = 20 * np.log10(np.abs(hg))
+        assert mag.min() - 0.05 <= est.mag_db[k] <= mag.max() + 0.05, f"w={est.w[k]:.3f}"
+        ph = np.degrees(np.unwrap(np.angle(hg)))
+        ph += 360.0 * np.round((est.phase_deg[k] - ph[50]) / 360.0)  # unwrap branch
+        assert ph.min() - 2.0 <= est.phase_deg[k] <= ph.max() + 2.0, f"w={est.w[k]:.3f}"
+
+
+def test_frequency_response_estimate_coherence_and_requested_freqs():
+    num, den = FILTERS["first_order_tau_0.5s"]
+    t, u, y = _chirp_run(num, den, noise=1e-3)
+    est = m.frequency_response_estimate(t, u, y)
+    in_band = (est.w >= 2 * np.pi * 2 * F0) & (est.w <= 2 * np.pi * F1 / 2)
+    assert est.coherence[in_band].min() > 0.95
+    assert est.coherence[est.w > 2 * np.pi * 1.5 * F1].max() < 0.5  # nothing excited there
+    wq = np.array([0.5, 2.0, 8.0])  # rad/s; corner at 2 rad/s -> -3.01 dB, -45 deg
+    q = m.frequency_response_estimate(t, u, y, wq)
+    np.testing.assert_array_equal(q.w, wq)
+    _, h = signal.freqs(num, den, worN=wq)
+    np.testing.assert_allclose(q.mag_db, 20 * np.log10(np.abs(h)), atol=0.2)
+    np.testing.assert_allclose(q.phase_deg, np.degrees(np.angle(h)), atol=2.0)
+    with pytest.raises(ValueError, match="band"):
+        m.frequency_response_estimate(t, u, y, [0.01])
+    with pytest.raises(ValueError, match="uniformly"):
+        t2 = t.copy()
+        t2[5] += 1e-3
+        m.frequency_response_estimate(t2, u, y)
+
+
+# --------------------------------------------------------------------------
+# to_common_grid
+# --------------------------------------------------------------------------
+
+
+def test_to_common_grid_interpolates_linearly():
+    t = np.array([0.0, 1.0, 3.0])
+    y = np.array([0.0, 2.0, 6.0])  # y = 2 t
+    t_ref = np.array([0.0, 0.5, 2.0, 3.0])
+    np.testing.assert_allclose(m.to_common_grid(t_ref, t, y), 2 * t_ref)
+
+
+def test_to_common_grid_refuses_extrapolation():
+    t = np.array([0.0, 1.0, 2.0])
+    y = np.array([1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="no extrapolation"):
+        m.to_common_grid([0.0, 2.1], t, y)
+    with pytest.raises(ValueError, match="no extrapolation"):
+        m.to_common_grid([-0.1, 1.0], t, y)
+    # within tolerance: clamped to the end value
+    out = m.to_common_grid([2.0 + 5e-10], t, y)
+    assert out[0] == 3.0
+    out = m.to_common_grid([2.05], t, y, atol_s=0.1)
+    assert out[0] == 3.0
+
+
+# --------------------------------------------------------------------------
+# input validation
+# --------------------------------------------------------------------------
+
+
+def test_validation_errors():
+    with pytest.raises(ValueError, match="same length"):
+        m.error([1.0, 2.0], [1.0])
+    with pytest.raises(ValueError, match="non-finite"):
+        m.error([1.0, float("nan")], [1.0, 2.0])
+    with pytest.raises(ValueError, match="1-D"):
+        m.peak_error(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="at least"):
+        m.rms_error([])
+    with pytest.raises(ValueError, match="non-finite"):
+        m.nrmse_fit([1.0, 2.0], [1.0, float("inf")])
+    with pytest.raises(ValueError, match="increasing"):
+        m.steady_state([0.0, 2.0, 1.0], [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="same length"):
+        m.to_common_grid([0.0], [0.0, 1.0], [1.0])
+    with pytest.raises(ValueError, match="same length"):
+        m.step_info([0.0, 1.0, 2.0], [0.0, 1.0])
+
+
+# --------------------------------------------------------------------------
+# properties
+# --------------------------------------------------------------------------
+_finite = st.floats(-1e100, 1e100, allow_nan=False, allow_infinity=False, allow_subnormal=False)
+_arrays = hnp.arrays(np.float64, st.integers(2, 40), elements=_finite)
+
+
+@settings(max_examples=200, deadline=None)
+@given(data=st.data(), y=_arrays)
+def test_property_nrmse_fit_at_most_100(data, y):
+    assume(np.ptp(y) > 0)
+    y_hat = data.draw(hnp.arrays(np.float64, y.size, elements=_finite))
+    assert m.nrmse_fit(y, y_hat) <= 100.0
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    e=hnp.arrays(
+        np.float64,
+        st.integers(1, 60),
+        elements=st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False),
+    )
+)
+def test_property_rms_at_most_peak(e):
+    assert m.rms_error(e) <= m.peak_error(e)

@@ -1,0 +1,142 @@
+"""Parameter loading: units, provenance and every validation error path."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from finrocket_sim.params import SOURCES, ParamError, load_preset, preset_names
+from tests.conftest import paper_doc, set_value
+
+
+def test_paper_preset_loads_in_si_units():
+    p = load_preset("paper")
+    assert "paper" in preset_names()
+    # the YAML writes the limits in degrees; inside they are radians
+    assert p.gimbal.pitch_limit == pytest.approx(math.radians(30.0), rel=1e-15)
+    assert p.imu.gyro_range == pytest.approx(math.radians(2000.0), rel=1e-15)
+    assert p.simulation.timestep == pytest.approx(1e-3, rel=1e-15)  # written as 1 ms
+
+
+def test_every_quantity_has_unit_and_known_source():
+    doc = paper_doc()
+    count = 0
+
+    def walk(node):
+        nonlocal count
+        for v in node.values():
+            if isinstance(v, dict) and "value" in v:
+                assert v["source"] in SOURCES
+                assert isinstance(v["unit"], str) and v["unit"]
+                count += 1
+            elif isinstance(v, dict):
+                walk(v)
+
+    walk(doc)
+    assert count > 50
+
+
+def test_mass_model_is_physical_and_centred():
+    p = load_preset("paper")
+    ev = np.linalg.eigvalsh(p.inertia)
+    assert ev.min() > 0 and ev[0] + ev[1] >= ev[2]
+    assert np.allclose(p.cm, 0.0, atol=1e-12)
+    # the numbers force J_xx/J_yy ~ 0.12 (NOTES.md)
+    assert p.inertia[0, 0] / p.inertia[1, 1] == pytest.approx(0.12, rel=0.02)
+
+
+@pytest.mark.parametrize(
+    "key, value, fragment",
+    [
+        ("fins.area", 0.0, "'fins.area' is 0 m^2; it must be > 0"),
+        ("fins.area", -1.0, "must be > 0"),
+        ("body.tube_mass", -0.1, "'body.tube_mass'"),
+        ("air.speed", 0.0, "'air.speed'"),
+        ("air.density", -1.0, "'air.density'"),
+        ("fins.x_cp", 0.3, "behind the CM"),
+        ("fins.r_cp", 0.02, "outside the body radius"),
+        ("fins.area", "big", "must be a number"),
+        ("fins.area", True, "must be a number"),
+        ("body.n_strips", 0, "positive integer"),
+        ("body.n_strips", 2.5, "positive integer"),
+        ("gimbal.euler_order", "abc", "allowed: zyx"),
+        ("gimbal.roll.coulomb", 1.0, "sliding friction cannot exceed static"),
+        ("parts.ballast_mass", 2.0, "CM is at x"),
+        ("simulation.timestep", 50.0, "too coarse"),
+        ("servo.deflection_range", 120.0, "at most 90 deg"),
+    ],
+)
+def test_validation_names_file_and_key(write_preset, key, value, fragment):
+    path = write_preset(set_value(paper_doc(), key, value))
+    with pytest.raises(ParamError) as exc:
+        load_preset(path)
+    msg = str(exc.value)
+    assert str(path) in msg
+    assert fragment in msg
+
+
+def test_unknown_key_rejected(write_preset):
+    doc = paper_doc()
+    doc["fins"]["colour"] = {"value": 1, "unit": "-", "source": "assumed"}
+    with pytest.raises(ParamError, match=r"unknown key 'fins.colour'; allowed here: area"):
+        load_preset(write_preset(doc))
+
+
+def test_unknown_group_and_missing_group(write_preset):
+    doc = paper_doc()
+    doc["wind"] = {}
+    with pytest.raises(ParamError, match="unknown key 'wind'"):
+        load_preset(write_preset(doc))
+    doc = paper_doc()
+    del doc["servo"]
+    with pytest.raises(ParamError, match="missing group"):
+        load_preset(write_preset(doc))
+
+
+def test_wrong_unit_and_source_rejected(write_preset):
+    doc = paper_doc()
+    doc["fins"]["area"]["unit"] = "m"
+    with pytest.raises(ParamError, match=r"'fins.area.unit' is 'm'; allowed: m\^2, mm\^2"):
+        load_preset(write_preset(doc))
+    doc = paper_doc()
+    doc["fins"]["area"]["source"] = "guessed"
+    with pytest.raises(ParamError, match="allowed: paper, measured, identified, assumed"):
+        load_preset(write_preset(doc))
+    doc = paper_doc()
+    doc["fins"]["area"] = 0.01
+    with pytest.raises(ParamError, match="must be a mapping"):
+        load_preset(write_preset(doc))
+
+
+def test_degree_units_convert(write_preset):
+    doc = paper_doc()
+    doc["gimbal"]["pitch_limit"] = {"value": 0.5, "unit": "rad", "source": "assumed"}
+    assert load_preset(write_preset(doc)).gimbal.pitch_limit == 0.5
+
+
+def test_stall_table_must_start_on_the_linear_line(write_preset):
+    doc = paper_doc()
+    doc["fins"]["stall_cl"]["value"][0] = 1.0
+    with pytest.raises(ParamError, match="linear lift line"):
+        load_preset(write_preset(doc))
+    doc = paper_doc()
+    doc["fins"]["stall_cl"]["value"] = doc["fins"]["stall_cl"]["value"][:-1]
+    with pytest.raises(ParamError, match="equal length"):
+        load_preset(write_preset(doc))
+
+
+def test_bad_files(tmp_path):
+    with pytest.raises(ParamError, match="unknown preset 'nope'"):
+        load_preset("nope")
+    with pytest.raises(ParamError, match="no such preset file"):
+        load_preset(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("air: [1, 2\n")
+    with pytest.raises(ParamError, match="not valid YAML"):
+        load_preset(bad)
+    lst = tmp_path / "list.yaml"
+    lst.write_text("- 1\n- 2\n")
+    with pytest.raises(ParamError, match="a preset is a mapping"):
+        load_preset(lst)
