@@ -131,6 +131,77 @@ def _analyze_plots(preset: str, out: Path) -> list[Path]:
             plots.nyquist_figure(model, out / "nyquist.png")]
 
 
+# --- linearize -------------------------------------------------------------------------
+def cmd_linearize(args) -> int:
+    from finrocket_sim import paper
+    from finrocket_sim.linearize import audit
+    from finrocket_sim.params import load_preset
+
+    report = audit(load_preset(args.preset), args.config, eps=args.eps)
+    if args.json:
+        print(json.dumps(report, default=_json_default))
+        return 0
+    print(f"finite-difference vs analytic linear model: preset {report['preset']}, "
+          f"config {report['config']}")
+    print(f"  B is taken with respect to the {report['input_meaning']}")
+    if report["extra_states"]:
+        print(f"  extra (servo) states: {', '.join(report['extra_states'])}")
+    print(f"  max relative difference A: {report['max_rel_diff_A']:.3e}"
+          + (f", B: {report['max_rel_diff_B']:.3e}" if report["max_rel_diff_B"] is not None
+             else " (B: servo command vs fin angle, not comparable entry by entry)"))
+    print(f"  largest FD value where the analytic entry is a structural zero: "
+          f"{report['max_abs_structural_zero_A']:.2e}")
+    gap = report["strip_gap"]
+    print(f"  analytic side uses the plugin's {gap['n_strips']} strips; the closed forms "
+          f"differ from it by up to {gap['max_rel_diff_A_closed_form']:.2e} (1/N^2)")
+    print(f"  {'row':<9} {'col':<9} {'FD':>13} {'analytic':>13} {'rel diff':>10}  term")
+    for e in report["entries_A"] + report["entries_B"]:
+        if e["term"] == "kinematic":
+            continue
+        print(f"  {e['row']:<9} {e['col']:<9} {e['fd']:>13.6g} {e['analytic']:>13.6g} "
+              f"{e['rel_diff']:>10.2e}  {e['term']}")
+    print("  margins (PM deg @ rad/s, DM ms, GM dB):   FD   |   analytic   |   paper")
+    for axis, m in report["margins"].items():
+        fd, an, pp = m["fd"], m["analytic"], paper.MARGINS[axis]
+        print(f"   {axis:<5}  {_mstr(fd)}  |  {_mstr(an)}  |  PM {pp['pm_deg']} @ "
+              f"{pp['wc_rad_s']}, DM {pp['dm_ms']}, GM {pp['gm_db']}")
+    for e in report.get("effects", []):
+        print(f"  effect: {e['effect']}")
+        for en in e["entries"]:
+            print(f"     A[{en['row']}, {en['col']}]: {en['without']:.6g} -> {en['with']:.6g} "
+                  f"({en['change']:+.3g})")
+        for axis, mm in e.get("margins", {}).items():
+            print(f"     {axis}: PM {mm['pm_deg_fin_angle_input']:.2f} deg with the fin angle as "
+                  f"input -> {mm['pm_deg_with_servo']:.2f} deg through the servo")
+    for c in report["conventions"]:
+        print(f"  - {c}")
+    out = Path(args.out)
+    from finrocket_sim.linearize_plots import bode_overlay
+
+    print(f"wrote {bode_overlay(report, out / f'bode_overlay_{args.config}.png')}")
+    return 0
+
+
+def _mstr(m: dict) -> str:
+    gm = "none" if m["gm_db"] is None else f"{m['gm_db']:.3f}"
+    return f"PM {m['pm_deg']:.2f} @ {m['wc_rad_s']:.3f}, DM {m['dm_ms']:.1f}, GM {gm}"
+
+
+# --- bench -----------------------------------------------------------------------------
+def cmd_bench(args) -> int:
+    from finrocket_sim.bench import run_bench
+    from finrocket_sim.params import load_preset
+
+    res = run_bench(load_preset(args.preset), args.config, nstep=args.nstep, nsim=args.nsim,
+                    nthread=args.nthread)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        for k, v in res.items():
+            print(f"  {k:<28} {v:.4g}" if isinstance(v, float) else f"  {k:<28} {v}")
+    return 0
+
+
 # --- entry point -----------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
@@ -147,6 +218,24 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", default="out/analyze", help="folder for the PNG plots")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     sp.set_defaults(func=cmd_analyze)
+
+    sp = sub.add_parser("linearize", help="finite-difference A, B of the MuJoCo rig, audited "
+                                          "against the analytic model")
+    sp.add_argument("--preset", default="paper")
+    sp.add_argument("--config", default="ideal", choices=("ideal", "rig"))
+    sp.add_argument("--eps", type=float, default=1e-6, help="finite-difference step [rad, rad/s]")
+    sp.add_argument("--out", default="out/linearize", help="folder for the Bode overlay")
+    sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    sp.set_defaults(func=cmd_linearize)
+
+    sp = sub.add_parser("bench", help="step rates: bare engine, aerodynamics, batch")
+    sp.add_argument("--preset", default="paper")
+    sp.add_argument("--config", default="ideal", choices=("ideal", "rig"))
+    sp.add_argument("--nstep", type=int, default=20000)
+    sp.add_argument("--nsim", type=int, default=64)
+    sp.add_argument("--nthread", type=int, default=None)
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_bench)
 
     for register in _extra_commands():
         register(sub)

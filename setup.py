@@ -1,0 +1,80 @@
+"""Build of the finrocket MuJoCo engine-plugin library.
+
+Project metadata lives in pyproject.toml; this file only adds the C plugin library
+``finrocket_sim/_plugins*.so``. It is built like an extension module but never imported: it is
+loaded with ``mujoco.mj_loadPluginLibrary`` (see ``finrocket_sim.plugins.load_plugins``).
+
+It is compiled against the headers of the installed mujoco wheel (pinned in
+``[build-system] requires``) and linked to that wheel's versioned ``libmujoco.so.<version>``.
+At run time the library is found through the rpath: ``$ORIGIN/../mujoco`` (a regular install,
+where ``finrocket_sim/`` and ``mujoco/`` are siblings in site-packages), then the absolute
+directory of the mujoco package used for the build (editable installs, where the library stays
+in the source tree).
+"""
+
+import glob
+import os
+
+from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
+
+
+def _mujoco_dir() -> str:
+    import mujoco
+
+    return os.path.dirname(os.path.abspath(mujoco.__file__))
+
+
+def _mujoco_library(mujoco_dir: str) -> str:
+    import mujoco
+
+    name = f"libmujoco.so.{mujoco.__version__}"
+    if os.path.isfile(os.path.join(mujoco_dir, name)):
+        return name
+    found = sorted(glob.glob(os.path.join(mujoco_dir, "libmujoco.so.*")))
+    if not found:
+        raise RuntimeError(f"no libmujoco.so.* found in {mujoco_dir}")
+    return os.path.basename(found[-1])
+
+
+class _BuildPlugins(build_ext):
+    """build_ext that resolves the mujoco paths only when the library is actually built."""
+
+    def build_extensions(self):
+        mujoco_dir = _mujoco_dir()
+        include_dir = os.path.join(mujoco_dir, "include")
+        library = _mujoco_library(mujoco_dir)
+        for ext in self.extensions:
+            ext.include_dirs.append(include_dir)
+            ext.extra_link_args += [
+                f"-L{mujoco_dir}",
+                f"-l:{library}",
+                "-Wl,-rpath,$ORIGIN/../mujoco",
+                f"-Wl,-rpath,{mujoco_dir}",
+                "-Wl,--no-undefined",
+            ]
+        super().build_extensions()
+
+    def get_export_symbols(self, ext):
+        # not a Python module: there is no PyInit_ symbol to export
+        return []
+
+
+setup(
+    ext_modules=[
+        Extension(
+            "finrocket_sim._plugins",
+            sources=["src/finrocket_plugins.c"],
+            extra_compile_args=[
+                "-std=c11",
+                "-O2",
+                "-fPIC",
+                "-Wall",
+                "-Wextra",
+                "-ffp-contract=off",
+            ],
+            libraries=["m"],
+        )
+    ],
+    cmdclass={"build_ext": _BuildPlugins},
+)

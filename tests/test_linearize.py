@@ -1,0 +1,112 @@
+"""Finite-difference linearization of the MuJoCo rig against the paper's analytic A, B."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from finrocket_sim.linear_model import STATE_NAMES, linear_model
+from finrocket_sim.linearize import audit, linearize, max_rel_diff
+from finrocket_sim.params import load_preset
+from tests.conftest import params_with
+
+# Central differences with eps = 1e-6 on forces that are smooth in the state: truncation
+# ~ eps^2 * (third derivative) ~ 1e-12 relative, round-off ~ 1e-16 / 1e-6 = 1e-10 relative.
+# The issue asks for 1e-6 relative on non-zero entries and 1e-9 absolute on zeros.
+REL, ZERO = 1e-6, 1e-9
+
+
+def _different():
+    """A very different rig: faster air, longer lever, wider body, bigger fins."""
+    return params_with({
+        "air.speed": 31.0, "air.density": 1.0, "fins.x_cp": -0.9, "fins.r_cp": 0.2,
+        "fins.area": 0.02, "fins.chord": 0.1, "fins.span": 0.2, "fins.lift_slope": 4.5,
+        "body.width": 0.15, "body.length": 1.8, "body.x_nose": 0.8, "body.lift_slope": 1.3,
+        "body.n_strips": 7, "parts.servo_x": -0.85, "parts.ballast_x": 0.7,
+        "fins.stall_alpha": [], "fins.stall_cl": [],
+    }, recentre=True)
+
+
+@pytest.mark.parametrize("make", [lambda: load_preset("paper"), _different],
+                         ids=["paper", "different"])
+def test_ideal_fd_matches_analytic(make):
+    p = make()
+    fd = linearize(p, "ideal")
+    an = linear_model(p, n_strips=p.body.n_strips)
+    assert max_rel_diff(fd.A12, an.A) < REL
+    assert max_rel_diff(fd.B12, an.B) < REL
+    assert np.max(np.abs(fd.A12[np.abs(an.A) <= ZERO])) < ZERO
+    assert np.max(np.abs(fd.B12[np.abs(an.B) <= ZERO])) < ZERO
+    # not vacuous: 6 kinematic ones + 9 aerodynamic entries (4 force, 5 moment) are compared
+    assert np.count_nonzero(np.abs(an.A) > ZERO) == 15
+
+
+def test_step_size_independence():
+    p = load_preset("paper")
+    a1 = linearize(p, "ideal", eps=1e-5).A12
+    a2 = linearize(p, "ideal", eps=1e-7).A12
+    assert max_rel_diff(a1, a2) < 1e-6
+
+
+def test_closed_form_gap_is_the_strip_integration():
+    p = load_preset("paper")
+    fd = linearize(p, "ideal")
+    closed = linear_model(p)
+    gap = max_rel_diff(fd.A12, closed.A)
+    assert 1e-4 < gap < 1e-2  # visible, small: L2 differs by L_wb L_hb^3/(12 N^2)
+    # doubling the strips divides the gap by four
+    p32 = params_with({"body.n_strips": 32})
+    gap32 = max_rel_diff(linearize(p32, "ideal").A12, closed.A)
+    assert gap / gap32 == pytest.approx(4.0, rel=0.02)
+
+
+def test_measured_rdot_blocks_are_reported_not_used():
+    fd = linearize(load_preset("paper"), "ideal")
+    # Eq. (44) zeroes them on both sides ...
+    assert not np.any(fd.A[np.ix_([3, 4, 5, 9, 10, 11], [3, 4, 5])])
+    # ... but the physics has them: a sinking CM raises the angle of attack (d thetadd/d zd)
+    assert abs(fd.rdot_columns[STATE_NAMES.index("thetadot"), 2]) > 0.1
+
+
+def test_rig_reports_servo_states_and_margins():
+    rep = audit(load_preset("paper"), "rig")
+    assert rep["extra_states"][:2] == ["fin1", "fin1dot"]
+    assert "servo command" in rep["input_meaning"]
+    for axis in ("pitch", "yaw", "roll"):
+        assert rep["margins"][axis]["fd"]["pm_deg"] is not None
+    # the servo lag costs pitch phase margin; the rings make yaw differ from pitch
+    pm_pitch = rep["margins"]["pitch"]["fd"]["pm_deg"]
+    pm_yaw = rep["margins"]["yaw"]["fd"]["pm_deg"]
+    assert pm_pitch < 16.9 and pm_pitch != pytest.approx(pm_yaw, abs=1e-3)
+    effects = {e["effect"].split(" (")[0]: e for e in rep["effects"]}
+    ring = effects["ring inertia"]["entries"][0]
+    assert ring["row"] == "psidot" and ring["col"] == "psi"
+    # yaw inertia grows by the rings' m R^2/2: the stiffness entry shrinks by that ratio
+    p = load_preset("paper")
+    g = p.gimbal
+    jz = p.inertia[2, 2]
+    extra = (g.yaw_ring_mass * g.yaw_ring_radius**2 + g.pitch_ring_mass
+             * g.pitch_ring_radius**2) / 2
+    assert ring["with"] / ring["without"] == pytest.approx(jz / (jz + extra), rel=1e-6)
+
+
+def test_discrete_version():
+    fd = linearize(load_preset("paper"), "ideal")
+    d = fd.discrete(0.01)
+    assert d.dt == 0.01 and d.A.shape == (12, 12)
+
+
+def test_cli_json():
+    r = subprocess.run([sys.executable, "-m", "finrocket_sim.cli", "linearize", "--preset",
+                        "paper", "--config", "ideal", "--json"], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert np.array(out["A_fd"]).shape == (12, 12) and np.array(out["B_fd"]).shape == (12, 4)
+    assert np.array(out["A_analytic"]).shape == (12, 12)
+    assert out["state_names"] == list(STATE_NAMES)
+    assert out["max_rel_diff_A"] < REL and out["max_rel_diff_B"] < REL

@@ -1,0 +1,161 @@
+"""The MuJoCo rig: compilation, conservation, limits, friction, IMU, determinism, and the
+first-order agreement of its aerodynamic generalized forces with the analytic model."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from finrocket_sim.linear_model import linear_model
+from finrocket_sim.model import build_model
+from finrocket_sim.params import load_preset
+from finrocket_sim.simulator import RigSimulator, SimulationDiverged
+
+P = load_preset("paper")
+
+
+@pytest.mark.parametrize("config", ["ideal", "rig"])
+@pytest.mark.parametrize("scene", [False, True])
+def test_every_scene_compiles_and_runs_random_commands_without_warning(config, scene):
+    sim = RigSimulator(P, config, scene=scene, seed=3)
+    rng = np.random.default_rng(0)
+    lim = P.servo.deflection_range
+    for _ in range(20):  # 1 s in 50 ms holds of random in-range commands
+        sim.step(rng.uniform(-lim, lim, 4), nstep=50)  # raises on any MuJoCo warning
+    assert sim.time == pytest.approx(1.0)
+    assert all(w.number == 0 for w in sim.data.warning)
+
+
+def test_composite_inertia_is_the_presets():
+    """At trim the joint-space mass matrix holds J (+ rings where they turn)."""
+    for config in ("ideal", "rig"):
+        m = build_model(P, config)
+        d = mujoco.MjData(m)
+        mujoco.mj_resetDataKeyframe(m, d, 0)
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        dof = {n: m.joint(n).dofadr[0] for n in ("roll", "pitch", "yaw")}
+        j = P.inertia
+        g = P.gimbal
+        rings_pitch = g.pitch_ring_mass * g.pitch_ring_radius**2 / 2 if config == "rig" else 0
+        rings_yaw = rings_pitch + (g.yaw_ring_mass * g.yaw_ring_radius**2 / 2
+                                   if config == "rig" else 0)
+        assert full[dof["roll"], dof["roll"]] == pytest.approx(j[0, 0], rel=1e-12)
+        assert full[dof["pitch"], dof["pitch"]] == pytest.approx(j[1, 1] + rings_pitch,
+                                                                 rel=1e-12)
+        assert full[dof["yaw"], dof["yaw"]] == pytest.approx(j[2, 2] + rings_yaw, rel=1e-12)
+
+
+def test_energy_conserved_without_aero_and_friction():
+    m = build_model(P, "rig", aero=False, dry_friction=False)
+    m.dof_damping[:] = 0.0
+    m.actuator_gainprm[:] = 0.0  # servos off: free fins, no actuator work
+    m.actuator_biasprm[:] = 0.0
+    m.jnt_limited[:] = 0  # no limit impacts
+    m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    d.qvel[:] = np.random.default_rng(1).uniform(-2, 2, m.nv)
+    mujoco.mj_forward(m, d)
+    e0 = d.energy.sum()
+    mujoco.mj_step(m, d, 2000)
+    mujoco.mj_forward(m, d)
+    # RK4 at 1 ms on a smooth, non-stiff rigid-body system: the 2 s drift is at round-off
+    # level of the local error O(dt^5); 1e-8 relative leaves two orders of headroom
+    assert abs(d.energy.sum() - e0) / e0 < 1e-8
+
+
+def test_pitch_and_yaw_limits_hold():
+    sim = RigSimulator(P, "rig")
+    big = P.servo.deflection_range
+    sim.step(np.array([-big, big, big, -big]), nstep=3000)
+    lim = P.gimbal.pitch_limit
+    # soft limit constraint: allow 1 deg of penetration at the stop
+    pitch = []
+    for _ in range(100):
+        sim.step(nstep=10)
+        pitch.append(sim.data.qpos[sim.model.joint("pitch").qposadr[0]])
+    assert max(np.abs(pitch)) < lim + math.radians(1.0)
+    assert max(np.abs(pitch)) > lim - math.radians(3.0)  # it really drove into the stop
+
+
+def test_roll_sticks_below_the_friction_threshold_and_spins_above():
+    def roll_rate_after(avg_deg, seconds=3.0):
+        sim = RigSimulator(P, "rig")
+        sim.step(np.radians([-avg_deg] * 4), nstep=int(seconds * 1000))
+        return math.degrees(sim.data.qvel[sim.model.joint("roll").dofadr[0]])
+
+    assert abs(roll_rate_after(10.0)) < 1.0  # deg/s: held by static friction (15 deg level)
+    assert abs(roll_rate_after(13.0)) < 1.0
+    assert abs(roll_rate_after(20.0)) > 300.0  # breaks away and spins up
+
+
+def test_same_seed_same_trajectory_and_noise_depends_on_seed():
+    def run(seed):
+        sim = RigSimulator(P, "rig", seed=seed)
+        rows = []
+        for _ in range(50):
+            sim.step(np.radians([5, 0, -5, 0]), nstep=10)
+            o = sim.outputs()
+            rows.append(np.concatenate([o.euler, o.imu_gyro, o.imu_euler]))
+        return np.array(rows)
+
+    a, b, c = run(7), run(7), run(8)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a[:, 3:], c[:, 3:])
+    assert np.array_equal(a[:, :3], c[:, :3])  # the noise is in the IMU only
+
+
+def test_imu_saturates_and_body_rates_follow_euler_kinematics():
+    sim = RigSimulator(P, "rig")
+    sim.reset(euler_rates=(math.radians(2500.0), 0.0, 0.0))
+    gyro, _ = sim.imu()
+    assert abs(gyro[0]) == pytest.approx(P.imu.gyro_range, rel=1e-12)
+    sim = RigSimulator(P, "ideal")
+    phi, th, ps = 0.3, -0.2, 0.1
+    dphi, dth, dps = 0.5, -0.7, 0.9
+    sim.reset(euler=(phi, th, ps), euler_rates=(dphi, dth, dps))
+    p_ = dphi - math.sin(th) * dps
+    q_ = math.cos(phi) * dth + math.sin(phi) * math.cos(th) * dps
+    r_ = -math.sin(phi) * dth + math.cos(phi) * math.cos(th) * dps
+    assert sim.body_rates() == pytest.approx([p_, q_, r_], rel=1e-12)
+    gyro, att = sim.imu()  # perfect IMU in ideal
+    assert gyro == pytest.approx([p_, q_, r_], rel=1e-12)
+    assert att == pytest.approx([phi, th, ps], rel=1e-12)
+
+
+def test_small_angle_generalized_forces_match_the_linear_model_to_first_order():
+    """qfrc_passive at a small state x equals J (A x + B u) (rotational rows) + O(|x|^2)."""
+    m = build_model(P, "ideal")
+    d = mujoco.MjData(m)
+    lin = linear_model(P, n_strips=P.body.n_strips)
+    rows = [9, 10, 11]  # phidot, thetadot, psidot
+    direction = np.random.default_rng(2).normal(size=10)
+    errors = []
+    for eps in (1e-3, 5e-4):
+        x = np.zeros(12)
+        x[[6, 7, 8, 9, 10, 11]] = eps * direction[:6]
+        u = eps * direction[6:]
+        mujoco.mj_resetDataKeyframe(m, d, 0)
+        for k, name in enumerate(("roll", "pitch", "yaw")):
+            d.qpos[m.joint(name).qposadr[0]] = x[6 + k]
+            d.qvel[m.joint(name).dofadr[0]] = x[9 + k]
+        d.ctrl[:] = u
+        mujoco.mj_forward(m, d)
+        gen = np.array([d.qfrc_passive[m.joint(n).dofadr[0]] for n in ("roll", "pitch", "yaw")])
+        expected = P.inertia @ (lin.A[rows] @ x + lin.B[rows] @ u)
+        errors.append(np.linalg.norm(gen - expected) / np.linalg.norm(expected))
+    assert errors[0] < 1e-2
+    # halving the amplitude quarters... the relative error halves: it is second order
+    assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.2)
+
+
+def test_divergence_is_reported():
+    sim = RigSimulator(P, "ideal")
+    sim.data.qvel[:] = np.inf
+    with pytest.raises(SimulationDiverged):
+        sim.step(nstep=1)
