@@ -277,6 +277,10 @@ def _make_rig(spec: mujoco.MjSpec, p: Params, *, dry_friction: bool = True) -> N
         j = spec.joint(axis)
         br = getattr(g, axis)
         j.frictionloss = br.static if dry_friction else 0.0
+        # a stiff, hard friction constraint: with the defaults a held joint creeps at about
+        # half the Stribeck velocity, which the Stribeck drop then feeds (measured)
+        j.solref_friction = [2 * p.simulation.timestep, 1.0]
+        j.solimp_friction = [0.9999, 0.9999, 0.001, 0.5, 2.0]
         j.damping = [br.damping, 0.0, 0.0]  # linear term only (MuJoCo 4: polynomial)
         if axis == "roll":
             j.limited = mujoco.mjtLimited.mjLIMITED_FALSE

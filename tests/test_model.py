@@ -89,9 +89,12 @@ def test_roll_sticks_below_the_friction_threshold_and_spins_above():
         sim.step(np.radians([-avg_deg] * 4), nstep=int(seconds * 1000))
         return math.degrees(sim.data.qvel[sim.model.joint("roll").dofadr[0]])
 
-    assert abs(roll_rate_after(10.0)) < 1.0  # deg/s: held by static friction (15 deg level)
-    assert abs(roll_rate_after(13.0)) < 1.0
-    assert abs(roll_rate_after(20.0)) > 300.0  # breaks away and spins up
+    # held by static friction (breakaway fitted to 15 deg): the stiff friction constraint
+    # leaves a creep of ~2e-5 deg/s (measured); 0.01 deg/s is "stopped" with margin
+    assert abs(roll_rate_after(10.0)) < 0.01
+    assert abs(roll_rate_after(14.0)) < 0.01
+    assert abs(roll_rate_after(16.0)) > 50.0  # just above the threshold it breaks away
+    assert abs(roll_rate_after(20.0)) > 300.0
 
 
 def test_same_seed_same_trajectory_and_noise_depends_on_seed():
