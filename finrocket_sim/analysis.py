@@ -137,7 +137,12 @@ def step_information(model: LinearModel) -> dict[str, StepInformation]:
     for axis in CHANNELS:
         output = "rate" if axis == "roll" else "angle"
         sys = model.channel(axis, output=output)
-        info = control.step_info(sys, SettlingTimeThreshold=0.02)
+        # a 1 ms grid over 8 slowest time constants: python-control's own grid (~0.09 s
+        # here) puts the peak 0.25 % low and the rise time 0.05 s off
+        t_end = 8.0 / min(abs(np.linalg.eigvals(np.asarray(sys.A)).real))
+        t = np.arange(0.0, t_end, 1e-3)
+        info = control.step_info(control.step_response(sys, T=t).outputs.ravel(), T=t,
+                                 SettlingTimeThreshold=0.02)
         out[axis] = StepInformation(
             axis=axis, output=output, dc_gain=_dc_gain(sys), peak=float(info["Peak"]) *
             (1 if _dc_gain(sys) >= 0 else -1), peak_time_s=float(info["PeakTime"]),

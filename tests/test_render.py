@@ -1,0 +1,103 @@
+"""Offscreen video: frame count and frame times follow sim time; GIF; no GL -> exit 3."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import imageio.v2 as iio
+import numpy as np
+import pytest
+
+from finrocket_sim import render
+from finrocket_sim.cli import main
+from finrocket_sim.runner import NonlinearBackend
+from finrocket_sim.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def _count_frames(path: Path) -> int:
+    with iio.get_reader(str(path)) as reader:
+        return reader.count_frames()
+
+
+def test_video_of_paper_roll_step(tmp_path, capsys):
+    """The shipped 30 s roll scenario at 10 fps: floor(30 * 10) + 1 = 301 frames."""
+    video = tmp_path / "roll.mp4"
+    code = main(["run", str(SCENARIOS / "paper_roll_step.yaml"), "--backend", "nonlinear",
+                 "--out", str(tmp_path), "--no-plots", "--video", str(video),
+                 "--width", "160", "--height", "120", "--fps", "10"])
+    err = capsys.readouterr().err
+    if code == 3 and "no OpenGL backend" in err:
+        pytest.skip(f"no offscreen GL here: {err.strip()}")
+    assert code == 0, err
+    s = load_scenario(SCENARIOS / "paper_roll_step.yaml")
+    expected = math.floor(s.duration * 10) + 1
+    assert expected == 301
+    assert _count_frames(video) == expected
+    with iio.get_reader(str(video)) as reader:
+        frame = reader.get_data(0)
+        assert frame.shape == (120, 160, 3)
+        assert reader.get_meta_data()["fps"] == pytest.approx(10.0)
+    assert frame.std() > 5  # a picture, not a blank buffer
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["video"]["frames"] == expected
+    assert summary["video"]["gl_backend"] in render.gl_candidates()
+
+
+def test_frame_times_are_k_over_fps_and_do_not_change_the_run():
+    s = load_scenario(SCENARIOS / "table_roll.yaml")  # 6 s, ideal
+    fps = 30.0  # 1/30 s is not a whole number of 1 ms steps
+    traj, frames = NonlinearBackend().run_recording(s, fps=fps)
+    dt = s.timestep
+    k = np.arange(math.floor(s.duration * fps) + 1)
+    assert len(frames) == k.size == 181
+    np.testing.assert_array_equal(frames.frame_index, k)
+    assert np.all(np.abs(frames.times - k / fps) <= dt / 2 + 1e-12)
+    # recording poses between steps leaves the physics untouched
+    plain = NonlinearBackend().run(s)
+    for name in plain.names:
+        np.testing.assert_array_equal(traj[name], plain[name])
+    # frame 3 is at t = 0.1 s, a sample instant: same roll angle as the trajectory
+    roll = frames.joints.index("roll")
+    i = int(np.argmin(np.abs(traj.t - 0.1)))
+    assert frames.qpos[3, roll] == pytest.approx(np.radians(traj["phi_deg"][i]), rel=1e-8)
+    assert np.any(frames.qpos[:, roll] != 0.0)
+
+
+def test_gif_by_suffix(tmp_path):
+    s = load_scenario(SCENARIOS / "table_roll.yaml", overrides={"duration.value": 2})
+    _, frames = NonlinearBackend().run_recording(s, fps=5)
+    try:
+        res = render.render_video(frames, s.params, tmp_path / "roll.gif", camera="side",
+                                  width=64, height=48)
+    except render.RenderUnavailable as exc:
+        pytest.skip(f"no offscreen GL here: {exc}")
+    assert res.frames == 11
+    import imageio.v3 as iio3
+
+    assert iio3.imread(tmp_path / "roll.gif", index=None).shape == (11, 48, 64, 3)
+
+
+def test_no_gl_backend_exits_3_after_writing_the_data(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(render, "gl_candidates", lambda: ["no-such-gl"])
+    code = main(["run", str(SCENARIOS / "table_roll.yaml"), "--out", str(tmp_path),
+                 "--no-plots", "--video", str(tmp_path / "v.mp4"), "--width", "32",
+                 "--height", "32", "--fps", "5"])
+    assert code == 3
+    err = capsys.readouterr().err
+    assert "no OpenGL backend could render offscreen (no-such-gl:" in err
+    assert "Traceback" not in err
+    assert (tmp_path / "linear.csv").is_file() and (tmp_path / "nonlinear.csv").is_file()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert "error" in summary["video"]
+    assert not (tmp_path / "v.mp4").exists()
+
+
+def test_gl_candidates_order(monkeypatch):
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    assert render.gl_candidates() == ["egl", "osmesa"]
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    assert render.gl_candidates() == ["osmesa", "egl"]
