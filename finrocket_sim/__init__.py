@@ -1,16 +1,41 @@
 """finrocket-sim: a nonlinear MuJoCo cross-check of the four-fin rocket on a 3-axis gimbal.
 
 Public surface: parameters (`load_preset`, `Params`), the paper's linear model
-(`linear_model`, `LinearModel`) and its analysis (`channel_margins`).
+(`linear_model`, `LinearModel`) and its analysis (`channel_margins`). Imported lazily, so
+that a process that needs only part of the package (the rig emulator, the log reader)
+does not pay for python-control and scipy at start-up.
 """
 
-from finrocket_sim.analysis import channel_margins, margins, step_information
-from finrocket_sim.linear_model import INPUT_NAMES, STATE_NAMES, LinearModel, linear_model
-from finrocket_sim.params import ParamError, Params, load_preset, params_from_dict
+from importlib import import_module
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "INPUT_NAMES", "STATE_NAMES", "LinearModel", "ParamError", "Params", "channel_margins",
-    "linear_model", "load_preset", "margins", "params_from_dict", "step_information",
-]
+_EXPORTS = {
+    "channel_margins": "finrocket_sim.analysis",
+    "margins": "finrocket_sim.analysis",
+    "step_information": "finrocket_sim.analysis",
+    "INPUT_NAMES": "finrocket_sim.linear_model",
+    "STATE_NAMES": "finrocket_sim.linear_model",
+    "LinearModel": "finrocket_sim.linear_model",
+    "linear_model": "finrocket_sim.linear_model",
+    "ParamError": "finrocket_sim.params",
+    "Params": "finrocket_sim.params",
+    "load_preset": "finrocket_sim.params",
+    "params_from_dict": "finrocket_sim.params",
+    "RigSimulator": "finrocket_sim.simulator",
+    "load_scenario": "finrocket_sim.scenario",
+    "run_scenario": "finrocket_sim.runner",
+    "Trajectory": "finrocket_sim.trajectory",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        obj = getattr(import_module(_EXPORTS[name]), name)
+        # bind it: importing finrocket_sim.linear_model set the package attribute
+        # `linear_model` to the submodule, and the function must win
+        globals()[name] = obj
+        return obj
+    raise AttributeError(f"module 'finrocket_sim' has no attribute {name!r}")

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from finrocket_sim.params import ParamError
+from finrocket_sim.scenario import ScenarioError
 
 
 class UserError(Exception):
@@ -244,14 +245,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _extra_commands():
     """Sub-command registrars of the other modules (added as they land)."""
-    return []
+    from finrocket_sim import report_cli, run_cli
+    from finrocket_sim.rig import rig_cli
+
+    return [run_cli.register, rig_cli.register, report_cli.register]
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ParamError, UserError) as exc:
+    except (ParamError, ScenarioError, UserError) as exc:
         print(f"finrocket-sim: error: {exc}", file=sys.stderr)
         return 2
     except CheckFailed as exc:

@@ -1,0 +1,746 @@
+"""A software rig: the nonlinear simulator behind the rig protocol, on a pty or UDP.
+
+``finrocket-sim rig emulate`` (or ``python -m finrocket_sim.rig.emulator``) runs
+:class:`~finrocket_sim.simulator.RigSimulator` (``rig`` configuration by default)
+in real time behind the finrocket protocol v1 (``PROTOCOL.md``), so a user can
+dry-run ``rig drive`` without hardware and the tests can exercise the host
+adapter over a real serial device.  It behaves like the firmware:
+
+* it answers every HELLO with an ACK and, after the first ACK, streams TELEMETRY
+  (with the ``EMULATED`` flag) at its own rate (default 200 Hz), advancing the
+  physics with the wall clock;
+* it applies each valid COMMAND as soon as it has received it (the physics is
+  first brought up to that instant), clips it to the preset's deflection range
+  (``SATURATED``) and honours ``NEUTRAL``; over UDP it ignores commands whose
+  sequence number is not newer than the last one applied;
+* it implements the rig-side watchdog of ``PROTOCOL.md`` section 5: without a
+  valid COMMAND for ``WATCHDOG_S`` = 0.25 s (and from boot) the fins are
+  commanded to 0 deg and every TELEMETRY frame carries ``WATCHDOG``.
+
+Faults can be injected (all off by default; times count from the first valid
+COMMAND, i.e. the host's start, so they do not depend on how long the host took
+to start up): latency and jitter (one way, both directions, order preserved),
+dropped and corrupted outgoing frames, corrupted incoming commands, garbage
+instead of frames, a disconnect (the pty master is closed: the host's reads
+fail; over UDP the socket is closed: the host sees silence) and an IMU stall
+(no more TELEMETRY, commands still applied).
+
+Output: the first line on stdout is the device to open (a pty slave path such
+as ``/dev/pts/7``, or ``udp://127.0.0.1:PORT``), flushed at once.  Human
+messages go to stderr.  On exit (``--duration``, SIGTERM, SIGINT, disconnect)
+the emulator prints one JSON line on stdout, the *exit record* (see
+:meth:`RigEmulator.record`; also written to ``--record FILE``), and exits 0;
+it exits 1 if the physics diverged or the link failed unexpectedly.
+
+The pty link is POSIX only (``os.openpty``); the UDP link is portable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from finrocket_sim.rig.protocol import (
+    WATCHDOG_S,
+    AckStatus,
+    Codec,
+    Command,
+    CommandFlags,
+    Frame,
+    Heartbeat,
+    Hello,
+    MsgType,
+    Telemetry,
+    TelemetryStatus,
+    load_codec,
+    seq_is_newer,
+)
+from finrocket_sim.rig.transport import FdTransport, LinkDown, Transport, UdpTransport
+
+__all__ = [
+    "EmulatorOptions",
+    "RigEmulator",
+    "open_emulator_link",
+    "add_arguments",
+    "options_from_args",
+    "run_from_args",
+    "main",
+]
+
+EMULATOR_IDENT = "finrocket-sim emulator"
+
+
+@dataclass(frozen=True)
+class EmulatorOptions:
+    """Settings of the emulator.  Times in seconds, probabilities in [0, 1].
+
+    Attributes:
+        config: Simulator configuration, ``rig`` or ``ideal``.
+        rate_hz: TELEMETRY rate [Hz].
+        latency_s: One-way delay added to every frame, both directions [s].
+        jitter_s: Extra one-way delay, uniform in [0, jitter_s], order kept [s].
+        drop: Probability that an outgoing frame (rig -> host) is lost.
+        corrupt: Probability that an outgoing frame has one byte changed (after
+            the header's length field, so the receiver sees a CRC failure).
+        corrupt_after_s: Corruption starts this long after the first valid
+            COMMAND; None: from boot.
+        corrupt_commands: Probability that an incoming COMMAND counts as
+            corrupted (discarded, sets ``RX_ERROR``; does not feed the watchdog).
+        garbage_after_s: From this time on (after the first COMMAND) send random
+            bytes instead of frames; None: never.
+        disconnect_after_s: Close the link this long after the first COMMAND and
+            exit; None: never.
+        stall_imu_after_s: Stop sending TELEMETRY this long after the first
+            COMMAND (commands are still applied); None: never.
+        duration_s: Stop by itself after this long since boot; None: run until
+            a signal.
+        stream_from_boot: Stream TELEMETRY before any HELLO (a rig without a
+            handshake); by default streaming starts with the first ACK.
+        seed: Seed of the IMU noise and of the fault injection.
+        ident: Identification sent in the ACK.
+    """
+
+    config: str = "rig"
+    rate_hz: float = 200.0
+    latency_s: float = 0.0
+    jitter_s: float = 0.0
+    drop: float = 0.0
+    corrupt: float = 0.0
+    corrupt_after_s: float | None = None
+    corrupt_commands: float = 0.0
+    garbage_after_s: float | None = None
+    disconnect_after_s: float | None = None
+    stall_imu_after_s: float | None = None
+    duration_s: float | None = None
+    stream_from_boot: bool = False
+    seed: int = 0
+    ident: str = EMULATOR_IDENT
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad option."""
+        if self.config not in ("rig", "ideal"):
+            raise ValueError(f"--config must be 'rig' or 'ideal', got {self.config!r}")
+        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 5000.0):
+            raise ValueError(f"--rate {self.rate_hz!r} Hz: allowed 1 .. 5000 Hz")
+        for name in ("latency_s", "jitter_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and 0.0 <= v <= 10.0):
+                raise ValueError(f"{name} {v!r} s: allowed 0 .. 10 s")
+        for name in ("drop", "corrupt", "corrupt_commands"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and 0.0 <= v <= 1.0):
+                raise ValueError(f"--{name.replace('_', '-')} {v!r}: allowed 0 .. 1")
+        for name in (
+            "corrupt_after_s",
+            "garbage_after_s",
+            "disconnect_after_s",
+            "stall_imu_after_s",
+            "duration_s",
+        ):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} {v!r} s: allowed a time >= 0 s")
+
+
+class RigEmulator:
+    """The simulated rig behind the protocol, on any :class:`Transport`.
+
+    Args:
+        params: The preset (``finrocket_sim.params.Params``).
+        transport: The rig end of the link (pty master :class:`FdTransport`
+            with ``drop_when_full=True``, or a :class:`UdpTransport` without a
+            fixed peer).
+        options: :class:`EmulatorOptions`.
+        codec: Framing codec (default finrocket v1).
+        datagrams: True on UDP: one frame per write, stale commands ignored.
+        log: Callable for human messages (default: stderr).
+    """
+
+    def __init__(
+        self,
+        params,
+        transport: Transport,
+        options: EmulatorOptions | None = None,
+        *,
+        codec: Codec | None = None,
+        datagrams: bool = False,
+        log: Callable[[str], None] | None = None,
+    ) -> None:
+        from finrocket_sim.simulator import RigSimulator
+
+        self.options = options or EmulatorOptions()
+        self.options.validate()
+        self.params = params
+        self.transport = transport
+        self.codec = codec or load_codec()
+        self.datagrams = datagrams
+        self._log = log or (lambda s: print(s, file=sys.stderr, flush=True))
+        self.sim = RigSimulator(params, self.options.config, seed=self.options.seed)
+        self.rng = np.random.default_rng(self.options.seed + 1)
+        self.ts = float(self.sim.model.opt.timestep)
+        self.limit_deg = math.degrees(params.servo.deflection_range)
+        # state
+        self._boot: float | None = None
+        self._steps = 0
+        self._fins_cmd = np.zeros(4)  # rad, what the servos are told now
+        self._tx_seq = 0
+        self._streaming = self.options.stream_from_boot
+        self._session_start: float | None = None  # first valid COMMAND (monotonic)
+        self._last_valid_cmd: float | None = None
+        self._watchdog = True
+        self._neutral = False
+        self._saturated = False
+        self._last_cmd_seq: int | None = None
+        self._rx_error = False
+        self._rx_bad_prev = 0
+        self._out: deque[tuple[float, bytes]] = deque()
+        self._in: deque[tuple[float, Frame]] = deque()
+        self._last_out_release = 0.0
+        self._last_in_release = 0.0
+        self._reason = "running"
+        # record
+        self.counts = {
+            "hellos": 0,
+            "acks_sent": 0,
+            "commands_applied": 0,
+            "commands_neutral": 0,
+            "commands_stale": 0,
+            "commands_corrupted": 0,
+            "heartbeats": 0,
+            "telemetry_sent": 0,
+            "frames_dropped": 0,
+            "frames_corrupted": 0,
+            "garbage_bytes_sent": 0,
+            "watchdog_trips": 0,
+            "tick_overruns": 0,
+        }
+        self.last_command: dict[str, Any] | None = None
+        self._tick_late: list[float] = []
+
+    # --- time and physics ------------------------------------------------------------
+    def _advance(self, now: float) -> None:
+        """Bring the physics up to wall time ``now``, running the watchdog on the way."""
+        assert self._boot is not None
+        if (
+            not self._watchdog
+            and self._last_valid_cmd is not None
+            and now - self._last_valid_cmd > WATCHDOG_S
+        ):
+            self._step_to(self._last_valid_cmd + WATCHDOG_S)
+            self._watchdog = True
+            self._fins_cmd = np.zeros(4)
+            self.counts["watchdog_trips"] += 1
+        self._step_to(now)
+
+    def _step_to(self, now: float) -> None:
+        target = int(math.floor((now - self._boot) / self.ts + 1e-9))
+        n = target - self._steps
+        if n > 0:
+            self.sim.step(self._fins_cmd, n)
+            self._steps = target
+
+    def _rig_time(self) -> float:
+        return self._steps * self.ts
+
+    def _since_session(self, now: float) -> float | None:
+        return None if self._session_start is None else now - self._session_start
+
+    def _active_after(self, after: float | None, now: float) -> bool:
+        if after is None:
+            return False
+        s = self._since_session(now)
+        return s is not None and s >= after
+
+    # --- outgoing ----------------------------------------------------------------------
+    def _delay(self) -> float:
+        o = self.options
+        return o.latency_s + (self.rng.uniform(0.0, o.jitter_s) if o.jitter_s > 0 else 0.0)
+
+    def _send(self, frame: bytes, now: float) -> None:
+        """Queue one outgoing frame through the fault injection."""
+        o = self.options
+        if o.drop > 0 and self.rng.random() < o.drop:
+            self.counts["frames_dropped"] += 1
+            return
+        if self._active_after(o.garbage_after_s, now):
+            frame = self.rng.integers(0, 256, len(frame), dtype=np.uint8).tobytes()
+            self.counts["garbage_bytes_sent"] += len(frame)
+        elif o.corrupt > 0:
+            active = o.corrupt_after_s is None or self._active_after(o.corrupt_after_s, now)
+            if active and self.rng.random() < o.corrupt:
+                b = bytearray(frame)
+                i = int(self.rng.integers(4, len(b)))
+                b[i] ^= int(self.rng.integers(1, 256))
+                frame = bytes(b)
+                self.counts["frames_corrupted"] += 1
+        release = max(now + self._delay(), self._last_out_release)
+        self._last_out_release = release
+        self._out.append((release, frame))
+
+    def _flush_out(self, now: float) -> None:
+        while self._out and self._out[0][0] <= now:
+            _, frame = self._out.popleft()
+            self.transport.write(frame)
+
+    def _next_seq(self) -> int:
+        s = self._tx_seq
+        self._tx_seq = (self._tx_seq + 1) % 65536
+        return s
+
+    def _telemetry(self, now: float) -> None:
+        out = self.sim.outputs()
+        status = TelemetryStatus.EMULATED
+        if self._watchdog:
+            status |= TelemetryStatus.WATCHDOG
+        elif self._neutral:
+            status |= TelemetryStatus.NEUTRAL
+        if self._saturated and not self._watchdog and not self._neutral:
+            status |= TelemetryStatus.SATURATED
+        bad = self.codec.stats.bad_frames
+        if self._rx_error or bad != self._rx_bad_prev:
+            status |= TelemetryStatus.RX_ERROR
+        self._rx_error = False
+        self._rx_bad_prev = bad
+        tel = Telemetry(
+            t_s=self._rig_time(),
+            attitude_deg=tuple(np.degrees(out.imu_euler)),
+            rates_deg_s=tuple(np.degrees(out.imu_gyro)),
+            fins_meas_deg=tuple(np.degrees(out.fin_angles)),
+            status=status,
+            cmd_seq=self._last_cmd_seq or 0,
+        )
+        self._send(self.codec.encode_telemetry(self._next_seq(), tel), now)
+        self.counts["telemetry_sent"] += 1
+
+    # --- incoming ----------------------------------------------------------------------
+    def _receive(self, data: bytes, now: float) -> None:
+        for frame in self.codec.feed(data):
+            release = max(now + self._delay(), self._last_in_release)
+            self._last_in_release = release
+            self._in.append((release, frame))
+
+    def _apply_due(self, now: float) -> None:
+        while self._in and self._in[0][0] <= now:
+            release, frame = self._in.popleft()
+            self._handle(frame, release)
+
+    def _handle(self, frame: Frame, t: float) -> None:
+        msg = frame.message
+        if frame.msg_type == MsgType.HELLO:
+            assert isinstance(msg, Hello)
+            self.counts["hellos"] += 1
+            ok = msg.protocol_version == 1
+            ack = self.codec.encode_ack(
+                self._next_seq(),
+                frame.seq,
+                MsgType.HELLO,
+                AckStatus.OK if ok else AckStatus.UNSUPPORTED_VERSION,
+                self.options.ident,
+            )
+            self._send(ack, t)
+            self.counts["acks_sent"] += 1
+            if ok:
+                self._streaming = True
+        elif frame.msg_type == MsgType.COMMAND:
+            assert isinstance(msg, Command)
+            self._command(frame.seq, msg, t)
+        elif frame.msg_type == MsgType.HEARTBEAT:
+            assert isinstance(msg, Heartbeat)
+            self.counts["heartbeats"] += 1
+            self._send(self.codec.encode_heartbeat(self._next_seq(), self._rig_time()), t)
+
+    def _command(self, seq: int, cmd: Command, t: float) -> None:
+        o = self.options
+        if o.corrupt_commands > 0 and self.rng.random() < o.corrupt_commands:
+            self.counts["commands_corrupted"] += 1
+            self._rx_error = True
+            return
+        if (
+            self.datagrams
+            and self._last_cmd_seq is not None
+            and not seq_is_newer(self._last_cmd_seq, seq)
+        ):
+            self.counts["commands_stale"] += 1
+            return
+        self._advance(t)  # the old command holds up to the instant this one arrived
+        neutral = bool(cmd.flags & CommandFlags.NEUTRAL)
+        fins = np.zeros(4) if neutral else np.asarray(cmd.fins_deg, dtype=float)
+        self._saturated = bool(np.any(np.abs(fins) > self.limit_deg))
+        fins = np.clip(fins, -self.limit_deg, self.limit_deg)
+        self._fins_cmd = np.radians(fins)
+        self._neutral = neutral
+        self._watchdog = False
+        self._last_valid_cmd = t
+        self._last_cmd_seq = seq
+        if self._session_start is None:
+            self._session_start = t
+        self.counts["commands_applied"] += 1
+        self.counts["commands_neutral"] += int(neutral)
+        self.last_command = {
+            "seq": seq,
+            "fins_deg": [float(v) for v in cmd.fins_deg],
+            "flags": int(cmd.flags),
+            "neutral": neutral,
+            "rig_time_s": self._rig_time(),
+        }
+
+    # --- main loop ---------------------------------------------------------------------
+    def run(
+        self,
+        should_stop: Callable[[], bool] = lambda: False,
+        on_ready: Callable[[], None] | None = None,
+    ) -> dict[str, Any]:
+        """Run until ``should_stop()``, the duration, or a (simulated) disconnect.
+
+        Args:
+            should_stop: Polled at least once per telemetry period.
+            on_ready: Called once the emulator is about to serve the link.
+
+        Returns:
+            The exit record (:meth:`record`).
+        """
+        from finrocket_sim.simulator import SimulationDiverged
+
+        o = self.options
+        period = 1.0 / o.rate_hz
+        self._boot = time.monotonic()
+        next_tick = self._boot
+        if on_ready is not None:
+            on_ready()
+        try:
+            while True:
+                if should_stop():
+                    self._reason = "signal"
+                    break
+                now = time.monotonic()
+                if o.duration_s is not None and now - self._boot >= o.duration_s:
+                    self._reason = "duration"
+                    break
+                if self._active_after(o.disconnect_after_s, now):
+                    self._reason = "disconnect"
+                    self._log(
+                        f"emulator: disconnecting (--disconnect-after {o.disconnect_after_s:g} s)"
+                    )
+                    self.transport.close()
+                    break
+                wake = next_tick
+                if self._out:
+                    wake = min(wake, self._out[0][0])
+                if self._in:
+                    wake = min(wake, self._in[0][0])
+                data = self.transport.read(max(0.0, min(wake - now, period)))
+                now = time.monotonic()
+                if data:
+                    self._receive(data, now)
+                self._apply_due(now)
+                if now >= next_tick:
+                    self._tick_late.append(now - next_tick)
+                    self._advance(now)
+                    stalled = self._active_after(o.stall_imu_after_s, now)
+                    if self._streaming and not stalled:
+                        self._telemetry(now)
+                    next_tick += period
+                    if next_tick < now - period:  # fell behind: skip, do not burst
+                        self.counts["tick_overruns"] += 1
+                        next_tick = now + period
+                self._flush_out(time.monotonic())
+            if self._reason != "disconnect":
+                self._drain()
+                self._advance(time.monotonic())  # the record shows the state at exit
+        except LinkDown as exc:
+            self._reason = "link-down"
+            self._log(f"emulator: link down: {exc}")
+        except SimulationDiverged as exc:
+            self._reason = "diverged"
+            self._log(f"emulator: physics diverged: {exc}")
+        finally:
+            self.transport.close()
+        return self.record()
+
+    def _drain(self) -> None:
+        """On a clean stop: apply the frames already in flight (at most latency + jitter)."""
+        data = self.transport.read(0.0)
+        if data:
+            self._receive(data, time.monotonic())
+        end = time.monotonic() + self.options.latency_s + self.options.jitter_s + 0.01
+        while self._in and time.monotonic() < end:
+            time.sleep(max(0.0, min(self._in[0][0] - time.monotonic(), 0.01)))
+            self._apply_due(time.monotonic())
+
+    @property
+    def reason(self) -> str:
+        """Why the emulator stopped: running, duration, signal, disconnect, link-down, diverged."""
+        return self._reason
+
+    def record(self) -> dict[str, Any]:
+        """The exit record: a JSON-ready summary of what the emulator saw and did.
+
+        Keys: ``event`` ("exit"), ``reason``, ``config``, ``rate_hz``,
+        ``rig_time_s``, ``counts`` (hellos, commands_applied, commands_neutral,
+        telemetry_sent, frames_dropped, frames_corrupted, garbage_bytes_sent,
+        watchdog_trips, ...), ``last_command`` (seq, fins_deg, flags, neutral,
+        rig_time_s of the last valid COMMAND applied; null if none),
+        ``watchdog_active`` (fins held by the watchdog at exit),
+        ``fins_cmd_deg`` (the servo command at exit), ``fins_deg`` (the fins at
+        exit), ``rx_stats`` (decoder counters), ``tick_late_ms`` (p50/p99/max
+        lateness of the telemetry ticks) and ``options``.
+        """
+        late = np.asarray(self._tick_late) * 1e3
+        tick = (
+            {
+                "p50": float(np.percentile(late, 50)),
+                "p99": float(np.percentile(late, 99)),
+                "max": float(late.max()),
+                "n": int(late.size),
+            }
+            if late.size
+            else None
+        )
+        return {
+            "event": "exit",
+            "reason": self._reason,
+            "config": self.options.config,
+            "rate_hz": self.options.rate_hz,
+            "rig_time_s": self._rig_time(),
+            "counts": dict(self.counts),
+            "last_command": self.last_command,
+            "watchdog_active": self._watchdog,
+            "fins_cmd_deg": [float(v) for v in np.degrees(self._fins_cmd)],
+            "fins_deg": [float(v) for v in np.degrees(self.sim.fin_angles())],
+            "rx_stats": asdict(self.codec.stats),
+            "tick_late_ms": tick,
+            "options": asdict(self.options),
+        }
+
+
+def open_emulator_link(
+    link: str = "pty", *, host: str = "127.0.0.1", port: int = 0
+) -> tuple[Transport, str, bool]:
+    """Open the rig end of a link.
+
+    Args:
+        link: ``pty`` (POSIX: a pseudo-terminal; the host opens the slave path
+            like a serial port) or ``udp``.
+        host: UDP address to bind.
+        port: UDP port to bind, 0 for a free one.
+
+    Returns:
+        (transport, device, datagrams): the device string the host passes to
+        ``rig drive --device`` (a pty slave path or ``udp://HOST:PORT``) and
+        whether the link carries datagrams.
+
+    Raises:
+        OSError: No ptys on this platform, or the UDP port cannot be bound.
+    """
+    if link == "pty":
+        from finrocket_sim.rig.transport import open_pty_pair
+
+        master, path = open_pty_pair(hold_slave=True)
+        return FdTransport(master, drop_when_full=True), path, False
+    if link == "udp":
+        try:
+            t = UdpTransport(local=(host, port))
+        except LinkDown as exc:
+            raise OSError(str(exc)) from exc
+        h, p = t.local_address
+        return t, f"udp://{h}:{p}", True
+    raise ValueError(f"link must be 'pty' or 'udp', got {link!r}")
+
+
+# --- command line ----------------------------------------------------------------------
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """Add the ``rig emulate`` options to a parser."""
+    ap.add_argument(
+        "--link",
+        choices=("pty", "udp"),
+        default="pty",
+        help="pseudo-terminal (POSIX, default) or UDP",
+    )
+    ap.add_argument("--host", default="127.0.0.1", help="UDP address to bind")
+    ap.add_argument("--port", type=int, default=0, help="UDP port to bind (0: any free)")
+    ap.add_argument(
+        "--config",
+        choices=("rig", "ideal"),
+        default="rig",
+        help="simulator configuration (default rig)",
+    )
+    ap.add_argument("--preset", default="paper", help="preset name or .yaml path")
+    ap.add_argument("--rate", type=float, default=200.0, help="TELEMETRY rate, Hz")
+    ap.add_argument("--latency-ms", type=float, default=0.0, help="one-way delay, ms")
+    ap.add_argument(
+        "--jitter-ms", type=float, default=0.0, help="extra one-way delay, uniform 0..X ms"
+    )
+    ap.add_argument(
+        "--drop", type=float, default=0.0, help="probability that an outgoing frame is lost"
+    )
+    ap.add_argument(
+        "--corrupt",
+        type=float,
+        default=0.0,
+        help="probability that an outgoing frame fails its CRC",
+    )
+    ap.add_argument(
+        "--corrupt-after",
+        type=float,
+        default=None,
+        metavar="S",
+        help="corrupt only from S s after the first COMMAND",
+    )
+    ap.add_argument(
+        "--corrupt-commands",
+        type=float,
+        default=0.0,
+        metavar="P",
+        help="probability that an incoming COMMAND is treated as corrupted",
+    )
+    ap.add_argument(
+        "--garbage-after",
+        type=float,
+        default=None,
+        metavar="S",
+        help="send random bytes instead of frames from S s after the first COMMAND",
+    )
+    ap.add_argument(
+        "--disconnect-after",
+        type=float,
+        default=None,
+        metavar="S",
+        help="close the link S s after the first COMMAND and exit",
+    )
+    ap.add_argument(
+        "--stall-imu-after",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop TELEMETRY S s after the first COMMAND",
+    )
+    ap.add_argument(
+        "--duration", type=float, default=None, metavar="S", help="exit by itself after S s"
+    )
+    ap.add_argument(
+        "--stream-from-boot", action="store_true", help="stream TELEMETRY before any HELLO"
+    )
+    ap.add_argument("--seed", type=int, default=0, help="seed of IMU noise and faults")
+    ap.add_argument("--codec", default="finrocket-v1", help="'finrocket-v1' or module:Class")
+    ap.add_argument(
+        "--record", default=None, metavar="FILE", help="also write the JSON exit record to FILE"
+    )
+    ap.add_argument("--quiet", action="store_true", help="no messages on stderr")
+
+
+def options_from_args(args: argparse.Namespace) -> EmulatorOptions:
+    """:class:`EmulatorOptions` from parsed ``rig emulate`` arguments."""
+    return EmulatorOptions(
+        config=args.config,
+        rate_hz=args.rate,
+        latency_s=args.latency_ms / 1e3,
+        jitter_s=args.jitter_ms / 1e3,
+        drop=args.drop,
+        corrupt=args.corrupt,
+        corrupt_after_s=args.corrupt_after,
+        corrupt_commands=args.corrupt_commands,
+        garbage_after_s=args.garbage_after,
+        disconnect_after_s=args.disconnect_after,
+        stall_imu_after_s=args.stall_imu_after,
+        duration_s=args.duration,
+        stream_from_boot=args.stream_from_boot,
+        seed=args.seed,
+    )
+
+
+class EmulatorUsageError(ValueError):
+    """A bad emulator option or preset (exit code 2)."""
+
+
+def run_from_args(args: argparse.Namespace, *, restore_signals: bool = True) -> int:
+    """Run the emulator for parsed arguments; returns the exit code (0, or 1 on a failure).
+
+    SIGTERM and SIGINT stop it cleanly (exit record, exit code 0).
+
+    Args:
+        args: Parsed ``rig emulate`` arguments.
+        restore_signals: Put the previous SIGTERM/SIGINT handlers back on return
+            (in-process callers); a process about to exit keeps the clean-stop
+            handlers so that a late signal cannot kill it mid-exit.
+
+    Raises:
+        EmulatorUsageError: A bad option, preset or codec (the caller reports it, exit 2).
+    """
+    from finrocket_sim.params import ParamError, load_preset
+
+    try:
+        options = options_from_args(args)
+        options.validate()
+        codec = load_codec(args.codec)
+        params = load_preset(args.preset)
+    except (ValueError, ParamError) as exc:
+        raise EmulatorUsageError(str(exc)) from exc
+    log = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
+    stop = {"flag": False}
+
+    def _on_signal(signum, _frame):
+        stop["flag"] = True
+
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        try:
+            transport, device, datagrams = open_emulator_link(
+                args.link, host=args.host, port=args.port
+            )
+        except (OSError, ValueError) as exc:
+            raise EmulatorUsageError(f"cannot open the {args.link} link: {exc}") from exc
+        emu = RigEmulator(params, transport, options, codec=codec, datagrams=datagrams, log=log)
+
+        def ready() -> None:
+            print(device, flush=True)
+            log(
+                f"emulator: {options.config!r} rig of preset {params.name!r} on {device}, "
+                f"TELEMETRY at {options.rate_hz:g} Hz, watchdog {WATCHDOG_S:g} s"
+            )
+
+        rec = emu.run(lambda: stop["flag"], on_ready=ready)
+        line = json.dumps(rec)
+        print(line, flush=True)
+        if args.record:
+            with open(args.record, "w", encoding="utf-8") as f:
+                f.write(line + "\n")
+        c = rec["counts"]
+        log(
+            f"emulator: stopped ({rec['reason']}) at rig time {rec['rig_time_s']:.3f} s; "
+            f"{c['commands_applied']} commands applied, {c['telemetry_sent']} TELEMETRY "
+            f"sent, {c['watchdog_trips']} watchdog trips"
+        )
+    finally:
+        if restore_signals:
+            for s, h in old.items():
+                signal.signal(s, h)
+    return 1 if rec["reason"] in ("link-down", "diverged") else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m finrocket_sim.rig.emulator [options]`` (same options as ``rig emulate``)."""
+    ap = argparse.ArgumentParser(
+        prog="python -m finrocket_sim.rig.emulator",
+        description="Software rig behind the finrocket protocol.",
+    )
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    try:
+        return run_from_args(args, restore_signals=False)
+    except EmulatorUsageError as exc:
+        print(f"emulator: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
