@@ -147,18 +147,26 @@ def cmd_compare(args) -> int:
     except (C.CompareError, ValueError) as exc:
         raise UserError(str(exc)) from None
     bode = _compare_bode(args, comp) if args.bode else None
-    paths = C.write_table(comp.table, out)
-    print(C.table_markdown(comp.table))
-    if not args.no_plots:
-        from finrocket_sim.compare_plots import fig7_figure
-
-        for axis in comp.table["axes"]:
-            paths.append(fig7_figure(comp, axis, out / f"fig7_{axis}.png"))
+    paths = write_comparison(comp, out, plots=not args.no_plots)
     if bode is not None:
         paths += _write_bode(args, comp, bode, out)
     for p in paths:
         print(f"wrote {p}")
     return 0
+
+
+def write_comparison(comp, out: Path, *, plots: bool = True) -> list[Path]:
+    """Write a comparison's table (md, csv, json) and Fig. 7 plots; print the table."""
+    from finrocket_sim import compare as C
+
+    paths = C.write_table(comp.table, out)
+    print(C.table_markdown(comp.table))
+    if plots:
+        from finrocket_sim.compare_plots import fig7_figure
+
+        for axis in comp.table["axes"]:
+            paths.append(fig7_figure(comp, axis, out / f"fig7_{axis}.png"))
+    return paths
 
 
 def _compare_bode(args, comp) -> dict:
@@ -245,9 +253,9 @@ def _paper_chirp(preset: str, out: Path, *, plots: bool):
     if not path.is_file():
         print(f"note: {path} not found: no chirp frequency response", file=sys.stderr)
         return None
-    # 70 s instead of the file's 62: 9 s after the chirp ends for the pitch mode (decay
-    # time ~3.6 s) to ring down, which the whole-record estimate assumes
-    ov = {"preset": preset, "duration": {"value": 70, "unit": "s"}}
+    # the file runs 70 s: 9 s after the chirp ends for the pitch mode (decay time ~3.6 s)
+    # to ring down, which the whole-record estimate assumes
+    ov = {"preset": preset}
     ideal = load_scenario(path, overrides={**ov, "config": "ideal"})
     rig = load_scenario(path, overrides={**ov, "config": "rig"})
     trajs = {"linear (simulated)": run_scenario(ideal, "linear"),
@@ -255,7 +263,7 @@ def _paper_chirp(preset: str, out: Path, *, plots: bool):
              "nonlinear-rig": run_scenario(rig, "nonlinear")}
     ana, ests, summary = C.frequency_response_report(trajs, ideal.params, axis="pitch",
                                                      speed=ideal.mean_air_speed())
-    summary["scenario"] = f"{path.name}, extended to 70 s"
+    summary["scenario"] = path.name
     paths = []
     if plots:
         from finrocket_sim.compare_plots import bode_overlay_figure

@@ -321,6 +321,16 @@ def test_drive_paper_pitch_against_emulator(tmp_path, params, record_property) -
     )
     for col, v in again.items():
         np.testing.assert_array_equal(v, data[col], err_msg=col)
+    # ... and `rig replay` turns the log into the comparison report, the log as reference
+    from finrocket_sim.cli import main
+
+    assert main(["rig", "replay", str(log), "--out", str(tmp_path / "replay"),
+                 "--no-plots"]) == 0
+    table = json.loads((tmp_path / "replay" / "table.json").read_text())
+    assert table["synthetic"] is True and table["reference"]["kind"] == "rig-log"
+    models = table["axes"]["pitch"]["models"]
+    assert set(models) == {"linear", "nonlinear"}
+    assert all(np.isfinite(m["nrmse_fit_pct"]) for m in models.values())
     # timing: reported, not asserted
     _print_timing(summary, "pty 200 Hz")
     record_property("rig_drive_timing", json.dumps(summary["timing"]))

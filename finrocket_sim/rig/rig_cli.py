@@ -26,7 +26,7 @@ __all__ = ["register", "cmd_drive", "cmd_emulate"]
 
 
 def register(subparsers) -> None:
-    """Add ``rig drive`` and ``rig emulate`` to the main parser's sub-commands."""
+    """Add ``rig drive``, ``rig emulate`` and ``rig replay`` to the main parser."""
     from finrocket_sim.rig import emulator
 
     rig = subparsers.add_parser(
@@ -149,11 +149,55 @@ def register(subparsers) -> None:
     emulator.add_arguments(sp)
     sp.set_defaults(func=cmd_emulate)
 
+    sp = sub.add_parser(
+        "replay",
+        help="feed a rig log's commands to the models and compare them with the log",
+        description="Feed the log's commanded fins into the linear and nonlinear models on "
+        "the log's own time base (held between rows) and write the comparison report "
+        "(Table 1 and Fig. 7) with the log as the reference.",
+    )
+    sp.add_argument("log", help="rig log (finrocket-rig-log CSV)")
+    sp.add_argument("--out", default="out/replay", help="folder for the report")
+    sp.add_argument("--preset", default=None, help="models' preset (default: the log's)")
+    sp.add_argument("--config", choices=("ideal", "rig"), default=None,
+                    help="nonlinear configuration (default: the log's, else rig)")
+    sp.add_argument("--seed", type=int, default=None, help="IMU noise seed of the model")
+    sp.add_argument("--axes", default=None, help="comma-separated axes (default: commanded)")
+    sp.add_argument("--no-plots", action="store_true")
+    sp.set_defaults(func=cmd_replay)
+
 
 def _errors():
     from finrocket_sim.cli import CheckFailed, UserError
 
     return CheckFailed, UserError
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """``finrocket-sim rig replay``."""
+    from pathlib import Path
+
+    from finrocket_sim import compare as C
+    from finrocket_sim.report_cli import write_comparison
+    from finrocket_sim.rig.logfile import RigLogError
+    from finrocket_sim.rig.replay import replay
+
+    _, UserError = _errors()
+    if not Path(args.log).is_file():
+        raise UserError(f"{args.log}: no such rig log")
+    axes = [a.strip() for a in args.axes.split(",")] if args.axes else None
+    try:
+        entries, ref, notes = replay(args.log, preset=args.preset, config=args.config,
+                                     seed=args.seed)
+        comp = C.compare(entries, ref, axes=axes, title=f"Replay of {Path(args.log).name}: "
+                         f"models against the log")
+    except (RigLogError, C.CompareError) as exc:
+        raise UserError(str(exc)) from None
+    for n in notes:
+        print(f"note: {n}")
+    for p in write_comparison(comp, Path(args.out), plots=not args.no_plots):
+        print(f"wrote {p}")
+    return 0
 
 
 def cmd_drive(args: argparse.Namespace) -> int:

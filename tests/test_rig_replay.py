@@ -1,0 +1,62 @@
+"""`rig replay`: a log's commands into the models on the log's own (uneven) time base."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from finrocket_sim.cli import main
+from finrocket_sim.rig.logfile import RigLogWriter, read_rig_log
+from finrocket_sim.rig.replay import replay
+
+
+@pytest.fixture(scope="module")
+def synth_log(tmp_path_factory):
+    path = tmp_path_factory.mktemp("replay") / "pitch.csv"
+    assert main(["synth-log", "scenarios/paper_pitch_step.yaml", "--out", str(path)]) == 0
+    return path
+
+
+def test_replay_of_a_synthetic_log_reproduces_its_source(synth_log, tmp_path):
+    # the synthetic log is the rig configuration's own output (seed 0): replayed on the
+    # same configuration and seed, the nonlinear model reproduces it to round-off
+    out = tmp_path / "report"
+    assert main(["rig", "replay", str(synth_log), "--out", str(out), "--config", "rig",
+                 "--seed", "0", "--no-plots"]) == 0
+    table = json.loads((out / "table.json").read_text())
+    assert table["synthetic"] is True and "SYNTHETIC" in table["title"]
+    nl = table["axes"]["pitch"]["models"]["nonlinear"]
+    assert nl["e_p"] < 1e-9  # deg: both are the same RK4 run, the log stores %.9g digits
+    lin = table["axes"]["pitch"]["models"]["linear"]
+    assert 50.0 < lin["nrmse_fit_pct"] < 95.0  # the rig differs from the linear model
+
+
+def test_uneven_time_base_holds_commands_between_rows(synth_log, tmp_path):
+    data, meta = read_rig_log(synth_log)
+    keep = np.ones(data["t_s"].size, dtype=bool)
+    keep[1::3] = False  # drop every third row: uneven spacing 10 ms / 20 ms
+    keep[2::7] = False
+    uneven = tmp_path / "uneven.csv"
+    cols = list(meta["columns"])
+    wmeta = {k: meta[k] for k in ("rig_id", "air_speed_m_s", "sample_rate_hz", "synthetic")}
+    with RigLogWriter(uneven, wmeta, cols) as w:
+        for k in np.nonzero(keep)[0]:
+            w.write_row({c: data[c][k] for c in cols})
+    full, _, _ = replay(synth_log, config="ideal")
+    part, _, _ = replay(uneven, config="ideal")
+    t_full = full[1].traj.t
+    t_part = part[1].traj.t
+    idx = np.searchsorted(t_full, t_part)
+    # a step input is the same held command whichever rows carry it: at the shared times
+    # the linear replay agrees (exact ZOH in both; only the step count per advance differs)
+    np.testing.assert_allclose(part[1].traj["theta_deg"], full[1].traj["theta_deg"][idx],
+                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(part[2].traj["theta_deg"], full[2].traj["theta_deg"][idx],
+                               rtol=1e-9, atol=1e-9)
+
+
+def test_missing_log_is_a_user_error(tmp_path, capsys):
+    assert main(["rig", "replay", str(tmp_path / "nope.csv")]) == 2
+    assert "no such rig log" in capsys.readouterr().err
