@@ -23,7 +23,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from finrocket_sim.params import FIN_SPAN_AXES, Params, rocket_parts
+from finrocket_sim.params import FIN_SPAN_AXES, Params, combine_parts, rocket_parts
 from finrocket_sim.plugins import AERO_PLUGIN, STRIBECK_PLUGIN, load_plugins
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -193,12 +193,7 @@ def _set_hinge_order(spec: mujoco.MjSpec, order: str) -> None:
 
 def _rocket_inertial(body, parts) -> None:
     """Write mass, CM and full inertia of a set of parts into a body's inertial."""
-    mass = sum(m for _, m, _, _ in parts)
-    cm = sum(m * c for _, m, c, _ in parts) / mass
-    inertia = np.zeros((3, 3))
-    for _, m, c, j in parts:
-        d = c - cm
-        inertia += j + m * (d @ d * np.eye(3) - np.outer(d, d))
+    mass, cm, inertia = combine_parts(parts)
     body.explicitinertial = True
     body.mass = mass
     body.ipos = list(np.where(np.abs(cm) < 1e-14, 0.0, cm))

@@ -275,7 +275,11 @@ def rocket_parts(p: Params) -> list[tuple[str, float, np.ndarray, np.ndarray]]:
 
 def mass_properties(p: Params) -> tuple[float, np.ndarray, np.ndarray]:
     """Total mass [kg], CM (3,) [m] and inertia (3,3) about the CM [kg m^2] of the rocket."""
-    parts = rocket_parts(p)
+    return combine_parts(rocket_parts(p))
+
+
+def combine_parts(parts) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass [kg], CM (3,) [m] and inertia about the CM (3,3) [kg m^2] of `rocket_parts` rows."""
     mass = sum(pm for _, pm, _, _ in parts)
     cm = sum(pm * c for _, pm, c, _ in parts) / mass
     inertia = np.zeros((3, 3))
