@@ -138,7 +138,7 @@ def cmd_linearize(args) -> int:
     from finrocket_sim.linearize import audit
     from finrocket_sim.params import load_preset
 
-    report = audit(load_preset(args.preset), args.config, eps=args.eps)
+    report = audit(load_preset(args.preset), args.config, eps=args.eps, dt=args.dt)
     if args.json:
         print(json.dumps(report, default=_json_default))
         return 0
@@ -166,6 +166,15 @@ def cmd_linearize(args) -> int:
         fd, an, pp = m["fd"], m["analytic"], paper.MARGINS[axis]
         print(f"   {axis:<5}  {_mstr(fd)}  |  {_mstr(an)}  |  PM {pp['pm_deg']} @ "
               f"{pp['wc_rad_s']}, DM {pp['dm_ms']}, GM {pp['gm_db']}")
+    print("  attitude modes (FD): eigenvalue, wn, zeta, dominant states")
+    for mode in report["modes_fd"]:
+        lam = complex(*mode["eigenvalue"])
+        zeta = "-" if mode["zeta"] is None else f"{mode['zeta']:.4f}"
+        print(f"     {lam.real:+.4f}{lam.imag:+.4f}j  wn {mode['wn_rad_s']:.4g} rad/s  "
+              f"zeta {zeta}  {', '.join(mode['shape'])}")
+    if "discrete" in report:
+        print(f"  discrete model (ZOH, dt = {report['discrete']['dt_s']} s) in --json as "
+              "discrete.Ad_fd, discrete.Bd_fd")
     for e in report.get("effects", []):
         print(f"  effect: {e['effect']}")
         for en in e["entries"]:
@@ -225,6 +234,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--preset", default="paper")
     sp.add_argument("--config", default="ideal", choices=("ideal", "rig"))
     sp.add_argument("--eps", type=float, default=1e-6, help="finite-difference step [rad, rad/s]")
+    sp.add_argument("--dt", type=float, default=None,
+                    help="also give the zero-order-hold discrete model for this sample time [s]")
     sp.add_argument("--out", default="out/linearize", help="folder for the Bode overlay")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     sp.set_defaults(func=cmd_linearize)

@@ -236,7 +236,8 @@ def max_rel_diff(x: np.ndarray, y: np.ndarray, *, floor: float = 1e-9) -> float:
     return float(np.max(np.abs(x - y)[mask] / np.maximum(np.abs(x), np.abs(y))[mask]))
 
 
-def audit(p: Params, config: str = "ideal", *, eps: float = 1e-6) -> dict:
+def audit(p: Params, config: str = "ideal", *, eps: float = 1e-6,
+          dt: float | None = None) -> dict:
     """Finite-difference vs analytic A, B; eigenvalues; margins; JSON-ready dict.
 
     The analytic model integrates the body with the plugin's own strips
@@ -266,6 +267,8 @@ def audit(p: Params, config: str = "ideal", *, eps: float = 1e-6) -> dict:
         "strip_gap": {"max_rel_diff_A_closed_form": max_rel_diff(an.A, closed.A),
                       "n_strips": p.body.n_strips},
         "eigenvalues_fd": _eig(fd.A), "eigenvalues_analytic": _eig(an.A),
+        "modes_fd": mode_shapes(fd.A, fd.state_names),
+        "modes_analytic": mode_shapes(an.A, STATE_NAMES),
         "margins": {},
         "conventions": [
             "angles in rad, rates in rad/s on both sides (degrees only in printed tables)",
@@ -278,6 +281,12 @@ def audit(p: Params, config: str = "ideal", *, eps: float = 1e-6) -> dict:
             "body strips: the analytic side uses the plugin's midpoint strips",
         ],
     }
+    if dt is not None:
+        disc = fd.discrete(dt)
+        report["discrete"] = {"dt_s": dt, "method": "zero-order hold",
+                              "Ad_fd": np.asarray(disc.A).tolist(),
+                              "Bd_fd": np.asarray(disc.B).tolist(),
+                              "state_names": list(fd.state_names)}
     for axis in CHANNELS:
         m_fd = margins(fd.channel(axis))
         m_an = margins(an.channel(axis))
@@ -285,6 +294,31 @@ def audit(p: Params, config: str = "ideal", *, eps: float = 1e-6) -> dict:
     if config == "rig":
         report["effects"] = rig_effects(p, eps=eps)
     return report
+
+
+def mode_shapes(a: np.ndarray, names, *, floor: float = 1e-9) -> list[dict]:
+    """The attitude modes of A: eigenvalue, frequency, damping and the normalised
+    eigenvector's dominant states (|component| > 1 % of the largest), rigid-body and
+    servo states only (the translational states have no dynamics of their own).
+    """
+    keep = [i for i, n in enumerate(names) if n not in STATE_NAMES[:6]]
+    sub = a[np.ix_(keep, keep)]
+    ev, vec = np.linalg.eig(sub)
+    out = []
+    for k in np.argsort(ev.real + 1e-9 * ev.imag):
+        lam = ev[k]
+        if lam.imag < -floor:
+            continue  # one of each conjugate pair
+        v = vec[:, k] / vec[np.argmax(np.abs(vec[:, k])), k]
+        wn = abs(lam)
+        out.append({
+            "eigenvalue": [float(lam.real), float(lam.imag)],
+            "wn_rad_s": float(wn),
+            "zeta": float(-lam.real / wn) if wn > floor else None,
+            "shape": {names[keep[i]]: [float(v[i].real), float(v[i].imag)]
+                      for i in np.nonzero(np.abs(v) > 0.01)[0]},
+        })
+    return out
 
 
 def _eig(a: np.ndarray) -> list:

@@ -110,3 +110,27 @@ def test_cli_json():
     assert np.array(out["A_analytic"]).shape == (12, 12)
     assert out["state_names"] == list(STATE_NAMES)
     assert out["max_rel_diff_A"] < REL and out["max_rel_diff_B"] < REL
+
+
+def test_modes_and_discrete_output():
+    rep = audit(load_preset("paper"), "ideal", dt=0.01)
+    pitch = [m for m in rep["modes_fd"] if set(m["shape"]) == {"theta", "thetadot"}]
+    assert len(pitch) == 1
+    # the strip-matched pitch mode: the identified wn 2.829 rad/s, zeta 0.0968 within the
+    # 1.5e-3 strip gap of the damping term
+    assert pitch[0]["wn_rad_s"] == pytest.approx(2.8286, rel=2e-3)
+    assert pitch[0]["zeta"] == pytest.approx(0.0968, rel=5e-3)
+    from scipy.linalg import expm
+
+    ad = np.array(rep["discrete"]["Ad_fd"])
+    assert np.allclose(ad, expm(np.array(rep["A_fd"]) * 0.01), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("order", ["zxy", "yzx"])
+def test_other_euler_orders_agree_to_first_order(order):
+    # the hinge order changes the large-angle kinematics only: at trim every order gives
+    # the paper's A, B (the gimbal angles equal body angles to first order)
+    p = params_with({"gimbal.euler_order": order})
+    fd = linearize(p, "ideal")
+    an = linear_model(p, n_strips=p.body.n_strips)
+    assert max_rel_diff(fd.A12, an.A) < REL and max_rel_diff(fd.B12, an.B) < REL

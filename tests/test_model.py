@@ -162,3 +162,17 @@ def test_divergence_is_reported():
     sim.data.qvel[:] = np.inf
     with pytest.raises(SimulationDiverged):
         sim.step(nstep=1)
+
+
+def test_euler_order_is_a_parameter():
+    from tests.conftest import params_with
+
+    p = params_with({"gimbal.euler_order": "zxy"})
+    sim = RigSimulator(p, "rig")
+    m = sim.model
+    # outer ring turns about z (yaw), inner ring about x (roll), the rocket about y (pitch)
+    assert m.joint("yaw").bodyid[0] == m.body("outer_ring").id
+    assert m.joint("roll").bodyid[0] == m.body("inner_ring").id
+    assert m.joint("pitch").bodyid[0] == m.body("rocket").id
+    assert np.array_equal(m.joint("roll").axis, [1.0, 0.0, 0.0])
+    sim.step(np.radians([5, 5, -5, -5]), nstep=1000)  # runs without a MuJoCo warning
