@@ -57,9 +57,10 @@ def _freqresp(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
 
 
 def _dc_gain(sys: control.StateSpace) -> float:
-    """G(0), or inf when A is singular (an integrator)."""
+    """G(0), or inf when A is singular (an integrator): judged on its condition number,
+    which, unlike the determinant, does not depend on the scale of A."""
     a = np.asarray(sys.A, dtype=float)
-    if abs(np.linalg.det(a)) < 1e-14 * max(1.0, np.abs(a).max()) ** a.shape[0]:
+    if np.linalg.cond(a) > 1e12:
         return math.inf
     return float((-np.asarray(sys.C) @ np.linalg.solve(a, sys.B) + sys.D)[0, 0])
 
@@ -102,7 +103,8 @@ def margins(g: control.StateSpace) -> Margins:
     for k in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
         wp = brentq(imag, w[k], w[k + 1], xtol=1e-14, rtol=1e-13)
         val = _freqresp(g, np.array([wp]))[0]
-        if val.real < 0:
+        # |G| below 1e-6 (-120 dB) is round-off of a rolled-off response, not a crossover
+        if val.real < 0 and abs(val) > 1e-6:
             gms.append((wp, -20 * math.log10(abs(val))))
     if gms:
         wpc, gm = min(gms, key=lambda t: abs(t[1]))

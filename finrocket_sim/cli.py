@@ -92,10 +92,25 @@ def _table_row(name, ours, theirs, unit):
     return f"  {name:<26} {ours:>12.4g} {theirs:>12.4g} {dev:>+7.2f}% {unit}"
 
 
+def ensure_out_dir(path: str | Path) -> Path:
+    """Create an output folder before any work is done; UserError if it cannot be one."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"--out {path} is an existing file, not a folder; choose a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"--out {path}: cannot create the folder ({exc.strerror}); choose a "
+                        "writable folder") from None
+    return path
+
+
 def cmd_analyze(args) -> int:
     from finrocket_sim import paper
 
     report = analyze_report(args.preset)
+    if not args.json:
+        ensure_out_dir(args.out)
     if args.json:
         print(json.dumps(report, default=_json_default))
         return 0
@@ -138,6 +153,8 @@ def cmd_linearize(args) -> int:
     from finrocket_sim.linearize import audit
     from finrocket_sim.params import load_preset
 
+    if not args.json:
+        ensure_out_dir(args.out)
     report = audit(load_preset(args.preset), args.config, eps=args.eps, dt=args.dt)
     if args.json:
         print(json.dumps(report, default=_json_default))
@@ -272,10 +289,19 @@ def main(argv: list[str] | None = None) -> int:
     except CheckFailed as exc:
         print(f"finrocket-sim: check failed: {exc}", file=sys.stderr)
         return 1
+    except OSError as exc:  # an output path the user chose cannot be written
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"finrocket-sim: error: cannot write{where}: {exc.strerror or exc}; choose a "
+              "writable --out folder (or file) that is not an existing file", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("finrocket-sim: interrupted", file=sys.stderr)
         return 130
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # run the importable module's main: under `python -m` this file is `__main__`, and its
+    # UserError/CheckFailed would not be the classes the sub-command modules raise
+    from finrocket_sim.cli import main as _main
+
+    sys.exit(_main())

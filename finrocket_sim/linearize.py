@@ -32,7 +32,7 @@ from finrocket_sim.analysis import margins
 from finrocket_sim.linear_model import CHANNELS, STATE_NAMES, linear_model
 from finrocket_sim.model import FIN_NAMES, TRANSLATION_JOINTS, build_model
 from finrocket_sim.params import Params
-from finrocket_sim.plugins import AERO_STATE
+from finrocket_sim.plugins import AERO_STATE, aero_state_slice
 
 # MuJoCo joint behind each paper state (positions; rates are their velocities)
 _PAPER_JOINTS = (*TRANSLATION_JOINTS, "roll", "pitch", "yaw")
@@ -51,7 +51,7 @@ class FDLinearization:
     state_names: tuple
     config: str
     input_meaning: str
-    rdot_columns: np.ndarray = field(repr=False)  # the measured A22/A42 blocks (12, 3)
+    rdot_columns: np.ndarray = field(repr=False)  # the measured rd columns (n, 3) of A
 
     @property
     def A12(self) -> np.ndarray:
@@ -148,8 +148,8 @@ def linearize(p: Params, config: str = "ideal", *, euler=(0.0, 0.0, 0.0),
     m = linearization_model(p, config) if model is None else model
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)
-    if m.nplugin and drag_scale is not None:
-        d.plugin_state[m.plugin_stateadr[0] + AERO_STATE.index("drag_scale")] = drag_scale
+    if drag_scale is not None:
+        d.plugin_state[aero_state_slice(m, "aero")][AERO_STATE.index("drag_scale")] = drag_scale
     for name, val in zip(("roll", "pitch", "yaw"), euler, strict=True):
         d.qpos[m.joint(name).qposadr[0]] = val
     for name, val in zip(("roll", "pitch", "yaw"), euler_rates, strict=True):
@@ -187,9 +187,12 @@ def linearize(p: Params, config: str = "ideal", *, euler=(0.0, 0.0, 0.0),
             a[vel_rows[i], pos_rows[j]] = dq[vadr[i], qadr[j]]
             a[vel_rows[i], vel_rows[j]] = dv[vadr[i], vadr[j]]
         b[vel_rows[i]] = du[vadr[i]]
-    rdot = a[:12, [3, 4, 5]].copy()
-    # Eq. (44): the paper zeroes the rd columns of the acceleration rows
-    a[np.ix_([3, 4, 5, 9, 10, 11], [3, 4, 5])] = 0.0
+    rdot = a[:, [3, 4, 5]].copy()
+    # Eq. (44): the gimbal holds the CM (rd = 0), so the rd columns of every acceleration
+    # row go, the servo rows' too (the fins' inertia feels the pitch acceleration that a
+    # moving CM would cause: keeping it would leave a spurious near-integrator in the
+    # channels)
+    a[np.ix_(vel_rows, [3, 4, 5])] = 0.0
     meaning = ("fin angle [rad] (ideal: deflection = command)" if config == "ideal"
                else "servo command [rad] (fin angles are states)")
     return FDLinearization(A=a, B=b, state_names=tuple(names), config=config,
@@ -263,7 +266,7 @@ def audit(p: Params, config: str = "ideal", *, eps: float = 1e-6,
         "max_abs_structural_zero_A": float(np.max(np.abs(a12[np.abs(an.A) <= 1e-9]))),
         "entries_A": entry_table(a12, an.A, STATE_NAMES, STATE_NAMES),
         "entries_B": entry_table(b12, an.B, STATE_NAMES, inputs),
-        "rdot_columns_measured": fd.rdot_columns.tolist(),
+        "rdot_columns_measured": fd.rdot_columns[:12].tolist(),
         "strip_gap": {"max_rel_diff_A_closed_form": max_rel_diff(an.A, closed.A),
                       "n_strips": p.body.n_strips},
         "eigenvalues_fd": _eig(fd.A), "eigenvalues_analytic": _eig(an.A),
@@ -327,6 +330,20 @@ def _eig(a: np.ndarray) -> list:
     return [[float(z.real), float(z.imag)] for z in ev]
 
 
+def fin_angle_input(lin: FDLinearization) -> FDLinearization:
+    """The ``rig`` linearization with the fin angles as inputs instead of the servo commands.
+
+    d(acc)/d(fin angle) in A holds the aerodynamics *and* the reaction of the servo torque
+    kp (u - delta) on the rocket; adding B's d(acc)/du cancels the latter, leaving what an
+    ideal servo (delta = u) would feed the rigid body.
+    """
+    names = list(lin.state_names)
+    fin_cols = [names.index(n) for n in FIN_NAMES]
+    return FDLinearization(A=lin.A[:12, :12], B=lin.A[:12, fin_cols] + lin.B[:12],
+                           state_names=tuple(names[:12]), config=lin.config,
+                           input_meaning="fin angle [rad]", rdot_columns=lin.rdot_columns[:12])
+
+
 def rig_effects(p: Params, *, eps: float = 1e-6) -> list[dict]:
     """Which physical effect of ``rig`` moves which entry of A, and by how much.
 
@@ -379,12 +396,7 @@ def rig_effects(p: Params, *, eps: float = 1e-6) -> list[dict]:
             entries.append({"row": names[i], "col": names[j], "without": float(base.A[i, j]),
                             "with": float(lin.A[i, j]), "change": float(diff[i, j])})
         out.append({"effect": label, "entries": entries})
-    # servo dynamics: the same linearization with B taken on the fin angles directly
-    # (the columns d(acc)/d(fin angle) of A) against B through the servo states
-    fin_cols = [names.index(n) for n in FIN_NAMES]
-    no_servo = FDLinearization(A=base.A[:12, :12], B=base.A[:12, fin_cols],
-                               state_names=names[:12], config="rig",
-                               input_meaning="fin angle", rdot_columns=base.rdot_columns)
+    no_servo = fin_angle_input(base)
     servo_margins = {}
     for axis in CHANNELS:
         with_s, without_s = margins(base.channel(axis)), margins(no_servo.channel(axis))

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import platform
 import time
 from dataclasses import dataclass
@@ -311,5 +312,8 @@ def write_baselines(path: str | Path, metrics: dict, *, merge_into: dict | None 
         "metrics": {k: all_metrics[k] for k in sorted(all_metrics)},
     }
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=1) + "\n")
+    # write beside and rename: an interrupted update never leaves a half-written file
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    os.replace(tmp, path)
     return path

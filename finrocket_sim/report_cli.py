@@ -381,8 +381,10 @@ def cmd_regress(args) -> int:
             try:
                 keep = {k: v for k, v in R.load_baselines(path).items()
                         if k.split("/")[0] not in cases}
-            except R.BaselineError:
-                keep = None
+            except R.BaselineError as exc:  # never drop the other cases silently
+                raise UserError(f"{exc}; --update --only would lose the other cases: fix "
+                                "the file, or delete it and run --update without --only") \
+                    from None
         R.write_baselines(path, now, merge_into=keep)
         print(f"regress: wrote {len(now)} metrics of {len(cases)} case(s) to {path} "
               f"({elapsed:.1f} s)")

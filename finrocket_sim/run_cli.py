@@ -142,12 +142,14 @@ def _json_default(o):
 
 def cmd_run(args) -> int:
     from finrocket_sim import render, runner
+    from finrocket_sim.cli import ensure_out_dir
     from finrocket_sim.scenario import load_scenario
     from finrocket_sim.simulator import SimulationDiverged
 
     overrides = {"config": args.config} if args.config else None
     scenario = load_scenario(args.scenario, overrides=overrides)
     out = Path(args.out) if args.out else Path("out") / "run" / scenario.name
+    ensure_out_dir(out)  # before the (possibly long) runs, not after them
     backends = args.backend
     if args.video:
         if "nonlinear" not in backends:

@@ -14,7 +14,7 @@ import numpy as np
 
 from finrocket_sim.model import FIN_NAMES, GIMBAL_JOINTS, build_model
 from finrocket_sim.params import Params
-from finrocket_sim.plugins import AERO_STATE
+from finrocket_sim.plugins import aero_state_slice
 
 PAPER_STATE = ("x", "y", "z", "xdot", "ydot", "zdot",
                "phi", "theta", "psi", "phidot", "thetadot", "psidot")
@@ -74,10 +74,7 @@ class RigSimulator:
         self._tunnel_quat = m.body("tunnel").quat.copy()
         self._gyro = slice(m.sensor("imu_gyro").adr[0], m.sensor("imu_gyro").adr[0] + 3)
         self._quat = slice(m.sensor("imu_quat").adr[0], m.sensor("imu_quat").adr[0] + 4)
-        self._aero_state = None
-        if aero:
-            start = m.plugin_stateadr[0]
-            self._aero_state = slice(start, start + len(AERO_STATE))
+        self._aero_state = aero_state_slice(m, "aero") if aero else None
         self.seed = seed
         self.reset()
 
@@ -176,6 +173,7 @@ class RigSimulator:
             gyro = np.clip(gyro + imu.gyro_noise * self.rng.standard_normal(3),
                            -imu.gyro_range, imu.gyro_range)
             att = att + imu.attitude_noise * self.rng.standard_normal(3)
+            att[0] = (att[0] + np.pi) % (2 * np.pi) - np.pi  # noise must not leave +-pi
         return gyro, att
 
     def outputs(self) -> Outputs:

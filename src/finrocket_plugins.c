@@ -666,11 +666,22 @@ static void aero_compute(const mjModel* m, mjData* d, int instance, int capabili
       continue;
     }
     mjtNum s = sqrt(s2);
-    mjtNum cl = aero_cl(a, atan2(-fz, -fx));
+    mjtNum alpha = atan2(-fz, -fx);
+    mjtNum cl = aero_cl(a, alpha);
 
-    // L/s and D/s, with q = 0.5*rho*s^2 (drag polar uses the unscaled C_L)
+    // drag polar (unscaled C_L); with a stall table, past the stall the fin is a flat
+    // plate in separated flow, whose drag is C_D = 2 sin^2(alpha) (the table's post-stall
+    // lift, sin 2 alpha, is the same plate's normal force 2 sin alpha resolved)
+    mjtNum cdrag = a->fin_cd0 + a->fin_k * cl * cl;
+    if (a->ntab) {
+      mjtNum sa = sin(alpha);
+      mjtNum plate = 2 * sa * sa;
+      cdrag = plate > cdrag ? plate : cdrag;
+    }
+
+    // L/s and D/s, with q = 0.5*rho*s^2
     mjtNum ls = kl * s * cl;
-    mjtNum ds = kd * s * (a->fin_cd0 + a->fin_k * cl * cl);
+    mjtNum ds = kd * s * cdrag;
     mjtNum Fxf = -ls * fz + ds * fx;
     mjtNum Fzf = ls * fx + ds * fz;
 

@@ -137,7 +137,10 @@ def surface_forces(cfg: AeroConfig, deltas, wind_b, v0_b, omega_b, state):
         q = 0.5 * cfg.rho * s * s
         cl = lift_coefficient(cfg, alpha)
         lift = fin_lift_scale * q * cfg.fin_area * cl
-        drag = drag_scale * q * cfg.fin_area * (cfg.fin_cd0 + cfg.fin_k * cl * cl)
+        cd = cfg.fin_cd0 + cfg.fin_k * cl * cl
+        if len(cfg.fin_alpha):  # with a stall table: at least the flat plate's 2 sin^2(alpha)
+            cd = max(cd, 2.0 * math.sin(alpha) ** 2)
+        drag = drag_scale * q * cfg.fin_area * cd
         lift_dir = np.array([-uf[2], 0.0, uf[0]]) / s
         drag_dir = np.array([uf[0], 0.0, uf[2]]) / s
         force_fin = lift * lift_dir + drag * drag_dir

@@ -79,6 +79,20 @@ def test_rig_reports_servo_states_and_margins():
     for axis in ("pitch", "yaw", "roll"):
         assert rep["margins"][axis]["fd"]["pm_deg"] is not None
     # the servo lag costs pitch phase margin; the rings make yaw differ from pitch
+    # the servo channel reduces to attitude + driven fins (no translational near-integrator)
+    # and keeps the DC phase crossover; a position servo has DC gain 1, so its gain margin
+    # (taken at DC) is that of the same rig with the fin angle as input
+    gm = rep["margins"]["pitch"]["fd"]["gm_db"]
+    servo = {e["effect"].split(" (")[0]: e for e in rep["effects"]}["servo dynamics"]
+    assert gm is not None and 0.0 < gm < 3.0
+    from finrocket_sim.analysis import margins
+    from finrocket_sim.linearize import fin_angle_input
+
+    direct = fin_angle_input(linearize(load_preset("paper"), "rig"))
+    # equal up to the fins' static inertial coupling to the pitch angle (~4e-5 of the gain)
+    assert gm == pytest.approx(margins(direct.channel("pitch")).gm_db, rel=1e-3)
+    assert servo["margins"]["pitch"]["pm_deg_with_servo"] < (
+        servo["margins"]["pitch"]["pm_deg_fin_angle_input"] - 3.0)  # servo lag costs PM
     pm_pitch = rep["margins"]["pitch"]["fd"]["pm_deg"]
     pm_yaw = rep["margins"]["yaw"]["fd"]["pm_deg"]
     assert pm_pitch < 16.9 and pm_pitch != pytest.approx(pm_yaw, abs=1e-3)

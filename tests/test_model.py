@@ -176,3 +176,25 @@ def test_euler_order_is_a_parameter():
     assert m.joint("pitch").bodyid[0] == m.body("rocket").id
     assert np.array_equal(m.joint("roll").axis, [1.0, 0.0, 0.0])
     sim.step(np.radians([5, 5, -5, -5]), nstep=1000)  # runs without a MuJoCo warning
+
+
+def test_post_stall_fin_drag_is_the_flat_plate_closed_form():
+    """Air rising straight through the rig (flow 90 deg to fins 1 and 3): no lift (the
+    table's C_L(90 deg) = 0), flat-plate drag C_D = 2 sin^2(90 deg) = 2 on fins 1 and 3,
+    none on the edge-on fins 2 and 4, viscous cross-flow on the body, axial drag share of
+    the flow-aligned drag: every term in closed form, checked on the body-axis z force."""
+    m = build_model(P, "rig", free_cm=True, dry_friction=False)
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    w = 7.0  # m/s
+    from finrocket_sim.plugins import aero_state_slice
+
+    # world z is up; the tunnel (and body) z points down: an upward wind is +z in the world
+    d.plugin_state[aero_state_slice(m, "aero")][:3] = (0.0, 0.0, w)
+    mujoco.mj_forward(m, d)
+    fz = d.qfrc_passive[m.joint("tz").dofadr[0]]
+    rho, f, b = P.air.density, P.fins, P.body
+    q = 0.5 * rho * w**2
+    expected = -(2 * q * f.area * 2.0 + q * b.width * b.length * b.crossflow_cdc
+                 + q * b.axial_area * b.axial_cd0)
+    assert fz == pytest.approx(expected, rel=1e-12)

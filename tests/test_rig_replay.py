@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,12 +11,16 @@ import pytest
 from finrocket_sim.cli import main
 from finrocket_sim.rig.logfile import RigLogWriter, read_rig_log
 from finrocket_sim.rig.replay import replay
+from finrocket_sim.runner import run_scenario
+from finrocket_sim.scenario import load_scenario
+
+SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper_pitch_step.yaml"
 
 
 @pytest.fixture(scope="module")
 def synth_log(tmp_path_factory):
     path = tmp_path_factory.mktemp("replay") / "pitch.csv"
-    assert main(["synth-log", "scenarios/paper_pitch_step.yaml", "--out", str(path)]) == 0
+    assert main(["synth-log", str(SCENARIO), "--out", str(path)]) == 0
     return path
 
 
@@ -29,8 +34,17 @@ def test_replay_of_a_synthetic_log_reproduces_its_source(synth_log, tmp_path):
     assert table["synthetic"] is True and "SYNTHETIC" in table["title"]
     nl = table["axes"]["pitch"]["models"]["nonlinear"]
     assert nl["e_p"] < 1e-9  # deg: both are the same RK4 run, the log stores %.9g digits
+    # the linear replay against the (noisy) log scores what the runner scores linear against
+    # the noise-free rig: 0.05 deg of attitude noise on a ~2 deg-std signal adds in
+    # quadrature to a ~26 % error norm and moves the fit by ~0.1 % (0.5 leaves 4x margin)
     lin = table["axes"]["pitch"]["models"]["linear"]
-    assert 50.0 < lin["nrmse_fit_pct"] < 95.0  # the rig differs from the linear model
+    sc = load_scenario(SCENARIO)
+    y_lin = run_scenario(sc, "linear")["theta_deg"]
+    y_rig = run_scenario(sc, "nonlinear")["theta_deg"]
+    from finrocket_sim.metrics import nrmse_fit
+
+    assert lin["nrmse_fit_pct"] == pytest.approx(nrmse_fit(y_rig, y_lin), abs=0.5)
+    assert lin["nrmse_fit_pct"] < 90.0  # and the rig is visibly not the linear model
 
 
 def test_uneven_time_base_holds_commands_between_rows(synth_log, tmp_path):
