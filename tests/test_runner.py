@@ -226,6 +226,8 @@ def test_roll_rate_in_summary_is_the_rate():
     summ = summarize(s, {"linear": lin})
     roll = summ["backends"]["linear"]["axes"]["roll"]
     dc = analysis.step_information(linear_model(s.params))["roll"].dc_gain  # rad/s per rad
-    # 1 deg on U_phi: steady rate dc * 1 deg [deg/s], reached within 0.1 % after 40 s
+    # 1 deg on U_phi: steady rate dc * 1 deg [deg/s]. The summary's steady state is the mean
+    # over the last 10 % (36-40 s); with the roll time constant 1/p = 5.6 s the rate there
+    # is still short of its final value by e^(-36/5.6) ~ 1.6e-3: hence rel=2e-3
     assert roll["steady_state"] == pytest.approx(dc * 1.0, rel=2e-3)
     assert math.isfinite(roll["settling_time_s"])

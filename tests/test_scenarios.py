@@ -314,6 +314,9 @@ def test_chirp_frequency_sweep(sweep):
     f_est = 0.5 / np.diff(zc)
     tm = 0.5 * (zc[1:] + zc[:-1])
     law = f0 + (f1 - f0) * tm / dur if sweep == "linear" else f0 * (f1 / f0) ** (tm / dur)
+    # a half period between zero crossings is the mean frequency over it, taken at its
+    # midpoint: exact for the linear sweep, off by ~(k T)^2/24 < 0.3 % for the logarithmic
+    # one (k = ln(f1/f0)/dur = 0.26 /s, T <= 1 s); 3 % is headroom over that bound
     np.testing.assert_allclose(f_est, law, rtol=0.03)
 
 
@@ -369,10 +372,13 @@ def test_turbulence_statistics_and_seed():
     s = build(d)
     air = s.air_velocity()
     u = -air[:, 0] - 10.0
+    # 600 s of noise correlated over tau = 0.2 s: ~1500 independent samples, so the sample
+    # standard deviation is within ~1.8 % (1/sqrt(2N)) of the intensity; 10 % is ~5 sigma
     assert np.std(u) == pytest.approx(0.5, rel=0.1)
     assert np.std(air[:, 1]) == pytest.approx(0.2, rel=0.1)
     # first-order: lag-one correlation exp(-dt/tau), tau = L/V = 0.2 s
     rho = np.corrcoef(u[:-1], u[1:])[0, 1]
+    # the lag-one estimate's standard error is ~(1 - rho^2)/sqrt(N_eff) ~ 0.003: abs 0.01
     assert rho == pytest.approx(math.exp(-0.01 / 0.2), abs=0.01)
     np.testing.assert_array_equal(air, build(d).air_velocity())
     other = build({**d, "seed": 4}).air_velocity()
