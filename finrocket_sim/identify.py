@@ -23,7 +23,9 @@ force"); this module solves for the values step by step:
    so that J_xx, J_yy match and the CM sits on the pivot;
 7. the roll bearing's friction is fitted to the rig observations: static friction to
    "roll stopped below 15 deg average deflection", sliding friction to the peak rate
-   1483 deg/s at 20 deg (viscous part and Stribeck velocity assumed).
+   1483 deg/s at 20 deg (viscous part and Stribeck velocity assumed), both with the
+   plugin's fin model in closed form (local speed and inflow angle of the spinning fins,
+   fin drag), so that the nonlinear rig meets them.
 
 `python -m finrocket_sim.identify --write` regenerates presets/paper.yaml; a test
 re-runs the identification and compares it with the shipped file.
@@ -157,21 +159,43 @@ def identify() -> Identified:
 # rig assumptions used by the friction fit (the same values go into the preset)
 ROLL_DAMPING = 2.0e-4  # N m s/rad, greased bearing: assumed
 ROLL_STRIBECK_VELOCITY = 2.0  # rad/s: assumed
+FIN_CD0 = 0.02  # thin flat plate at Re ~ 5e4: assumed
+FIN_K = 0.12  # 1/(pi e AR), AR ~ 2 x span/chord with the body as reflection plane: assumed
+
+
+def fin_roll_moment(omega: float, delta: float, *, area: float, q: float, v: float) -> float:
+    """Roll moment [N m] of the four fins at roll rate omega [rad/s], all deflected by delta
+    [rad], at zero attitude: the plugin's quasi-steady fin model in closed form.
+
+    Each fin's centre of pressure moves at omega L_y across the wind, so it sees the speed
+    s = sqrt(v^2 + (omega L_y)^2) at the inflow angle gamma = atan(omega L_y / v), and the
+    angle of attack alpha = gamma + delta; lift is normal to that flow, drag along it.
+    """
+    ly = paper.FIN_R_CP_M
+    w_t = omega * ly
+    s2 = v**2 + w_t**2
+    alpha = math.atan2(w_t, v) + delta
+    cl = paper.FIN_LIFT_SLOPE_PER_RAD * alpha  # within the table's linear range here
+    cd = FIN_CD0 + FIN_K * cl**2
+    qs = q * s2 / v**2  # local dynamic pressure
+    # F_z of fin 1 = -(L v + D omega L_y)/s; roll moment L_y F_z; four fins alike
+    return -4 * ly * qs * area * (cl * v + cd * w_t) / math.sqrt(s2)
 
 
 def _fit_roll_friction(area: float, q: float, v: float) -> tuple[float, float]:
-    """Static friction = the fin roll moment at 15 deg average deflection; sliding friction
-    such that the linear roll aerodynamics balance it at 1483 deg/s with 20 deg deflection.
+    """Static friction = the fins' roll moment at rest with 15 deg average deflection (the
+    breakaway the paper saw); sliding friction such that, with 20 deg, the fins' roll
+    moment at 1483 deg/s balances the bearing (the paper's peak rate): the rig's steady
+    roll at 20 deg is then 1483 deg/s by construction of the same fin model the plugin uses.
     """
-    ly, clf = paper.FIN_R_CP_M, paper.FIN_LIFT_SLOPE_PER_RAD
-    kf = area * q * clf
-    static = ly * kf * 4 * math.radians(paper.ROLL_STICTION_AVG_DEFLECTION_DEG)
+    static = fin_roll_moment(0.0, -math.radians(paper.ROLL_STICTION_AVG_DEFLECTION_DEG),
+                             area=area, q=q, v=v)
     w = math.radians(paper.EXPERIMENT["roll"]["y_p"])
-    drive = ly * kf * 4 * math.radians(abs(paper.EXPERIMENT_INPUTS_DEG["roll"][0]))
-    aero_damping = 4 * ly**2 * kf / v
+    drive = fin_roll_moment(w, math.radians(paper.EXPERIMENT_INPUTS_DEG["roll"][0]),
+                            area=area, q=q, v=v)
     stribeck = math.exp(-((w / ROLL_STRIBECK_VELOCITY) ** 2))
-    # drive = aero_damping w + coulomb + (static - coulomb) e + damping w
-    coulomb = (drive - aero_damping * w - ROLL_DAMPING * w - static * stribeck) / (1 - stribeck)
+    # drive = coulomb + (static - coulomb) e + damping w
+    coulomb = (drive - ROLL_DAMPING * w - static * stribeck) / (1 - stribeck)
     if not 0 < coulomb < static:
         raise RuntimeError(f"roll friction fit gives coulomb {coulomb} outside (0, {static})")
     return static, coulomb
@@ -268,9 +292,9 @@ def preset_document(idf: Identified) -> dict:
                         "CP at quarter chord, trailing edge flush with the tail"),
             "span": _q(idf.span, "m", ident, "root on the body, CP at mid-span"),
             "lift_slope": _q(paper.FIN_LIFT_SLOPE_PER_RAD, "1/rad", "paper", "Sec. III"),
-            "drag_cd0": _q(0.02, "-", "assumed", "thin flat plate at Re ~ 5e4; ideal config "
+            "drag_cd0": _q(FIN_CD0, "-", "assumed", "thin flat plate at Re ~ 5e4; ideal config "
                                                  "switches fin drag off"),
-            "induced_drag_k": _q(0.12, "-", "assumed", "1/(pi e AR), AR ~ 2 x span/chord "
+            "induced_drag_k": _q(FIN_K, "-", "assumed", "1/(pi e AR), AR ~ 2 x span/chord "
                                                        "with the body as reflection plane"),
             "mass": _assumed("fins.mass"),
             "stall_alpha": _q(alpha, "deg", "assumed",

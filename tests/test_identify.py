@@ -55,17 +55,28 @@ def test_identified_rig_is_physically_consistent():
     assert 0 < idf.roll_coulomb < idf.roll_static
 
 
-def test_friction_fit_meets_its_two_published_numbers():
+def test_friction_fit_uses_the_plugins_fin_model():
+    """The closed-form fin roll moment of the fit equals the C plugin's at a spinning state
+    (rig: stall table, fin drag), so the fitted friction is what the simulator balances."""
+    import mujoco
+
+    from finrocket_sim.model import build_model
+    from finrocket_sim.params import load_preset
+
+    p = load_preset("paper")
+    m = build_model(p, "rig", dry_friction=False)
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    omega, delta = 25.0, -math.radians(20.0)
+    d.qvel[m.joint("roll").dofadr[0]] = omega
+    for i in range(1, 5):
+        d.qpos[m.joint(f"fin{i}").qposadr[0]] = delta
+    m.dof_damping[:] = 0.0  # aerodynamics only
+    mujoco.mj_forward(m, d)
+    plugin = d.qfrc_passive[m.joint("roll").dofadr[0]]
+    closed = identify.fin_roll_moment(omega, delta, area=p.fins.area, q=p.q, v=p.air.speed)
+    assert plugin == pytest.approx(closed, rel=1e-9)
+    # and the breakaway is the fins' moment at rest at 15 deg
     idf = identify.identify()
-    q = 0.5 * identify.ASSUMED["air.density"][0] * idf.speed**2
-    kf = idf.area * q * paper.FIN_LIFT_SLOPE_PER_RAD
-    ly = paper.FIN_R_CP_M
-    # breakaway exactly at 15 deg average deflection
-    assert ly * kf * 4 * math.radians(15) == pytest.approx(idf.roll_static, rel=1e-12)
-    # at 20 deg the linear aerodynamics balance the sliding friction at 1483 deg/s
-    w = math.radians(1483.0)
-    fric = (idf.roll_coulomb + (idf.roll_static - idf.roll_coulomb)
-            * math.exp(-((w / identify.ROLL_STRIBECK_VELOCITY) ** 2))
-            + identify.ROLL_DAMPING * w)
-    drive = ly * kf * 4 * math.radians(20) - 4 * ly**2 * kf / idf.speed * w
-    assert drive == pytest.approx(fric, rel=1e-9)
+    assert identify.fin_roll_moment(0.0, -math.radians(15.0), area=idf.area, q=p.q,
+                                    v=idf.speed) == pytest.approx(idf.roll_static, rel=1e-12)

@@ -198,3 +198,14 @@ def test_post_stall_fin_drag_is_the_flat_plate_closed_form():
     expected = -(2 * q * f.area * 2.0 + q * b.width * b.length * b.crossflow_cdc
                  + q * b.axial_area * b.axial_cd0)
     assert fz == pytest.approx(expected, rel=1e-12)
+
+
+def test_rig_roll_reaches_the_papers_peak_rate_at_20_deg():
+    """The sliding friction is fitted so that 20 deg gives the paper's 1483 deg/s; the
+    simulator gets there within 1 %: the remaining ~0.45 % is the servo giving way to the
+    centrifugal hinge moment of the spinning fin plates (~0.07 deg at kp = 0.6 N m/rad),
+    which the closed-form fit leaves out."""
+    sim = RigSimulator(P, "rig")
+    sim.step(np.radians([-20.0] * 4), nstep=40000)  # 40 s: ~7 roll time constants
+    rate = math.degrees(sim.data.qvel[sim.model.joint("roll").dofadr[0]])
+    assert rate == pytest.approx(1483.0, rel=0.01)

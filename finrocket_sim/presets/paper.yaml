@@ -224,7 +224,7 @@ gimbal:
       source: identified
       note: 'fitted: roll stops below 15 deg average deflection (Sec. V-A)'
     coulomb:
-      value: 0.11885150077280628
+      value: 0.12203327780570468
       unit: N m
       source: identified
       note: 'fitted: 1483 deg/s peak rate at 20 deg (Sec. V-B)'
