@@ -12,8 +12,7 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
-
+from finrocket_sim import jsonio
 from finrocket_sim.params import ParamError
 from finrocket_sim.scenario import ScenarioError
 
@@ -24,14 +23,6 @@ class UserError(Exception):
 
 class CheckFailed(Exception):
     """A check that ran and failed (regression, divergence, rig fault): exit code 1."""
-
-
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
 def _finite_or_none(x):
@@ -112,7 +103,7 @@ def cmd_analyze(args) -> int:
     if not args.json:
         ensure_out_dir(args.out)
     if args.json:
-        print(json.dumps(report, default=_json_default))
+        print(jsonio.dumps(report))
         return 0
     print(f"preset {report['preset']}: air speed {report['air_speed_m_s']:.4f} m/s")
     print(f"  {'quantity':<26} {'ours':>12} {'paper':>12} {'diff':>8}")
@@ -157,7 +148,7 @@ def cmd_linearize(args) -> int:
         ensure_out_dir(args.out)
     report = audit(load_preset(args.preset), args.config, eps=args.eps, dt=args.dt)
     if args.json:
-        print(json.dumps(report, default=_json_default))
+        print(jsonio.dumps(report))
         return 0
     print(f"finite-difference vs analytic linear model: preset {report['preset']}, "
           f"config {report['config']}")

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from finrocket_sim import metrics, paper
+from finrocket_sim import jsonio, metrics, paper
 from finrocket_sim.linear_model import CHANNELS
 from finrocket_sim.runner import AXES as AXIS_COLUMNS
 from finrocket_sim.runner import STEP_SIGNAL
@@ -541,22 +541,18 @@ def table_csv(table: dict) -> str:
     return buf.getvalue()
 
 
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
 def write_table(table: dict, out: str | Path, *, stem: str = "table") -> list[Path]:
     """Write ``<stem>.md``, ``<stem>.csv`` and ``<stem>.json`` into out."""
+    return _write_md_csv_json(table, out, stem, table_markdown, table_csv)
+
+
+def _write_md_csv_json(table: dict, out, stem: str, markdown, csv_text) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{stem}.md", out / f"{stem}.csv", out / f"{stem}.json"]
-    paths[0].write_text(table_markdown(table))
-    paths[1].write_text(table_csv(table))
-    paths[2].write_text(json.dumps(table, indent=2, default=_json_default) + "\n")
+    paths[0].write_text(markdown(table))
+    paths[1].write_text(csv_text(table))
+    jsonio.write_json(paths[2], table)
     return paths
 
 
@@ -742,13 +738,7 @@ def paper_table_csv(t: dict) -> str:
 
 def write_paper_table(t: dict, out: str | Path, *, stem: str = "paper_table") -> list[Path]:
     """Write ``<stem>.md``, ``.csv`` and ``.json`` into out."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / f"{stem}.md", out / f"{stem}.csv", out / f"{stem}.json"]
-    paths[0].write_text(paper_table_markdown(t))
-    paths[1].write_text(paper_table_csv(t))
-    paths[2].write_text(json.dumps(t, indent=2, default=_json_default) + "\n")
-    return paths
+    return _write_md_csv_json(t, out, stem, paper_table_markdown, paper_table_csv)
 
 
 def paper_comparison(runs: dict[str, dict[str, Trajectory]], axis: str) -> Comparison:

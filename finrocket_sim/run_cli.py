@@ -20,7 +20,6 @@ only when stderr is a terminal.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -130,18 +129,8 @@ def _error(msg: str, code: int) -> int:
     return code
 
 
-def _json_default(o):
-    import numpy as np
-
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
 def cmd_run(args) -> int:
-    from finrocket_sim import render, runner
+    from finrocket_sim import jsonio, render, runner
     from finrocket_sim.cli import ensure_out_dir
     from finrocket_sim.scenario import load_scenario
     from finrocket_sim.simulator import SimulationDiverged
@@ -215,7 +204,7 @@ def cmd_run(args) -> int:
             print(f"video: {res.frames} frames {res.width}x{res.height} at {res.fps:g} fps "
                   f"({res.gl_backend}, {res.frames_per_second:.0f} frames/s) -> {res.path}")
     spath = out / "summary.json"
-    spath.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    jsonio.write_json(spath, summary)
     print(f"wrote {spath}")
     return code
 
