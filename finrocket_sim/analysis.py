@@ -145,9 +145,11 @@ def step_information(model: LinearModel) -> dict[str, StepInformation]:
         t = np.arange(0.0, t_end, 1e-3)
         info = control.step_info(control.step_response(sys, T=t).outputs.ravel(), T=t,
                                  SettlingTimeThreshold=0.02)
+        dc = _dc_gain(sys)
         out[axis] = StepInformation(
-            axis=axis, output=output, dc_gain=_dc_gain(sys), peak=float(info["Peak"]) *
-            (1 if _dc_gain(sys) >= 0 else -1), peak_time_s=float(info["PeakTime"]),
+            axis=axis, output=output, dc_gain=dc,
+            peak=float(info["Peak"]) * (1 if dc >= 0 else -1),  # signed, like the response
+            peak_time_s=float(info["PeakTime"]),
             overshoot_pct=float(info["Overshoot"]), rise_time_s=float(info["RiseTime"]),
             settling_time_s=float(info["SettlingTime"]))
     return out

@@ -13,16 +13,9 @@ import sys
 from pathlib import Path
 
 from finrocket_sim import jsonio
+from finrocket_sim.cli_common import CheckFailed, UserError, ensure_out_dir
 from finrocket_sim.params import ParamError
 from finrocket_sim.scenario import ScenarioError
-
-
-class UserError(Exception):
-    """A mistake in the user's input: reported in one message, exit code 2."""
-
-
-class CheckFailed(Exception):
-    """A check that ran and failed (regression, divergence, rig fault): exit code 1."""
 
 
 def _finite_or_none(x):
@@ -81,19 +74,6 @@ def _table_row(name, ours, theirs, unit):
         return f"  {name:<26} {ours!s:>12} {theirs!s:>12} {'':>8} {unit}"
     dev = 100 * (ours - theirs) / theirs
     return f"  {name:<26} {ours:>12.4g} {theirs:>12.4g} {dev:>+7.2f}% {unit}"
-
-
-def ensure_out_dir(path: str | Path) -> Path:
-    """Create an output folder before any work is done; UserError if it cannot be one."""
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise UserError(f"--out {path} is an existing file, not a folder; choose a folder")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"--out {path}: cannot create the folder ({exc.strerror}); choose a "
-                        "writable folder") from None
-    return path
 
 
 def cmd_analyze(args) -> int:
@@ -291,8 +271,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    # run the importable module's main: under `python -m` this file is `__main__`, and its
-    # UserError/CheckFailed would not be the classes the sub-command modules raise
-    from finrocket_sim.cli import main as _main
-
-    sys.exit(_main())
+    sys.exit(main())

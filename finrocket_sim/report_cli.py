@@ -16,40 +16,20 @@ reference, missing baseline), 1 when ``regress`` finds a drift.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
 from pathlib import Path
 
+from finrocket_sim.cli_common import CheckFailed, UserError, choice_list, positive_int
+
 __all__ = ["register"]
-
-
-def _errors():
-    from finrocket_sim.cli import CheckFailed, UserError
-
-    return CheckFailed, UserError
 
 
 def _axes(text: str) -> list[str]:
     from finrocket_sim.compare import AXES
 
-    names = [s.strip() for s in text.split(",") if s.strip()]
-    bad = [n for n in names if n not in AXES]
-    if not names or bad:
-        raise argparse.ArgumentTypeError(f"unknown axis {', '.join(bad) or '(none)'}; "
-                                         f"choose from {', '.join(AXES)}, comma-separated")
-    return list(dict.fromkeys(names))
-
-
-def _jobs(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return v
+    return choice_list(text, AXES, "axis")
 
 
 def register(subparsers) -> None:
@@ -102,7 +82,7 @@ def register(subparsers) -> None:
     sp.add_argument("--out", default="out/envelope", help="output folder")
     sp.add_argument("--quick", action="store_true",
                     help="a 2 x 2 grid of 4 s runs (for tests), not the full sweep")
-    sp.add_argument("--jobs", type=_jobs, default=None,
+    sp.add_argument("--jobs", type=positive_int, default=None,
                     help="worker processes (default: the CPU count)")
     sp.add_argument("--preset", default="paper")
     sp.set_defaults(func=cmd_envelope)
@@ -128,7 +108,6 @@ def register(subparsers) -> None:
 def cmd_compare(args) -> int:
     from finrocket_sim import compare as C
 
-    _, UserError = _errors()
     if args.paper:
         if args.trajectories or args.reference:
             raise UserError("compare --paper runs its own models: give no TRAJ or "
@@ -174,7 +153,6 @@ def _compare_bode(args, comp) -> dict:
     from finrocket_sim import compare as C
     from finrocket_sim.params import load_preset
 
-    _, UserError = _errors()
     params = load_preset(args.preset)
     speed = args.air_speed
     if speed is None:
@@ -281,7 +259,6 @@ def cmd_synth_log(args) -> int:
     from finrocket_sim.runner import run_scenario
     from finrocket_sim.scenario import load_scenario
 
-    _, UserError = _errors()
     overrides = {"config": args.config}
     if args.seed is not None:
         if args.seed < 0:
@@ -357,7 +334,6 @@ def cmd_envelope(args) -> int:
 def cmd_regress(args) -> int:
     from finrocket_sim import regress as R
 
-    CheckFailed, UserError = _errors()
     path = R.baseline_file(args.baselines)
     only = [s.strip() for s in args.only.split(",") if s.strip()] if args.only else None
     try:

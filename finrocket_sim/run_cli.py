@@ -25,6 +25,8 @@ import sys
 import time
 from pathlib import Path
 
+from finrocket_sim.cli_common import choice_list, ensure_out_dir, positive_int
+
 __all__ = ["ProgressBar", "register"]
 
 EXIT_RENDER = 3
@@ -61,29 +63,9 @@ class ProgressBar:
 
 
 def _backend_list(text: str) -> list[str]:
-    import argparse
-
     from finrocket_sim.runner import BACKENDS
 
-    names = [s.strip() for s in text.split(",") if s.strip()]
-    bad = [n for n in names if n not in BACKENDS]
-    if not names or bad:
-        raise argparse.ArgumentTypeError(
-            f"unknown backend(s) {', '.join(bad) or '(none)'}; choose from "
-            f"{', '.join(BACKENDS)}, comma-separated")
-    return list(dict.fromkeys(names))
-
-
-def _positive_int(text: str) -> int:
-    import argparse
-
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return v
+    return choice_list(text, BACKENDS, "backend(s)")
 
 
 def _positive_float(text: str) -> float:
@@ -114,8 +96,8 @@ def register(subparsers) -> None:
     sp.add_argument("--video", default=None,
                     help="write a video of the nonlinear run (.mp4: H.264, .gif)")
     sp.add_argument("--camera", default="oblique", help="scene camera (side, front, oblique)")
-    sp.add_argument("--width", type=_positive_int, default=640, help="video width [px]")
-    sp.add_argument("--height", type=_positive_int, default=480, help="video height [px]")
+    sp.add_argument("--width", type=positive_int, default=640, help="video width [px]")
+    sp.add_argument("--height", type=positive_int, default=480, help="video height [px]")
     sp.add_argument("--fps", type=_positive_float, default=30.0, help="video frame rate [1/s]")
     sp.add_argument("--shadows", action="store_true",
                     help="render shadows and reflections (about 10x slower in software GL)")
@@ -131,7 +113,6 @@ def _error(msg: str, code: int) -> int:
 
 def cmd_run(args) -> int:
     from finrocket_sim import jsonio, render, runner
-    from finrocket_sim.cli import ensure_out_dir
     from finrocket_sim.scenario import load_scenario
     from finrocket_sim.simulator import SimulationDiverged
 

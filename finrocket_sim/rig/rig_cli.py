@@ -22,6 +22,8 @@ import signal
 import time
 from pathlib import Path
 
+from finrocket_sim.cli_common import CheckFailed, UserError
+
 __all__ = ["register", "cmd_drive", "cmd_emulate"]
 
 
@@ -167,12 +169,6 @@ def register(subparsers) -> None:
     sp.set_defaults(func=cmd_replay)
 
 
-def _errors():
-    from finrocket_sim.cli import CheckFailed, UserError
-
-    return CheckFailed, UserError
-
-
 def cmd_replay(args: argparse.Namespace) -> int:
     """``finrocket-sim rig replay``."""
     from pathlib import Path
@@ -182,7 +178,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from finrocket_sim.rig.logfile import RigLogError
     from finrocket_sim.rig.replay import replay
 
-    _, UserError = _errors()
     if not Path(args.log).is_file():
         raise UserError(f"{args.log}: no such rig log")
     axes = [a.strip() for a in args.axes.split(",")] if args.axes else None
@@ -211,7 +206,7 @@ def cmd_drive(args: argparse.Namespace) -> int:
         resolve_schedule,
     )
 
-    check_failed, user_error = _errors()
+    check_failed, user_error = CheckFailed, UserError
     try:
         schedule = resolve_schedule(args.scenario)
         params = load_preset(args.preset) if args.preset else schedule.params
@@ -269,7 +264,7 @@ def cmd_emulate(args: argparse.Namespace) -> int:
     """``finrocket-sim rig emulate``."""
     from finrocket_sim.rig.emulator import EmulatorUsageError, run_from_args
 
-    _, user_error = _errors()
+    user_error = UserError
     try:
         return run_from_args(args)
     except EmulatorUsageError as exc:
