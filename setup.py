@@ -2,7 +2,7 @@
 
 Project metadata lives in pyproject.toml; this file only adds the C plugin library
 ``finrocket_sim/_plugins*.so``. It is built like an extension module but never imported: it is
-loaded with ``mujoco.mj_loadPluginLibrary`` (see ``finrocket_sim.plugins.load_plugins``).
+loaded with ``mujoco.mj_loadPluginLibrary`` (see ``finrocket_sim.nonlinear.plugins.load_plugins``).
 
 It is compiled against the headers of the installed mujoco wheel (pinned in
 ``[build-system] requires``) and linked to that wheel's versioned ``libmujoco.so.<version>``.

@@ -11,21 +11,21 @@ from importlib import import_module
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "channel_margins": "finrocket_sim.analysis",
-    "margins": "finrocket_sim.analysis",
-    "step_information": "finrocket_sim.analysis",
-    "INPUT_NAMES": "finrocket_sim.linear_model",
-    "STATE_NAMES": "finrocket_sim.linear_model",
-    "LinearModel": "finrocket_sim.linear_model",
-    "linear_model": "finrocket_sim.linear_model",
-    "ParamError": "finrocket_sim.params",
-    "Params": "finrocket_sim.params",
-    "load_preset": "finrocket_sim.params",
-    "params_from_dict": "finrocket_sim.params",
-    "RigSimulator": "finrocket_sim.simulator",
-    "load_scenario": "finrocket_sim.scenario",
-    "run_scenario": "finrocket_sim.runner",
-    "Trajectory": "finrocket_sim.trajectory",
+    "channel_margins": "finrocket_sim.linear.analysis",
+    "margins": "finrocket_sim.linear.analysis",
+    "step_information": "finrocket_sim.linear.analysis",
+    "INPUT_NAMES": "finrocket_sim.linear.model",
+    "STATE_NAMES": "finrocket_sim.linear.model",
+    "LinearModel": "finrocket_sim.linear.model",
+    "linear_model": "finrocket_sim.linear.model",
+    "ParamError": "finrocket_sim.params.schema",
+    "Params": "finrocket_sim.params.schema",
+    "load_preset": "finrocket_sim.params.schema",
+    "params_from_dict": "finrocket_sim.params.schema",
+    "RigSimulator": "finrocket_sim.nonlinear.simulator",
+    "load_scenario": "finrocket_sim.runs.scenario",
+    "run_scenario": "finrocket_sim.runs.runner",
+    "Trajectory": "finrocket_sim.core.trajectory",
 }
 
 __all__ = sorted(_EXPORTS)
@@ -34,7 +34,7 @@ __all__ = sorted(_EXPORTS)
 def __getattr__(name: str):
     if name in _EXPORTS:
         obj = getattr(import_module(_EXPORTS[name]), name)
-        # bind it: importing finrocket_sim.linear_model set the package attribute
+        # bind it: importing finrocket_sim.linear.model set the package attribute
         # `linear_model` to the submodule, and the function must win
         globals()[name] = obj
         return obj

@@ -26,7 +26,7 @@
 #define AERO_NAME "finrocket.aero"
 #define STRIB_NAME "finrocket.stribeck"
 
-// plugin_state layout of finrocket.aero (must match finrocket_sim/plugins.py AERO_STATE)
+// plugin_state layout of finrocket.aero (must match finrocket_sim/nonlinear/plugins.py AERO_STATE)
 enum {
   AERO_WIND_X = 0,
   AERO_WIND_Y,
@@ -37,7 +37,7 @@ enum {
   AERO_NSTATE
 };
 
-// config attributes of finrocket.aero (must match finrocket_sim/plugins.py)
+// config attributes of finrocket.aero (must match finrocket_sim/nonlinear/plugins.py)
 static const char* const aero_attributes[] = {
   "rho",
   "wind_speed",

@@ -19,7 +19,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from finrocket_sim.plugins import (
+from finrocket_sim.nonlinear.plugins import (
     AERO_NSTATE,
     AERO_PLUGIN,
     AERO_STATE,
@@ -186,7 +186,7 @@ def test_interface_constants():
 
 
 def test_missing_library_message(monkeypatch):
-    import finrocket_sim.plugins as plugins
+    import finrocket_sim.nonlinear.plugins as plugins
 
     monkeypatch.setattr(plugins.glob, "glob", lambda pattern: [])
     with pytest.raises(RuntimeError, match=r"pip install -e \."):

@@ -9,9 +9,10 @@ import control
 import numpy as np
 import pytest
 
-from finrocket_sim import analysis, paper
-from finrocket_sim.linear_model import CHANNELS, LinearModel, linear_model
-from finrocket_sim.params import load_preset
+from finrocket_sim.linear import analysis
+from finrocket_sim.linear.model import CHANNELS, LinearModel, linear_model
+from finrocket_sim.params import paper
+from finrocket_sim.params.schema import load_preset
 from tests.conftest import params_with
 
 REL = 0.01  # the issue's acceptance band: each published number within 1 %
@@ -69,7 +70,7 @@ def test_roll_rate_and_pitch_settling_checks(model):
 
 def test_margins_recomputed_from_printed_matrices_alone(model):
     """The A, B the CLI prints reproduce the margins with nothing but the matrices."""
-    from finrocket_sim.cli import analyze_report
+    from finrocket_sim.cli.main import analyze_report
 
     report = json.loads(json.dumps(analyze_report("paper")))
     rebuilt = LinearModel(A=np.array(report["A"]), B=np.array(report["B"]), speed=np.nan)

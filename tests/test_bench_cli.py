@@ -9,7 +9,7 @@ import sys
 
 
 def test_bench_json_keys():
-    r = subprocess.run([sys.executable, "-m", "finrocket_sim.cli", "bench", "--json", "--nstep",
+    r = subprocess.run([sys.executable, "-m", "finrocket_sim", "bench", "--json", "--nstep",
                         "500", "--nsim", "64"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)

@@ -8,12 +8,12 @@ import sys
 
 import pytest
 
-from finrocket_sim import paper
 from finrocket_sim.cli import main
+from finrocket_sim.params import paper
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "finrocket_sim.cli", *args],
+    return subprocess.run([sys.executable, "-m", "finrocket_sim", *args],
                           capture_output=True, text=True, timeout=300)
 
 

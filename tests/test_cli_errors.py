@@ -10,7 +10,7 @@ SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper_pitch_s
 
 
 def run_cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "finrocket_sim.cli", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "finrocket_sim", *map(str, args)],
                           capture_output=True, text=True, timeout=300, cwd=cwd)
 
 

@@ -19,13 +19,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from finrocket_sim import compare as C
-from finrocket_sim import paper
 from finrocket_sim.cli import main
-from finrocket_sim.rig.logfile import RigLogWriter, read_rig_log, rig_log_columns
-from finrocket_sim.runner import LinearBackend, run_scenario
-from finrocket_sim.scenario import scenario_from_dict
-from finrocket_sim.trajectory import Trajectory
+from finrocket_sim.compare import compare as C
+from finrocket_sim.core.trajectory import Trajectory
+from finrocket_sim.io.riglog import RigLogWriter, read_rig_log, rig_log_columns
+from finrocket_sim.params import paper
+from finrocket_sim.runs.runner import LinearBackend, run_scenario
+from finrocket_sim.runs.scenario import scenario_from_dict
 
 N = 200
 DT = 0.01
@@ -283,7 +283,7 @@ def test_paper_table_sets_models_next_to_the_measured_numbers(paper_runs):
 
 
 def test_compare_paper_cli(paper_runs, tmp_path, monkeypatch, capsys):
-    from finrocket_sim import report_cli
+    from finrocket_sim.cli import report as report_cli
 
     monkeypatch.setattr(C, "paper_runs", lambda preset: paper_runs)
     monkeypatch.setattr(report_cli, "_paper_chirp", lambda *a, **k: None)

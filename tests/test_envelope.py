@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from finrocket_sim import envelope as E
 from finrocket_sim.cli import main
-from finrocket_sim.runner import LinearBackend
+from finrocket_sim.runs import envelope as E
+from finrocket_sim.runs.runner import LinearBackend
 
 
 def test_quick_envelope_cli(tmp_path, capsys):

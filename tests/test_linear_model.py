@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from finrocket_sim.linear_model import (
+from finrocket_sim.linear.model import (
     INPUT_NAMES,
     STATE_NAMES,
     body_area_moments,
     linear_model,
 )
-from finrocket_sim.params import load_preset
+from finrocket_sim.params.schema import load_preset
 from tests.conftest import params_with
 
 S = {n: i for i, n in enumerate(STATE_NAMES)}

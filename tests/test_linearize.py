@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from finrocket_sim.linear_model import STATE_NAMES, linear_model
-from finrocket_sim.linearize import audit, linearize, max_rel_diff
-from finrocket_sim.params import load_preset
+from finrocket_sim.linear.model import STATE_NAMES, linear_model
+from finrocket_sim.nonlinear.linearize import audit, linearize, max_rel_diff
+from finrocket_sim.params.schema import load_preset
 from tests.conftest import params_with
 
 # Central differences with eps = 1e-6 on forces that are smooth in the state: truncation
@@ -85,8 +85,8 @@ def test_rig_reports_servo_states_and_margins():
     gm = rep["margins"]["pitch"]["fd"]["gm_db"]
     servo = {e["effect"].split(" (")[0]: e for e in rep["effects"]}["servo dynamics"]
     assert gm is not None and 0.0 < gm < 3.0
-    from finrocket_sim.analysis import margins
-    from finrocket_sim.linearize import fin_angle_input
+    from finrocket_sim.linear.analysis import margins
+    from finrocket_sim.nonlinear.linearize import fin_angle_input
 
     direct = fin_angle_input(linearize(load_preset("paper"), "rig"))
     # equal up to the fins' static inertial coupling to the pitch angle (~4e-5 of the gain)
@@ -115,7 +115,7 @@ def test_discrete_version():
 
 
 def test_cli_json():
-    r = subprocess.run([sys.executable, "-m", "finrocket_sim.cli", "linearize", "--preset",
+    r = subprocess.run([sys.executable, "-m", "finrocket_sim", "linearize", "--preset",
                         "paper", "--config", "ideal", "--json"], capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stderr

@@ -1,4 +1,4 @@
-"""Tests for finrocket_sim.metrics: hand-computed cases and the paper's numbers."""
+"""Tests for finrocket_sim.compare.metrics: hand-computed cases and the paper's numbers."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy import signal
 
-from finrocket_sim import metrics as m
+from finrocket_sim.compare import metrics as m
 
 # --------------------------------------------------------------------------
 # e, e_p, e_m (Eq. 48)

@@ -9,10 +9,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from finrocket_sim.linear_model import linear_model
-from finrocket_sim.model import build_model
-from finrocket_sim.params import load_preset
-from finrocket_sim.simulator import RigSimulator, SimulationDiverged
+from finrocket_sim.linear.model import linear_model
+from finrocket_sim.nonlinear.model import build_model
+from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
+from finrocket_sim.params.schema import load_preset
 
 P = load_preset("paper")
 
@@ -187,7 +187,7 @@ def test_post_stall_fin_drag_is_the_flat_plate_closed_form():
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)
     w = 7.0  # m/s
-    from finrocket_sim.plugins import aero_state_slice
+    from finrocket_sim.nonlinear.plugins import aero_state_slice
 
     # world z is up; the tunnel (and body) z points down: an upward wind is +z in the world
     d.plugin_state[aero_state_slice(m, "aero")][:3] = (0.0, 0.0, w)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from finrocket_sim.params import SOURCES, ParamError, load_preset, preset_names
+from finrocket_sim.params.schema import SOURCES, ParamError, load_preset, preset_names
 from tests.conftest import paper_doc, set_value
 
 

@@ -11,8 +11,8 @@ import shutil
 
 import pytest
 
-from finrocket_sim import regress as R
 from finrocket_sim.cli import main
+from finrocket_sim.runs import regress as R
 
 CASE = "pitch_step_30deg"  # 13 s ideal run, ~0.5 s
 

@@ -10,10 +10,10 @@ import imageio.v2 as iio
 import numpy as np
 import pytest
 
-from finrocket_sim import render
 from finrocket_sim.cli import main
-from finrocket_sim.runner import NonlinearBackend
-from finrocket_sim.scenario import load_scenario
+from finrocket_sim.report import render
+from finrocket_sim.runs.runner import NonlinearBackend
+from finrocket_sim.runs.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 

@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from finrocket_sim.params import load_preset
+from finrocket_sim.io.riglog import read_rig_log
+from finrocket_sim.params.schema import load_preset
 from finrocket_sim.rig.drive import (
     LINK_COLUMNS,
     NOT_SENT,
@@ -40,7 +41,6 @@ from finrocket_sim.rig.drive import (
     summary_path,
 )
 from finrocket_sim.rig.emulator import EmulatorOptions, RigEmulator, open_emulator_link
-from finrocket_sim.rig.logfile import read_rig_log
 from finrocket_sim.rig.protocol import CommandFlags, TelemetryStatus
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="the pty link is POSIX only")
@@ -200,7 +200,7 @@ def test_paper_step_schedules() -> None:
 
 
 def test_schedule_from_scenario_file() -> None:
-    pytest.importorskip("finrocket_sim.scenario")
+    pytest.importorskip("finrocket_sim.runs.scenario")
     path = REPO / "scenarios" / "paper_pitch_step.yaml"
     if not path.is_file():
         pytest.skip("no scenarios/paper_pitch_step.yaml")
@@ -233,7 +233,7 @@ def test_command_limiter_clips_and_slews() -> None:
 
 def test_model_bank_linear_is_the_zoh_model(params) -> None:
     """On an even 5 ms grid the bank's linear model is LinearModel.discrete(0.005)."""
-    from finrocket_sim.linear_model import linear_model
+    from finrocket_sim.linear.model import linear_model
 
     bank = ModelBank(params, nonlinear_config=None)
     d = linear_model(params).discrete(0.005)
@@ -595,7 +595,7 @@ def test_sigterm_stops_the_cli_drive_cleanly(tmp_path, params) -> None:
         [
             sys.executable,
             "-m",
-            "finrocket_sim.cli",
+            "finrocket_sim",
             "rig",
             "drive",
             "paper:pitch",

@@ -1,4 +1,4 @@
-"""Tests for the rig log format (finrocket_sim.rig.logfile)."""
+"""Tests for the rig log format (finrocket_sim.io.riglog)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from finrocket_sim.rig import logfile as logfile_mod
-from finrocket_sim.rig.logfile import (
+from finrocket_sim.io import riglog as logfile_mod
+from finrocket_sim.io.riglog import (
     COLUMN_LIMITS,
     REQUIRED_COLUMNS,
     RigLogError,

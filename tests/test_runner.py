@@ -10,18 +10,19 @@ import control
 import numpy as np
 import pytest
 
-from finrocket_sim import analysis, metrics
 from finrocket_sim.cli import main
-from finrocket_sim.linear_model import linear_model
-from finrocket_sim.runner import (
+from finrocket_sim.compare import metrics
+from finrocket_sim.core.trajectory import Trajectory
+from finrocket_sim.linear import analysis
+from finrocket_sim.linear.model import linear_model
+from finrocket_sim.runs.runner import (
     Backend,
     LinearBackend,
     NonlinearBackend,
     run_scenario,
     summarize,
 )
-from finrocket_sim.scenario import load_scenario
-from finrocket_sim.trajectory import Trajectory
+from finrocket_sim.runs.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 BASE_COLUMNS = ["t_s", "delta1_deg", "delta2_deg", "delta3_deg", "delta4_deg", "phi_deg",
@@ -202,7 +203,7 @@ def test_trajectory_csv_round_trip(tmp_path):
 
 
 def test_diverged_run_exits_1(tmp_path, capsys, monkeypatch):
-    from finrocket_sim import simulator
+    from finrocket_sim.nonlinear import simulator
 
     real_step = simulator.RigSimulator.step
 

@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 from finrocket_sim.cli import main
-from finrocket_sim.params import ParamError
-from finrocket_sim.scenario import (
+from finrocket_sim.params.schema import ParamError
+from finrocket_sim.runs.scenario import (
     ScenarioError,
     frame_steps,
     load_scenario,
@@ -243,7 +243,7 @@ def test_table_errors(tmp_path, label, csv_text, extra, expect):
 def test_cli_bad_scenario_exits_2_without_traceback(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(doc(duration={"value": -3, "unit": "s"})))
-    r = subprocess.run([sys.executable, "-m", "finrocket_sim.cli", "run", str(path),
+    r = subprocess.run([sys.executable, "-m", "finrocket_sim", "run", str(path),
                         "--out", str(tmp_path / "o")], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 2

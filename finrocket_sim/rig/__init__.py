@@ -1,1 +1,1 @@
-"""Rig adapter: log format, serial protocol, emulator, drive and replay."""
+"""Rig adapter: serial protocol, transports, the emulator, the real-time drive loop and replay."""

@@ -12,7 +12,7 @@ a fixed rate (default 200 Hz) that, every cycle,
 3. advances the linear and the nonlinear model (:class:`ModelBank`) to the
    cycle's time with the previous cycle's command held (zero-order hold), so
    all three systems see the same U(t);
-4. writes one log row (:mod:`finrocket_sim.rig.logfile`): t, commanded fins
+4. writes one log row (:mod:`finrocket_sim.io.riglog`): t, commanded fins
    (as sent), measured fins, IMU attitude and rates, seq, flags, the models'
    outputs, and a few link columns.
 
@@ -58,7 +58,7 @@ from typing import Any
 
 import numpy as np
 
-from finrocket_sim.rig.logfile import RigLogError, RigLogWriter, rig_log_columns
+from finrocket_sim.io.riglog import RigLogError, RigLogWriter, rig_log_columns
 from finrocket_sim.rig.protocol import (
     WATCHDOG_S,
     Ack,
@@ -182,7 +182,7 @@ def paper_step_schedule(
     Returns:
         A schedule of duration ``t_step + hold_s``.
     """
-    from finrocket_sim import paper
+    from finrocket_sim.params import paper
 
     if axis not in paper.EXPERIMENT_INPUTS_DEG:
         raise DriveConfigError(
@@ -199,7 +199,7 @@ def paper_step_schedule(
 
 
 def schedule_from_scenario(path: str | os.PathLike) -> CommandSchedule:
-    """A schedule from a scenario file (``finrocket_sim.scenario.load_scenario``).
+    """A schedule from a scenario file (``finrocket_sim.runs.scenario.load_scenario``).
 
     The fin commands are the scenario's input signals evaluated at the drive's
     cycle times (:meth:`Scenario.fin_commands`); the preset, configuration,
@@ -212,10 +212,10 @@ def schedule_from_scenario(path: str | os.PathLike) -> CommandSchedule:
             (the message is the scenario loader's).
     """
     try:
-        from finrocket_sim import scenario as scenario_mod
+        from finrocket_sim.runs import scenario as scenario_mod
     except ImportError as exc:  # pragma: no cover - the module ships with the package
         raise DriveConfigError(
-            f"scenario files need finrocket_sim.scenario, which cannot be imported ({exc}); "
+            f"scenario files need finrocket_sim.runs.scenario, which cannot be imported ({exc}); "
             "use a built-in schedule: paper:pitch, paper:yaw or paper:roll"
         ) from exc
     try:
@@ -366,7 +366,7 @@ class ModelBank:
         self._zoh: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._big = None
         if linear:
-            from finrocket_sim.linear_model import linear_model
+            from finrocket_sim.linear.model import linear_model
 
             lm = linear_model(params, speed=air_speed_m_s)
             n, m = lm.B.shape
@@ -376,7 +376,7 @@ class ModelBank:
             self.x = np.zeros(n)
         self.sim = None
         if nonlinear_config is not None:
-            from finrocket_sim.simulator import RigSimulator
+            from finrocket_sim.nonlinear.simulator import RigSimulator
 
             self.sim = RigSimulator(params, nonlinear_config, seed=seed)
             if air_speed_m_s is not None and air_speed_m_s != params.air.speed:
@@ -459,7 +459,7 @@ def replay_inputs(log_data: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.nd
     """The commanded fins of a rig log on its own time base.
 
     Args:
-        log_data: The ``data`` mapping of :func:`~finrocket_sim.rig.logfile.read_rig_log`.
+        log_data: The ``data`` mapping of :func:`~finrocket_sim.io.riglog.read_rig_log`.
 
     Returns:
         (t, fins): (n,) times [s] and (n, 4) commanded fin angles [rad], each held
@@ -1013,7 +1013,7 @@ class _Drive:
     def _models_row(
         self, models: ModelBank, t: float, cmd_deg: np.ndarray, seq: int, flags: int, now: float
     ) -> None:
-        from finrocket_sim.simulator import SimulationDiverged
+        from finrocket_sim.nonlinear.simulator import SimulationDiverged
 
         try:
             models.advance_to(t)
@@ -1258,7 +1258,7 @@ def drive(
     if params is None:
         params = schedule.params
     if params is None:
-        from finrocket_sim.params import load_preset
+        from finrocket_sim.params.schema import load_preset
 
         params = load_preset("paper")
     log_path = Path(log_path)

@@ -1,7 +1,7 @@
 """A software rig: the nonlinear simulator behind the rig protocol, on a pty or UDP.
 
 ``finrocket-sim rig emulate`` (or ``python -m finrocket_sim.rig.emulator``) runs
-:class:`~finrocket_sim.simulator.RigSimulator` (``rig`` configuration by default)
+:class:`~finrocket_sim.nonlinear.simulator.RigSimulator` (``rig`` configuration by default)
 in real time behind the finrocket protocol v1 (``PROTOCOL.md``), so a user can
 dry-run ``rig drive`` without hardware and the tests can exercise the host
 adapter over a real serial device.  It behaves like the firmware:
@@ -156,7 +156,7 @@ class RigEmulator:
     """The simulated rig behind the protocol, on any :class:`Transport`.
 
     Args:
-        params: The preset (``finrocket_sim.params.Params``).
+        params: The preset (``finrocket_sim.params.schema.Params``).
         transport: The rig end of the link (pty master :class:`FdTransport`
             with ``drop_when_full=True``, or a :class:`UdpTransport` without a
             fixed peer).
@@ -176,7 +176,7 @@ class RigEmulator:
         datagrams: bool = False,
         log: Callable[[str], None] | None = None,
     ) -> None:
-        from finrocket_sim.simulator import RigSimulator
+        from finrocket_sim.nonlinear.simulator import RigSimulator
 
         self.options = options or EmulatorOptions()
         self.options.validate()
@@ -409,7 +409,7 @@ class RigEmulator:
         Returns:
             The exit record (:meth:`record`).
         """
-        from finrocket_sim.simulator import SimulationDiverged
+        from finrocket_sim.nonlinear.simulator import SimulationDiverged
 
         o = self.options
         period = 1.0 / o.rate_hz
@@ -676,7 +676,7 @@ def run_from_args(args: argparse.Namespace, *, restore_signals: bool = True) -> 
     Raises:
         EmulatorUsageError: A bad option, preset or codec (the caller reports it, exit 2).
     """
-    from finrocket_sim.params import ParamError, load_preset
+    from finrocket_sim.params.schema import ParamError, load_preset
 
     try:
         options = options_from_args(args)

@@ -1,0 +1,51 @@
+"""What every command-line module shares: the two error kinds, argument parsers, the
+out-folder check. Kept apart from cli.py so that the sub-command modules need not import
+the entry point (and, under ``python -m finrocket_sim.cli.main``, see the same classes)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+class UserError(Exception):
+    """A mistake in the user's input: reported in one message, exit code 2."""
+
+
+class CheckFailed(Exception):
+    """A check that ran and failed (regression, divergence, rig fault): exit code 1."""
+
+
+def ensure_out_dir(path: str | Path) -> Path:
+    """Create an output folder before any work is done; UserError if it cannot be one."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"--out {path} is an existing file, not a folder; choose a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"--out {path}: cannot create the folder ({exc.strerror}); choose a "
+                        "writable folder") from None
+    return path
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer > 0."""
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return v
+
+
+def choice_list(text: str, allowed, what: str) -> list[str]:
+    """A comma-separated list of names from `allowed`, duplicates dropped, order kept."""
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    bad = [n for n in names if n not in allowed]
+    if not names or bad:
+        raise argparse.ArgumentTypeError(
+            f"unknown {what} {', '.join(bad) or '(none)'}; choose from "
+            f"{', '.join(allowed)}, comma-separated")
+    return list(dict.fromkeys(names))

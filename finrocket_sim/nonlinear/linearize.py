@@ -1,0 +1,410 @@
+"""Finite-difference linearization of the MuJoCo rig, mapped to the paper's 12 states.
+
+Continuous time: x = [qpos; qvel] (all joints are hinges or slides, so the tangent space
+is qpos itself) and xdot = [qvel; qacc]; A and B come from central differences of qacc
+computed by mj_forward (ARCHITECTURE.md: this agreed to 2e-10 across step sizes, while
+(A_d - I)/dt from mjd_transitionFD was 19 % off, and that function refuses RK4).
+
+The paper's rdd rows are force over mass: the model is built with ``free_cm`` (slide
+joints along the body axes x, y, z, gravity off), so qacc of the slides *is* the net
+aerodynamic force, in body axes as the paper writes it, over the rocket's mass (what
+would accelerate the CM if the gimbal let go).
+The rd-columns (Eq. 44's A22, A42) are measured too and reported, but zeroed in the
+comparison, as the paper zeroes them.
+
+``rig`` is linearized without dry friction (frictionloss and the Stribeck drop): at
+rest a friction constraint is a soft, non-smooth constraint and finite differences would
+measure solver settings, not physics. The servo slew-rate limit is inactive for small
+signals and is not part of the linear model. Servo states (fin angle and rate) are extra
+states, and B is taken with respect to the servo command; in ``ideal`` B is with respect
+to the fin angle, which equals the command.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control
+import mujoco
+import numpy as np
+
+from finrocket_sim.linear.analysis import margins
+from finrocket_sim.linear.model import CHANNELS, STATE_NAMES, linear_model
+from finrocket_sim.nonlinear.model import FIN_NAMES, TRANSLATION_JOINTS, build_model
+from finrocket_sim.nonlinear.plugins import AERO_STATE, aero_state_slice
+from finrocket_sim.params.schema import Params
+
+# MuJoCo joint behind each paper state (positions; rates are their velocities)
+_PAPER_JOINTS = (*TRANSLATION_JOINTS, "roll", "pitch", "yaw")
+
+
+@dataclass(frozen=True)
+class FDLinearization:
+    """A finite-difference linear model in the paper's order plus any servo states.
+
+    A: (n, n); B: (n, 4); state_names: the paper's 12, then ``fin{i}``, ``fin{i}dot`` in
+    ``rig``. input_meaning: what B differentiates with respect to.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    state_names: tuple
+    config: str
+    input_meaning: str
+    rdot_columns: np.ndarray = field(repr=False)  # the measured rd columns (n, 3) of A
+
+    @property
+    def A12(self) -> np.ndarray:
+        """The paper's 12 x 12 block."""
+        return self.A[:12, :12]
+
+    @property
+    def B12(self) -> np.ndarray:
+        return self.B[:12]
+
+    def ss(self) -> control.StateSpace:
+        n = len(self.state_names)
+        return control.ss(self.A, self.B, np.eye(n), np.zeros((n, 4)),
+                          states=list(self.state_names),
+                          inputs=["delta1", "delta2", "delta3", "delta4"],
+                          outputs=list(self.state_names))
+
+    def discrete(self, dt: float) -> control.StateSpace:
+        """Zero-order-hold discretisation with sample time dt [s]."""
+        return control.c2d(self.ss(), dt, method="zoh")
+
+    def channel(self, axis: str, *, tol: float = 1e-9) -> control.StateSpace:
+        """SISO channel (U_axis in, angle out) reduced to the states that connect input and
+        output (entries below tol x max|A| count as zero: FD round-off of structural zeros).
+        """
+        pattern, angle, _ = CHANNELS[axis]
+        b = self.B @ pattern
+        out = self.state_names.index(angle)
+        a_abs = np.abs(self.A)
+        struct = a_abs > tol * a_abs.max()
+        reach = set(np.nonzero(np.abs(b) > tol * np.abs(b).max())[0])
+        grow = True
+        while grow:
+            new = {i for i in range(len(b)) for j in reach if struct[i, j]} - reach
+            reach |= new
+            grow = bool(new)
+        seen = {out}
+        grow = True
+        while grow:
+            new = {j for j in range(len(b)) for i in seen if struct[i, j]} - seen
+            seen |= new
+            grow = bool(new)
+        keep = sorted(reach & seen)
+        a = self.A[np.ix_(keep, keep)]
+        c = np.zeros((1, len(keep)))
+        c[0, keep.index(out)] = 1.0
+        return control.ss(a, b[keep].reshape(-1, 1), c, np.zeros((1, 1)),
+                          states=[self.state_names[k] for k in keep])
+
+
+def fd_jacobians(model: mujoco.MjModel, data: mujoco.MjData, *, eps: float = 1e-6):
+    """Central differences of qacc: (dqacc/dqpos, dqacc/dqvel, dqacc/dctrl) at data's state.
+
+    data is left as it was (state restored, mj_forward re-run).
+    """
+    qpos0, qvel0, ctrl0 = data.qpos.copy(), data.qvel.copy(), data.ctrl.copy()
+    nv, nu = model.nv, model.nu
+
+    def qacc():
+        mujoco.mj_forward(model, data)
+        return data.qacc.copy()
+
+    def diff(vec, k):
+        vec[k] += eps
+        plus = qacc()
+        vec[k] -= 2 * eps
+        minus = qacc()
+        vec[k] += eps
+        return (plus - minus) / (2 * eps)
+
+    dq = np.column_stack([diff(data.qpos, k) for k in range(model.nq)])
+    dv = np.column_stack([diff(data.qvel, k) for k in range(nv)])
+    du = np.column_stack([diff(data.ctrl, k) for k in range(nu)])
+    data.qpos[:], data.qvel[:], data.ctrl[:] = qpos0, qvel0, ctrl0
+    mujoco.mj_forward(model, data)
+    return dq, dv, du
+
+
+def linearization_model(p: Params, config: str) -> mujoco.MjModel:
+    """The rig with free CM, dry friction off in ``rig`` (see module docstring)."""
+    return build_model(p, config, free_cm=True, dry_friction=False)
+
+
+def linearize(p: Params, config: str = "ideal", *, euler=(0.0, 0.0, 0.0),
+              euler_rates=(0.0, 0.0, 0.0), command=(0.0, 0.0, 0.0, 0.0),
+              eps: float = 1e-6, model: mujoco.MjModel | None = None,
+              drag_scale: float | None = None) -> FDLinearization:
+    """Finite-difference A, B of the rig at an operating point.
+
+    euler: (phi, theta, psi) [rad]; euler_rates [rad/s]; command: fin command [rad] (also
+    the fin angles in ``rig``). model: a linearization model to reuse (e.g. with edited
+    inertias); drag_scale: override the plugin's drag scale (0 removes drag terms).
+    """
+    m = linearization_model(p, config) if model is None else model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    if drag_scale is not None:
+        d.plugin_state[aero_state_slice(m, "aero")][AERO_STATE.index("drag_scale")] = drag_scale
+    for name, val in zip(("roll", "pitch", "yaw"), euler, strict=True):
+        d.qpos[m.joint(name).qposadr[0]] = val
+    for name, val in zip(("roll", "pitch", "yaw"), euler_rates, strict=True):
+        d.qvel[m.joint(name).dofadr[0]] = val
+    command = np.asarray(command, dtype=float)
+    d.ctrl[:] = command
+    if config == "rig":
+        for k, name in enumerate(FIN_NAMES):
+            d.qpos[m.joint(name).qposadr[0]] = command[k]
+    dq, dv, du = fd_jacobians(m, d, eps=eps)
+
+    # states: the paper's 12, then fin angle/rate pairs in rig
+    qadr = [m.joint(n).qposadr[0] for n in _PAPER_JOINTS]
+    vadr = [m.joint(n).dofadr[0] for n in _PAPER_JOINTS]
+    names = list(STATE_NAMES)
+    if config == "rig":
+        qadr += [m.joint(n).qposadr[0] for n in FIN_NAMES]
+        vadr += [m.joint(n).dofadr[0] for n in FIN_NAMES]
+    npos = len(qadr)
+    n = 2 * npos
+    a = np.zeros((n, n))
+    b = np.zeros((n, m.nu))
+    # position/velocity ordering: paper order is 6 positions then 6 rates for r and Phi,
+    # i.e. [x y z xd yd zd phi theta psi phid thd psd]
+    pos_rows = [0, 1, 2, 6, 7, 8]
+    vel_rows = [3, 4, 5, 9, 10, 11]
+    if config == "rig":
+        for k, name in enumerate(FIN_NAMES):
+            names += [name, f"{name}dot"]
+            pos_rows.append(12 + 2 * k)
+            vel_rows.append(13 + 2 * k)
+    for i in range(npos):
+        a[pos_rows[i], vel_rows[i]] = 1.0
+        for j in range(npos):
+            a[vel_rows[i], pos_rows[j]] = dq[vadr[i], qadr[j]]
+            a[vel_rows[i], vel_rows[j]] = dv[vadr[i], vadr[j]]
+        b[vel_rows[i]] = du[vadr[i]]
+    rdot = a[:, [3, 4, 5]].copy()
+    # Eq. (44): the gimbal holds the CM (rd = 0), so the rd columns of every acceleration
+    # row go, the servo rows' too (the fins' inertia feels the pitch acceleration that a
+    # moving CM would cause: keeping it would leave a spurious near-integrator in the
+    # channels)
+    a[np.ix_(vel_rows, [3, 4, 5])] = 0.0
+    meaning = ("fin angle [rad] (ideal: deflection = command)" if config == "ideal"
+               else "servo command [rad] (fin angles are states)")
+    return FDLinearization(A=a, B=b, state_names=tuple(names), config=config,
+                           input_meaning=meaning, rdot_columns=rdot)
+
+
+# ---------------------------------------------------------------------------------------
+# the audit
+# ---------------------------------------------------------------------------------------
+_TERM = {  # the physical term each non-zero analytic entry stands for
+    ("ydot", "psi"): "side force per yaw angle (fins + body), /m",
+    ("ydot", "psidot"): "side force per yaw rate (fin and body damping forces), /m",
+    ("zdot", "theta"): "normal force per pitch angle, /m",
+    ("zdot", "thetadot"): "normal force per pitch rate, /m",
+    ("phidot", "phidot"): "roll damping -4 Ly^2 S q Cla_f/(v J_xx)",
+    ("thetadot", "theta"): "pitch stiffness (2 Lx S q Cla_f + q Cla_b L1)/J_yy",
+    ("thetadot", "thetadot"): "pitch damping -(2 Lx^2 S q Cla_f + q Cla_b L2)/(v J_yy)",
+    ("psidot", "psi"): "yaw stiffness (2 Lx S q Cla_f + q Cla_b L1)/J_zz",
+    ("psidot", "psidot"): "yaw damping -(2 Lx^2 S q Cla_f + q Cla_b L2)/(v J_zz)",
+}
+
+
+def entry_table(a_fd, a_an, rows, cols, *, floor: float = 1e-9):
+    """Entry-by-entry comparison: list of dicts for every entry non-zero in either matrix."""
+    out = []
+    for i, r in enumerate(rows):
+        for j, c in enumerate(cols):
+            x, y = a_fd[i, j], a_an[i, j]
+            if max(abs(x), abs(y)) <= floor:
+                continue
+            out.append({"row": r, "col": c, "fd": float(x), "analytic": float(y),
+                        "abs_diff": float(abs(x - y)),
+                        "rel_diff": float(abs(x - y) / max(abs(x), abs(y))),
+                        "term": _TERM.get((r, c), "fin/body force or moment per input"
+                                          if c.startswith("delta") else "kinematic")})
+    return out
+
+
+def max_rel_diff(x: np.ndarray, y: np.ndarray, *, floor: float = 1e-9) -> float:
+    """Largest |x - y| / max(|x|, |y|) over entries whose magnitude exceeds floor in either."""
+    mask = np.maximum(np.abs(x), np.abs(y)) > floor
+    if not mask.any():
+        return 0.0
+    return float(np.max(np.abs(x - y)[mask] / np.maximum(np.abs(x), np.abs(y))[mask]))
+
+
+def audit(p: Params, config: str = "ideal", *, eps: float = 1e-6,
+          dt: float | None = None) -> dict:
+    """Finite-difference vs analytic A, B; eigenvalues; margins; JSON-ready dict.
+
+    The analytic model integrates the body with the plugin's own strips
+    (n_strips = p.body.n_strips): its closed forms are the limit of infinitely many strips,
+    a gap of L_wb L_hb^3 / (12 N^2) in L2 reported separately as ``strip_gap``.
+    """
+    fd = linearize(p, config, eps=eps)
+    an = linear_model(p, n_strips=p.body.n_strips)
+    closed = linear_model(p)
+    inputs = ["delta1", "delta2", "delta3", "delta4"]
+    a12, b12 = fd.A12, fd.B12
+    report = {
+        "config": config,
+        "preset": p.name,
+        "input_meaning": fd.input_meaning,
+        "state_names": list(STATE_NAMES),
+        "extra_states": list(fd.state_names[12:]),
+        "A_fd": a12.tolist(), "B_fd": b12.tolist(),
+        "A_fd_full": fd.A.tolist(), "B_fd_full": fd.B.tolist(),
+        "A_analytic": an.A.tolist(), "B_analytic": an.B.tolist(),
+        "max_rel_diff_A": max_rel_diff(a12, an.A),
+        "max_rel_diff_B": max_rel_diff(b12, an.B) if config == "ideal" else None,
+        "max_abs_structural_zero_A": float(np.max(np.abs(a12[np.abs(an.A) <= 1e-9]))),
+        "entries_A": entry_table(a12, an.A, STATE_NAMES, STATE_NAMES),
+        "entries_B": entry_table(b12, an.B, STATE_NAMES, inputs),
+        "rdot_columns_measured": fd.rdot_columns[:12].tolist(),
+        "strip_gap": {"max_rel_diff_A_closed_form": max_rel_diff(an.A, closed.A),
+                      "n_strips": p.body.n_strips},
+        "eigenvalues_fd": _eig(fd.A), "eigenvalues_analytic": _eig(an.A),
+        "modes_fd": mode_shapes(fd.A, fd.state_names),
+        "modes_analytic": mode_shapes(an.A, STATE_NAMES),
+        "margins": {},
+        "conventions": [
+            "angles in rad, rates in rad/s on both sides (degrees only in printed tables)",
+            "fin deflection: right-hand rotation about the fin's outward span axis, "
+            "leading edge up for fin 1, on both sides",
+            "body axes x fwd, y right, z down; the gimbal angles are the 3-2-1 Euler "
+            "angles, equal to body angles to first order at trim",
+            "rdd rows: net aerodynamic force over the rocket's mass (free_cm model)",
+            "rd columns (A22, A42) zeroed on both sides as Eq. (44); measured ones reported",
+            "body strips: the analytic side uses the plugin's midpoint strips",
+        ],
+    }
+    if dt is not None:
+        disc = fd.discrete(dt)
+        report["discrete"] = {"dt_s": dt, "method": "zero-order hold",
+                              "Ad_fd": np.asarray(disc.A).tolist(),
+                              "Bd_fd": np.asarray(disc.B).tolist(),
+                              "state_names": list(fd.state_names)}
+    for axis in CHANNELS:
+        m_fd = margins(fd.channel(axis))
+        m_an = margins(an.channel(axis))
+        report["margins"][axis] = {"fd": m_fd.as_dict(), "analytic": m_an.as_dict()}
+    if config == "rig":
+        report["effects"] = rig_effects(p, eps=eps)
+    return report
+
+
+def mode_shapes(a: np.ndarray, names, *, floor: float = 1e-9) -> list[dict]:
+    """The attitude modes of A: eigenvalue, frequency, damping and the normalised
+    eigenvector's dominant states (|component| > 1 % of the largest), rigid-body and
+    servo states only (the translational states have no dynamics of their own).
+    """
+    keep = [i for i, n in enumerate(names) if n not in STATE_NAMES[:6]]
+    sub = a[np.ix_(keep, keep)]
+    ev, vec = np.linalg.eig(sub)
+    out = []
+    for k in np.argsort(ev.real + 1e-9 * ev.imag):
+        lam = ev[k]
+        if lam.imag < -floor:
+            continue  # one of each conjugate pair
+        v = vec[:, k] / vec[np.argmax(np.abs(vec[:, k])), k]
+        wn = abs(lam)
+        out.append({
+            "eigenvalue": [float(lam.real), float(lam.imag)],
+            "wn_rad_s": float(wn),
+            "zeta": float(-lam.real / wn) if wn > floor else None,
+            "shape": {names[keep[i]]: [float(v[i].real), float(v[i].imag)]
+                      for i in np.nonzero(np.abs(v) > 0.01)[0]},
+        })
+    return out
+
+
+def _eig(a: np.ndarray) -> list:
+    ev = np.linalg.eigvals(a)
+    ev = ev[np.argsort(ev.real + 1e-9 * ev.imag)]
+    return [[float(z.real), float(z.imag)] for z in ev]
+
+
+def fin_angle_input(lin: FDLinearization) -> FDLinearization:
+    """The ``rig`` linearization with the fin angles as inputs instead of the servo commands.
+
+    d(acc)/d(fin angle) in A holds the aerodynamics *and* the reaction of the servo torque
+    kp (u - delta) on the rocket; adding B's d(acc)/du cancels the latter, leaving what an
+    ideal servo (delta = u) would feed the rigid body.
+    """
+    names = list(lin.state_names)
+    fin_cols = [names.index(n) for n in FIN_NAMES]
+    return FDLinearization(A=lin.A[:12, :12], B=lin.A[:12, fin_cols] + lin.B[:12],
+                           state_names=tuple(names[:12]), config=lin.config,
+                           input_meaning="fin angle [rad]", rdot_columns=lin.rdot_columns[:12])
+
+
+def rig_effects(p: Params, *, eps: float = 1e-6) -> list[dict]:
+    """Which physical effect of ``rig`` moves which entry of A, and by how much.
+
+    Starting from ``rig`` with every extra effect removed (ring inertia ~0, no viscous
+    friction, no drag), add one at a time and report the entries that change most.
+    Gyroscopic coupling needs a spinning operating point: it is measured at a roll rate
+    of 1200 deg/s (the paper's steady roll at 10 deg).
+    """
+    base_model = linearization_model(p, "rig")
+    rings = [base_model.body(n).id for n in ("outer_ring", "inner_ring")]
+    hinge_dofs = [base_model.joint(n).dofadr[0] for n in ("roll", "pitch", "yaw")]
+
+    def model_with(ring_inertia: bool, damping: bool):
+        m = linearization_model(p, "rig")
+        if not ring_inertia:
+            for b in rings:
+                m.body_inertia[b] = 1e-12
+        if not damping:
+            m.dof_damping[hinge_dofs] = 0.0
+        return m
+
+    base = linearize(p, "rig", model=model_with(False, False), drag_scale=0.0, eps=eps)
+    steps = [
+        ("ring inertia (yaw carries both rings, pitch the inner one)",
+         dict(model=model_with(True, False), drag_scale=0.0)),
+        ("viscous bearing friction", dict(model=model_with(False, True), drag_scale=0.0)),
+        ("fin drag and drag along the local flow", dict(model=model_with(False, False),
+                                                        drag_scale=1.0)),
+        ("gyroscopic coupling at 1200 deg/s roll rate",
+         dict(model=model_with(False, False), drag_scale=0.0,
+              euler_rates=(np.radians(1200.0), 0.0, 0.0))),
+    ]
+    out = []
+    names = base.state_names
+    for label, kw in steps:
+        lin = linearize(p, "rig", eps=eps, **kw)
+        # rank the attitude rows (the rigid-body dynamics): with body-axis slides, a
+        # spinning operating point also shows centripetal terms of the translation states,
+        # and the servo rows change by the fins' own inertial coupling
+        diff = lin.A - base.A
+        diff[:9, :] = 0.0
+        diff[12:, :] = 0.0
+        diff[:, :6] = 0.0
+        order = np.argsort(-np.abs(diff).ravel())[:4]
+        entries = []
+        for k in order:
+            i, j = np.unravel_index(k, diff.shape)
+            if abs(diff[i, j]) <= 1e-9:
+                continue
+            entries.append({"row": names[i], "col": names[j], "without": float(base.A[i, j]),
+                            "with": float(lin.A[i, j]), "change": float(diff[i, j])})
+        out.append({"effect": label, "entries": entries})
+    no_servo = fin_angle_input(base)
+    servo_margins = {}
+    for axis in CHANNELS:
+        with_s, without_s = margins(base.channel(axis)), margins(no_servo.channel(axis))
+        servo_margins[axis] = {"pm_deg_with_servo": with_s.pm_deg,
+                               "pm_deg_fin_angle_input": without_s.pm_deg,
+                               "dm_ms_with_servo": with_s.dm_ms,
+                               "dm_ms_fin_angle_input": without_s.dm_ms}
+    out.append({"effect": "servo dynamics (fin angle and rate states between the command "
+                          "and the aerodynamics)", "entries": [],
+                "margins": servo_margins})
+    return out

@@ -1,0 +1,297 @@
+"""Build the MuJoCo rig from a preset: models/rocket_gimbal.xml edited through MjSpec.
+
+Two configurations (see models/README.md):
+
+- ``ideal``: the conditions under which the paper's linear model should hold exactly to
+  first order. MuJoCo refuses massless moving bodies, so the three gimbal hinges sit in
+  the rocket body itself (the rings stay as static visuals), the CM is on the pivot, the
+  fins have no bodies: their deflection enters the aerodynamics as the commanded angle
+  (dummy actuators with zero gear carry the command in ``ctrl``). No friction, limits,
+  armature or damping; linear lift; no fin drag, no cross-flow part of the axial drag,
+  no viscous cross-flow; perfect IMU.
+- ``rig``: ring bodies with inertia, bearing friction (static via ``frictionloss``, the
+  Stribeck drop and viscous damping), pitch/yaw travel limits, fins on hinges driven by
+  position servos, stall table, fin drag, drag along the local flow, IMU saturation.
+
+Every number comes from the preset; the XML only gives the structure and names.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from finrocket_sim.nonlinear.plugins import AERO_PLUGIN, STRIBECK_PLUGIN, load_plugins
+from finrocket_sim.params.schema import FIN_SPAN_AXES, Params, combine_parts, rocket_parts
+
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+CONFIGS = ("ideal", "rig")
+GIMBAL_JOINTS = ("roll", "pitch", "yaw")
+FIN_NAMES = ("fin1", "fin2", "fin3", "fin4")
+_AXIS_JOINT = {"x": "roll", "y": "pitch", "z": "yaw"}
+_AXIS_VEC = {"x": [1.0, 0, 0], "y": [0, 1.0, 0], "z": [0, 0, 1.0]}
+FIN_THICKNESS = 0.003  # m, visual only: assumed (3 mm plate)
+
+
+def model_path(scene: bool = False) -> Path:
+    """Path of the rig MJCF (or of the scene that includes it)."""
+    path = MODELS_DIR / ("scene.xml" if scene else "rocket_gimbal.xml")
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"{path} not found: finrocket-sim reads its models from the source tree; "
+            "install it with `pip install -e .` from a checkout")
+    return path
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def _fmt_list(xs) -> str:
+    return " ".join(_fmt(x) for x in xs)
+
+
+def aero_config(p: Params, config: str) -> dict[str, str]:
+    """Config attributes of the aerodynamics plugin for a configuration."""
+    f, b = p.fins, p.body
+    ideal = config == "ideal"
+    cfg = {
+        "rho": _fmt(p.air.density),
+        "wind_speed": _fmt(p.air.speed),
+        "fin_area": _fmt(f.area),
+        "fin_cla": _fmt(f.lift_slope),
+        "fin_cd0": _fmt(0.0 if ideal else f.drag_cd0),
+        "fin_k": _fmt(0.0 if ideal else f.induced_drag_k),
+        "fin_x": _fmt(f.x_cp),
+        "fin_r": _fmt(f.r_cp),
+        "deflection": "ctrl" if ideal else "joint",
+        "body_x_nose": _fmt(b.x_nose),
+        "body_length": _fmt(b.length),
+        "body_width": _fmt(b.width),
+        "body_nstrips": str(b.n_strips),
+        "body_cla": _fmt(b.lift_slope),
+        "body_cdc": _fmt(0.0 if ideal else b.crossflow_cdc),
+        "body_cd0": _fmt(b.axial_cd0),
+        "body_axial_area": _fmt(b.axial_area),
+        "drag_mode": "axial" if ideal else "flow",
+    }
+    if not ideal and f.stall_alpha:
+        cfg["fin_alpha"] = _fmt_list(f.stall_alpha)
+        cfg["fin_cl"] = _fmt_list(f.stall_cl)
+    return cfg
+
+
+def build_spec(p: Params, config: str = "ideal", *, aero: bool = True,
+               scene: bool = False, free_cm: bool = False,
+               dry_friction: bool = True) -> mujoco.MjSpec:
+    """The rig as an MjSpec with every number taken from `p`.
+
+    config: ``ideal`` or ``rig``; aero: False builds the same model without the
+    aerodynamics plugin (for the bare-engine benchmark and energy checks); scene: include
+    the tunnel, lights and cameras (for rendering); free_cm: three slide joints (x, y, z
+    of the body axes) let the rocket's CM move and gravity is switched off, so that
+    the linearization can measure rdd = F_aero/m as the paper's rdd rows define it;
+    dry_friction: False leaves out the bearings' static and Stribeck friction in ``rig``
+    (viscous damping stays).
+    """
+    if config not in CONFIGS:
+        raise ValueError(f"config must be one of {CONFIGS}, got {config!r}")
+    load_plugins()
+    spec = mujoco.MjSpec.from_file(str(model_path(scene)))
+    for key in list(spec.keys):  # sized for the rig; re-added below for this config
+        spec.delete(key)
+    spec.option.timestep = p.simulation.timestep
+    spec.option.integrator = {
+        "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+        "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+        "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    }[p.simulation.integrator]
+    _set_geometry(spec, p)
+    _set_hinge_order(spec, p.gimbal.euler_order)
+    if config == "ideal":
+        _make_ideal(spec, p)
+    else:
+        _make_rig(spec, p, dry_friction=dry_friction)
+    if free_cm:
+        _free_cm(spec)
+    if aero:
+        spec.activate_plugin(AERO_PLUGIN)
+        plugin = spec.add_plugin(name="aero", plugin_name=AERO_PLUGIN, active=True)
+        plugin.config = aero_config(p, config)
+        spec.body("rocket").plugin = plugin
+    njnt = (3 if config == "ideal" else 7) + (3 if free_cm else 0)
+    spec.add_key(name="trim", qpos=[0.0] * njnt, ctrl=[0.0] * 4)
+    return spec
+
+
+def build_model(p: Params, config: str = "ideal", *, aero: bool = True,
+                scene: bool = False, free_cm: bool = False,
+                dry_friction: bool = True) -> mujoco.MjModel:
+    """Compile `build_spec` (with its ``trim`` keyframe: zero angles, fins neutral)."""
+    return build_spec(p, config, aero=aero, scene=scene, free_cm=free_cm,
+                      dry_friction=dry_friction).compile()
+
+
+TRANSLATION_JOINTS = ("tx", "ty", "tz")
+
+
+def _free_cm(spec: mujoco.MjSpec) -> None:
+    """Slide joints along the rocket's body axes, after its hinges.
+
+    Body axes, because the paper's forces (Eqs. 11-12, 36-37) are body-axis forces: a
+    tunnel-frame measurement would pick up the axial drag tilted by the attitude, a
+    first-order term (about 1 % of the normal-force slope here) that the paper's rdd rows
+    do not contain.
+    """
+    rocket = spec.body("rocket")
+    for name, axis in zip(TRANSLATION_JOINTS, ([1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]),
+                          strict=True):
+        rocket.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axis,
+                         limited=mujoco.mjtLimited.mjLIMITED_FALSE)
+    spec.option.gravity = [0.0, 0.0, 0.0]
+
+
+# ---------------------------------------------------------------------------------------
+def _set_geometry(spec: mujoco.MjSpec, p: Params) -> None:
+    """Tube, nose, race, fins and rings sized from the preset (visual geometry)."""
+    b, f = p.body, p.fins
+    r = b.width / 2
+    tail = b.x_nose - b.length
+    tube = spec.geom("tube")
+    tube.fromto = [b.x_nose, 0, 0, tail, 0, 0]
+    tube.size = [r, 0, 0]
+    nose = spec.geom("nose")
+    nose.pos = [b.x_nose, 0, 0]
+    nose.size = [2.5 * r, r, r]
+    race = spec.geom("roll_race")
+    race.size = [p.parts.race_radius, 0, 0]
+    for i, name in enumerate(FIN_NAMES):
+        body = spec.body(f"{name}_body")
+        body.pos = list(f.x_cp * np.array([1.0, 0, 0]) + f.r_cp * FIN_SPAN_AXES[i])
+        g = spec.geom(name)
+        g.size = [f.chord / 2, f.span / 2, FIN_THICKNESS / 2]
+        g.pos = [-f.chord / 4, 0, 0]  # CP at quarter chord: the plate's centre is c/4 behind
+    for ring, radius in (("outer_ring", p.gimbal.yaw_ring_radius),
+                         ("inner_ring", p.gimbal.pitch_ring_radius)):
+        pts = [(0, radius, 0), (0, 0, radius), (0, -radius, 0), (0, 0, -radius)]
+        for k in range(4):
+            spec.geom(f"{ring}_{k}").fromto = [*pts[k], *pts[(k + 1) % 4]]
+
+
+def _set_hinge_order(spec: mujoco.MjSpec, order: str) -> None:
+    """Outer ring, inner ring, rocket hinge axes from the Euler order (zyx = 3-2-1)."""
+    joints = [spec.body("outer_ring").first_joint(), spec.body("inner_ring").first_joint(),
+              spec.body("rocket").first_joint()]
+    for k, j in enumerate(joints):
+        j.name = f"_hinge{k}"
+    for j, axis in zip(joints, order, strict=True):
+        j.name = _AXIS_JOINT[axis]
+        j.axis = _AXIS_VEC[axis]
+
+
+def _rocket_inertial(body, parts) -> None:
+    """Write mass, CM and full inertia of a set of parts into a body's inertial."""
+    mass, cm, inertia = combine_parts(parts)
+    body.explicitinertial = True
+    body.mass = mass
+    body.ipos = list(np.where(np.abs(cm) < 1e-14, 0.0, cm))
+    if np.count_nonzero(inertia - np.diag(np.diag(inertia))) == 0:
+        body.inertia = list(np.diag(inertia))  # the symmetric rocket: principal axes = body
+        body.iquat = [1.0, 0, 0, 0]
+    else:  # principal axes and moments
+        moments, axes = np.linalg.eigh(inertia)
+        if np.linalg.det(axes) < 0:
+            axes[:, 0] *= -1
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, axes.flatten())
+        body.inertia = list(moments)
+        body.iquat = list(quat)
+
+
+def _make_ideal(spec: mujoco.MjSpec, p: Params) -> None:
+    rocket = spec.body("rocket")
+    order = p.gimbal.euler_order
+    for body in ("outer_ring", "inner_ring", "rocket"):
+        spec.delete(spec.body(body).first_joint())
+    for axis in order:  # three hinges in one body compose as R(order[0]) R(order[1]) ...
+        rocket.add_joint(name=_AXIS_JOINT[axis], type=mujoco.mjtJoint.mjJNT_HINGE,
+                         axis=_AXIS_VEC[axis], armature=0.0, frictionloss=0.0,
+                         limited=mujoco.mjtLimited.mjLIMITED_FALSE)
+    _rocket_inertial(rocket, rocket_parts(p))
+    for name in FIN_NAMES:
+        # keep a massless visual fin on the rocket, drop the moving fin body
+        fin_body = spec.body(f"{name}_body")
+        pos = np.array(fin_body.pos)
+        quat = np.array(fin_body.quat)
+        g = spec.geom(name)
+        size, gpos, rgba = list(g.size), np.array(g.pos), list(g.rgba)
+        spec.delete(spec.actuator(name))
+        spec.delete(fin_body)
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        rocket.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=size,
+                        pos=list(pos + rot.reshape(3, 3) @ gpos), quat=list(quat), rgba=rgba,
+                        contype=0, conaffinity=0, group=1)
+    for name in FIN_NAMES:
+        act = spec.add_actuator(name=name, target="roll",
+                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.gear = [0, 0, 0, 0, 0, 0]  # carries the command only; the plugin reads ctrl
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def _make_rig(spec: mujoco.MjSpec, p: Params, *, dry_friction: bool = True) -> None:
+    g, s, f = p.gimbal, p.servo, p.fins
+    for body, mass, radius in (("outer_ring", g.yaw_ring_mass, g.yaw_ring_radius),
+                               ("inner_ring", g.pitch_ring_mass, g.pitch_ring_radius)):
+        b = spec.body(body)
+        b.explicitinertial = True
+        b.mass = mass
+        b.ipos = [0, 0, 0]
+        # thin ring around the roll axis: m R^2 about x, m R^2 / 2 about y and z
+        b.inertia = [mass * radius**2, mass * radius**2 / 2, mass * radius**2 / 2]
+    parts = rocket_parts(p)
+    _rocket_inertial(spec.body("rocket"), [pt for pt in parts if not pt[0].startswith("fin")])
+    for name in FIN_NAMES:
+        fb = spec.body(f"{name}_body")
+        fb.explicitinertial = True
+        fb.mass = f.mass
+        fb.ipos = [0, 0, 0]  # the fin's mass sits on its hinge, at the CP (as in the parts)
+        fb.inertia = [f.mass * f.span**2 / 12, f.mass * f.chord**2 / 12,
+                      f.mass * (f.chord**2 + f.span**2) / 12]
+        j = spec.joint(name)
+        j.range = [-s.deflection_range, s.deflection_range]
+        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        j.armature = s.armature
+        act = spec.actuator(name)
+        act.set_to_position(kp=s.kp, kv=s.kv)
+        act.ctrlrange = [-s.deflection_range, s.deflection_range]
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    for axis in GIMBAL_JOINTS:
+        j = spec.joint(axis)
+        br = getattr(g, axis)
+        j.frictionloss = br.static if dry_friction else 0.0
+        # a stiff, hard friction constraint: with the defaults a held joint creeps at about
+        # half the Stribeck velocity, which the Stribeck drop then feeds (measured)
+        j.solref_friction = [2 * p.simulation.timestep, 1.0]
+        j.solimp_friction = [0.9999, 0.9999, 0.001, 0.5, 2.0]
+        j.damping = [br.damping, 0.0, 0.0]  # linear term only (MuJoCo 4: polynomial)
+        if axis == "roll":
+            j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        else:
+            lim = g.pitch_limit if axis == "pitch" else g.yaw_limit
+            j.range = [-lim, lim]
+            j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    spec.sensor("imu_gyro").cutoff = p.imu.gyro_range
+    if not dry_friction:
+        return
+    # the Stribeck instance needs no body (the rocket body holds the aero instance)
+    spec.activate_plugin(STRIBECK_PLUGIN)
+    stribeck = spec.add_plugin(name="stribeck", plugin_name=STRIBECK_PLUGIN, active=True)
+    stribeck.config = {
+        "joints": " ".join(GIMBAL_JOINTS),
+        "static": _fmt_list(getattr(g, a).static for a in GIMBAL_JOINTS),
+        "coulomb": _fmt_list(getattr(g, a).coulomb for a in GIMBAL_JOINTS),
+        "stribeck_velocity": _fmt_list(getattr(g, a).stribeck_velocity for a in GIMBAL_JOINTS),
+    }

@@ -1,0 +1,1 @@
+"""Presentation: plots of every layer below and offscreen video."""

@@ -1,0 +1,2 @@
+"""Runs of the models: scenarios, the runner, the linear-validity envelope and the
+regression gate."""

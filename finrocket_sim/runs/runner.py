@@ -1,0 +1,364 @@
+"""Play a scenario on a backend and get a `Trajectory` back.
+
+Backends share one small protocol, `Backend` (``run(scenario) -> Trajectory``):
+
+- ``linear``: the paper's analytic model (closed-form body integrals, as in the paper;
+  ``LinearBackend(n_strips=...)`` uses the nonlinear model's strip sums instead), built
+  at the scenario's mean air speed and discretised exactly (zero-order hold) at the
+  sample period. It has no wind input: wind that varies in time, and cross-flow, are
+  reported as ignored in `Trajectory.notes`.
+- ``nonlinear``: the MuJoCo rig (`finrocket_sim.nonlinear.simulator.RigSimulator`) in the
+  scenario's configuration (``ideal`` or ``rig``), the wind written into the
+  aerodynamics plugin at every sample.
+- the real rig will come later through the same protocol.
+
+Every backend samples its outputs at t_k = k / sample_rate and holds the fin command
+(and the wind) over each sample period. Columns (unit in the name): ``t_s``,
+``delta1_deg``..``delta4_deg`` (commanded), ``phi_deg, theta_deg, psi_deg`` (gimbal
+angles, roll unwrapped), ``phidot_deg_s, thetadot_deg_s, psidot_deg_s``; the nonlinear
+backend adds ``fin1_deg``..``fin4_deg`` (actual), ``p_deg_s, q_deg_s, r_deg_s`` (true body
+rates), the IMU's ``imu_p_deg_s, imu_q_deg_s, imu_r_deg_s, imu_phi_deg, imu_theta_deg,
+imu_psi_deg`` (IMU roll wrapped to +-180 deg) and the air it saw: ``air_speed_m_s``,
+``wind_v_m_s``, ``wind_w_m_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import scipy.linalg
+
+from finrocket_sim.compare import metrics
+from finrocket_sim.core.trajectory import FrameRecord, Trajectory
+from finrocket_sim.linear.model import STATE_NAMES, LinearModel, linear_model
+from finrocket_sim.runs.scenario import Scenario, frame_steps
+
+__all__ = ["AXES", "BACKENDS", "Backend", "LinearBackend", "NonlinearBackend", "backend",
+           "run_scenario", "summarize"]
+
+ProgressFn = Callable[[float], None]
+
+#: per axis: (angle column, rate column); the summary's step signal is the angle for pitch
+#: and yaw, the rate for roll (the roll angle diverges)
+AXES = {"pitch": ("theta_deg", "thetadot_deg_s"), "yaw": ("psi_deg", "psidot_deg_s"),
+        "roll": ("phi_deg", "phidot_deg_s")}
+STEP_SIGNAL = {"pitch": "theta_deg", "yaw": "psi_deg", "roll": "phidot_deg_s"}
+_FIN_CMD = tuple(f"delta{i}_deg" for i in range(1, 5))
+_S = {n: i for i, n in enumerate(STATE_NAMES)}
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """Anything that plays a scenario: ``run(scenario) -> Trajectory``."""
+
+    name: str
+
+    def run(self, scenario: Scenario, *, progress: ProgressFn | None = None) -> Trajectory:
+        """Play `scenario`; progress(fraction 0..1) may be called along the way."""
+        ...
+
+
+def _progress_every(n: int) -> int:
+    return max(1, n // 200)
+
+
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class LinearBackend:
+    """The paper's linear model. n_strips None: closed-form body integrals (the paper)."""
+
+    n_strips: int | None = None
+    name: str = "linear"
+
+    def model(self, scenario: Scenario) -> LinearModel:
+        """The linear model at the scenario's mean air speed."""
+        return linear_model(scenario.params, speed=scenario.mean_air_speed(),
+                            n_strips=self.n_strips)
+
+    def run(self, scenario: Scenario, *, progress: ProgressFn | None = None) -> Trajectory:
+        model = self.model(scenario)
+        period = scenario.sample_period
+        ad, bd = _zoh(model.A, model.B, period)
+        u = scenario.fin_commands()
+        n = u.shape[0]
+        x = np.zeros(len(STATE_NAMES))
+        ini = scenario.initial
+        x[[_S["phi"], _S["theta"], _S["psi"]]] = ini.euler
+        x[[_S["phidot"], _S["thetadot"], _S["psidot"]]] = ini.euler_rates
+        xs = np.empty((n, x.size))
+        every = _progress_every(n)
+        for k in range(n):
+            xs[k] = x
+            x = ad @ x + bd @ u[k]
+            if progress is not None and k % every == 0:
+                progress(k / max(n - 1, 1))
+        if progress is not None:
+            progress(1.0)
+        deg = np.degrees
+        cols = {"t_s": scenario.times()}
+        for i, name in enumerate(_FIN_CMD):
+            cols[name] = deg(u[:, i])
+        for state in ("phi", "theta", "psi"):
+            cols[f"{state}_deg"] = deg(xs[:, _S[state]])
+        for state in ("phidot", "thetadot", "psidot"):
+            cols[f"{state}_deg_s"] = deg(xs[:, _S[state]])
+        notes = []
+        w = scenario.wind
+        if w.varies:
+            parts = [k for k, on in (("steps", w.steps), ("gusts", w.gusts),
+                                     ("turbulence", w.turbulence is not None)) if on]
+            notes.append(f"wind varies in time ({', '.join(parts)}): the linear model has no "
+                         f"wind input; it ran at the mean air speed {model.speed:.6g} m/s "
+                         "and ignored the variation")
+        if w.has_crossflow:
+            notes.append("lateral/vertical wind (v, w) ignored: the linear model has no "
+                         "wind input")
+        if any(f != 0.0 for f in ini.fins):
+            notes.append("initial_state.fins ignored: the linear model takes the commanded "
+                         "deflection as the actual one")
+        meta = {"air_speed_m_s": model.speed,
+                "body_integrals": ("closed_form" if self.n_strips is None
+                                   else f"{self.n_strips}_strips"),
+                "discretisation": f"zero-order hold at {period:g} s"}
+        return Trajectory(backend=self.name, scenario=scenario.name, columns=cols,
+                          notes=tuple(notes), meta=meta)
+
+
+def _zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation (Ad, Bd) of x' = A x + B u over dt [s]."""
+    n, m = b.shape
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = a
+    big[:n, n:] = b
+    e = scipy.linalg.expm(big * dt)
+    return e[:n, :n], e[:n, n:]
+
+
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NonlinearBackend:
+    """The MuJoCo rig in the scenario's configuration."""
+
+    name: str = "nonlinear"
+
+    def run(self, scenario: Scenario, *, progress: ProgressFn | None = None) -> Trajectory:
+        return self.run_recording(scenario, progress=progress)[0]
+
+    def run_recording(self, scenario: Scenario, *, fps: float | None = None,
+                      progress: ProgressFn | None = None
+                      ) -> tuple[Trajectory, FrameRecord | None]:
+        """Run, and with fps also record the rig's pose at frame times k / fps.
+
+        The poses are taken between the same physics steps as without recording, so the
+        trajectory is identical either way (see `finrocket_sim.runs.scenario.frame_steps`).
+        """
+        import mujoco
+
+        from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
+
+        p = scenario.params
+        _, imu_seed = scenario.rngs()
+        sim = RigSimulator(p, scenario.config, seed=imu_seed)
+        ini = scenario.initial
+        sim.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
+        cmds = scenario.fin_commands()
+        air = scenario.air_velocity()
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, sim.model.body("tunnel").quat)
+        wind_world = air @ rot.reshape(3, 3).T
+        n, per = cmds.shape[0], scenario.steps_per_sample
+        rec = np.empty((n, 22))
+
+        if fps is not None:
+            if fps * p.simulation.timestep > 1.0:
+                raise ValueError(f"fps {fps:g} exceeds the physics rate "
+                                 f"{1 / p.simulation.timestep:g} Hz")
+            fidx, fsteps = frame_steps(scenario.duration, fps, p.simulation.timestep)
+        else:
+            fidx = fsteps = np.zeros(0, dtype=np.int64)
+        qpos = np.empty((fsteps.size, sim.model.nq))
+        fi = 0
+        step = 0
+        every = _progress_every(n)
+        try:
+            for i in range(n):
+                sim.set_wind(wind_world[i])
+                sim.command(cmds[i])
+                o = sim.outputs()
+                rec[i] = np.concatenate([o.euler, o.euler_rates, o.body_rates, o.fin_angles,
+                                         o.imu_gyro, o.imu_euler, air[i]])
+                while fi < fsteps.size and fsteps[fi] == step:
+                    qpos[fi] = sim.data.qpos
+                    fi += 1
+                if progress is not None and i % every == 0:
+                    progress(i / max(n - 1, 1))
+                if i == n - 1:
+                    break
+                target = step + per
+                while step < target:
+                    nxt = min(target, int(fsteps[fi])) if fi < fsteps.size else target
+                    sim.step(None, nxt - step)
+                    step = nxt
+                    while fi < fsteps.size and fsteps[fi] == step:
+                        qpos[fi] = sim.data.qpos
+                        fi += 1
+        except SimulationDiverged as exc:
+            raise SimulationDiverged(
+                f"scenario '{scenario.name}', nonlinear backend ({scenario.config}): {exc}"
+            ) from exc
+        if progress is not None:
+            progress(1.0)
+
+        deg = np.degrees
+        cols = {"t_s": scenario.times()}
+        for i, name in enumerate(_FIN_CMD):
+            cols[name] = deg(cmds[:, i])
+        names = (["phi_deg", "theta_deg", "psi_deg"]
+                 + ["phidot_deg_s", "thetadot_deg_s", "psidot_deg_s"]
+                 + ["p_deg_s", "q_deg_s", "r_deg_s"]
+                 + [f"fin{i}_deg" for i in range(1, 5)]
+                 + ["imu_p_deg_s", "imu_q_deg_s", "imu_r_deg_s"]
+                 + ["imu_phi_deg", "imu_theta_deg", "imu_psi_deg"])
+        for k, name in enumerate(names):
+            cols[name] = deg(rec[:, k])
+        cols["air_speed_m_s"] = -rec[:, 19]
+        cols["wind_v_m_s"] = rec[:, 20]
+        cols["wind_w_m_s"] = rec[:, 21]
+
+        notes = []
+        if scenario.config == "rig":
+            lim = p.servo.deflection_range
+            if np.any(np.abs(cmds) > lim):
+                notes.append(f"fin commands beyond the servo range +-{math.degrees(lim):g} deg "
+                             "were clipped (delta*_deg is the command as given)")
+            sat = np.mean(np.any(np.abs(rec[:, 13:16]) >= p.imu.gyro_range * (1 - 1e-9),
+                                 axis=1))
+            if sat > 0:
+                notes.append(f"IMU gyro saturated at +-{math.degrees(p.imu.gyro_range):g} "
+                             f"deg/s in {100 * sat:.1f} % of the samples")
+        meta = {"config": scenario.config, "timestep_s": p.simulation.timestep,
+                "integrator": p.simulation.integrator, "steps_per_sample": per,
+                "mean_air_speed_m_s": scenario.mean_air_speed()}
+        traj = Trajectory(backend=self.name, scenario=scenario.name, columns=cols,
+                          notes=tuple(notes), meta=meta)
+        frames = None
+        if fps is not None:
+            m = sim.model
+            joints = tuple(m.joint(j).name for j in range(m.njnt))
+            frames = FrameRecord(fps=float(fps), timestep=p.simulation.timestep,
+                                 frame_index=fidx, steps=fsteps,
+                                 times=fsteps * p.simulation.timestep, qpos=qpos,
+                                 joints=joints, config=scenario.config)
+        return traj, frames
+
+
+# ---------------------------------------------------------------------------------------
+BACKENDS: dict[str, Callable[[], Backend]] = {"linear": LinearBackend,
+                                              "nonlinear": NonlinearBackend}
+
+
+def backend(name: str) -> Backend:
+    """A backend by name (``linear``, ``nonlinear``)."""
+    try:
+        return BACKENDS[name]()
+    except KeyError:
+        raise ValueError(f"unknown backend {name!r}; choose from "
+                         f"{', '.join(BACKENDS)}") from None
+
+
+def run_scenario(scenario: Scenario, backend_: str | Backend = "linear", *,
+                 progress: ProgressFn | None = None) -> Trajectory:
+    """Play `scenario` on one backend (a name or a `Backend`)."""
+    b = backend(backend_) if isinstance(backend_, str) else backend_
+    return b.run(scenario, progress=progress)
+
+
+# ---------------------------------------------------------------------------------------
+#: a signal whose magnitude (or, for comparisons, range) stays below this, in its own
+#: unit (deg, deg/s), is round-off: it gets no step figures or fit
+_EXCITED = 1e-6
+
+
+def _clean(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def _axis_summary(traj: Trajectory, axis: str) -> dict:
+    name = STEP_SIGNAL[axis]
+    y = traj[name]
+    out = {"signal": name, "unit": traj.unit(name)}
+    if not np.all(np.isfinite(y)) or float(np.max(np.abs(y))) < _EXCITED:
+        out.update(excited=False, peak=None, peak_time_s=None, steady_state=None,
+                   overshoot_pct=None, rise_time_s=None, settling_time_s=None)
+        return out
+    out["excited"] = True
+    try:
+        info = metrics.step_info(traj.t, y)
+    except ValueError as exc:
+        out.update(peak=metrics.peak_value(y), peak_time_s=None, steady_state=None,
+                   overshoot_pct=None, rise_time_s=None, settling_time_s=None,
+                   error=str(exc))
+        return out
+    out.update({k: _clean(float(getattr(info, k))) for k in
+                ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s",
+                 "settling_time_s")})
+    return out
+
+
+def _compare(ref: Trajectory, model: Trajectory) -> dict:
+    out = {}
+    same = ref.t.shape == model.t.shape and np.array_equal(ref.t, model.t)
+    if same:
+        t, keep = ref.t, slice(None)
+    else:
+        lo, hi = model.t[0], model.t[-1]
+        keep = (ref.t >= lo) & (ref.t <= hi)
+        t = ref.t[keep]
+    for axis, signals in AXES.items():
+        out[axis] = {}
+        for name in signals:
+            if name not in ref or name not in model:
+                continue
+            y_ref = ref[name][keep]
+            y_mod = model[name] if same else metrics.to_common_grid(t, model.t, model[name])
+            e = metrics.error(y_mod, y_ref)
+            excited = bool(np.ptp(y_ref) >= _EXCITED)
+            fit = metrics.nrmse_fit(y_ref, y_mod) if excited else None
+            out[axis][name] = {"excited": excited, "nrmse_fit_pct": _clean(fit),
+                               "peak_error": metrics.peak_error(e),
+                               "rms_error": metrics.rms_error(e),
+                               "unit": ref.unit(name)}
+    return out
+
+
+def summarize(scenario: Scenario, trajectories: dict[str, Trajectory]) -> dict:
+    """JSON-ready summary: step figures per backend and axis, and backend comparisons.
+
+    Per axis the step signal is the angle (pitch, yaw) or the rate (roll), with
+    `finrocket_sim.compare.metrics.step_info` (steady state = mean over the last 10 % of the
+    record). A figure is null where it is undefined: a response still outside the 2 %
+    band at the end, or an axis that is not excited (below 1e-6 deg or deg/s).
+    Comparisons take ``nonlinear`` (or the first backend) as the reference Y and each
+    other backend as the model Y-hat: NRMSE fit [%], peak and RMS error.
+    """
+    out = {"scenario": scenario.name, "source": scenario.source, "preset": scenario.preset,
+           "config": scenario.config, "duration_s": scenario.duration,
+           "sample_rate_hz": scenario.sample_rate, "seed": scenario.seed,
+           "mean_air_speed_m_s": scenario.mean_air_speed(), "backends": {}}
+    for name, traj in trajectories.items():
+        out["backends"][name] = {
+            "notes": list(traj.notes), "meta": traj.meta,
+            "axes": {axis: _axis_summary(traj, axis) for axis in AXES}}
+    if len(trajectories) > 1:
+        ref_name = "nonlinear" if "nonlinear" in trajectories else next(iter(trajectories))
+        out["comparison"] = {
+            "reference": ref_name,
+            "models": {name: _compare(trajectories[ref_name], traj)
+                       for name, traj in trajectories.items() if name != ref_name}}
+    return out
