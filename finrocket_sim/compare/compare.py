@@ -46,11 +46,10 @@ import numpy as np
 
 from finrocket_sim.compare import metrics
 from finrocket_sim.core import jsonio
+from finrocket_sim.core.names import AXES as AXIS_COLUMNS
+from finrocket_sim.core.names import CHANNELS, STEP_SIGNAL
 from finrocket_sim.core.trajectory import FLOAT_FORMAT, Trajectory
-from finrocket_sim.linear.model import CHANNELS
 from finrocket_sim.params import paper
-from finrocket_sim.runs.runner import AXES as AXIS_COLUMNS
-from finrocket_sim.runs.runner import STEP_SIGNAL
 
 __all__ = [
     "AXES", "TABLE_SIGNAL", "CompareError", "Comparison", "Entry", "FrequencyResponse",

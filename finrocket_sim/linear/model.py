@@ -24,19 +24,12 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from finrocket_sim.core.names import CHANNELS, INPUT_NAMES, STATE_NAMES, STATE_UNITS
+from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.params.schema import Params
 
-STATE_NAMES = ("x", "y", "z", "xdot", "ydot", "zdot",
-               "phi", "theta", "psi", "phidot", "thetadot", "psidot")
-INPUT_NAMES = ("delta1", "delta2", "delta3", "delta4")
-STATE_UNITS = ("m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "rad/s", "rad/s", "rad/s")
+__all__ = ["CHANNELS", "INPUT_NAMES", "STATE_NAMES", "STATE_UNITS", "LinearModel", "linear_model"]
 
-# The paper's analysis channels (Eq. 45 with unit scale): fin pattern, angle, rate
-CHANNELS = {
-    "pitch": (np.array([1.0, 0.0, -1.0, 0.0]), "theta", "thetadot"),
-    "yaw": (np.array([0.0, 1.0, 0.0, -1.0]), "psi", "psidot"),
-    "roll": (np.array([1.0, 1.0, 1.0, 1.0]), "phi", "phidot"),
-}
 
 S_ = {n: i for i, n in enumerate(STATE_NAMES)}
 
@@ -106,7 +99,10 @@ class LinearModel:
 
     def discrete(self, dt: float) -> control.StateSpace:
         """Zero-order-hold discretisation with sample time dt [s]."""
-        return control.c2d(self.ss(), dt, method="zoh")
+        sys = self.ss()
+        ad, bd = zoh(self.A, self.B, dt)
+        return control.ss(ad, bd, sys.C, sys.D, dt, states=sys.state_labels,
+                          inputs=sys.input_labels, outputs=sys.output_labels)
 
 
 def _check_reduction(a: np.ndarray, keep: list[int]) -> None:

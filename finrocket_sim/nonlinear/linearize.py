@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from finrocket_sim.linear.analysis import margins
+from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import CHANNELS, STATE_NAMES, linear_model
 from finrocket_sim.nonlinear.model import FIN_NAMES, TRANSLATION_JOINTS, build_model
 from finrocket_sim.nonlinear.plugins import AERO_STATE, aero_state_slice
@@ -71,7 +72,10 @@ class FDLinearization:
 
     def discrete(self, dt: float) -> control.StateSpace:
         """Zero-order-hold discretisation with sample time dt [s]."""
-        return control.c2d(self.ss(), dt, method="zoh")
+        sys = self.ss()
+        ad, bd = zoh(self.A, self.B, dt)
+        return control.ss(ad, bd, sys.C, sys.D, dt, states=sys.state_labels,
+                          inputs=sys.input_labels, outputs=sys.output_labels)
 
     def channel(self, axis: str, *, tol: float = 1e-9) -> control.StateSpace:
         """SISO channel (U_axis in, angle out) reduced to the states that connect input and

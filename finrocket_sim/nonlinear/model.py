@@ -23,13 +23,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from finrocket_sim.core.names import CONFIGS, FIN_NAMES, GIMBAL_JOINTS
 from finrocket_sim.nonlinear.plugins import AERO_PLUGIN, STRIBECK_PLUGIN, load_plugins
 from finrocket_sim.params.schema import FIN_SPAN_AXES, Params, combine_parts, rocket_parts
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
-CONFIGS = ("ideal", "rig")
-GIMBAL_JOINTS = ("roll", "pitch", "yaw")
-FIN_NAMES = ("fin1", "fin2", "fin3", "fin4")
 _AXIS_JOINT = {"x": "roll", "y": "pitch", "z": "yaw"}
 _AXIS_VEC = {"x": [1.0, 0, 0], "y": [0, 1.0, 0], "z": [0, 0, 1.0]}
 FIN_THICKNESS = 0.003  # m, visual only: assumed (3 mm plate)

@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from finrocket_sim.runs.runner import AXES as AXIS_COLUMNS  # noqa: E402
+from finrocket_sim.core.names import AXES as AXIS_COLUMNS  # noqa: E402
 
 __all__ = ["bode_overlay_figure", "envelope_figure", "fig7_figure"]
 

@@ -364,16 +364,12 @@ class ModelBank:
         self.linear = linear
         self.nonlinear_config = nonlinear_config
         self._zoh: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._big = None
+        self._linear = None
         if linear:
             from finrocket_sim.linear.model import linear_model
 
-            lm = linear_model(params, speed=air_speed_m_s)
-            n, m = lm.B.shape
-            self._big = np.zeros((n + m, n + m))
-            self._big[:n, :n] = lm.A
-            self._big[:n, n:] = lm.B
-            self.x = np.zeros(n)
+            self._linear = linear_model(params, speed=air_speed_m_s)
+            self.x = np.zeros(self._linear.A.shape[0])
         self.sim = None
         if nonlinear_config is not None:
             from finrocket_sim.nonlinear.simulator import RigSimulator
@@ -410,11 +406,9 @@ class ModelBank:
     def _ad_bd(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         hit = self._zoh.get(n)
         if hit is None:
-            import scipy.linalg
+            from finrocket_sim.linear.discrete import zoh  # scipy, only with the linear model
 
-            e = scipy.linalg.expm(self._big * (n * self.ts))
-            k = self.x.size
-            hit = (e[:k, :k].copy(), e[:k, k:].copy())
+            hit = zoh(self._linear.A, self._linear.B, n * self.ts)
             if len(self._zoh) < 512:
                 self._zoh[n] = hit
         return hit

@@ -30,11 +30,12 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-import scipy.linalg
 
 from finrocket_sim.compare import metrics
+from finrocket_sim.core.names import AXES, STATE_NAMES, STEP_SIGNAL
 from finrocket_sim.core.trajectory import FrameRecord, Trajectory
-from finrocket_sim.linear.model import STATE_NAMES, LinearModel, linear_model
+from finrocket_sim.linear.discrete import zoh
+from finrocket_sim.linear.model import LinearModel, linear_model
 from finrocket_sim.runs.scenario import Scenario, frame_steps
 
 __all__ = ["AXES", "BACKENDS", "Backend", "LinearBackend", "NonlinearBackend", "backend",
@@ -44,9 +45,6 @@ ProgressFn = Callable[[float], None]
 
 #: per axis: (angle column, rate column); the summary's step signal is the angle for pitch
 #: and yaw, the rate for roll (the roll angle diverges)
-AXES = {"pitch": ("theta_deg", "thetadot_deg_s"), "yaw": ("psi_deg", "psidot_deg_s"),
-        "roll": ("phi_deg", "phidot_deg_s")}
-STEP_SIGNAL = {"pitch": "theta_deg", "yaw": "psi_deg", "roll": "phidot_deg_s"}
 _FIN_CMD = tuple(f"delta{i}_deg" for i in range(1, 5))
 _S = {n: i for i, n in enumerate(STATE_NAMES)}
 
@@ -82,7 +80,7 @@ class LinearBackend:
     def run(self, scenario: Scenario, *, progress: ProgressFn | None = None) -> Trajectory:
         model = self.model(scenario)
         period = scenario.sample_period
-        ad, bd = _zoh(model.A, model.B, period)
+        ad, bd = zoh(model.A, model.B, period)
         u = scenario.fin_commands()
         n = u.shape[0]
         x = np.zeros(len(STATE_NAMES))
@@ -126,16 +124,6 @@ class LinearBackend:
                 "discretisation": f"zero-order hold at {period:g} s"}
         return Trajectory(backend=self.name, scenario=scenario.name, columns=cols,
                           notes=tuple(notes), meta=meta)
-
-
-def _zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation (Ad, Bd) of x' = A x + B u over dt [s]."""
-    n, m = b.shape
-    big = np.zeros((n + m, n + m))
-    big[:n, :n] = a
-    big[:n, n:] = b
-    e = scipy.linalg.expm(big * dt)
-    return e[:n, :n], e[:n, n:]
 
 
 # ---------------------------------------------------------------------------------------

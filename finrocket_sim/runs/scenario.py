@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from finrocket_sim.linear.model import CHANNELS
+from finrocket_sim.core.names import CHANNELS, CONFIGS
 from finrocket_sim.params.schema import Params, load_preset
 
 __all__ = [
@@ -45,7 +45,6 @@ __all__ = [
     "Turbulence", "Wind", "WindStep", "frame_steps", "load_scenario", "scenario_from_dict",
 ]
 
-CONFIGS = ("ideal", "rig")
 SIGNALS = ("step", "doublet", "ramp", "chirp", "table")
 SWEEPS = ("logarithmic", "linear")
 INTERPOLATIONS = ("linear", "previous")
