@@ -7,13 +7,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from finrocket_sim.core.errors import CheckFailed, UserError
 
-class UserError(Exception):
-    """A mistake in the user's input: reported in one message, exit code 2."""
-
-
-class CheckFailed(Exception):
-    """A check that ran and failed (regression, divergence, rig fault): exit code 1."""
+__all__ = ["CheckFailed", "UserError", "choice_list", "ensure_out_dir", "positive_int"]
 
 
 def ensure_out_dir(path: str | Path) -> Path:

@@ -46,6 +46,7 @@ import numpy as np
 
 from finrocket_sim.compare import metrics
 from finrocket_sim.core import jsonio
+from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import AXES as AXIS_COLUMNS
 from finrocket_sim.core.names import CHANNELS, STEP_SIGNAL
 from finrocket_sim.core.trajectory import FLOAT_FORMAT, Trajectory
@@ -93,7 +94,7 @@ DEFINITIONS = {
 }
 
 
-class CompareError(ValueError):
+class CompareError(UserError, ValueError):
     """Trajectories that cannot be compared (no overlap, unknown reference, bad file)."""
 
 

@@ -73,6 +73,8 @@ from typing import Any
 
 import numpy as np
 
+from finrocket_sim.core.errors import UserError
+
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
@@ -146,7 +148,7 @@ _MODEL_RE = re.compile(
 _NUM_RE = re.compile(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\s*\Z")
 
 
-class RigLogError(ValueError):
+class RigLogError(UserError, ValueError):
     """Invalid rig log (content, not I/O).
 
     Attributes:

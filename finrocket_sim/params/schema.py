@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from finrocket_sim.core.errors import UserError
+
 SOURCES = ("paper", "measured", "identified", "assumed")
 
 # accepted unit spellings -> factor to the field's SI unit
@@ -48,7 +50,7 @@ _UNIT_FACTORS: dict[str, dict[str, float]] = {
 FIN_SPAN_AXES = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
 
-class ParamError(ValueError):
+class ParamError(UserError, ValueError):
     """A preset is malformed; the message names the file, the key path and the fix."""
 
 

@@ -48,6 +48,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from finrocket_sim.core.errors import UserError
+
 __all__ = [
     "FORMAT", "SUITE", "TOLERANCES", "BaselineError", "Drift", "compare_metrics",
     "default_baselines", "default_scenarios_dir", "format_drifts", "load_baselines",
@@ -85,7 +87,7 @@ TOLERANCES = {
 }
 
 
-class BaselineError(ValueError):
+class BaselineError(UserError, ValueError):
     """The baseline file is missing or malformed (a user error: run --update)."""
 
 

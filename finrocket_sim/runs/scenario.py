@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CHANNELS, CONFIGS
 from finrocket_sim.params.schema import Params, load_preset
 
@@ -72,7 +73,7 @@ _FIN_PATTERNS = {f"fin{i + 1}": tuple(float(i == k) for k in range(4)) for i in 
 _REL = 1e-9  # relative tolerance of the "whole multiple" checks
 
 
-class ScenarioError(ValueError):
+class ScenarioError(UserError, ValueError):
     """A scenario is malformed; the message names the file, the key path and the fix."""
 
 
