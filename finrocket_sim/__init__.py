@@ -8,7 +8,7 @@ does not pay for python-control and scipy at start-up.
 
 from importlib import import_module
 
-__version__ = "0.1.0"
+from finrocket_sim.core.version import __version__ as __version__
 
 _EXPORTS = {
     "channel_margins": "finrocket_sim.linear.analysis",

@@ -296,7 +296,7 @@ def write_baselines(path: str | Path, metrics: dict, *, merge_into: dict | None 
     import numpy
     import scipy
 
-    from finrocket_sim import __version__
+    from finrocket_sim.core.version import __version__
 
     path = Path(path)
     all_metrics = dict(merge_into or {})
