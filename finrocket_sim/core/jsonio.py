@@ -27,3 +27,8 @@ def write_json(path: str | Path, obj) -> Path:
     path = Path(path)
     path.write_text(dumps(obj, indent=2) + "\n")
     return path
+
+
+def read_json(path: str | Path):
+    """The JSON document in path (a file this project wrote)."""
+    return json.loads(Path(path).read_text())

@@ -136,6 +136,7 @@ class RigBatch:
         self._command = fins.copy()
         self.rngs = [np.random.default_rng(int(s)) for s in self.seeds]
         self.steps = 0
+        self.diverged = np.zeros(self.nsim, dtype=bool)
         self.batch.forward()
 
     @property
@@ -163,10 +164,14 @@ class RigBatch:
             fins = np.clip(fins, -lim, lim)
         self._command = fins
 
-    def advance(self, nstep: int) -> None:
+    def advance(self, nstep: int, *, strict: bool = True) -> None:
         """Advance every simulation nstep physics steps holding its command, in one engine
-        call; then make the read-outs current. SimulationDiverged names the simulations
-        whose state went non-finite or that raised a MuJoCo warning."""
+        call; then make the read-outs current.
+
+        A simulation whose state goes non-finite or that raises a MuJoCo warning is marked in
+        `diverged` (the engine stops stepping it); strict raises SimulationDiverged naming
+        them, otherwise the others go on.
+        """
         if nstep <= 0:
             return
         ctrl = np.repeat(self._ctrl[:, None, :], nstep, axis=1)
@@ -182,14 +187,11 @@ class RigBatch:
         self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
         # the engine stops a simulation whose warning counters rise: its clock falls behind
         stopped = rec[clock][:, -1, 0] < self.time - 0.5 * float(self.model.opt.timestep)
-        self._check(stopped)
-
-    def _check(self, stopped: np.ndarray) -> None:
         finite = (np.all(np.isfinite(self._qpos), axis=1)
                   & np.all(np.isfinite(self._qvel), axis=1))
-        bad = stopped | ~finite
-        if np.any(bad):
-            ids = np.flatnonzero(bad)
+        self.diverged |= stopped | ~finite
+        if strict and np.any(self.diverged):
+            ids = np.flatnonzero(self.diverged)
             raise SimulationDiverged(
                 f"simulation(s) {', '.join(map(str, ids[:10]))}"
                 f"{' ...' if ids.size > 10 else ''} diverged (non-finite state or a MuJoCo "

@@ -277,7 +277,7 @@ def _clean(x):
     return x
 
 
-def _axis_summary(traj: Trajectory, axis: str) -> dict:
+def axis_summary(traj: Trajectory, axis: str) -> dict:
     name = STEP_SIGNAL[axis]
     y = traj[name]
     out = {"signal": name, "unit": traj.unit(name)}
@@ -342,7 +342,7 @@ def summarize(scenario: Scenario, trajectories: dict[str, Trajectory]) -> dict:
     for name, traj in trajectories.items():
         out["backends"][name] = {
             "notes": list(traj.notes), "meta": traj.meta,
-            "axes": {axis: _axis_summary(traj, axis) for axis in AXES}}
+            "axes": {axis: axis_summary(traj, axis) for axis in AXES}}
     if len(trajectories) > 1:
         ref_name = "nonlinear" if "nonlinear" in trajectories else next(iter(trajectories))
         out["comparison"] = {

@@ -1,0 +1,409 @@
+"""Dispersions and sweeps: many uncertain rigs of one scenario on the batch engine.
+
+A sweep file names a base scenario, the parameters to vary and how (a distribution each),
+how many runs, the seed, and the metrics to collect. Every run's parameters are drawn up
+front from one generator, so run i has the same parameters however the runs are cut into
+chunks and wherever the chunks run; a chunk is a pure function of (sweep, run indices) and
+gives the same bytes when it is retried.
+
+What can vary:
+
+- ``scale.fin_lift``, ``scale.body_lift``, ``scale.drag``: the aerodynamic coefficient
+  scales (per-simulation engine state; 1 = the preset);
+- ``fin.bias``: a deflection offset of each fin [angle] (servo zero error), drawn per fin;
+- any preset quantity by its key path (``fins.lift_slope``, ``gimbal.roll.coulomb``,
+  ``servo.kp``, ``air.speed``...): each run gets its own compiled model
+  (`mujoco.batch.Batch.set_models`, about 3 ms a compile).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.names import STEP_SIGNAL
+from finrocket_sim.core.trajectory import Trajectory
+from finrocket_sim.params.schema import _UNIT_FACTORS, ParamError, Params, _check_physics
+
+SCALE_KEYS = ("scale.fin_lift", "scale.body_lift", "scale.drag")
+BIAS_KEY = "fin.bias"
+DISTRIBUTIONS = {
+    "normal": {"mean", "std"},
+    "uniform": {"low", "high"},
+    "truncated_normal": {"mean", "std", "low", "high"},
+    "lognormal": {"median", "sigma"},
+    "list": {"values"},
+    "grid": {"low", "high", "n"},
+}
+FIGURES = ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s",
+           "settling_time_s")
+_TOP_KEYS = {"name", "description", "scenario", "runs", "seed", "chunk", "vary", "metrics",
+             "keep"}
+_ANGLE = {"deg": math.pi / 180.0, "rad": 1.0}
+
+
+class SweepError(UserError, ValueError):
+    """A mistake in a sweep file: exit code 2."""
+
+
+@dataclass(frozen=True)
+class Variation:
+    """One varied quantity: its key, distribution and parameters (SI, or factors of the
+    nominal where ``relative``)."""
+
+    key: str
+    distribution: str
+    args: dict
+    unit: str  # the unit the file gave (for the results table)
+    si_unit: str  # the SI unit of the sampled values
+    relative: bool = False  # args are fractions of the nominal value (unit '%')
+    per_fin: bool = False
+
+    @property
+    def columns(self) -> list[str]:
+        """Results-table columns of this variation."""
+        name = self.key.replace(".", "_")
+        if self.per_fin:
+            return [f"{name}{i}" for i in range(1, 5)]
+        return [name]
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep (see the module docstring and sweeps/README.md)."""
+
+    name: str
+    description: str
+    source: str
+    scenario_path: Path
+    runs: int
+    seed: int
+    chunk: int
+    variations: tuple
+    axes: tuple  # axes whose step figures are collected
+    keep: str  # "metrics" or "trajectories"
+    downsample: int
+    digest: str  # hash of the file's bytes: a resumed sweep must be the same sweep
+
+    def columns(self) -> list[str]:
+        return [c for v in self.variations for c in v.columns]
+
+
+# ---------------------------------------------------------------------------------------
+# the file
+# ---------------------------------------------------------------------------------------
+def load_sweep(path: str | Path, *, runs: int | None = None) -> Sweep:
+    """Read and validate a sweep file; ``runs`` overrides the file's run count."""
+    path = Path(path)
+    if path.is_dir():
+        raise SweepError(f"{path}: is a directory, not a sweep file")
+    if not path.is_file():
+        raise SweepError(f"{path}: no such sweep file")
+    data = path.read_bytes()
+    try:
+        raw = yaml.safe_load(data.decode("utf-8"))
+    except (UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise SweepError(f"{path}: not a YAML text file ({type(exc).__name__})") from None
+    return sweep_from_dict(raw, source=str(path), base_dir=path.parent,
+                           digest=hashlib.sha256(data).hexdigest(), runs=runs)
+
+
+def _err(source: str, key: str, msg: str) -> SweepError:
+    return SweepError(f"{source}: '{key}' {msg}")
+
+
+def _int(raw: dict, key: str, source: str, default: int | None, lo: int, hi: int) -> int:
+    v = raw.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise _err(source, key, f"must be an integer in [{lo}, {hi}], got {v!r}")
+    return v
+
+
+def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = ".",
+                    digest: str = "", runs: int | None = None) -> Sweep:
+    if not isinstance(raw, dict):
+        raise SweepError(f"{source}: a sweep is a mapping of keys ({', '.join(sorted(_TOP_KEYS))})")
+    unknown = sorted(set(raw) - _TOP_KEYS)
+    if unknown:
+        raise _err(source, unknown[0], f"is not a sweep key; allowed: {', '.join(sorted(_TOP_KEYS))}")
+    name = raw.get("name")
+    if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
+        raise _err(source, "name", "must be a name of letters, digits, '_' and '-'")
+    scen = raw.get("scenario")
+    if not isinstance(scen, str):
+        raise _err(source, "scenario", "must be the path of a scenario file")
+    scen_path = Path(scen) if Path(scen).is_absolute() else Path(base_dir) / scen
+    n = runs if runs is not None else raw.get("runs", 100)
+    n = _int({"runs": n}, "runs", source, 100, 1, 10_000_000)
+    seed = _int(raw, "seed", source, 0, 0, 2**63 - 1)
+    chunk = _int(raw, "chunk", source, 64, 1, 100_000)
+    from finrocket_sim.runs.scenario import load_scenario  # the base scenario's own checks
+
+    base = load_scenario(scen_path)
+    vary = raw.get("vary", {})
+    if not isinstance(vary, dict) or not vary:
+        raise _err(source, "vary", "must map at least one key path to a distribution")
+    variations = tuple(_variation(k, v, base.params, source) for k, v in vary.items())
+    metrics = raw.get("metrics", {})
+    if not isinstance(metrics, dict):
+        raise _err(source, "metrics", "must be a mapping {axes: [pitch, yaw, roll]}")
+    axes = metrics.get("axes", [a for a in STEP_SIGNAL if _excited(base, a)])
+    if not isinstance(axes, list) or not axes or any(a not in STEP_SIGNAL for a in axes):
+        raise _err(source, "metrics.axes", f"must be a list from {', '.join(STEP_SIGNAL)}")
+    keep = raw.get("keep", {"what": "metrics"})
+    what = keep.get("what", "metrics") if isinstance(keep, dict) else None
+    if what not in ("metrics", "trajectories"):
+        raise _err(source, "keep.what", "must be 'metrics' or 'trajectories'")
+    down = _int(keep, "downsample", source + " keep", 10, 1, 100_000)
+    return Sweep(name=name, description=str(raw.get("description", "")), source=source,
+                 scenario_path=scen_path, runs=n, seed=seed, chunk=chunk,
+                 variations=variations, axes=tuple(axes), keep=what, downsample=down,
+                 digest=digest)
+
+
+def _excited(scenario, axis: str) -> bool:
+    from finrocket_sim.core.names import CHANNELS
+
+    u = scenario.fin_commands()
+    return bool(np.any(np.abs(u @ CHANNELS[axis][0]) > 0))
+
+
+def _field(params: Params, key: str):
+    """(nominal SI value, SI unit, preset unit) of a preset key path; SweepError if none."""
+    node: Any = params
+    parts = key.split(".")
+    for i, part in enumerate(parts):
+        fields = {f.name: f for f in dataclasses.fields(node)} if dataclasses.is_dataclass(
+            node) else {}
+        if part not in fields:
+            raise KeyError(".".join(parts[: i + 1]))
+        f = fields[part]
+        node = getattr(node, part)
+    if f.metadata.get("kind") != "quantity":
+        raise KeyError(key)
+    return float(node), f.metadata["unit"]
+
+
+def _variation(key: str, spec: Any, params: Params, source: str) -> Variation:
+    where = f"vary.{key}"
+    if not isinstance(spec, dict) or spec.get("distribution") not in DISTRIBUTIONS:
+        raise _err(source, where, "must be a mapping with 'distribution' one of "
+                                  f"{', '.join(DISTRIBUTIONS)}")
+    dist = spec["distribution"]
+    need = DISTRIBUTIONS[dist]
+    extra = sorted(set(spec) - need - {"distribution", "unit"})
+    missing = sorted(need - set(spec))
+    if extra or missing:
+        raise _err(source, where, f"a {dist} distribution takes {', '.join(sorted(need))} "
+                                  f"(and 'unit'); {'unknown ' + extra[0] if extra else 'missing ' + missing[0]}")
+    unit = spec.get("unit", "-")
+    per_fin = False
+    relative = unit == "%"
+    if key in SCALE_KEYS:
+        factors, si_unit = {"-": 1.0, "%": 0.01}, "-"
+        relative = False
+    elif key == BIAS_KEY:
+        factors, si_unit, per_fin = _ANGLE, "rad", True
+    else:
+        try:
+            _, si_unit = _field(params, key)
+        except KeyError as exc:
+            raise _err(source, where, f"is not a preset quantity ({exc.args[0]} is unknown); "
+                                      "use a key path of the preset (e.g. fins.lift_slope), "
+                                      f"or one of {', '.join((*SCALE_KEYS, BIAS_KEY))}") from None
+        factors = {"%": 0.01, **_UNIT_FACTORS.get(si_unit, {si_unit: 1.0})}
+    if unit not in factors:
+        raise _err(source, f"{where}.unit", f"is {unit!r}; allowed: {', '.join(factors)}")
+    f = factors[unit]
+    args = {}
+    for k in sorted(need):
+        v = spec[k]
+        if k == "values":
+            if not isinstance(v, list) or not v or not all(_number(x) for x in v):
+                raise _err(source, f"{where}.values", "must be a non-empty list of numbers")
+            args[k] = tuple(float(x) * f for x in v)
+        elif k == "n":
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise _err(source, f"{where}.n", "must be a positive integer")
+            args[k] = v
+        elif k == "sigma":
+            if not _number(v) or v <= 0:
+                raise _err(source, f"{where}.sigma", "must be a positive number (log-space)")
+            args[k] = float(v)
+        else:
+            if not _number(v):
+                raise _err(source, f"{where}.{k}", f"must be a number, got {v!r}")
+            args[k] = float(v) * f
+    if ("std" in args and args["std"] < 0) or ("low" in args and args["low"] > args["high"]):
+        raise _err(source, where, "needs std >= 0 and low <= high")
+    return Variation(key=key, distribution=dist, args=args, unit=unit, si_unit=si_unit,
+                     relative=relative, per_fin=per_fin)
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+# ---------------------------------------------------------------------------------------
+# sampling
+# ---------------------------------------------------------------------------------------
+def _draw(v: Variation, n: int, rng: np.random.Generator, run0: np.ndarray) -> np.ndarray:
+    a = v.args
+    d = v.distribution
+    if d == "normal":
+        return rng.normal(a["mean"], a["std"], n)
+    if d == "uniform":
+        return rng.uniform(a["low"], a["high"], n)
+    if d == "truncated_normal":
+        from scipy.stats import truncnorm  # only for this distribution
+
+        if a["std"] == 0:
+            return np.full(n, a["mean"])
+        lo, hi = (a["low"] - a["mean"]) / a["std"], (a["high"] - a["mean"]) / a["std"]
+        return truncnorm.rvs(lo, hi, loc=a["mean"], scale=a["std"], size=n, random_state=rng)
+    if d == "lognormal":
+        return a["median"] * np.exp(rng.normal(0.0, a["sigma"], n))
+    if d == "list":
+        return np.asarray(a["values"])[run0 % len(a["values"])]
+    grid = np.linspace(a["low"], a["high"], a["n"])  # grid: runs walk the points in order
+    return grid[run0 % a["n"]]
+
+
+def sample(sweep: Sweep, params: Params) -> np.ndarray:
+    """(runs, ncolumns) sampled values in SI (factors for scales), run by run.
+
+    One generator, drawn variation by variation in file order: the table does not depend
+    on how the runs are later cut into chunks.
+    """
+    rng = np.random.default_rng(sweep.seed)
+    idx = np.arange(sweep.runs)
+    cols = []
+    for v in sweep.variations:
+        k = 4 if v.per_fin else 1
+        x = np.column_stack([_draw(v, sweep.runs, rng, idx) for _ in range(k)])
+        if v.relative:
+            nominal, _ = _field(params, v.key)
+            x = nominal * (1.0 + x)
+        cols.append(x)
+    return np.hstack(cols)
+
+
+def params_for(sweep: Sweep, base: Params, row: np.ndarray) -> tuple[Params, dict, np.ndarray]:
+    """The run's preset, its aero scales and its per-fin bias [rad] from one sampled row."""
+    scales = {"fin_lift": 1.0, "body_lift": 1.0, "drag": 1.0}
+    bias = np.zeros(4)
+    p = base
+    j = 0
+    for v in sweep.variations:
+        k = len(v.columns)
+        vals = row[j:j + k]
+        j += k
+        if v.key in SCALE_KEYS:
+            scales[v.key.split(".", 1)[1]] = float(vals[0])
+        elif v.key == BIAS_KEY:
+            bias = np.asarray(vals, dtype=float)
+        else:
+            p = _replace(p, v.key.split("."), float(vals[0]))
+    return p, scales, bias
+
+
+def _replace(node: Any, path: list[str], value: float) -> Any:
+    if len(path) == 1:
+        return dataclasses.replace(node, **{path[0]: value})
+    return dataclasses.replace(node, **{path[0]: _replace(getattr(node, path[0]), path[1:],
+                                                          value)})
+
+
+def run_seed(sweep: Sweep, run: int) -> int:
+    """The IMU-noise seed of run i: a function of the sweep's seed and i only."""
+    return int(np.random.SeedSequence([sweep.seed, run]).generate_state(1)[0])
+
+
+# ---------------------------------------------------------------------------------------
+# one chunk of runs on the batch engine
+# ---------------------------------------------------------------------------------------
+#: what each run records per sample: attitude and Euler rates
+RECORDED = ("phi_deg", "theta_deg", "psi_deg", "phidot_deg_s", "thetadot_deg_s",
+            "psidot_deg_s")
+
+
+def metric_columns(sweep: Sweep) -> list[str]:
+    """Results-table metric columns: step figures of each collected axis, with units."""
+    cols = []
+    for axis in sweep.axes:
+        unit = "deg_s" if STEP_SIGNAL[axis].endswith("_deg_s") else "deg"
+        for fig in FIGURES:
+            suffix = "" if fig.endswith(("_s", "_pct")) else f"_{unit}"
+            cols.append(f"{axis}_{fig}{suffix}")
+    return cols
+
+
+def run_chunk(sweep: Sweep, scenario, runs: np.ndarray, *, nthread: int = 0) -> dict:
+    """Simulate the runs (indices) of one chunk together; pure in (sweep, scenario, runs).
+
+    Returns {"runs", "samples" (n, ncol), "metrics" (n, nmetric), "trajectories"
+    (n, nt, 6) or None, "steps"}.
+    """
+    from finrocket_sim.nonlinear.batch import RigBatch  # the engine, only where runs run
+    from finrocket_sim.nonlinear.model import build_model
+    from finrocket_sim.runs.runner import axis_summary
+
+    runs = np.asarray(runs, dtype=np.int64)
+    table = sample(sweep, scenario.params)[runs]
+    per_run = [params_for(sweep, scenario.params, row) for row in table]
+    for r, (p, _, _) in zip(runs, per_run, strict=True):
+        try:
+            _check_physics(p)
+        except ParamError as exc:
+            raise SweepError(f"{sweep.source}: run {r} draws a rig that is not physical "
+                             f"({exc}); narrow the distributions in 'vary'") from None
+    models = [build_model(p, scenario.config) for p, _, _ in per_run]
+    rb = RigBatch(scenario.params, scenario.config, nsim=runs.size, nthread=nthread,
+                  seeds=[run_seed(sweep, int(r)) for r in runs], models=models)
+    ini = scenario.initial
+    rb.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
+    rb.set_scales(**{k: np.array([s[k] for _, s, _ in per_run]) for k in per_run[0][1]})
+    times = scenario.times()
+    cmds = scenario.fin_commands()
+    rot = np.zeros(9)
+    import mujoco  # the tunnel's orientation, as the runner turns the air into the world
+
+    mujoco.mju_quat2Mat(rot, rb.model.body("tunnel").quat)
+    # each run's tunnel air: the scenario's wind (seeded turbulence) at the run's speed
+    air = np.stack([dataclasses.replace(scenario.wind, speed=p.air.speed).air_velocity(
+        times, scenario.rngs()[0]) for p, _, _ in per_run])
+    bias = np.stack([b for _, _, b in per_run])
+    n, per = times.size, scenario.steps_per_sample
+    rec = np.empty((runs.size, n, 6))
+    for i in range(n):
+        rb.set_wind(air[:, i] @ rot.reshape(3, 3).T)
+        rb.command(cmds[i] + bias)
+        o = rb.outputs()
+        rec[:, i, :3] = o.euler
+        rec[:, i, 3:] = o.euler_rates
+        if i < n - 1:
+            rb.advance(per, strict=False)
+    deg = np.degrees(rec)
+    deg[rb.diverged] = np.nan
+    mcols = metric_columns(sweep)
+    met = np.full((runs.size, len(mcols)), np.nan)
+    for r in range(runs.size):
+        traj = Trajectory(backend="nonlinear", scenario=scenario.name,
+                          columns={"t_s": times, **{c: deg[r, :, k]
+                                                    for k, c in enumerate(RECORDED)}})
+        row = []
+        for axis in sweep.axes:
+            s = axis_summary(traj, axis)
+            row += [np.nan if s.get(f) is None else float(s[f]) for f in FIGURES]
+        met[r] = row
+    keep = deg[:, ::sweep.downsample] if sweep.keep == "trajectories" else None
+    return {"runs": runs, "samples": table, "metrics": met, "diverged": rb.diverged.copy(),
+            "trajectories": keep, "steps": runs.size * (n - 1) * per}

@@ -1,0 +1,189 @@
+"""Running a sweep: chunks on this machine's batch engine or on a Dask cluster, written as
+they finish, so an interrupted sweep resumes without redoing a finished chunk.
+
+Layout of a sweep's output folder::
+
+    chunks/chunk_000000.npz ...   one per finished chunk (atomic: written, then renamed)
+    results.csv                   one row per run: index, sampled values, metrics
+    summary.json                  statistics per metric, counts, wall time, rates
+    manifest.json                 the sweep's identity (file hash, runs, chunk size)
+
+Scheduling is Dask's (`distributed.Client`): with an address, a running cluster; with
+``workers`` an embedded `LocalCluster`; with neither, this process's batch engine on all
+cores (no cluster start-up: on one machine the engine's threads are the faster path, see
+benchmarks/bench_sweep.py). Chunks are pure functions of (sweep, scenario, run indices):
+a chunk lost with a worker is retried by the scheduler and gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from finrocket_sim.core import jsonio
+from finrocket_sim.core.errors import UserError
+from finrocket_sim.runs.sweep import Sweep, metric_columns, run_chunk
+
+ProgressFn = Callable[[int, int, float], None]  # (runs done, runs total, seconds elapsed)
+_MANIFEST_KEYS = ("digest", "runs", "chunk", "seed")
+
+
+def chunk_ranges(sweep: Sweep) -> list[np.ndarray]:
+    """Run indices of each chunk, in order."""
+    return [np.arange(s, min(s + sweep.chunk, sweep.runs))
+            for s in range(0, sweep.runs, sweep.chunk)]
+
+
+def _chunk_path(out: Path, k: int) -> Path:
+    return out / "chunks" / f"chunk_{k:06d}.npz"
+
+
+def _write_chunk(out: Path, k: int, res: dict) -> None:
+    path = _chunk_path(out, k)
+    tmp = path.with_suffix(".tmp.npz")
+    arrays = {k2: v for k2, v in res.items() if v is not None}
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def _read_chunk(out: Path, k: int) -> dict:
+    with np.load(_chunk_path(out, k)) as z:
+        return {name: z[name] for name in z.files}
+
+
+def _manifest(sweep: Sweep) -> dict:
+    return {"sweep": sweep.name, "source": sweep.source, "digest": sweep.digest,
+            "runs": sweep.runs, "chunk": sweep.chunk, "seed": sweep.seed}
+
+
+def prepare_out(sweep: Sweep, out: Path, *, resume: bool) -> set[int]:
+    """Create (or, resuming, check) the output folder; the chunks already finished."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "chunks").mkdir(exist_ok=True)
+    man = out / "manifest.json"
+    done = {int(p.stem.split("_")[1]) for p in (out / "chunks").glob("chunk_*.npz")
+            if not p.name.endswith(".tmp.npz")}
+    if man.is_file() and (done or resume):
+        old = jsonio.read_json(man)
+        same = all(old.get(k) == _manifest(sweep)[k] for k in _MANIFEST_KEYS)
+        if not resume:
+            raise UserError(f"{out}: holds chunks of an earlier sweep; use --resume to finish "
+                            "it or choose an empty --out folder")
+        if not same:
+            raise UserError(f"{out}: the chunks there are of another sweep (file, runs, chunk "
+                            "or seed differ); choose another --out folder")
+        return done
+    for p in (out / "chunks").glob("chunk_*"):
+        p.unlink()
+    jsonio.write_json(man, _manifest(sweep))
+    return set()
+
+
+def execute(sweep: Sweep, scenario, out: Path, *, scheduler: str | None = None,
+            workers: int | None = None, nthread: int = 0, resume: bool = False,
+            progress: ProgressFn | None = None) -> dict:
+    """Run every unfinished chunk, writing each as it arrives; then assemble the results.
+
+    Returns the summary (also written to summary.json).
+    """
+    out = Path(out)
+    chunks = chunk_ranges(sweep)
+    done = prepare_out(sweep, out, resume=resume)
+    todo = [k for k in range(len(chunks)) if k not in done]
+    total = sweep.runs
+    finished = sum(chunks[k].size for k in done)
+    t0 = time.perf_counter()
+    steps = 0
+
+    def arrived(k: int, res: dict) -> None:
+        nonlocal finished, steps
+        _write_chunk(out, k, res)
+        finished += chunks[k].size
+        steps += int(res["steps"])
+        if progress is not None:
+            progress(finished, total, time.perf_counter() - t0)
+
+    if scheduler is None and workers is None:
+        for k in todo:
+            arrived(k, run_chunk(sweep, scenario, chunks[k], nthread=nthread))
+        where = f"local batch engine ({nthread or os.cpu_count()} threads)"
+    else:
+        where = _run_dask(sweep, scenario, chunks, todo, arrived, scheduler, workers)
+    wall = time.perf_counter() - t0
+    summary = assemble(sweep, out)
+    summary.update(wall_s=wall, where=where, chunks_run=len(todo),
+                   chunks_resumed=len(done),
+                   runs_per_s=(sum(chunks[k].size for k in todo) / wall) if wall > 0 else None,
+                   steps_per_s=steps / wall if wall > 0 else None)
+    jsonio.write_json(out / "summary.json", summary)
+    return summary
+
+
+def _run_dask(sweep, scenario, chunks, todo, arrived, scheduler, workers) -> str:
+    from distributed import Client, LocalCluster, as_completed  # only for a cluster run
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+        where = f"Dask LocalCluster ({workers} workers)"
+    else:
+        client = Client(scheduler, timeout=10)
+        where = f"Dask cluster {scheduler}"
+    try:
+        futures = {client.submit(run_chunk, sweep, scenario, chunks[k], nthread=1,
+                                 key=f"sweep-{sweep.digest[:12]}-chunk-{k}", retries=3): k
+                   for k in todo}
+        for fut in as_completed(futures):
+            arrived(futures[fut], fut.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return where
+
+
+# ---------------------------------------------------------------------------------------
+# results
+# ---------------------------------------------------------------------------------------
+def assemble(sweep: Sweep, out: Path) -> dict:
+    """results.csv from the chunk files in run order, and the statistics per metric."""
+    parts = [_read_chunk(out, k) for k in range(len(chunk_ranges(sweep)))]
+    runs = np.concatenate([p["runs"] for p in parts])
+    samples = np.vstack([p["samples"] for p in parts])
+    met = np.vstack([p["metrics"] for p in parts])
+    div = np.concatenate([p["diverged"] for p in parts])
+    scols = [f"{c} [{v.si_unit}]" for v in sweep.variations for c in v.columns]
+    mcols = metric_columns(sweep)
+    header = ["run", *scols, "diverged", *mcols]
+    lines = [",".join(header)]
+    for i in range(runs.size):
+        vals = [str(int(runs[i])), *(f"{x:.17g}" for x in samples[i]), str(int(div[i])),
+                *("" if math.isnan(x) else f"{x:.17g}" for x in met[i])]
+        lines.append(",".join(vals))
+    tmp = out / "results.csv.tmp"
+    tmp.write_text("\n".join(lines) + "\n")
+    os.replace(tmp, out / "results.csv")
+    stats = {}
+    for j, name in enumerate(mcols):
+        x = met[:, j][np.isfinite(met[:, j])]
+        stats[name] = None if x.size == 0 else {
+            "mean": float(np.mean(x)), "std": float(np.std(x, ddof=1)) if x.size > 1 else 0.0,
+            "p5": float(np.percentile(x, 5)), "p50": float(np.percentile(x, 50)),
+            "p95": float(np.percentile(x, 95)), "n": int(x.size)}
+    summary = {"sweep": sweep.name, "source": sweep.source, "runs": int(runs.size),
+               "diverged": int(div.sum()), "metrics": stats,
+               "sampled": {c: {"mean": float(np.mean(samples[:, j])),
+                               "std": float(np.std(samples[:, j]))}
+                           for j, c in enumerate(scols)}}
+    if sweep.keep == "trajectories":
+        traj = np.concatenate([p["trajectories"] for p in parts])
+        np.save(out / "trajectories.npy", traj)
+        summary["trajectories"] = {"file": "trajectories.npy", "shape": list(traj.shape)}
+    return summary
