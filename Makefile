@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 
 .PHONY: setup paper test clean
 
-$(BIN)/finrocket-sim: pyproject.toml setup.py src/finrocket_plugins.c
+$(BIN)/finrocket-sim: pyproject.toml setup.py $(wildcard src/plugins/*.c src/plugins/*.h)
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[test]"

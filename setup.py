@@ -64,7 +64,9 @@ setup(
     ext_modules=[
         Extension(
             "finrocket_sim._plugins",
-            sources=["src/finrocket_plugins.c"],
+            # one file per plugin, their shared config code, the library's registration
+            sources=sorted(glob.glob("src/plugins/*.c")),
+            depends=sorted(glob.glob("src/plugins/*.h")),
             extra_compile_args=[
                 "-std=c11",
                 "-O2",
@@ -72,6 +74,7 @@ setup(
                 "-Wall",
                 "-Wextra",
                 "-ffp-contract=off",
+                "-fvisibility=hidden",  # the library exports nothing: it registers on load
             ],
             libraries=["m"],
         )

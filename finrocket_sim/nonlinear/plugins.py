@@ -1,7 +1,8 @@
 """Loading of the finrocket MuJoCo engine plugins and their interface constants.
 
-The plugins are implemented in C (``src/finrocket_plugins.c``) and built by ``pip install`` into
-``finrocket_sim/_plugins*.so``. Two passive-force plugins are registered:
+The plugins are implemented in C (``src/plugins/``: one file per plugin, their shared config
+code, the registration) and built by ``pip install`` into ``finrocket_sim/_plugins*.so``. Two
+passive-force plugins are registered:
 
 ``finrocket.aero`` (:data:`AERO_PLUGIN`)
     Aerodynamics of the four-fin rocket. The instance is attached to the rocket body
@@ -10,10 +11,14 @@ The plugins are implemented in C (``src/finrocket_plugins.c``) and built by ``pi
     layout :data:`AERO_STATE` (written by reset as ``(-wind_speed, 0, 0, 1, 1, 1)``).
 
 ``finrocket.stribeck`` (:data:`STRIBECK_PLUGIN`)
-    Stribeck drop of the bearing friction of listed joints, on top of their ``frictionloss``;
-    attributes :func:`stribeck_config_attributes`, no state. The instance needs no body: declare
+    Stribeck drop of the bearing friction of listed joints, on top of their ``frictionloss``
+    (the drop starts from the ``frictionloss`` itself; ``static`` must repeat it, to the 6
+    digits MuJoCo's XML writer keeps); attributes :func:`stribeck_config_attributes`, no state. The instance needs no body: declare
     it under ``<extension>`` only (a body can hold a single plugin instance, and the rocket body
     holds the aero one).
+
+A bad config attribute (missing, unparsable, out of range) fails the compile with a message
+naming the plugin, the attribute and the instance (a ``ValueError`` from ``mujoco``).
 
 Call :func:`load_plugins` before compiling a model that uses them.
 """
@@ -156,7 +161,7 @@ def plugin_library_path() -> str:
     if not found:
         raise RuntimeError(
             "The finrocket MuJoCo plugin library (finrocket_sim/_plugins*.so) was not found in "
-            f"{here}. It is compiled from src/finrocket_plugins.c at install time: run "
+            f"{here}. It is compiled from src/plugins/ at install time: run "
             "`pip install -e .` (or `pip install .`) in the finrocket-sim source tree."
         )
     return found[0]
