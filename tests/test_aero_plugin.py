@@ -646,12 +646,32 @@ def test_stribeck_rejects_mismatched_static():
         mujoco.MjModel.from_xml_string(_stribeck_xml_with_static(2 * F_S))
 
 
-def _stribeck_xml_with_static(value: float) -> str:
+def _stribeck_xml_with_static(value: float, frictionloss: str = repr(F_S),
+                              coulomb: float = 0.0) -> str:
     return f"""<mujoco><extension><plugin plugin="{STRIBECK_PLUGIN}"><instance name="b">
       <config key="joints" value="roll"/><config key="static" value="{value!r}"/>
-      <config key="coulomb" value="0"/><config key="stribeck_velocity" value="1"/>
+      <config key="coulomb" value="{coulomb!r}"/><config key="stribeck_velocity" value="1"/>
       </instance></plugin></extension><worldbody><body><joint name="roll" axis="1 0 0"
-      frictionloss="{F_S!r}"/><geom size="0.1"/></body></worldbody></mujoco>"""
+      frictionloss="{frictionloss}"/><geom size="0.1"/></body></worldbody></mujoco>"""
+
+
+def test_stribeck_static_to_the_xml_writers_precision():
+    """MjSpec.to_xml writes frictionloss with 6 significant digits, the config keeps all.
+
+    Such a pair is accepted and the drop starts from the frictionloss (what the constraint
+    holds), so that fast sliding meets F_c exactly; a difference of 1e-4 relative, twenty times
+    the writer's worst rounding (5e-6), is a different value and is refused.
+    """
+    f_s, f_c = 0.0123456789, 0.005
+    written = f"{f_s:.6g}"  # the writer's "%.6g"-like output
+    m = mujoco.MjModel.from_xml_string(_stribeck_xml_with_static(f_s, written, f_c))
+    d = mujoco.MjData(m)
+    d.qvel[0] = 3.0  # w/w_s = 3: 1 - exp(-9) = 0.99988
+    mujoco.mj_forward(m, d)
+    expected = (float(written) - f_c) * -math.expm1(-9.0)
+    assert d.qfrc_passive[0] == pytest.approx(expected, rel=1e-15)  # the same 3 operations
+    with pytest.raises(Exception, match="frictionloss"):
+        mujoco.MjModel.from_xml_string(_stribeck_xml_with_static(f_s * (1 + 1e-4), written))
 
 
 def test_stribeck_and_aero_together():

@@ -18,6 +18,10 @@ Every number comes from the preset; the XML only gives the structure and names.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import glob
+import os
 from pathlib import Path
 
 import mujoco
@@ -130,6 +134,55 @@ def build_model(p: Params, config: str = "ideal", *, aero: bool = True,
     """Compile `build_spec` (with its ``trim`` keyframe: zero angles, fins neutral)."""
     return build_spec(p, config, aero=aero, scene=scene, free_cm=free_cm,
                       dry_friction=dry_friction).compile()
+
+
+def model_xml(p: Params, config: str = "ideal", *, scene: bool = False) -> str:
+    """Complete MJCF of `build_model` (plugins declared, every number filled in).
+
+    Numbers are written with 17 significant digits, so that the text loads (after
+    `load_plugins`) into the same model: the same inputs simulate bit for bit. MuJoCo's XML
+    writer on its own keeps 6 digits, which moves a 1 s rig run by about 1e-6 rad.
+    """
+    spec = build_spec(p, config, scene=scene)
+    spec.compile()  # refuse a model that does not compile before writing it
+    with _full_xml_precision():
+        return spec.to_xml()
+
+
+_DOUBLE_DIGITS = 17  # significant digits that identify every double
+
+
+@contextlib.contextmanager
+def _full_xml_precision():
+    """MuJoCo's XML writer at `_DOUBLE_DIGITS` digits within the block (this thread only).
+
+    MuJoCo 4 keeps the writer's precision in a thread-local setting that only its private
+    ``_mjPRIVATE__set_xml_precision`` changes (its own tests use it to write full precision);
+    the Python bindings do not expose it, so it is called through ctypes on the libmujoco
+    that the bindings loaded. Without that library or symbol the writer keeps its default
+    (`tests/test_model_xml.py` then fails on the bit-for-bit comparison).
+    """
+    lib = _libmujoco()
+    setter = getattr(lib, "_mjPRIVATE__set_xml_precision", None) if lib else None
+    getter = getattr(lib, "_mjPRIVATE__get_xml_precision", None) if lib else None
+    if setter is None or getter is None:
+        yield
+        return
+    previous = getter()
+    setter(_DOUBLE_DIGITS)
+    try:
+        yield
+    finally:
+        setter(previous)
+
+
+def _libmujoco() -> ctypes.CDLL | None:
+    """The libmujoco of the imported mujoco package (already loaded: the same instance)."""
+    here = os.path.dirname(os.path.abspath(mujoco.__file__))
+    exact = os.path.join(here, f"libmujoco.so.{mujoco.__version__}")
+    found = [exact] if os.path.isfile(exact) else sorted(glob.glob(os.path.join(here,
+                                                                                "libmujoco*")))
+    return ctypes.CDLL(found[0]) if found else None
 
 
 TRANSLATION_JOINTS = ("tx", "ty", "tz")
