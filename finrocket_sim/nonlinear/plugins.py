@@ -13,9 +13,9 @@ passive-force plugins are registered:
 ``finrocket.stribeck`` (:data:`STRIBECK_PLUGIN`)
     Stribeck drop of the bearing friction of listed joints, on top of their ``frictionloss``
     (the drop starts from the ``frictionloss`` itself; ``static`` must repeat it, to the 6
-    digits MuJoCo's XML writer keeps); attributes :func:`stribeck_config_attributes`, no state. The instance needs no body: declare
-    it under ``<extension>`` only (a body can hold a single plugin instance, and the rocket body
-    holds the aero one).
+    digits MuJoCo's XML writer keeps); attributes :func:`stribeck_config_attributes`, no state.
+    The instance needs no body: declare it under ``<extension>`` only (a body can hold a single
+    plugin instance, and the rocket body holds the aero one).
 
 A bad config attribute (missing, unparsable, out of range) fails the compile with a message
 naming the plugin, the attribute and the instance (a ``ValueError`` from ``mujoco``).
