@@ -13,7 +13,7 @@ import argparse
 import json
 
 from finrocket_sim.nonlinear.bench import run_bench
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 
 
 def main() -> None:

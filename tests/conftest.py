@@ -7,7 +7,7 @@ import copy
 import pytest
 import yaml
 
-from finrocket_sim.params.schema import params_from_dict, preset_path
+from finrocket_sim.params import params_from_dict, preset_path
 
 
 def paper_doc() -> dict:

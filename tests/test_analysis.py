@@ -11,8 +11,7 @@ import pytest
 
 from finrocket_sim.linear import analysis
 from finrocket_sim.linear.model import CHANNELS, LinearModel, linear_model
-from finrocket_sim.params import paper
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset, paper
 from tests.conftest import params_with
 
 REL = 0.01  # the acceptance band: each published number within 1 %

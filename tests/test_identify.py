@@ -7,9 +7,8 @@ import math
 import pytest
 import yaml
 
-from finrocket_sim.params import paper
+from finrocket_sim.params import paper, preset_path
 from finrocket_sim.params import paper_preset as identify
-from finrocket_sim.params.schema import preset_path
 
 
 def _leaves(node, prefix=""):
@@ -62,7 +61,7 @@ def test_friction_fit_uses_the_plugins_fin_model():
     import mujoco
 
     from finrocket_sim.nonlinear.model import build_model
-    from finrocket_sim.params.schema import load_preset
+    from finrocket_sim.params import load_preset
 
     p = load_preset("paper")
     m = build_model(p, "rig", dry_friction=False)

@@ -11,7 +11,7 @@ from finrocket_sim.linear.model import (
     body_area_moments,
     linear_model,
 )
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 from tests.conftest import params_with
 
 S = {n: i for i, n in enumerate(STATE_NAMES)}

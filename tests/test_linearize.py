@@ -11,7 +11,7 @@ import pytest
 
 from finrocket_sim.linear.model import STATE_NAMES, linear_model
 from finrocket_sim.nonlinear.linearize import audit, linearize, max_rel_diff
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 from tests.conftest import params_with
 
 # Central differences with eps = 1e-6 on forces that are smooth in the state: truncation

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from finrocket_sim.params.schema import SOURCES, ParamError, load_preset, preset_names
+from finrocket_sim.params import ParamError, load_preset, preset_names
+from finrocket_sim.params.schema import SOURCES
 from tests.conftest import paper_doc, set_value
 
 
@@ -57,8 +58,8 @@ def test_mass_model_is_physical_and_centred():
         ("air.density", -1.0, "'air.density'"),
         ("fins.x_cp", 0.3, "behind the CM"),
         ("fins.r_cp", 0.02, "outside the body radius"),
-        ("fins.area", "big", "must be a number"),
-        ("fins.area", True, "must be a number"),
+        ("fins.area", "big", "must be a finite number"),
+        ("fins.area", True, "must be a finite number"),
         ("body.n_strips", 0, "positive integer"),
         ("body.n_strips", 2.5, "positive integer"),
         ("gimbal.euler_order", "abc", "allowed: zyx"),

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from finrocket_sim.io.riglog import read_rig_log
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 from finrocket_sim.rig.drive import (
     LINK_COLUMNS,
     NOT_SENT,

@@ -24,7 +24,7 @@ def _finite_or_none(x):
 
 # --- params ----------------------------------------------------------------------------
 def cmd_params(args) -> int:
-    from finrocket_sim.params.schema import describe, load_preset
+    from finrocket_sim.params import describe, load_preset
 
     print(describe(load_preset(args.preset)))
     return 0
@@ -35,8 +35,7 @@ def analyze_report(preset: str) -> dict:
     """Margins, step information and poles of the paper preset, as a JSON-ready dict."""
     from finrocket_sim.linear import analysis
     from finrocket_sim.linear.model import linear_model
-    from finrocket_sim.params import paper
-    from finrocket_sim.params.schema import load_preset
+    from finrocket_sim.params import load_preset, paper
 
     p = load_preset(preset)
     model = linear_model(p)
@@ -110,7 +109,7 @@ def cmd_analyze(args) -> int:
 
 def _analyze_plots(preset: str, out: Path) -> list[Path]:
     from finrocket_sim.linear.model import linear_model
-    from finrocket_sim.params.schema import load_preset
+    from finrocket_sim.params import load_preset
     from finrocket_sim.report import linear_plots as plots
 
     model = linear_model(load_preset(preset))
@@ -122,8 +121,7 @@ def _analyze_plots(preset: str, out: Path) -> list[Path]:
 # --- linearize -------------------------------------------------------------------------
 def cmd_linearize(args) -> int:
     from finrocket_sim.nonlinear.linearize import audit
-    from finrocket_sim.params import paper
-    from finrocket_sim.params.schema import load_preset
+    from finrocket_sim.params import load_preset, paper
 
     if not args.json:
         ensure_out_dir(args.out)
@@ -189,7 +187,7 @@ def _mstr(m: dict) -> str:
 # --- bench -----------------------------------------------------------------------------
 def cmd_bench(args) -> int:
     from finrocket_sim.nonlinear.bench import run_bench
-    from finrocket_sim.params.schema import load_preset
+    from finrocket_sim.params import load_preset
 
     res = run_bench(load_preset(args.preset), args.config, nstep=args.nstep, nsim=args.nsim,
                     nthread=args.nthread)

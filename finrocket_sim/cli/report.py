@@ -151,7 +151,7 @@ def write_comparison(comp, out: Path, *, plots: bool = True) -> list[Path]:
 def _compare_bode(args, comp) -> dict:
     """axis -> (analytic, estimates, summary) of every trajectory; UserError if not chirps."""
     from finrocket_sim.compare import compare as C
-    from finrocket_sim.params.schema import load_preset
+    from finrocket_sim.params import load_preset
 
     params = load_preset(args.preset)
     speed = args.air_speed

@@ -197,7 +197,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def cmd_drive(args: argparse.Namespace) -> int:
     """``finrocket-sim rig drive``."""
-    from finrocket_sim.params.schema import ParamError, load_preset
+    from finrocket_sim.params import ParamError, load_preset
     from finrocket_sim.rig.drive import (
         DriveConfigError,
         DriveOptions,

@@ -25,7 +25,8 @@ import numpy as np
 
 from finrocket_sim.core.names import CONFIGS, FIN_NAMES, GIMBAL_JOINTS
 from finrocket_sim.nonlinear.plugins import AERO_PLUGIN, STRIBECK_PLUGIN, load_plugins
-from finrocket_sim.params.schema import FIN_SPAN_AXES, Params, combine_parts, rocket_parts
+from finrocket_sim.params.mass import FIN_SPAN_AXES, combine_parts, rocket_parts
+from finrocket_sim.params.schema import Params
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 _AXIS_JOINT = {"x": "roll", "y": "pitch", "z": "yaw"}

@@ -44,7 +44,8 @@ import yaml
 from scipy.optimize import fsolve
 
 from finrocket_sim.params import paper
-from finrocket_sim.params.schema import params_from_dict, preset_path, rocket_parts
+from finrocket_sim.params.mass import rocket_parts
+from finrocket_sim.params.presets import params_from_dict, preset_path
 
 # --- assumptions: values the paper does not give, with the reason for each -------------
 ASSUMED = {

@@ -1252,7 +1252,7 @@ def drive(
     if params is None:
         params = schedule.params
     if params is None:
-        from finrocket_sim.params.schema import load_preset
+        from finrocket_sim.params import load_preset
 
         params = load_preset("paper")
     log_path = Path(log_path)

@@ -676,7 +676,7 @@ def run_from_args(args: argparse.Namespace, *, restore_signals: bool = True) -> 
     Raises:
         EmulatorUsageError: A bad option, preset or codec (the caller reports it, exit 2).
     """
-    from finrocket_sim.params.schema import ParamError, load_preset
+    from finrocket_sim.params import ParamError, load_preset
 
     try:
         options = options_from_args(args)
