@@ -9,11 +9,12 @@ bytes). The unit of a column read back from CSV is taken from its suffix.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from finrocket_sim.core.units import UNITS, to_si
 
 __all__ = ["FLOAT_FORMAT", "FrameRecord", "Trajectory", "unit_of"]
 
@@ -22,8 +23,6 @@ FLOAT_FORMAT = "%.9g"
 # longest suffix first
 _SUFFIXES = (("_deg_s", "deg/s"), ("_rad_s", "rad/s"), ("_m_s", "m/s"), ("_deg", "deg"),
              ("_rad", "rad"), ("_ms", "ms"), ("_s", "s"), ("_m", "m"), ("_pct", "%"))
-_TO_SI = {"deg": math.pi / 180.0, "deg/s": math.pi / 180.0, "ms": 1e-3, "rad": 1.0,
-          "rad/s": 1.0, "s": 1.0, "m": 1.0, "m/s": 1.0, "%": 0.01, "-": 1.0}
 
 
 def unit_of(name: str) -> str:
@@ -92,8 +91,10 @@ class Trajectory:
         return self.units[name]
 
     def si(self, name: str) -> np.ndarray:
-        """Column `name` in SI units (deg -> rad, deg/s -> rad/s, ms -> s)."""
-        return self[name] * _TO_SI.get(self.units[name], 1.0)
+        """Column `name` in SI units (deg -> rad, deg/s -> rad/s, ms -> s; the factors of
+        `finrocket_sim.core.units`); a unit not in that table is taken as SI."""
+        unit = self.units[name]
+        return self[name] * (to_si(unit) if unit in UNITS else 1.0)
 
     # --- CSV ------------------------------------------------------------------------
     def write_csv(self, path: str | Path) -> Path:

@@ -1,0 +1,101 @@
+"""Reading a scenario file: the YAML, the overrides, the preset, the time base, and the
+validated `Scenario` (the checks of each key are `finrocket_sim.runs.scenario.validator`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.core.yamlio import read_yaml
+from finrocket_sim.params import Params, load_preset
+from finrocket_sim.runs.scenario.spec import Scenario
+from finrocket_sim.runs.scenario.validator import TOP_KEYS, ScenarioError, Validator
+
+__all__ = ["load_scenario", "scenario_from_dict"]
+
+_REL = 1e-9  # relative tolerance of the "whole multiple" checks
+
+
+def load_scenario(path: str | Path, *, overrides: dict | None = None) -> Scenario:
+    """Load and validate a scenario file.
+
+    overrides: dotted key paths to replace before validation, e.g.
+    ``{"config": "ideal", "duration.value": 30}`` (validated like the file itself).
+    """
+    path = Path(path)
+    raw = read_yaml(path, what="scenario file", error=ScenarioError)
+    if overrides:
+        if not isinstance(raw, dict):
+            raise ScenarioError(f"{path}: a scenario is a mapping, got {type(raw).__name__}")
+        for key, value in overrides.items():
+            _set_dotted(raw, key, value, path)
+    return scenario_from_dict(raw, source=str(path), base_dir=path.parent)
+
+
+def _set_dotted(raw: dict, dotted: str, value: Any, source: Path) -> None:
+    *head, last = dotted.split(".")
+    node = raw
+    for depth, k in enumerate(head):
+        node = node.setdefault(k, {})
+        if not isinstance(node, dict):
+            where = ".".join(head[:depth + 1])
+            raise ScenarioError(f"{source}: cannot set '{dotted}': '{where}' is "
+                                f"{node!r}, not a mapping")
+    node[last] = value
+
+
+def scenario_from_dict(raw: Any, *, source: str = "<dict>",
+                       base_dir: str | Path = ".") -> Scenario:
+    """Build and validate a `Scenario` from a mapping (as read from YAML).
+
+    base_dir: folder that relative paths (preset file, CSV tables) are resolved against.
+    """
+    v = Validator(source, Path(base_dir))
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{source}: a scenario is a mapping of keys "
+                            f"({', '.join(TOP_KEYS)}), got {type(raw).__name__}")
+    v.reject_unknown(raw, TOP_KEYS, "")
+    name = v.string(raw, "name", "", required=True)
+    description = v.string(raw, "description", "", default="")
+    preset = v.string(raw, "preset", "", default="paper")
+    params = _load_params(preset, v)
+    config = v.choice(raw, "config", "", CONFIGS, default="ideal")
+    duration = v.quantity(raw, "duration", "", "time", check="positive", required=True)
+    rate = v.quantity(raw, "sample_rate", "", "frequency", check="positive", default=100.0)
+    seed = raw.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f"{source}: 'seed' must be a non-negative integer, got {seed!r}")
+    _check_time_base(v, params, duration, rate)
+    inputs = v.inputs(raw.get("inputs", []), rate)
+    wind = v.wind(raw.get("wind", {}), params.air.speed)
+    initial = v.initial(raw.get("initial_state", {}), params, config)
+    return Scenario(name=name, description=description, source=source, preset=preset,
+                    params=params, config=config, duration=duration, sample_rate=rate,
+                    seed=seed, inputs=tuple(inputs), wind=wind, initial=initial, raw=raw)
+
+
+def _load_params(preset: str, v: Validator) -> Params:
+    if preset.endswith((".yaml", ".yml")) or "/" in preset:
+        path = Path(preset)
+        if not path.is_absolute():
+            path = v.base_dir / path
+        return load_preset(path)
+    return load_preset(preset)
+
+
+def _check_time_base(v: Validator, p: Params, duration: float, rate: float) -> None:
+    dt = p.simulation.timestep
+    steps = 1.0 / (rate * dt)
+    if round(steps) < 1 or abs(steps - round(steps)) > _REL * steps:
+        raise ScenarioError(
+            f"{v.source}: 'sample_rate' {rate:g} Hz: its period {1e3 / rate:.6g} ms is not a "
+            f"whole number of physics steps ({dt * 1e3:g} ms, preset {p.name}); choose a rate "
+            f"that divides {1 / dt:g} Hz, e.g. {1 / (max(1, round(steps)) * dt):g} Hz")
+    period = round(steps) * dt
+    n = duration / period
+    if abs(n - round(n)) > _REL * max(n, 1.0):
+        raise ScenarioError(
+            f"{v.source}: 'duration' {duration:g} s is not a whole number of sample periods "
+            f"({period:g} s at sample_rate {rate:g} Hz); use e.g. {round(n) * period:g} s")

@@ -1,0 +1,120 @@
+"""The validated scenario (SI units), its initial state, and the frame time base.
+
+Outputs are sampled every ``1 / sample_rate`` seconds, a whole number of physics steps;
+the fin commands and the wind are sampled at the same instants and held in between
+(zero-order hold, as the rig's computer drives its servos). Sample k is at
+``t_k = k / sample_rate`` for k = 0 ... duration * sample_rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+
+from finrocket_sim.params.schema import Params
+from finrocket_sim.runs.scenario.wind import Wind
+
+__all__ = ["InitialState", "Scenario", "frame_steps"]
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Initial gimbal angles (phi, theta, psi) [rad], their rates [rad/s], fin angles [rad]."""
+
+    euler: tuple = (0.0, 0.0, 0.0)
+    euler_rates: tuple = (0.0, 0.0, 0.0)
+    fins: tuple = (0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario, SI units (see the module docstring and scenarios/README.md).
+
+    duration [s], sample_rate [Hz]; `params` is the resolved preset.
+    """
+
+    name: str
+    description: str
+    source: str
+    preset: str
+    params: Params = field(repr=False)
+    config: str
+    duration: float
+    sample_rate: float
+    seed: int
+    inputs: tuple
+    wind: Wind
+    initial: InitialState
+    raw: dict = field(repr=False, compare=False, default_factory=dict)
+
+    @property
+    def timestep(self) -> float:
+        """Physics time step of the preset [s]."""
+        return self.params.simulation.timestep
+
+    @property
+    def steps_per_sample(self) -> int:
+        """Physics steps per output sample."""
+        return round(1.0 / (self.sample_rate * self.timestep))
+
+    @property
+    def sample_period(self) -> float:
+        """Output sample period [s] (a whole number of physics steps)."""
+        return self.steps_per_sample * self.timestep
+
+    @property
+    def n_samples(self) -> int:
+        """Samples k = 0 ... duration * sample_rate."""
+        return round(self.duration / self.sample_period) + 1
+
+    @property
+    def total_steps(self) -> int:
+        """Physics steps from t = 0 to t = duration."""
+        return (self.n_samples - 1) * self.steps_per_sample
+
+    def times(self) -> np.ndarray:
+        """(n,) sample times t_k = k * sample_period [s]."""
+        return np.arange(self.n_samples) * self.sample_period
+
+    def fin_commands(self, t: np.ndarray | None = None) -> np.ndarray:
+        """(n, 4) commanded fin deflections delta_1..4 [rad] at times t (default: samples)."""
+        t = self.times() if t is None else np.asarray(t, dtype=float)
+        out = np.zeros((t.size, 4))
+        for term in self.inputs:
+            out += np.outer(term.values(t), term.pattern)
+        return out
+
+    def rngs(self) -> tuple[np.random.Generator, int]:
+        """(turbulence generator, IMU noise seed) derived from `seed` (independent streams)."""
+        child = np.random.SeedSequence(self.seed).spawn(1)[0]
+        return np.random.default_rng(child), self.seed
+
+    def air_velocity(self, t: np.ndarray | None = None) -> np.ndarray:
+        """(n, 3) air velocity in tunnel axes [m/s] at the samples (seeded turbulence)."""
+        t = self.times() if t is None else np.asarray(t, dtype=float)
+        return self.wind.air_velocity(t, self.rngs()[0])
+
+    def mean_air_speed(self) -> float:
+        """Time-averaged deterministic free-stream speed over the run [m/s]."""
+        return self.wind.mean_speed(self.times())
+
+
+def frame_steps(duration: float, fps: float, timestep: float) -> tuple[np.ndarray, np.ndarray]:
+    """Frame indices k = 0 ... floor(duration fps) and the physics step nearest k / fps.
+
+    Integer arithmetic on exact fractions (each number is first rounded to a fraction with
+    a denominator below 1e9): frame k shows the state after n_k = round(k / (fps dt))
+    steps, at t = n_k dt, within half a time step of k / fps. Returns (k, n_k).
+    """
+    fr = Fraction(fps).limit_denominator(10**9)
+    dt = Fraction(timestep).limit_denominator(10**9)
+    dur = Fraction(duration).limit_denominator(10**9)
+    if fr <= 0:
+        raise ValueError(f"fps must be > 0, got {fps}")
+    last = math.floor(dur * fr)
+    k = np.arange(last + 1)
+    steps = np.array([round(Fraction(int(i)) / (fr * dt)) for i in k], dtype=np.int64)
+    return k, steps

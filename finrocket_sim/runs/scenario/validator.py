@@ -1,0 +1,292 @@
+"""The checks of a scenario mapping, key by key: each failure is a `ScenarioError` naming
+the file, the key path and the fix. Every ``{value, unit}`` leaf goes through the one unit
+parser (`finrocket_sim.core.units`).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Any
+
+from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.names import CHANNELS
+from finrocket_sim.core.units import parse_quantities, parse_quantity, to_si, units_of
+from finrocket_sim.params import Params
+from finrocket_sim.runs.scenario.inputs import INTERPOLATIONS, SIGNALS, SWEEPS, InputTerm
+from finrocket_sim.runs.scenario.spec import InitialState
+from finrocket_sim.runs.scenario.wind import Gust, Turbulence, Wind, WindStep
+
+__all__ = ["TOP_KEYS", "ScenarioError", "Validator"]
+
+TOP_KEYS = ("name", "description", "preset", "config", "duration", "sample_rate", "seed",
+            "inputs", "wind", "initial_state")
+_SIGNAL_KEYS = {
+    "step": {"amplitude", "start", "stop"},
+    "doublet": {"amplitude", "start", "width"},
+    "ramp": {"amplitude", "start", "duration"},
+    "chirp": {"amplitude", "start", "duration", "f0", "f1", "sweep"},
+    "table": {"file", "column", "unit", "interpolation"},
+}
+_TARGET_KEYS = {"channel", "fin", "signal", "note"}
+_FIN_PATTERNS = {f"fin{i + 1}": tuple(float(i == k) for k in range(4)) for i in range(4)}
+
+
+class ScenarioError(UserError, ValueError):
+    """A scenario is malformed; the message names the file, the key path and the fix."""
+
+
+class Validator:
+    """Validation helpers that know the file name (for the messages)."""
+
+    def __init__(self, source: str, base_dir: Path):
+        self.source = source
+        self.base_dir = base_dir
+
+    def err(self, key: str, msg: str) -> ScenarioError:
+        return ScenarioError(f"{self.source}: '{key}' {msg}")
+
+    @staticmethod
+    def join(path: str, key: str | int) -> str:
+        if isinstance(key, int):
+            return f"{path}[{key}]"
+        return f"{path}.{key}" if path else key
+
+    def reject_unknown(self, d: dict, allowed, path: str) -> None:
+        for k in d:
+            if k not in allowed:
+                where = self.join(path, str(k))
+                raise ScenarioError(f"{self.source}: unknown key '{where}'; allowed here: "
+                                    f"{', '.join(sorted(allowed))}")
+
+    def mapping(self, raw: Any, path: str) -> dict:
+        if raw is None:
+            return {}
+        if not isinstance(raw, dict):
+            raise self.err(path, f"must be a mapping, got {type(raw).__name__} {raw!r}")
+        return raw
+
+    def string(self, d: dict, key: str, path: str, *, required: bool = False,
+               default: str | None = None) -> str:
+        where = self.join(path, key)
+        if key not in d:
+            if required:
+                raise self.err(where, "is missing: give the scenario a name (a string)")
+            return default
+        val = d[key]
+        if not isinstance(val, str) or not val:
+            raise self.err(where, f"must be a non-empty string, got {val!r}")
+        return val
+
+    def choice(self, d: dict, key: str, path: str, choices, *, default=None):
+        where = self.join(path, key)
+        if key not in d:
+            if default is None:
+                raise self.err(where, f"is missing; allowed: {', '.join(choices)}")
+            return default
+        val = d[key]
+        if val not in choices:
+            raise self.err(where, f"is {val!r}; allowed: {', '.join(map(str, choices))}")
+        return val
+
+    def quantity(self, d: dict, key: str, path: str, kind: str, *, check: str = "any",
+                 required: bool = False, default: Any = None,
+                 size: int | None = None, broadcast: bool = False):
+        """A ``{value, unit}`` leaf of dimension `kind` in SI; size: that many numbers."""
+        where = self.join(path, key)
+        if key not in d:
+            if required:
+                raise self.err(where, f"is missing; write it as {{value: ..., unit: "
+                                      f"{'|'.join(units_of(kind))}}}")
+            return default
+        kw = dict(source=self.source, key=where, check=check, error=ScenarioError)
+        if size is None:
+            return parse_quantity(d[key], kind, **kw)
+        return parse_quantities(d[key], kind, size=size, broadcast=broadcast, **kw)
+
+    # --- inputs ---------------------------------------------------------------------
+    def inputs(self, raw: Any, rate: float) -> list[InputTerm]:
+        if raw is None:
+            return []
+        if not isinstance(raw, list):
+            raise self.err("inputs", "must be a list of input terms (each with 'signal' and "
+                                     "'channel' or 'fin'), got " + type(raw).__name__)
+        return [self.input_term(item, f"inputs[{k}]", rate) for k, item in enumerate(raw)]
+
+    def input_term(self, raw: Any, path: str, rate: float) -> InputTerm:
+        d = self.mapping(raw, path)
+        signal = self.choice(d, "signal", path, SIGNALS)
+        self.reject_unknown(d, _TARGET_KEYS | _SIGNAL_KEYS[signal], path)
+        has_ch, has_fin = "channel" in d, "fin" in d
+        if has_ch == has_fin:
+            raise self.err(path, "needs exactly one target: 'channel: pitch|yaw|roll' (the "
+                                 "paper's U_theta, U_psi, U_phi) or 'fin: 1|2|3|4'")
+        if has_ch:
+            target = self.choice(d, "channel", path, tuple(CHANNELS))
+            pattern = tuple(float(x) for x in CHANNELS[target][0])
+        else:
+            fin = d["fin"]
+            if fin not in (1, 2, 3, 4) or isinstance(fin, bool):
+                raise self.err(self.join(path, "fin"), f"is {fin!r}; allowed: 1, 2, 3, 4")
+            target = f"fin{fin}"
+            pattern = _FIN_PATTERNS[target]
+        kw: dict[str, Any] = {"signal": signal, "target": target, "pattern": pattern}
+        if signal == "table":
+            kw.update(self.table(d, path))
+            return InputTerm(**kw)
+        kw["amplitude"] = self.quantity(d, "amplitude", path, "angle", required=True)
+        kw["start"] = self.quantity(d, "start", path, "time", check="nonneg", default=0.0)
+        if signal == "step":
+            stop = self.quantity(d, "stop", path, "time", default=None)
+            if stop is not None and stop <= kw["start"]:
+                raise self.err(self.join(path, "stop"), f"({stop:g} s) must come after "
+                                                        f"'start' ({kw['start']:g} s)")
+            kw["stop"] = stop
+        elif signal == "doublet":
+            kw["width"] = self.quantity(d, "width", path, "time", check="positive",
+                                        required=True)
+        elif signal in ("ramp", "chirp"):
+            kw["duration"] = self.quantity(d, "duration", path, "time", check="positive",
+                                           required=True)
+        if signal == "chirp":
+            kw["f0"] = self.quantity(d, "f0", path, "frequency", check="positive",
+                                     required=True)
+            kw["f1"] = self.quantity(d, "f1", path, "frequency", check="positive",
+                                     required=True)
+            kw["sweep"] = self.choice(d, "sweep", path, SWEEPS, default="logarithmic")
+            nyq = rate / 2
+            for k in ("f0", "f1"):
+                if kw[k] >= nyq:
+                    raise self.err(self.join(path, k), f"{kw[k]:g} Hz must be below half the "
+                                                       f"sample rate ({nyq:g} Hz); lower it or "
+                                                       "raise 'sample_rate'")
+        return InputTerm(**kw)
+
+    def table(self, d: dict, path: str) -> dict:
+        where = self.join(path, "file")
+        fname = d.get("file")
+        if not isinstance(fname, str) or not fname:
+            raise self.err(where, "must name a CSV file (relative to the scenario file) with "
+                                  "a header row holding 't_s' and a value column")
+        unit = d.get("unit")
+        if unit not in units_of("angle"):
+            raise self.err(self.join(path, "unit"),
+                           f"is {unit!r}; give the unit of the table's values: "
+                           f"{', '.join(units_of('angle'))}")
+        interp = self.choice(d, "interpolation", path, INTERPOLATIONS, default="linear")
+        fpath = Path(fname) if Path(fname).is_absolute() else self.base_dir / fname
+        if not fpath.is_file():
+            raise self.err(where, f"names {fpath}, which does not exist")
+        with fpath.open(newline="") as fh:
+            rows = [r for r in csv.reader(fh)]
+        rows = [r for r in rows if r and not (len(r) == 1 and not r[0].strip())]
+        if len(rows) < 2:
+            raise self.err(where, f"({fpath}) needs a header row and at least one data row")
+        header = [h.strip() for h in rows[0]]
+        if "t_s" not in header:
+            raise self.err(where, f"({fpath}) has no 't_s' column (time in seconds); header "
+                                  f"is {header}")
+        others = [h for h in header if h != "t_s"]
+        col = d.get("column")
+        if col is None:
+            if len(others) != 1:
+                raise self.err(self.join(path, "column"),
+                               f"is missing and {fpath.name} has {len(others)} value columns "
+                               f"({', '.join(others)}); name the one to use")
+            col = others[0]
+        elif col not in others:
+            raise self.err(self.join(path, "column"),
+                           f"is {col!r}, not a column of {fpath.name}; choose one of "
+                           f"{', '.join(others)}")
+        it, iy = header.index("t_s"), header.index(col)
+        ts, ys = [], []
+        for line, row in enumerate(rows[1:], start=2):
+            if len(row) != len(header):
+                raise self.err(where, f"({fpath.name}) line {line} has {len(row)} fields, the "
+                                      f"header {len(header)}: fill the gap or remove the row")
+            for idx, name, out in ((it, "t_s", ts), (iy, col, ys)):
+                cell = row[idx].strip()
+                try:
+                    x = float(cell)
+                except ValueError:
+                    x = math.nan
+                if not cell or not math.isfinite(x):
+                    raise self.err(where, f"({fpath.name}) line {line}, column '{name}': "
+                                          f"{cell!r} is not a number; fill the gap")
+                out.append(x)
+            if len(ts) > 1 and ts[-1] <= ts[-2]:
+                raise self.err(where, f"({fpath.name}) line {line}: t_s = {ts[-1]:g} does not "
+                                      f"increase (previous {ts[-2]:g}); sort the table by time "
+                                      "and remove duplicate times")
+        factor = to_si(unit)
+        return {"table_t": tuple(ts), "table_y": tuple(y * factor for y in ys),
+                "interpolation": interp, "file": str(fpath)}
+
+    # --- wind -----------------------------------------------------------------------
+    def wind(self, raw: Any, preset_speed: float) -> Wind:
+        path = "wind"
+        d = self.mapping(raw, path)
+        self.reject_unknown(d, ("speed", "constant", "steps", "gusts", "turbulence", "note"),
+                            path)
+        speed = self.quantity(d, "speed", path, "speed", check="positive",
+                              default=preset_speed)
+        const = self.quantity(d, "constant", path, "speed", size=3,
+                              default=(0.0, 0.0, 0.0))
+        steps, gusts = [], []
+        for k, item in enumerate(self.list_of(d, "steps", path)):
+            p = f"{path}.steps[{k}]"
+            s = self.mapping(item, p)
+            self.reject_unknown(s, ("time", "change", "note"), p)
+            steps.append(WindStep(
+                time=self.quantity(s, "time", p, "time", check="nonneg", required=True),
+                change=self.quantity(s, "change", p, "speed", size=3, required=True)))
+        for k, item in enumerate(self.list_of(d, "gusts", path)):
+            p = f"{path}.gusts[{k}]"
+            g = self.mapping(item, p)
+            self.reject_unknown(g, ("start", "duration", "peak", "note"), p)
+            gusts.append(Gust(
+                start=self.quantity(g, "start", p, "time", check="nonneg", required=True),
+                duration=self.quantity(g, "duration", p, "time", check="positive",
+                                       required=True),
+                peak=self.quantity(g, "peak", p, "speed", size=3, required=True)))
+        turb = None
+        if d.get("turbulence") is not None:
+            p = f"{path}.turbulence"
+            t = self.mapping(d["turbulence"], p)
+            self.reject_unknown(t, ("intensity", "length_scale", "note"), p)
+            turb = Turbulence(
+                intensity=self.quantity(t, "intensity", p, "speed", check="nonneg", size=3,
+                                        broadcast=True, required=True),
+                length_scale=self.quantity(t, "length_scale", p, "length", check="positive",
+                                           required=True))
+        return Wind(speed=speed, constant=const, steps=tuple(steps), gusts=tuple(gusts),
+                    turbulence=turb)
+
+    def list_of(self, d: dict, key: str, path: str) -> list:
+        val = d.get(key, [])
+        if val is None:
+            return []
+        if not isinstance(val, list):
+            raise self.err(self.join(path, key), f"must be a list, got {type(val).__name__}")
+        return val
+
+    # --- initial state --------------------------------------------------------------
+    def initial(self, raw: Any, p: Params, config: str) -> InitialState:
+        path = "initial_state"
+        d = self.mapping(raw, path)
+        self.reject_unknown(d, ("euler", "euler_rates", "fins", "note"), path)
+        euler = self.quantity(d, "euler", path, "angle", size=3, default=(0.0, 0.0, 0.0))
+        rates = self.quantity(d, "euler_rates", path, "rate", size=3, default=(0.0, 0.0, 0.0))
+        fins = self.quantity(d, "fins", path, "angle", size=4, default=(0.0,) * 4)
+        if config == "rig":
+            g, s = p.gimbal, p.servo
+            for idx, lim, axis in ((1, g.pitch_limit, "pitch"), (2, g.yaw_limit, "yaw")):
+                if abs(euler[idx]) > lim:
+                    raise self.err(f"{path}.euler", f"{axis} {math.degrees(euler[idx]):g} deg is "
+                                                    f"beyond the rig's travel limit "
+                                                    f"{math.degrees(lim):g} deg")
+            if any(abs(f) > s.deflection_range for f in fins):
+                raise self.err(f"{path}.fins", f"exceeds the servo range "
+                                               f"{math.degrees(s.deflection_range):g} deg")
+        return InitialState(euler=euler, euler_rates=rates, fins=fins)
