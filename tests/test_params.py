@@ -141,3 +141,45 @@ def test_bad_files(tmp_path):
     lst.write_text("- 1\n- 2\n")
     with pytest.raises(ParamError, match="a preset is a mapping"):
         load_preset(lst)
+
+
+def test_file_guards_are_param_errors(tmp_path, write_preset):
+    (tmp_path / "dir.yaml").mkdir()
+    with pytest.raises(ParamError, match="is a directory, not a preset file"):
+        load_preset(tmp_path / "dir.yaml")
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("")
+    with pytest.raises(ParamError, match="empty.yaml: is empty"):
+        load_preset(empty)
+    path = write_preset(paper_doc())
+    text = path.read_text()
+    # a second 'air' group: YAML would silently keep the last one
+    path.write_text(text + "air:\n  density: {value: 1.2, unit: kg/m^3, source: assumed}\n")
+    with pytest.raises(ParamError, match="key 'air' is given twice"):
+        load_preset(path)
+
+
+def test_exponent_numbers_and_other_units_convert(write_preset):
+    doc = paper_doc()
+    doc["fins"]["area"] = {"value": "AREA", "unit": "mm^2", "source": "assumed"}
+    path = write_preset(doc)
+    # 94e2 (no dot): YAML 1.1 would read the string '94e2', the loader reads 9400.0
+    path.write_text(path.read_text().replace("AREA", "94e2"))
+    # 9400 mm^2 = 9400e-6 m^2: one rounding of the product
+    assert load_preset(path).fins.area == pytest.approx(0.0094, rel=1e-15)
+
+
+def test_list_values_are_checked_one_by_one(write_preset):
+    doc = paper_doc()
+    doc["fins"]["stall_alpha"]["value"][1] = "x"
+    with pytest.raises(ParamError, match="'fins.stall_alpha.value' must be a list of finite"):
+        load_preset(write_preset(doc))
+
+
+def test_package_reexports_the_public_names():
+    import finrocket_sim.params as params
+    from finrocket_sim.params import presets, schema
+
+    assert params.load_preset is presets.load_preset
+    assert params.Params is schema.Params and params.ParamError is schema.ParamError
+    assert {"describe", "preset_names", "preset_path", "params_from_dict"} <= set(params.__all__)

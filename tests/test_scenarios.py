@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from finrocket_sim.cli import main
-from finrocket_sim.params.schema import ParamError
+from finrocket_sim.params import ParamError
 from finrocket_sim.runs.scenario import (
     ScenarioError,
     frame_steps,
@@ -200,6 +200,38 @@ def test_not_a_mapping_and_bad_yaml(tmp_path):
         load_scenario(bad)
     with pytest.raises(ScenarioError, match="no such scenario file"):
         load_scenario(tmp_path / "missing.yaml")
+
+
+def test_file_guards_and_strict_yaml(tmp_path):
+    with pytest.raises(ScenarioError, match="is a directory, not a scenario file"):
+        load_scenario(tmp_path)
+    path = tmp_path / "dup.yaml"
+    path.write_text(yaml.safe_dump(BASE, sort_keys=False) + "duration: {value: 5, unit: s}\n")
+    with pytest.raises(ScenarioError, match=r"dup\.yaml: not valid YAML: .*key 'duration' is "
+                                            r"given twice \(first on line 4\)"):
+        load_scenario(path)
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(doc(duration={"value": "DUR", "unit": "ms"}))
+                    .replace("DUR", "2e3"))
+    # 2e3 ms written without a dot is a number (YAML 1.1 would read a string)
+    assert load_scenario(path).duration == 2.0
+
+
+def test_override_through_a_non_mapping_is_an_error(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(doc(seed=3)))
+    with pytest.raises(ScenarioError, match=r"cannot set 'seed.value': 'seed' is 3"):
+        load_scenario(path, overrides={"seed.value": 1})
+    assert load_scenario(path, overrides={"duration.value": 3}).duration == 3.0
+
+
+def test_importing_scenarios_loads_neither_control_nor_mujoco():
+    code = ("import sys, finrocket_sim.runs.scenario as s; s.load_scenario; "
+            "print(sorted(m for m in ('control', 'mujoco') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=120, cwd=Path(__file__).resolve().parent.parent)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"
 
 
 def test_unknown_preset_is_a_param_error():
