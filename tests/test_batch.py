@@ -10,7 +10,7 @@ import pytest
 
 from finrocket_sim.nonlinear.batch import RigBatch, slew_sequence
 from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 
 P = load_preset("paper")
 DEG = math.pi / 180

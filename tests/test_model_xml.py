@@ -13,7 +13,7 @@ import pytest
 
 from finrocket_sim.nonlinear.model import build_model, build_spec, model_xml
 from finrocket_sim.nonlinear.plugins import AERO_WIND, aero_state_slice, load_plugins
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 
 P = load_preset("paper")
 

@@ -94,7 +94,7 @@ def params_from_dict(raw: Any, *, source: str = "<dict>", check: bool = True) ->
         raise ParamError(f"{source}: key 'name' must be a string")
     p = Params(name=name, source=source, **groups)
     if check:
-        _check_physics(p)
+        check_physics(p)
     return p
 
 
@@ -150,7 +150,7 @@ def _quantity(leaf: Any, f, source: str, key: str):
     return parse_quantity(leaf, dimension_of(meta["unit"]), **kw)
 
 
-def _check_physics(p: Params) -> None:
+def check_physics(p: Params) -> None:
     """Cross-field checks: a rig that can exist and a model that applies."""
     src = p.source
     f, b = p.fins, p.body

@@ -26,12 +26,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import STEP_SIGNAL
 from finrocket_sim.core.trajectory import Trajectory
-from finrocket_sim.params.schema import _UNIT_FACTORS, ParamError, Params, _check_physics
+from finrocket_sim.core.units import dimension_of, to_si, units_of
+from finrocket_sim.core.yamlio import parse_yaml
+from finrocket_sim.params.presets import check_physics
+from finrocket_sim.params.schema import ParamError, Params
 
 SCALE_KEYS = ("scale.fin_lift", "scale.body_lift", "scale.drag")
 BIAS_KEY = "fin.bias"
@@ -109,9 +111,10 @@ def load_sweep(path: str | Path, *, runs: int | None = None) -> Sweep:
         raise SweepError(f"{path}: no such sweep file")
     data = path.read_bytes()
     try:
-        raw = yaml.safe_load(data.decode("utf-8"))
-    except (UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise SweepError(f"{path}: not a YAML text file ({type(exc).__name__})") from None
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise SweepError(f"{path}: is not UTF-8 text; save it as UTF-8") from None
+    raw = parse_yaml(text, source=str(path), error=SweepError)
     return sweep_from_dict(raw, source=str(path), base_dir=path.parent,
                            digest=hashlib.sha256(data).hexdigest(), runs=runs)
 
@@ -133,7 +136,8 @@ def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = 
         raise SweepError(f"{source}: a sweep is a mapping of keys ({', '.join(sorted(_TOP_KEYS))})")
     unknown = sorted(set(raw) - _TOP_KEYS)
     if unknown:
-        raise _err(source, unknown[0], f"is not a sweep key; allowed: {', '.join(sorted(_TOP_KEYS))}")
+        raise _err(source, unknown[0],
+                   f"is not a sweep key; allowed: {', '.join(sorted(_TOP_KEYS))}")
     name = raw.get("name")
     if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
         raise _err(source, "name", "must be a name of letters, digits, '_' and '-'")
@@ -202,8 +206,9 @@ def _variation(key: str, spec: Any, params: Params, source: str) -> Variation:
     extra = sorted(set(spec) - need - {"distribution", "unit"})
     missing = sorted(need - set(spec))
     if extra or missing:
+        what = f"unknown key {extra[0]}" if extra else f"missing {missing[0]}"
         raise _err(source, where, f"a {dist} distribution takes {', '.join(sorted(need))} "
-                                  f"(and 'unit'); {'unknown ' + extra[0] if extra else 'missing ' + missing[0]}")
+                                  f"(and 'unit'); {what}")
     unit = spec.get("unit", "-")
     per_fin = False
     relative = unit == "%"
@@ -219,7 +224,7 @@ def _variation(key: str, spec: Any, params: Params, source: str) -> Variation:
             raise _err(source, where, f"is not a preset quantity ({exc.args[0]} is unknown); "
                                       "use a key path of the preset (e.g. fins.lift_slope), "
                                       f"or one of {', '.join((*SCALE_KEYS, BIAS_KEY))}") from None
-        factors = {"%": 0.01, **_UNIT_FACTORS.get(si_unit, {si_unit: 1.0})}
+        factors = {"%": 0.01, **{u: to_si(u) for u in units_of(dimension_of(si_unit))}}
     if unit not in factors:
         raise _err(source, f"{where}.unit", f"is {unit!r}; allowed: {', '.join(factors)}")
     f = factors[unit]
@@ -361,7 +366,7 @@ def run_chunk(sweep: Sweep, scenario, runs: np.ndarray, *, nthread: int = 0) -> 
     per_run = [params_for(sweep, scenario.params, row) for row in table]
     for r, (p, _, _) in zip(runs, per_run, strict=True):
         try:
-            _check_physics(p)
+            check_physics(p)
         except ParamError as exc:
             raise SweepError(f"{sweep.source}: run {r} draws a rig that is not physical "
                              f"({exc}); narrow the distributions in 'vary'") from None
