@@ -470,7 +470,8 @@ def test_ctrl_c_commands_neutral_and_closes_the_log(tmp_path, params) -> None:
 @posix_only
 def test_rig_watchdog_centres_the_fins_when_commands_stop(params) -> None:
     """The emulator's own watchdog: no COMMAND for WATCHDOG_S -> fins 0, WATCHDOG flag."""
-    from finrocket_sim.rig.protocol import WATCHDOG_S, FinrocketCodecV1
+    from finrocket_sim.rig.codec import FinrocketCodecV1
+    from finrocket_sim.rig.protocol import WATCHDOG_S
     from finrocket_sim.rig.transport import SerialTransport
 
     emu = EmulatorThread(params, EmulatorOptions(config="ideal", stream_from_boot=True))

@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from finrocket_sim.io import riglog as logfile_mod
 from finrocket_sim.io.riglog import (
     COLUMN_LIMITS,
     REQUIRED_COLUMNS,
@@ -221,15 +220,13 @@ def test_rows_survive_when_writer_is_never_closed(tmp_path: Path) -> None:
 
 def test_rows_survive_a_hard_process_crash(tmp_path: Path) -> None:
     path = tmp_path / "crash.csv"
-    # The child loads logfile.py by path: it needs nothing but numpy (fast start).
+    # The child imports only the rig log package (numpy and the standard library): fast start.
     code = textwrap.dedent(
         f"""
-        import importlib.util, os
-        spec = importlib.util.spec_from_file_location("logfile", {logfile_mod.__file__!r})
-        m = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(m)
-        cols = m.rig_log_columns(seq=True)
-        w = m.RigLogWriter({str(path)!r}, {META!r}, cols)
+        import os
+        from finrocket_sim.io.riglog import RigLogWriter, rig_log_columns
+        cols = rig_log_columns(seq=True)
+        w = RigLogWriter({str(path)!r}, {META!r}, cols)
         for i in range(30):
             w.write_row({{c: (i if c == "seq" else 0.01 * i) for c in cols}})
         os._exit(3)  # no close, no interpreter shutdown, no buffer flush

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from finrocket_sim.rig.codec import Codec, FinrocketCodecV1, load_codec
 from finrocket_sim.rig.protocol import (
     CRC_SIZE,
     FIN_ANGLE_LIMIT_DEG,
@@ -22,11 +23,9 @@ from finrocket_sim.rig.protocol import (
     WATCHDOG_S,
     Ack,
     AckStatus,
-    Codec,
     Command,
     CommandFlags,
     DecoderStats,
-    FinrocketCodecV1,
     Frame,
     Heartbeat,
     Hello,
@@ -34,7 +33,6 @@ from finrocket_sim.rig.protocol import (
     Telemetry,
     TelemetryStatus,
     crc16_ccitt_false,
-    load_codec,
     seq_delta,
     seq_is_newer,
 )

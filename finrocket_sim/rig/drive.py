@@ -59,16 +59,15 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.io.riglog import RigLogError, RigLogWriter, rig_log_columns
+from finrocket_sim.rig.codec import Codec, load_codec
 from finrocket_sim.rig.protocol import (
     WATCHDOG_S,
     Ack,
     AckStatus,
-    Codec,
     CommandFlags,
     MsgType,
     Telemetry,
     TelemetryStatus,
-    load_codec,
 )
 from finrocket_sim.rig.transport import LinkDown, SerialTransport, Transport, UdpTransport
 

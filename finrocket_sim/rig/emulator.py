@@ -50,10 +50,10 @@ from typing import Any
 
 import numpy as np
 
+from finrocket_sim.rig.codec import Codec, load_codec
 from finrocket_sim.rig.protocol import (
     WATCHDOG_S,
     AckStatus,
-    Codec,
     Command,
     CommandFlags,
     Frame,
@@ -62,7 +62,6 @@ from finrocket_sim.rig.protocol import (
     MsgType,
     Telemetry,
     TelemetryStatus,
-    load_codec,
     seq_is_newer,
 )
 from finrocket_sim.rig.transport import FdTransport, LinkDown, Transport, UdpTransport

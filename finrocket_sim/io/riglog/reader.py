@@ -1,0 +1,282 @@
+"""The rig log reader: parses a ``finrocket-rig-log 1`` file and enforces every rule.
+
+See :mod:`finrocket_sim.io.riglog` for the format; the rules themselves are in
+:mod:`finrocket_sim.io.riglog.schema`.  Errors name the file, the line, the column and
+what is allowed, and always report the earliest offending line.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from finrocket_sim.io.riglog.schema import (
+    FORMAT_LINE,
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    INTEGER_COLUMNS,
+    META_LIMITS,
+    REQUIRED_META,
+    RigLogError,
+    allowed_values,
+    check_columns,
+    check_units,
+    column_spec,
+    meta_number_ok,
+    meta_number_range,
+)
+
+_NUM_RE = re.compile(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\s*\Z")  # a plain decimal
+
+
+def _parse_meta(path: Path, lines: list[tuple[int, str]]) -> dict[str, Any]:
+    meta: dict[str, Any] = {}
+    seen: set[str] = set()
+    notes: list[str] = []
+    units_line = None
+    for lineno, text in lines:
+        m = re.match(r"#\s?([A-Za-z0-9_]+):\s?(.*)\Z", text)
+        if not m:
+            raise RigLogError(
+                path, lineno, None, f"bad metadata line {text!r}; allowed: '# key: value'"
+            )
+        key, value = m.group(1), m.group(2).rstrip()
+        if key == "notes":
+            notes.append(value)
+            continue
+        if key in seen:
+            raise RigLogError(path, lineno, key, "duplicate metadata key; allowed once")
+        seen.add(key)
+        if key == "format":
+            continue
+        if key in META_LIMITS:
+            v = float(value) if _NUM_RE.match(value) else math.nan
+            if not meta_number_ok(key, v):
+                raise RigLogError(
+                    path,
+                    lineno,
+                    key,
+                    f"value {value!r} not allowed; allowed: a number {meta_number_range(key)}",
+                )
+            meta[key] = v
+        elif key == "synthetic":
+            if value not in ("true", "false"):
+                raise RigLogError(
+                    path, lineno, key, f"value {value!r} not allowed; allowed: 'true' or 'false'"
+                )
+            meta[key] = value == "true"
+        elif key == "units":
+            units: dict[str, str] = {}
+            for item in value.split(","):
+                c, eq, u = item.strip().partition("=")
+                if not eq or not c or not u.strip():
+                    raise RigLogError(
+                        path,
+                        lineno,
+                        "units",
+                        f"bad entry {item.strip()!r}; allowed: 'column=unit, ...'",
+                    )
+                if c in units:
+                    raise RigLogError(path, lineno, c, "unit declared twice")
+                units[c] = u.strip()
+            meta[key] = units
+            units_line = lineno
+        else:
+            if not value:
+                raise RigLogError(path, lineno, key, "empty value; allowed: non-empty text")
+            meta[key] = value
+    last = lines[-1][0] if lines else 1
+    for key in REQUIRED_META:
+        if key not in meta:
+            raise RigLogError(
+                path,
+                last,
+                key,
+                "required metadata key missing; allowed: a header with all of "
+                f"{', '.join(REQUIRED_META)} before the header row",
+            )
+    meta["notes"] = "\n".join(notes)
+    meta["_units_line"] = units_line
+    return meta
+
+
+_NONFINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
+
+
+def _parse_row(
+    path: Path, lineno: int, text: str, columns: Sequence[str], is_tail: bool
+) -> RigLogError | None:
+    """Check one data line's structure and number syntax; return the error or None.
+
+    Non-finite spellings (``nan``, ``inf``) are syntax errors too: the format
+    never contains them.
+    """
+    hint = (
+        "; the last line has no newline - cut off by a crash? "
+        "(read_rig_log(..., allow_truncated_tail=True) drops it)"
+        if is_tail
+        else ""
+    )
+    if text.startswith("#"):
+        return RigLogError(
+            path, lineno, None, "comment after the header row; allowed only before it"
+        )
+    fields = text.split(",")
+    if len(fields) != len(columns):
+        return RigLogError(
+            path,
+            lineno,
+            None,
+            f"{len(fields)} values; allowed: exactly {len(columns)} comma-separated values "
+            f"({', '.join(columns)}){hint}",
+        )
+    for col, field in zip(columns, fields, strict=True):
+        if _NUM_RE.match(field):
+            continue
+        f = field.strip()
+        if f.lower() in _NONFINITE:
+            what = f"non-finite value {f!r}"
+        else:
+            what = f"cannot parse {f!r} as a number"
+        return RigLogError(path, lineno, col, f"{what}; allowed: {allowed_values(col)}{hint}")
+    return None
+
+
+def read_rig_log(
+    path: str | os.PathLike, *, allow_truncated_tail: bool = False
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Read and validate a rig log.
+
+    Args:
+        path: The CSV file.
+        allow_truncated_tail: Drop the last line if it has no trailing newline
+            (the writer ends every row with one, so such a line is a row cut
+            off by a crash or power loss - even if it happens to parse).  By
+            default such a line is kept if valid and an error otherwise.
+
+    Returns:
+        (data, meta).  ``data`` maps each column to a 1-D array of its values
+        (float64; int64 for ``seq`` and ``flags``), in file order, possibly of
+        length 0.  ``meta`` has ``format`` (``"finrocket-rig-log"``),
+        ``format_version`` (int), ``rig_id`` (str), ``air_speed_m_s`` (float,
+        m/s), ``sample_rate_hz`` (float, Hz, nominal), ``software_version``
+        (str), ``synthetic`` (bool), ``units`` (dict column -> unit),
+        ``notes`` (str, "" if none), ``columns`` (list, file order) and any
+        extra keys as strings.
+
+    Raises:
+        RigLogError: Any format violation; the message names the file, line,
+            column and what is allowed.
+        OSError: The file cannot be read.
+    """
+    path = Path(path)
+    with open(path, "rb") as f:
+        raw_lines = f.read().split(b"\n")
+    # split() leaves "" after a final newline; a non-empty last piece has none.
+    tail_unterminated = raw_lines[-1] != b""
+    if not tail_unterminated:
+        raw_lines.pop()
+    lines: list[tuple[int, str]] = []
+    for i, raw in enumerate(raw_lines, start=1):
+        try:
+            text = raw.decode("utf-8").rstrip("\r")
+        except UnicodeDecodeError as exc:
+            raise RigLogError(path, i, None, f"not valid UTF-8 ({exc.reason})") from None
+        lines.append((i, text))
+
+    if not lines or lines[0][1].strip() != FORMAT_LINE:
+        got = lines[0][1] if lines else "<empty file>"
+        m = re.match(r"#\s*format:\s*(\S+)\s+(\S+)", got)
+        if m and m.group(1) == FORMAT_NAME:
+            msg = f"unsupported format version {m.group(2)!r}; allowed: {FORMAT_VERSION}"
+        else:
+            msg = f"first line is {got!r}; allowed: {FORMAT_LINE!r}"
+        raise RigLogError(path, 1, "format", msg)
+
+    idx = 0
+    meta_lines: list[tuple[int, str]] = []
+    while idx < len(lines) and (lines[idx][1].startswith("#") or not lines[idx][1].strip()):
+        if lines[idx][1].strip():
+            meta_lines.append(lines[idx])
+        idx += 1
+    meta = _parse_meta(path, meta_lines)
+    units_line = meta.pop("_units_line")
+    meta = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, **meta}
+    if idx >= len(lines):
+        raise RigLogError(
+            path, lines[-1][0], None, "no header row; allowed: a line of comma-separated names"
+        )
+    header_no, header = lines[idx]
+    columns = [c.strip() for c in header.split(",")]
+    check_columns(path, header_no, columns)
+    check_units(path, units_line, columns, meta["units"])
+    meta["columns"] = list(columns)
+    ncol = len(columns)
+
+    rows: list[list[float]] = []
+    row_lines: list[int] = []
+    last_no = lines[-1][0]
+    # A structural/parse error stops parsing; it is raised after the range checks
+    # of the rows before it, so the error reported is always the earliest line.
+    pending: RigLogError | None = None
+    for lineno, text in lines[idx + 1 :]:
+        if not text.strip():
+            continue
+        is_tail = tail_unterminated and lineno == last_no
+        if is_tail and allow_truncated_tail:
+            break  # the writer ends every row with a newline: this one is incomplete
+        pending = _parse_row(path, lineno, text, columns, is_tail)
+        if pending is None:
+            rows.append([float(f) for f in text.split(",")])
+            row_lines.append(lineno)
+            continue
+        break
+
+    arr = np.asarray(rows, dtype=np.float64).reshape(len(rows), ncol)
+    # Vectorised checks; report the earliest offending line.
+    first_bad: tuple[int, int] | None = None  # (row index, column index)
+    for j, col in enumerate(columns):
+        v = arr[:, j]
+        _, lim = column_spec(col)
+        bad = ~np.isfinite(v)
+        if lim is not None:
+            bad |= (v < lim[0]) | (v > lim[1])
+        if col in INTEGER_COLUMNS:
+            bad |= v != np.round(v)
+        hits = np.flatnonzero(bad)
+        if hits.size and (first_bad is None or hits[0] < first_bad[0]):
+            first_bad = (int(hits[0]), j)
+    t = arr[:, columns.index("t_s")]
+    nonincr = np.flatnonzero(np.diff(t) <= 0)
+    if nonincr.size and (first_bad is None or nonincr[0] + 1 < first_bad[0]):
+        k = int(nonincr[0]) + 1
+        raise RigLogError(
+            path,
+            row_lines[k],
+            "t_s",
+            f"time {t[k]!r} s is not after {t[k - 1]!r} s on line {row_lines[k - 1]}; "
+            "allowed: strictly increasing times (uneven spacing is fine)",
+        )
+    if first_bad is not None:
+        i, j = first_bad
+        col = columns[j]
+        raise RigLogError(
+            path,
+            row_lines[i],
+            col,
+            f"value {arr[i, j]!r} not allowed; allowed: {allowed_values(col)}",
+        )
+    if pending is not None:
+        raise pending
+
+    data: dict[str, np.ndarray] = {}
+    for j, col in enumerate(columns):
+        v = arr[:, j].copy()
+        data[col] = v.astype(np.int64) if col in INTEGER_COLUMNS else v
+    return data, meta
