@@ -12,6 +12,7 @@ import contextlib
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -21,27 +22,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from finrocket_sim.cli import main
 from finrocket_sim.io.riglog import read_rig_log
+from finrocket_sim.linear.model import linear_model
 from finrocket_sim.params.schema import load_preset
-from finrocket_sim.rig.drive import (
-    LINK_COLUMNS,
-    NOT_SENT,
-    CommandLimiter,
-    CommandSchedule,
-    DriveConfigError,
-    DriveOptions,
-    ModelBank,
-    RigFault,
-    drive,
-    open_link,
-    paper_step_schedule,
-    replay_inputs,
-    replay_models,
-    resolve_schedule,
-    summary_path,
-)
+from finrocket_sim.rig.codec import FinrocketCodecV1
+from finrocket_sim.rig.drive import RigFault, drive
+from finrocket_sim.rig.drive_log import LINK_COLUMNS, NOT_SENT
+from finrocket_sim.rig.drive_options import DriveConfigError, DriveOptions
+from finrocket_sim.rig.drive_summary import summary_path
 from finrocket_sim.rig.emulator import EmulatorOptions, RigEmulator, open_emulator_link
-from finrocket_sim.rig.protocol import CommandFlags, TelemetryStatus
+from finrocket_sim.rig.host_link import open_link
+from finrocket_sim.rig.limiter import CommandLimiter
+from finrocket_sim.rig.model_bank import ModelBank, replay_inputs, replay_models
+from finrocket_sim.rig.protocol import WATCHDOG_S, CommandFlags, TelemetryStatus
+from finrocket_sim.rig.schedule import CommandSchedule, paper_step_schedule, resolve_schedule
+from finrocket_sim.rig.transport import SerialTransport, close_pty_pair, open_pty_pair
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="the pty link is POSIX only")
 REPO = Path(__file__).resolve().parent.parent
@@ -233,7 +229,6 @@ def test_command_limiter_clips_and_slews() -> None:
 
 def test_model_bank_linear_is_the_zoh_model(params) -> None:
     """On an even 5 ms grid the bank's linear model is LinearModel.discrete(0.005)."""
-    from finrocket_sim.linear.model import linear_model
 
     bank = ModelBank(params, nonlinear_config=None)
     d = linear_model(params).discrete(0.005)
@@ -322,7 +317,6 @@ def test_drive_paper_pitch_against_emulator(tmp_path, params, record_property) -
     for col, v in again.items():
         np.testing.assert_array_equal(v, data[col], err_msg=col)
     # ... and `rig replay` turns the log into the comparison report, the log as reference
-    from finrocket_sim.cli import main
 
     assert main(["rig", "replay", str(log), "--out", str(tmp_path / "replay"),
                  "--no-plots"]) == 0
@@ -341,7 +335,6 @@ def test_drive_paper_pitch_against_emulator(tmp_path, params, record_property) -
 # faults
 # ---------------------------------------------------------------------------------------
 def _cli_drive(tmp_path: Path, device: str, *extra: str) -> tuple[int, Path]:
-    from finrocket_sim.cli import main
 
     log = tmp_path / "fault.csv"
     rc = main(
@@ -470,9 +463,6 @@ def test_ctrl_c_commands_neutral_and_closes_the_log(tmp_path, params) -> None:
 @posix_only
 def test_rig_watchdog_centres_the_fins_when_commands_stop(params) -> None:
     """The emulator's own watchdog: no COMMAND for WATCHDOG_S -> fins 0, WATCHDOG flag."""
-    from finrocket_sim.rig.codec import FinrocketCodecV1
-    from finrocket_sim.rig.protocol import WATCHDOG_S
-    from finrocket_sim.rig.transport import SerialTransport
 
     emu = EmulatorThread(params, EmulatorOptions(config="ideal", stream_from_boot=True))
     codec = FinrocketCodecV1()
@@ -511,7 +501,6 @@ def test_rig_watchdog_centres_the_fins_when_commands_stop(params) -> None:
 @posix_only
 def test_silent_rig_is_a_fault_before_any_log(tmp_path) -> None:
     """Nobody answers HELLO: RigFault (exit 1 in the CLI), and no log is left behind."""
-    from finrocket_sim.rig.transport import close_pty_pair, open_pty_pair
 
     master, path = open_pty_pair()
     log = tmp_path / "never.csv"
@@ -552,7 +541,6 @@ def test_no_handshake_with_a_rig_that_streams_from_boot(tmp_path, params) -> Non
 
 @posix_only
 def test_unknown_device_is_a_user_error(tmp_path, capsys) -> None:
-    from finrocket_sim.cli import main
 
     rc = main(
         [
@@ -588,7 +576,6 @@ def test_unknown_device_is_a_user_error(tmp_path, capsys) -> None:
 @posix_only
 def test_sigterm_stops_the_cli_drive_cleanly(tmp_path, params) -> None:
     """SIGTERM (like Ctrl-C) -> NEUTRAL, the log closed and readable, exit code 130."""
-    import signal
 
     emu = EmulatorThread(params, EmulatorOptions(config="ideal"))
     log = tmp_path / "term.csv"

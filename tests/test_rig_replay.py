@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from finrocket_sim.cli import main
+from finrocket_sim.compare.metrics import nrmse_fit
 from finrocket_sim.io.riglog import RigLogWriter, read_rig_log
 from finrocket_sim.rig.replay import replay
 from finrocket_sim.runs.runner import run_scenario
@@ -41,7 +42,6 @@ def test_replay_of_a_synthetic_log_reproduces_its_source(synth_log, tmp_path):
     sc = load_scenario(SCENARIO)
     y_lin = run_scenario(sc, "linear")["theta_deg"]
     y_rig = run_scenario(sc, "nonlinear")["theta_deg"]
-    from finrocket_sim.compare.metrics import nrmse_fit
 
     assert lin["nrmse_fit_pct"] == pytest.approx(nrmse_fit(y_rig, y_lin), abs=0.5)
     assert lin["nrmse_fit_pct"] < 90.0  # and the rig is visibly not the linear model

@@ -198,13 +198,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def cmd_drive(args: argparse.Namespace) -> int:
     """``finrocket-sim rig drive``."""
     from finrocket_sim.params.schema import ParamError, load_preset
-    from finrocket_sim.rig.drive import (
-        DriveConfigError,
-        DriveOptions,
-        RigFault,
-        drive,
-        resolve_schedule,
-    )
+    from finrocket_sim.rig.drive import RigFault, drive
+    from finrocket_sim.rig.drive_options import DriveConfigError, DriveOptions
+    from finrocket_sim.rig.schedule import resolve_schedule
 
     check_failed, user_error = CheckFailed, UserError
     try:

@@ -3,7 +3,7 @@
 The log's commanded fins are fed to both models on the log's own time base: each command
 is held from its row's time to the next row's (zero-order hold), and uneven sample times
 are handled because the models advance to every row's time in whole physics steps
-(`drive.ModelBank`, the same code the live `drive` loop runs, so a replay of a drive log
+(`model_bank.ModelBank`, the same code the live `drive` loop runs, so a replay of a drive log
 reproduces its model columns bit for bit). The log is the reference of the comparison.
 """
 
@@ -14,7 +14,7 @@ from pathlib import Path
 from finrocket_sim.compare.compare import Entry, rig_log_trajectory
 from finrocket_sim.io.riglog import read_rig_log
 from finrocket_sim.params.schema import ParamError, load_preset
-from finrocket_sim.rig.drive import replay_inputs, replay_models
+from finrocket_sim.rig.model_bank import replay_inputs, replay_models
 
 
 def replay(log_path: str | Path, *, preset: str | None = None, config: str | None = None,
