@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from finrocket_sim.rig.drive_options import DriveConfigError, DriveOptions
+from finrocket_sim.rig.protocol import FIN_ANGLE_LIMIT_DEG
 
 __all__ = ["CommandLimiter"]
 
@@ -51,7 +52,7 @@ class CommandLimiter:
         if lim is None:
             lim = params.servo.deflection_range
         rate = o.max_rate_rad_s if o.max_rate_rad_s is not None else params.servo.rate_limit
-        return cls(min(lim, math.radians(90.0)), rate, 1.0 / o.rate_hz)
+        return cls(min(lim, math.radians(FIN_ANGLE_LIMIT_DEG)), rate, 1.0 / o.rate_hz)
 
     def __call__(self, u_rad: np.ndarray) -> np.ndarray:
         """The limited command [rad] for a requested one (4,) [rad].
