@@ -20,10 +20,26 @@ import numpy as np
 import pytest
 
 from finrocket_sim.cli import main
-from finrocket_sim.compare import compare as C
+from finrocket_sim.compare.align import compare
+from finrocket_sim.compare.axes import AXES
+from finrocket_sim.compare.entries import (
+    CompareError,
+    Entry,
+    is_rig_log,
+    resolve_entries,
+    rig_log_trajectory,
+)
+from finrocket_sim.compare.freqresp import (
+    align_phase,
+    empirical_frequency_response,
+    linear_frequency_response,
+)
+from finrocket_sim.compare.paper_table import PAPER_MODELS, paper_table
 from finrocket_sim.core.trajectory import Trajectory
 from finrocket_sim.io.riglog import RigLogWriter, read_rig_log, rig_log_columns
+from finrocket_sim.io.tables import paper_table_markdown
 from finrocket_sim.params import paper
+from finrocket_sim.runs import paper_runs as PR
 from finrocket_sim.runs.runner import LinearBackend, run_scenario
 from finrocket_sim.runs.scenario import scenario_from_dict
 
@@ -94,9 +110,9 @@ def test_hand_computed_offset_and_scale_via_cli(tmp_path, capsys):
 
 
 def test_roll_is_scored_on_the_rate():
-    ref = C.Entry("ref", _traj("ref", T, Y, axis="roll"))
-    mod = C.Entry("m", _traj("m", T, Y + 0.5, axis="roll"))
-    comp = C.compare([ref, mod], "ref")
+    ref = Entry("ref", _traj("ref", T, Y, axis="roll"))
+    mod = Entry("m", _traj("m", T, Y + 0.5, axis="roll"))
+    comp = compare([ref, mod], "ref")
     a = comp.table["axes"]["roll"]
     assert a["signal"] == "phidot_deg_s" and a["unit"] == "deg/s"
     _check(a["models"]["m"], OFFSET)
@@ -105,7 +121,7 @@ def test_roll_is_scored_on_the_rate():
 def test_model_on_another_grid_is_interpolated_onto_the_reference():
     t2 = np.arange(2 * N - 1) * DT / 2  # twice as fine, same span
     y2 = np.interp(t2, T, Y) + 0.5
-    comp = C.compare([C.Entry("ref", _traj("ref", T, Y)), C.Entry("fine", _traj("f", t2, y2))],
+    comp = compare([Entry("ref", _traj("ref", T, Y)), Entry("fine", _traj("f", t2, y2))],
                      "ref")
     assert comp.t.size == N
     _check(comp.table["axes"]["pitch"]["models"]["fine"], OFFSET)
@@ -113,7 +129,7 @@ def test_model_on_another_grid_is_interpolated_onto_the_reference():
 
 def test_partial_overlap_uses_the_common_span_and_says_so():
     late = _traj("late", T + 1.0, np.interp(T + 1.0, T, Y, right=2.0))
-    comp = C.compare([C.Entry("ref", _traj("ref", T, Y)), C.Entry("late", late)], "ref")
+    comp = compare([Entry("ref", _traj("ref", T, Y)), Entry("late", late)], "ref")
     assert comp.t[0] == pytest.approx(1.0) and comp.t[-1] == pytest.approx(T[-1])
     assert any("overlap" in n for n in comp.table["notes"])
 
@@ -121,8 +137,8 @@ def test_partial_overlap_uses_the_common_span_and_says_so():
 def test_no_overlap_is_an_error(tmp_path, capsys):
     ref = _write(tmp_path, "ref", _traj("ref", T, Y))
     far = _write(tmp_path, "far", _traj("far", T + 10.0, Y))
-    with pytest.raises(C.CompareError, match="do not overlap"):
-        C.compare([C.Entry("ref", _traj("ref", T, Y)), C.Entry("far", _traj("f", T + 10, Y))],
+    with pytest.raises(CompareError, match="do not overlap"):
+        compare([Entry("ref", _traj("ref", T, Y)), Entry("far", _traj("f", T + 10, Y))],
                   "ref")
     assert main(["compare", str(far), "--reference", str(ref), "--out",
                  str(tmp_path / "o")]) == 2
@@ -142,9 +158,9 @@ def test_unknown_reference_and_missing_file_are_user_errors(tmp_path, capsys):
 def test_label_clash_gets_the_folder_name(tmp_path):
     a = _traj("l", T, Y).write_csv(tmp_path / "a" / "linear.csv")
     b = _traj("l", T, Y + 0.5).write_csv(tmp_path / "b" / "linear.csv")
-    entries, ref = C.resolve_entries([str(a), str(b)], str(b))
+    entries, ref = resolve_entries([str(a), str(b)], str(b))
     assert [e.label for e in entries] == ["a/linear", "b/linear"] and ref == "b/linear"
-    entries, ref = C.resolve_entries([f"mine={a}", str(b)], "mine")
+    entries, ref = resolve_entries([f"mine={a}", str(b)], "mine")
     assert [e.label for e in entries] == ["mine", "linear"] and ref == "mine"
 
 
@@ -166,9 +182,9 @@ def test_rig_log_input_mapping_and_synthetic_label(tmp_path, capsys):
     rate = np.full(N, 0.25)
     log = tmp_path / "bench.csv"
     _write_rig_log(log, T, Y, rate, wrapped, synthetic=True)
-    assert C.is_rig_log(log)
+    assert is_rig_log(log)
     data, meta = read_rig_log(log)
-    tr = C.rig_log_trajectory(data, meta)
+    tr = rig_log_trajectory(data, meta)
     np.testing.assert_allclose(tr["phi_deg"], ramp, atol=1e-9)  # unwrapped
     np.testing.assert_array_equal(tr["thetadot_deg_s"], rate)  # q as the pitch rate
     np.testing.assert_array_equal(tr["delta1_deg"], 1.0)
@@ -195,9 +211,9 @@ def test_rig_log_model_columns(tmp_path):
             row.update(t_s=T[k], delta1_cmd_deg=1.0, delta3_cmd_deg=-1.0, theta_deg=Y[k],
                        linear_theta_deg=Y[k] + 0.5)
             w.write_row(row)
-    entries, ref = C.resolve_entries([str(log)], "drive", log_models=True)
+    entries, ref = resolve_entries([str(log)], "drive", log_models=True)
     assert [e.label for e in entries] == ["drive", "drive:linear"]
-    comp = C.compare(entries, ref)
+    comp = compare(entries, ref)
     _check(comp.table["axes"]["pitch"]["models"]["drive:linear"], OFFSET)
     assert comp.table["synthetic"] is False
 
@@ -227,9 +243,9 @@ def test_frequency_response_of_a_linear_chirp_matches_the_analytic_bode():
                        "f0": {"value": 0.1, "unit": "Hz"}, "f1": {"value": 2, "unit": "Hz"}}]}
     sc = scenario_from_dict(raw)
     tr = run_scenario(sc, "linear")
-    est = C.empirical_frequency_response(tr, "pitch", min_level=0.2)
-    ana = C.linear_frequency_response(sc.params, "pitch", est.w, speed=sc.mean_air_speed())
-    est = C._align_phase(est, ana)
+    est = empirical_frequency_response(tr, "pitch", min_level=0.2)
+    ana = linear_frequency_response(sc.params, "pitch", est.w, speed=sc.mean_air_speed())
+    est = align_phase(est, ana)
     assert est.w[0] < 1.0 < 2.8 < est.w[-1]  # the band holds the pitch mode (2.83 rad/s)
     inner = (est.w > 2 * np.pi * 0.15) & (est.w < 2 * np.pi * 1.8)  # leakage at the edges
     assert np.count_nonzero(inner) > 40
@@ -240,32 +256,32 @@ def test_frequency_response_of_a_linear_chirp_matches_the_analytic_bode():
     step = run_scenario(scenario_from_dict({**raw, "inputs": [
         {"channel": "pitch", "signal": "step", "amplitude": {"value": 1, "unit": "deg"}}]}),
         "linear")
-    with pytest.raises(C.CompareError, match="chirp"):
-        C.empirical_frequency_response(step, "pitch")
+    with pytest.raises(CompareError, match="chirp"):
+        empirical_frequency_response(step, "pitch")
 
 
 # --- the paper's numbers ---------------------------------------------------------------
 @pytest.fixture(scope="module")
 def paper_runs():
-    return C.paper_runs("paper")
+    return PR.paper_runs("paper")
 
 
 def test_paper_scenarios_are_the_eq47_inputs():
-    for axis in C.AXES:
-        sc = C.paper_scenario(axis)
+    for axis in AXES:
+        sc = PR.paper_scenario(axis)
         u = np.degrees(sc.fin_commands())
         np.testing.assert_allclose(u[0], paper.EXPERIMENT_INPUTS_DEG[axis])
         assert sc.duration == (30.0 if axis == "roll" else 13.0) and sc.config == "rig"
 
 
 def test_paper_table_sets_models_next_to_the_measured_numbers(paper_runs):
-    t = C.paper_table(paper_runs)
+    t = paper_table(paper_runs)
     assert t["experiment_time_series_public"] is False
-    for axis in C.AXES:
+    for axis in AXES:
         a = t["experiment"]["axes"][axis]
         assert a["measured"]["Y_p"] == paper.EXPERIMENT[axis]["y_p"]
         assert a["measured"]["fit_low_pct"] == paper.EXPERIMENT[axis]["fit_low"]
-        for m in C.PAPER_MODELS:
+        for m in PAPER_MODELS:
             row = a["models"][m]
             want = 100 * (1 - abs(abs(row["Yhat_p"]) - a["measured"]["Y_p"])
                           / a["measured"]["Y_p"])
@@ -277,7 +293,7 @@ def test_paper_table_sets_models_next_to_the_measured_numbers(paper_runs):
     assert ex["pitch"]["models"]["linear"]["peak_score_pct"] > 95
     sim = t["vs_rig_simulator"]["axes"]
     assert sim["pitch"]["models"]["linear"]["nrmse_fit_pct"] > 50
-    md = C.paper_table_markdown(t)
+    md = paper_table_markdown(t)
     assert "No experimental time series" in md and "PEAK-ONLY" in t["notes"][1]
     assert "peak-only" in md.lower()
 
@@ -285,7 +301,7 @@ def test_paper_table_sets_models_next_to_the_measured_numbers(paper_runs):
 def test_compare_paper_cli(paper_runs, tmp_path, monkeypatch, capsys):
     from finrocket_sim.cli import report as report_cli
 
-    monkeypatch.setattr(C, "paper_runs", lambda preset: paper_runs)
+    monkeypatch.setattr(PR, "paper_runs", lambda preset: paper_runs)
     monkeypatch.setattr(report_cli, "_paper_chirp", lambda *a, **k: None)
     assert main(["compare", "--paper", "--out", str(tmp_path)]) == 0
     for f in ("paper_table.md", "paper_table.csv", "paper_table.json",

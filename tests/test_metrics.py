@@ -1,4 +1,5 @@
-"""Tests for finrocket_sim.compare.metrics: hand-computed cases and the paper's numbers."""
+"""The comparison figures (metrics, stepinfo, resample, freqresp): hand-computed cases, the
+paper's numbers, python-control and scipy.signal filters."""
 
 from __future__ import annotations
 
@@ -13,7 +14,9 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy import signal
 
+from finrocket_sim.compare import freqresp as fr
 from finrocket_sim.compare import metrics as m
+from finrocket_sim.compare import resample, stepinfo
 
 # --------------------------------------------------------------------------
 # e, e_p, e_m (Eq. 48)
@@ -170,7 +173,7 @@ def _second_order(gain, wn, zeta, t):
 
 def _compare_with_control(t, y, y_final):
     dt = t[1] - t[0]
-    ours = m.step_info(t, y, y_final=y_final)
+    ours = stepinfo.step_info(t, y, y_final=y_final)
     ref = control.step_info(y, T=t, yfinal=y_final)
     assert abs(ours.peak) == pytest.approx(ref["Peak"], rel=1e-12)
     assert ours.peak_time_s == pytest.approx(ref["PeakTime"], rel=1e-12)
@@ -214,36 +217,37 @@ def test_step_info_negative_gain_step():
 def test_step_info_default_final_value_and_unsettled():
     t = np.linspace(0.0, 10.0, 1001)
     y = 1.0 - np.exp(-t / 0.5)  # settled well before 9 s
-    info = m.step_info(t, y)
+    info = stepinfo.step_info(t, y)
     assert info.steady_state == pytest.approx(m.steady_state(t, y))
     assert info.overshoot_pct == pytest.approx(0.0, abs=1e-5)  # mean of window < last sample
     # 10-90 % rise of a first-order lag: tau ln 9; settling (2 %): tau ln 50
     assert info.rise_time_s == pytest.approx(0.5 * math.log(9.0), abs=1e-4)
     assert info.settling_time_s == pytest.approx(0.5 * math.log(50.0), abs=1e-4)
-    ramp = m.step_info(t, t, y_final=5.0)  # still rising at the end
+    ramp = stepinfo.step_info(t, t, y_final=5.0)  # still rising at the end
     assert math.isnan(ramp.settling_time_s)
     assert dataclasses.is_dataclass(info)
     with pytest.raises(dataclasses.FrozenInstanceError):
         info.peak = 0.0  # type: ignore[misc]
     with pytest.raises(ValueError, match="zero"):
-        m.step_info(t, y, y_final=0.0)
+        stepinfo.step_info(t, y, y_final=0.0)
 
 
 # --------------------------------------------------------------------------
 # frequency_response_estimate
 # --------------------------------------------------------------------------
-# A log chirp 0.02 -> 5 Hz, 200 s at 50 Hz, starting at u = 0 (phi = -90 deg,
-# no step at t = 0). The default nperseg is 1024 samples, so the bin spacing
-# is dw = 2 pi fs / nperseg = 0.307 rad/s. Tolerance: an H1 estimate at w is a
-# window-weighted average of H over the Hann main lobe, w +- 2 dw, so on
-# noise-free data its magnitude must lie between the extremes of |H| over that
-# interval; a 0.05 dB margin is allowed for rounding/leakage (measured excess:
-# 0 dB). The phase gets 2 deg beyond the same bracket: the chirp is
-# non-stationary over a segment, which scatters the phase (measured <= 0.6
-# deg for these filters); the convention errors this test is for (conjugated
-# CSD, Hz vs rad/s) are >= 20 deg off near the corners. Checked only inside
-# the chirp band (2 f0 .. f1/2) where coherence > 0.95.
-FS, T_END, F0, F1 = 50.0, 200.0, 0.02, 5.0
+# A log chirp 0.02 -> 5 Hz over 180 s at 50 Hz, starting at u = 0 (phi = -90
+# deg) and tapered at both ends (Tukey, 5 %), then 20 s at rest in which the
+# filters ring down (decay times 0.5 s and 1.2 s). The input is held over each
+# sample (lsim with zero-order hold), as a fin command is. Such a record holds
+# the whole linear convolution, so the DFT ratio must be the sampled system's
+# frequency response exactly (its ZOH discretisation, times the half-sample
+# advance the estimator applies): rtol 1e-9 leaves room for FFT rounding over
+# 1e4 samples and the exp(-17) tail left at the end (measured 1e-12). Against
+# the continuous filter the estimate carries the hold's own magnitude droop
+# -20 log10 sinc(w dt / 2) (<= 0.036 dB in the band checked, 2 f0 .. f1/2);
+# 0.005 dB more and 0.2 deg are for the aliases above the Nyquist frequency
+# (measured 0.0004 dB and 0.06 deg for the slowly rolling-off first order).
+FS, T_END, T_CHIRP, F0, F1 = 50.0, 200.0, 180.0, 0.02, 5.0
 FILTERS = {
     "first_order_tau_0.5s": ([1.0], [0.5, 1.0]),
     "second_order_negative": ([-0.91 * 2.83**2], [1.0, 2 * 0.3 * 2.83, 2.83**2]),
@@ -252,8 +256,11 @@ FILTERS = {
 
 def _chirp_run(num, den, noise=0.0):
     t = np.arange(0.0, T_END, 1.0 / FS)
-    u = signal.chirp(t, f0=F0, t1=t[-1], f1=F1, method="logarithmic", phi=-90)
-    _, y, _ = signal.lsim((num, den), u, t)
+    on = t < T_CHIRP
+    u = np.where(on, signal.chirp(t, f0=F0, t1=T_CHIRP, f1=F1, method="logarithmic",
+                                  phi=-90), 0.0)
+    u[on] *= signal.windows.tukey(int(on.sum()), 0.05)
+    _, y, _ = signal.lsim((num, den), u, t, interp=False)
     if noise:
         y = y + noise * np.random.default_rng(1).standard_normal(y.size)
     return t, u, y
@@ -263,41 +270,48 @@ def _chirp_run(num, den, noise=0.0):
 def test_frequency_response_estimate_matches_filter(name):
     num, den = FILTERS[name]
     t, u, y = _chirp_run(num, den)
-    est = m.frequency_response_estimate(t, u, y)
-    dw = est.w[1] - est.w[0]
-    assert dw == pytest.approx(2 * np.pi * FS / 1024)
+    dt = 1.0 / FS
+    est = fr.frequency_response_estimate(t, u, y)
+    dw = 2 * np.pi / (t.size * dt)  # the record's resolution: one DFT bin
+    np.testing.assert_allclose(est.w / dw, np.round(est.w / dw), atol=1e-9)
+    assert np.all(np.diff(est.w) > 0) and est.w[0] > 0
     np.testing.assert_allclose(est.mag_db, 20 * np.log10(np.abs(est.H)))
-    sel = (est.w >= 2 * np.pi * 2 * F0) & (est.w <= 2 * np.pi * F1 / 2) & (est.coherence > 0.95)
+    numd, dend, _ = signal.cont2discrete((num, den), dt, method="zoh")
+    _, hd = signal.freqz(numd.ravel(), dend, worN=est.w * dt)
+    np.testing.assert_allclose(est.H, hd * np.exp(1j * est.w * dt / 2), rtol=1e-9)
+    sel = (est.w >= 2 * np.pi * 2 * F0) & (est.w <= 2 * np.pi * F1 / 2)
     assert sel.sum() > 30
-    for k in np.nonzero(sel)[0]:
-        wg = np.linspace(max(est.w[k] - 2 * dw, 1e-3), est.w[k] + 2 * dw, 101)
-        _, hg = signal.freqs(num, den, worN=wg)
-        mag = 20 * np.log10(np.abs(hg))
-        assert mag.min() - 0.05 <= est.mag_db[k] <= mag.max() + 0.05, f"w={est.w[k]:.3f}"
-        ph = np.degrees(np.unwrap(np.angle(hg)))
-        ph += 360.0 * np.round((est.phase_deg[k] - ph[50]) / 360.0)  # unwrap branch
-        assert ph.min() - 2.0 <= est.phase_deg[k] <= ph.max() + 2.0, f"w={est.w[k]:.3f}"
+    _, hc = signal.freqs(num, den, worN=est.w[sel])
+    droop = -20 * np.log10(np.sinc(est.w[sel] * dt / (2 * np.pi)))
+    dmag = est.mag_db[sel] - 20 * np.log10(np.abs(hc))
+    assert np.all(np.abs(dmag) <= droop + 0.005)
+    dph = est.phase_deg[sel] - np.degrees(np.unwrap(np.angle(hc)))
+    dph -= 360.0 * np.round(np.median(dph) / 360.0)  # unwrap branch
+    assert np.max(np.abs(dph)) <= 0.2
 
 
-def test_frequency_response_estimate_coherence_and_requested_freqs():
+def test_frequency_response_estimate_level_and_requested_freqs():
     num, den = FILTERS["first_order_tau_0.5s"]
     t, u, y = _chirp_run(num, den, noise=1e-3)
-    est = m.frequency_response_estimate(t, u, y)
-    in_band = (est.w >= 2 * np.pi * 2 * F0) & (est.w <= 2 * np.pi * F1 / 2)
-    assert est.coherence[in_band].min() > 0.95
-    assert est.coherence[est.w > 2 * np.pi * 1.5 * F1].max() < 0.5  # nothing excited there
+    est = fr.frequency_response_estimate(t, u, y)
+    assert np.all(est.level >= 0.05)  # the default min_level
+    assert est.w[0] < 2 * np.pi * 2 * F0 and est.w[-1] > 2 * np.pi * F1 / 2
+    assert est.w[-1] < 2 * np.pi * 1.5 * F1  # nothing excited there: no bin kept
+    # 1e-3 output noise against a unit chirp: measured <= 0.007 dB, 0.1 deg at these
     wq = np.array([0.5, 2.0, 8.0])  # rad/s; corner at 2 rad/s -> -3.01 dB, -45 deg
-    q = m.frequency_response_estimate(t, u, y, wq)
+    q = fr.frequency_response_estimate(t, u, y, wq)
     np.testing.assert_array_equal(q.w, wq)
     _, h = signal.freqs(num, den, worN=wq)
     np.testing.assert_allclose(q.mag_db, 20 * np.log10(np.abs(h)), atol=0.2)
     np.testing.assert_allclose(q.phase_deg, np.degrees(np.angle(h)), atol=2.0)
     with pytest.raises(ValueError, match="band"):
-        m.frequency_response_estimate(t, u, y, [0.01])
+        fr.frequency_response_estimate(t, u, y, [0.01])
     with pytest.raises(ValueError, match="uniformly"):
         t2 = t.copy()
         t2[5] += 1e-3
-        m.frequency_response_estimate(t2, u, y)
+        fr.frequency_response_estimate(t2, u, y)
+    with pytest.raises(ValueError, match="constant"):
+        fr.frequency_response_estimate(t, np.zeros_like(u), y)
 
 
 # --------------------------------------------------------------------------
@@ -309,20 +323,20 @@ def test_to_common_grid_interpolates_linearly():
     t = np.array([0.0, 1.0, 3.0])
     y = np.array([0.0, 2.0, 6.0])  # y = 2 t
     t_ref = np.array([0.0, 0.5, 2.0, 3.0])
-    np.testing.assert_allclose(m.to_common_grid(t_ref, t, y), 2 * t_ref)
+    np.testing.assert_allclose(resample.to_common_grid(t_ref, t, y), 2 * t_ref)
 
 
 def test_to_common_grid_refuses_extrapolation():
     t = np.array([0.0, 1.0, 2.0])
     y = np.array([1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="no extrapolation"):
-        m.to_common_grid([0.0, 2.1], t, y)
+        resample.to_common_grid([0.0, 2.1], t, y)
     with pytest.raises(ValueError, match="no extrapolation"):
-        m.to_common_grid([-0.1, 1.0], t, y)
+        resample.to_common_grid([-0.1, 1.0], t, y)
     # within tolerance: clamped to the end value
-    out = m.to_common_grid([2.0 + 5e-10], t, y)
+    out = resample.to_common_grid([2.0 + 5e-10], t, y)
     assert out[0] == 3.0
-    out = m.to_common_grid([2.05], t, y, atol_s=0.1)
+    out = resample.to_common_grid([2.05], t, y, atol_s=0.1)
     assert out[0] == 3.0
 
 
@@ -345,9 +359,9 @@ def test_validation_errors():
     with pytest.raises(ValueError, match="increasing"):
         m.steady_state([0.0, 2.0, 1.0], [1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="same length"):
-        m.to_common_grid([0.0], [0.0, 1.0], [1.0])
+        resample.to_common_grid([0.0], [0.0, 1.0], [1.0])
     with pytest.raises(ValueError, match="same length"):
-        m.step_info([0.0, 1.0, 2.0], [0.0, 1.0])
+        stepinfo.step_info([0.0, 1.0, 2.0], [0.0, 1.0])
 
 
 # --------------------------------------------------------------------------

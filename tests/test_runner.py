@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from finrocket_sim.cli import main
-from finrocket_sim.compare import metrics
+from finrocket_sim.compare.stepinfo import step_info
 from finrocket_sim.core.trajectory import Trajectory
 from finrocket_sim.linear import analysis
 from finrocket_sim.linear.model import linear_model
@@ -78,7 +78,7 @@ def test_linear_pitch_step_agrees_with_analyze():
     traj = run_scenario(s, "linear")
     info = analysis.step_information(linear_model(s.params))["pitch"]
     u_deg = 8.0
-    ours = metrics.step_info(traj.t, traj["theta_deg"], y_final=info.dc_gain * u_deg)
+    ours = step_info(traj.t, traj["theta_deg"], y_final=info.dc_gain * u_deg)
     # analyze's step information comes from python-control on its automatic time grid
     # (about 0.09 s here): agreement within one of its grid steps
     grid = 40.0 / 285 * 0.64  # ~0.09 s

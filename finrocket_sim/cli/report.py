@@ -27,7 +27,7 @@ __all__ = ["register"]
 
 
 def _axes(text: str) -> list[str]:
-    from finrocket_sim.compare.compare import AXES
+    from finrocket_sim.compare.axes import AXES
 
     return choice_list(text, AXES, "axis")
 
@@ -106,7 +106,8 @@ def register(subparsers) -> None:
 
 # ---------------------------------------------------------------------------------------
 def cmd_compare(args) -> int:
-    from finrocket_sim.compare import compare as C
+    from finrocket_sim.compare.align import compare
+    from finrocket_sim.compare.entries import CompareError, resolve_entries
 
     if args.paper:
         if args.trajectories or args.reference:
@@ -120,10 +121,10 @@ def cmd_compare(args) -> int:
         raise UserError("compare needs at least one TRAJ (run CSV or rig log)")
     out = Path(args.out or "out/compare")
     try:
-        entries, ref = C.resolve_entries(args.trajectories, args.reference,
-                                         log_models=args.log_models)
-        comp = C.compare(entries, ref, axes=args.axes)
-    except (C.CompareError, ValueError) as exc:
+        entries, ref = resolve_entries(args.trajectories, args.reference,
+                                       log_models=args.log_models)
+        comp = compare(entries, ref, axes=args.axes)
+    except (CompareError, ValueError) as exc:
         raise UserError(str(exc)) from None
     bode = _compare_bode(args, comp) if args.bode else None
     paths = write_comparison(comp, out, plots=not args.no_plots)
@@ -136,10 +137,10 @@ def cmd_compare(args) -> int:
 
 def write_comparison(comp, out: Path, *, plots: bool = True) -> list[Path]:
     """Write a comparison's table (md, csv, json) and Fig. 7 plots; print the table."""
-    from finrocket_sim.compare import compare as C
+    from finrocket_sim.io.tables import table_markdown, write_table
 
-    paths = C.write_table(comp.table, out)
-    print(C.table_markdown(comp.table))
+    paths = write_table(comp.table, out)
+    print(table_markdown(comp.table))
     if plots:
         from finrocket_sim.report.compare_plots import fig7_figure
 
@@ -150,7 +151,8 @@ def write_comparison(comp, out: Path, *, plots: bool = True) -> list[Path]:
 
 def _compare_bode(args, comp) -> dict:
     """axis -> (analytic, estimates, summary) of every trajectory; UserError if not chirps."""
-    from finrocket_sim.compare import compare as C
+    from finrocket_sim.compare.entries import CompareError
+    from finrocket_sim.compare.freqresp import frequency_response_report
     from finrocket_sim.params.schema import load_preset
 
     params = load_preset(args.preset)
@@ -162,8 +164,8 @@ def _compare_bode(args, comp) -> dict:
     out = {}
     for axis in comp.table["axes"]:
         try:
-            out[axis] = C.frequency_response_report(trajs, params, axis=axis, speed=speed)
-        except C.CompareError as exc:
+            out[axis] = frequency_response_report(trajs, params, axis=axis, speed=speed)
+        except CompareError as exc:
             raise UserError(f"--bode: {exc}") from None
     return out
 
@@ -191,17 +193,20 @@ def _write_bode(args, comp, bode: dict, out: Path) -> list[Path]:
 
 
 def _compare_paper(args) -> int:
-    from finrocket_sim.compare import compare as C
+    from finrocket_sim.compare.axes import AXES
+    from finrocket_sim.compare.paper_table import paper_comparison, paper_table
+    from finrocket_sim.io.tables import paper_table_markdown, write_paper_table
+    from finrocket_sim.runs import paper_runs as P
 
     out = Path(args.out or "out/paper")
     t0 = time.perf_counter()
-    runs = C.paper_runs(args.preset)
-    table = C.paper_table(runs, preset=args.preset)
+    runs = P.paper_runs(args.preset)
+    table = paper_table(runs, preset=args.preset)
     fr = _paper_chirp(args.preset, out, plots=not args.no_plots)
     if fr is not None:
         table["frequency_response"] = fr[0]
-    paths = C.write_paper_table(table, out)
-    print(C.paper_table_markdown(table))
+    paths = write_paper_table(table, out)
+    print(paper_table_markdown(table))
     if fr is not None:
         for lab, s in fr[0]["estimates"].items():
             print(f"pitch chirp {lab}: max |dmag| {s['max_abs_mag_diff_db']:.2f} dB, "
@@ -211,8 +216,8 @@ def _compare_paper(args) -> int:
     if not args.no_plots:
         from finrocket_sim.report.compare_plots import fig7_figure
 
-        for axis in C.AXES:
-            comp = C.paper_comparison(runs, axis)
+        for axis in AXES:
+            comp = paper_comparison(runs, axis)
             paths.append(fig7_figure(comp, axis, out / f"paper_table_fig7_{axis}.png"))
     for p in paths:
         print(f"wrote {p}")
@@ -222,7 +227,7 @@ def _compare_paper(args) -> int:
 
 def _paper_chirp(preset: str, out: Path, *, plots: bool):
     """Pitch chirp (scenarios/pitch_chirp.yaml) on every model, over the analytic Bode."""
-    from finrocket_sim.compare import compare as C
+    from finrocket_sim.compare.freqresp import frequency_response_report
     from finrocket_sim.runs.regress import default_scenarios_dir
     from finrocket_sim.runs.runner import run_scenario
     from finrocket_sim.runs.scenario import load_scenario
@@ -239,8 +244,8 @@ def _paper_chirp(preset: str, out: Path, *, plots: bool):
     trajs = {"linear (simulated)": run_scenario(ideal, "linear"),
              "nonlinear-ideal": run_scenario(ideal, "nonlinear"),
              "nonlinear-rig": run_scenario(rig, "nonlinear")}
-    ana, ests, summary = C.frequency_response_report(trajs, ideal.params, axis="pitch",
-                                                     speed=ideal.mean_air_speed())
+    ana, ests, summary = frequency_response_report(trajs, ideal.params, axis="pitch",
+                                                   speed=ideal.mean_air_speed())
     summary["scenario"] = path.name
     paths = []
     if plots:
@@ -325,7 +330,11 @@ def cmd_envelope(args) -> int:
           f"{env['elapsed_s']:.1f} s on {env['jobs']} process(es)")
     for line in env["findings"]:
         print(f"  {line}")
-    for p in E.write_envelope(env, args.out):
+    paths = E.write_envelope(env, args.out)
+    from finrocket_sim.report.compare_plots import envelope_figure  # matplotlib: drawing only
+
+    paths.append(envelope_figure(env, Path(args.out) / "envelope.png"))
+    for p in paths:
         print(f"wrote {p}")
     return 0
 

@@ -174,7 +174,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from finrocket_sim.cli.report import write_comparison
-    from finrocket_sim.compare import compare as C
+    from finrocket_sim.compare.align import compare
+    from finrocket_sim.compare.entries import CompareError
     from finrocket_sim.io.riglog import RigLogError
     from finrocket_sim.rig.replay import replay
 
@@ -184,9 +185,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
     try:
         entries, ref, notes = replay(args.log, preset=args.preset, config=args.config,
                                      seed=args.seed)
-        comp = C.compare(entries, ref, axes=axes, title=f"Replay of {Path(args.log).name}: "
-                         f"models against the log")
-    except (RigLogError, C.CompareError) as exc:
+        comp = compare(entries, ref, axes=axes, title=f"Replay of {Path(args.log).name}: "
+                       f"models against the log")
+    except (RigLogError, CompareError) as exc:
         raise UserError(str(exc)) from None
     for n in notes:
         print(f"note: {n}")

@@ -42,7 +42,7 @@ def _title(comparison) -> str:
 def fig7_figure(comparison, axis: str, path: str | Path) -> Path:
     """Angle, angle error, rate, rate error of one axis (Fig. 7), reference in black.
 
-    comparison: a `finrocket_sim.compare.compare.Comparison` that holds the axis.
+    comparison: a `finrocket_sim.compare.align.Comparison` that holds the axis.
     """
     angle, rate = AXIS_COLUMNS[axis]
     s_ang, s_rate = _SYM[axis]

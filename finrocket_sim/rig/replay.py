@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from finrocket_sim.compare.compare import Entry, rig_log_trajectory
+from finrocket_sim.compare.entries import Entry, rig_log_trajectory
 from finrocket_sim.io.riglog import read_rig_log
 from finrocket_sim.params.schema import ParamError, load_preset
 from finrocket_sim.rig.drive import replay_inputs, replay_models

@@ -22,7 +22,6 @@ core, about 46 s spread over 2 processes (``jobs``); ``--quick`` (2 x 2 x 2 x 2 
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -30,6 +29,13 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+from finrocket_sim.compare import metrics
+from finrocket_sim.core import jsonio
+from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.nonlinear.simulator import SimulationDiverged
+from finrocket_sim.runs.runner import run_scenario
+from finrocket_sim.runs.scenario import scenario_from_dict
 
 __all__ = [
     "DEFAULT_AMPLITUDES_DEG", "DEFAULT_SPEEDS_M_S", "QUICK_AMPLITUDES_DEG", "QUICK_SPEEDS_M_S",
@@ -44,7 +50,6 @@ QUICK_AMPLITUDES_DEG = (2.0, 20.0)
 QUICK_SPEEDS_M_S = (11.0, 16.0)
 QUICK_DURATION_S = 4.0
 CHANNELS = ("pitch", "roll")
-CONFIGS = ("ideal", "rig")
 THRESHOLD_PCT = 90.0
 #: a nonlinear roll rate that never exceeds this [deg/s] means friction held roll still
 STUCK_RATE_DEG_S = 1.0
@@ -54,8 +59,6 @@ SIGNAL = {"pitch": "theta_deg", "roll": "phidot_deg_s"}
 def step_scenario(channel: str, amplitude_deg: float, speed_m_s: float, config: str, *,
                   duration_s: float = DEFAULT_DURATION_S, preset: str = "paper"):
     """A step of amplitude_deg on one channel at air speed speed_m_s, from t = 0."""
-    from finrocket_sim.runs.scenario import scenario_from_dict
-
     raw = {"name": f"envelope_{channel}_{amplitude_deg:g}deg_{speed_m_s:g}ms_{config}",
            "preset": preset, "config": config,
            "duration": {"value": duration_s, "unit": "s"},
@@ -72,10 +75,6 @@ def envelope_point(job: tuple) -> dict:
     Returns fit_pct (None when undefined), stuck, the peaks of both backends and the
     nonlinear run's notes.
     """
-    from finrocket_sim.compare import metrics
-    from finrocket_sim.nonlinear.simulator import SimulationDiverged
-    from finrocket_sim.runs.runner import run_scenario
-
     channel, amp, speed, config, duration, preset = job
     sc = step_scenario(channel, amp, speed, config, duration_s=duration, preset=preset)
     name = SIGNAL[channel]
@@ -210,12 +209,7 @@ def _amps(a: list) -> str:
 
 
 def write_envelope(env: dict, out: str | Path) -> list[Path]:
-    """Write envelope.json and envelope.png into out."""
-    from finrocket_sim.report.compare_plots import envelope_figure
-
+    """Write envelope.json into out (the figure: `report.compare_plots.envelope_figure`)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    jpath = out / "envelope.json"
-    jpath.write_text(json.dumps(env, indent=2) + "\n")
-    ppath = envelope_figure(env, out / "envelope.png")
-    return [jpath, ppath]
+    return [jsonio.write_json(out / "envelope.json", env)]

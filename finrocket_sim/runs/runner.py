@@ -32,6 +32,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from finrocket_sim.compare import metrics
+from finrocket_sim.compare.resample import to_common_grid
+from finrocket_sim.compare.stepinfo import step_info
 from finrocket_sim.core.names import AXES, STATE_NAMES, STEP_SIGNAL
 from finrocket_sim.core.trajectory import FrameRecord, Trajectory
 from finrocket_sim.linear.discrete import zoh
@@ -287,7 +289,7 @@ def _axis_summary(traj: Trajectory, axis: str) -> dict:
         return out
     out["excited"] = True
     try:
-        info = metrics.step_info(traj.t, y)
+        info = step_info(traj.t, y)
     except ValueError as exc:
         out.update(peak=metrics.peak_value(y), peak_time_s=None, steady_state=None,
                    overshoot_pct=None, rise_time_s=None, settling_time_s=None,
@@ -314,7 +316,7 @@ def _compare(ref: Trajectory, model: Trajectory) -> dict:
             if name not in ref or name not in model:
                 continue
             y_ref = ref[name][keep]
-            y_mod = model[name] if same else metrics.to_common_grid(t, model.t, model[name])
+            y_mod = model[name] if same else to_common_grid(t, model.t, model[name])
             e = metrics.error(y_mod, y_ref)
             excited = bool(np.ptp(y_ref) >= _EXCITED)
             fit = metrics.nrmse_fit(y_ref, y_mod) if excited else None
@@ -329,7 +331,7 @@ def summarize(scenario: Scenario, trajectories: dict[str, Trajectory]) -> dict:
     """JSON-ready summary: step figures per backend and axis, and backend comparisons.
 
     Per axis the step signal is the angle (pitch, yaw) or the rate (roll), with
-    `finrocket_sim.compare.metrics.step_info` (steady state = mean over the last 10 % of the
+    `finrocket_sim.compare.stepinfo.step_info` (steady state = mean over the last 10 % of the
     record). A figure is null where it is undefined: a response still outside the 2 %
     band at the end, or an axis that is not excited (below 1e-6 deg or deg/s).
     Comparisons take ``nonlinear`` (or the first backend) as the reference Y and each
