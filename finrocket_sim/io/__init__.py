@@ -1,1 +1,1 @@
-"""File formats that stand on their own: the rig log (and, above the physics, nothing else)."""
+"""File formats: the rig log, and the comparison tables as Markdown, CSV and JSON text."""
