@@ -209,12 +209,9 @@ def _variation(key: str, spec: Any, params: Params, source: str) -> Variation:
         what = f"unknown key {extra[0]}" if extra else f"missing {missing[0]}"
         raise _err(source, where, f"a {dist} distribution takes {', '.join(sorted(need))} "
                                   f"(and 'unit'); {what}")
-    unit = spec.get("unit", "-")
     per_fin = False
-    relative = unit == "%"
     if key in SCALE_KEYS:
         factors, si_unit = {"-": 1.0, "%": 0.01}, "-"
-        relative = False
     elif key == BIAS_KEY:
         factors, si_unit, per_fin = _ANGLE, "rad", True
     else:
@@ -225,6 +222,8 @@ def _variation(key: str, spec: Any, params: Params, source: str) -> Variation:
                                       "use a key path of the preset (e.g. fins.lift_slope), "
                                       f"or one of {', '.join((*SCALE_KEYS, BIAS_KEY))}") from None
         factors = {"%": 0.01, **{u: to_si(u) for u in units_of(dimension_of(si_unit))}}
+    unit = spec.get("unit", si_unit)  # default: the key's own SI unit
+    relative = unit == "%" and key not in SCALE_KEYS
     if unit not in factors:
         raise _err(source, f"{where}.unit", f"is {unit!r}; allowed: {', '.join(factors)}")
     f = factors[unit]
