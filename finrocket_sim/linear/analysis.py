@@ -11,22 +11,33 @@ The paper's convention, read from Sec. IV:
 - "GM 0.807 dB at a phase crossover of 180 deg" is the gain margin of the channel *as it
   is*: G has phase -180 deg at DC (negative DC gain), its phase crossover, and
   GM = -20 log10 |G(0)|. The inverted pitch channel would have an infinite gain margin.
-  Phase crossovers are searched on the whole axis including w = 0 (python-control's
-  `stability_margins` misses the DC one). Roll as it is never reaches -180 deg: no GM.
+  Phase crossovers are searched on the whole axis including w = 0 (and, for a discrete
+  system, the Nyquist frequency pi/dt). Roll as it is never reaches -180 deg: no GM.
+
+How they are computed: python-control's `stability_margins` (polynomial method: the
+crossovers are roots of polynomials in w, no frequency grid) finds the crossover
+frequencies of G once, a Newton step on the transfer function polishes them, and the
+convention above is applied to the response there. A discrete system is evaluated on the
+unit circle with its own dt, its crossovers below the Nyquist frequency, DM = PM/w_c in
+seconds. The DC value is the zero-frequency limit of the transfer function (poles and
+zeros at s = 0, or z = 1, cancelled), so it does not depend on the realization.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import asdict, dataclass
 
 import control
 import numpy as np
-from scipy.optimize import brentq
 
 from finrocket_sim.linear.model import CHANNELS, LinearModel
 
-_W_GRID = np.logspace(-4, 4, 40001)  # rad/s: fine enough to bracket every crossover
+# eigenvalues within this many round-offs (times |A|) of s = 0 (z = 1, z = -1) are exactly
+# there: an integrator's computed eigenvalue is a few eps |A| off, a slow genuine pole
+# (1e-4 rad/s beside 100 rad/s in python-control's example21) is orders of magnitude above
+_SNAP_EPS = 1e3 * np.finfo(float).eps
 
 
 @dataclass(frozen=True)
@@ -45,66 +56,158 @@ class Margins:
         return asdict(self)
 
 
-def _freqresp(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
-    """Complex response G(j w) of a SISO system, evaluated directly from A, B, C, D."""
-    a, b, c, d = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
-    n = a.shape[0]
-    out = np.empty(w.shape, dtype=complex)
-    eye = np.eye(n)
-    for k, wk in enumerate(w):
-        out[k] = (c @ np.linalg.solve(1j * wk * eye - a, b))[0, 0] + d[0, 0]
+@dataclass(frozen=True)
+class _Rational:
+    """G as num/den in s (dt None) or z (dt in s), with its poles and zeros."""
+
+    num: np.ndarray
+    den: np.ndarray
+    dt: float | None
+    zeros: np.ndarray
+    poles: np.ndarray
+    gain: float  # num[0] / den[0]
+
+
+def _snap(roots: np.ndarray, points: tuple, tol: float) -> np.ndarray:
+    """Roots within tol of one of points (0, or +-1 for z) moved exactly onto it."""
+    out = np.array(roots, dtype=complex)
+    for p in points:
+        out[np.abs(out - p) <= tol] = p
     return out
 
 
-def _dc_gain(sys: control.StateSpace) -> float:
-    """G(0), or inf when A is singular (an integrator): judged on its condition number,
-    which, unlike the determinant, does not depend on the scale of A."""
-    a = np.asarray(sys.A, dtype=float)
-    if np.linalg.cond(a) > 1e12:
-        return math.inf
-    return float((-np.asarray(sys.C) @ np.linalg.solve(a, sys.B) + sys.D)[0, 0])
+def _rational(g) -> _Rational:
+    """The transfer function of a SISO system, cleaned of the conversion's round-off.
+
+    python-control's ss -> tf (scipy's ss2tf without slycot) computes the numerator as a
+    difference of characteristic polynomials and leaves round-off coefficients, e.g.
+    1.1e-16 s - 7.29 for pitch: a spurious zero at 7e16 rad/s. Those are zeroed here, and
+    integrator poles are put exactly at s = 0 (z = 1) so that the DC limit sees them.
+    """
+    dt = None if g.isctime() else float(g.dt)
+    points = (0.0,) if dt is None else (1.0, -1.0)
+    if isinstance(g, control.TransferFunction):
+        num = np.trim_zeros(np.asarray(g.num[0][0], dtype=float), "f")
+        den = np.trim_zeros(np.asarray(g.den[0][0], dtype=float), "f")
+        poles = np.roots(den)
+        scale = max(1.0, float(np.max(np.abs(poles), initial=0.0)))
+    else:
+        a, b, c, d = (np.asarray(m, dtype=float) for m in (g.A, g.B, g.C, g.D))
+        scale = max(1.0, float(np.linalg.norm(a, 1)))
+        poles = _snap(np.linalg.eigvals(a), points, _SNAP_EPS * scale)
+        den = np.real(np.poly(poles)) if a.size else np.ones(1)
+        char_a = np.poly(a) if a.size else np.ones(1)
+        char_abc = np.poly(a - b @ c) if a.size else np.ones(1)
+        num = char_abc + (d[0, 0] - 1.0) * char_a  # scipy's ss2tf, SISO
+        roundoff = 64 * np.finfo(float).eps * (np.abs(char_abc) + abs(d[0, 0] - 1.0)
+                                                * np.abs(char_a))
+        num[np.abs(num) <= roundoff] = 0.0
+        num = np.trim_zeros(num, "f")
+        if num.size == 0:
+            num = np.zeros(1)
+    poles = _snap(poles, points, _SNAP_EPS * scale)
+    zeros = _snap(np.roots(num), points, _SNAP_EPS * scale) if np.any(num) else np.zeros(0)
+    return _Rational(num=num, den=den, dt=dt, zeros=zeros, poles=poles,
+                     gain=float(num[0] / den[0]))
 
 
-def margins(g: control.StateSpace) -> Margins:
-    """Margins of a SISO channel G with the paper's convention (module docstring)."""
-    w = _W_GRID
-    resp = _freqresp(g, w)
-    mag = np.abs(resp)
+def _limit(r: _Rational, x0: float) -> float:
+    """lim G(x) for x -> x0 (real x0: 0 in s; 1 or -1 in z): +-inf at a pole there."""
+    if not np.any(r.num):
+        return 0.0
+    at_p, at_z = r.poles == x0, r.zeros == x0
+    excess = int(at_p.sum()) - int(at_z.sum())
+    rest = r.gain * np.prod(x0 - r.zeros[~at_z]) / np.prod(x0 - r.poles[~at_p])
+    if excess < 0:
+        return 0.0
+    if excess > 0:
+        return math.copysign(math.inf, rest.real)
+    return float(rest.real)
 
-    # gain crossovers |G| = 1 (the same for -G), refined on log|G|
-    def logmag(x: float) -> float:
-        return math.log(abs(_freqresp(g, np.array([x]))[0]))
 
+def _response(r: _Rational, w: float) -> tuple[complex, complex]:
+    """G and dG/dw at frequency w [rad/s]: s = j w, or z = exp(j w dt).
+
+    Evaluated from poles and zeros: the coefficient form cancels near z = 1 (a sampled
+    loop's poles crowd there) and leaves log|G| with 1e-11 of noise.
+    """
+    x = 1j * w if r.dt is None else np.exp(1j * w * r.dt)
+    dx_dw = 1j if r.dt is None else 1j * r.dt * x
+    g = r.gain * np.prod(x - r.zeros) / np.prod(x - r.poles)
+    dlog = np.sum(1.0 / (x - r.zeros)) - np.sum(1.0 / (x - r.poles))
+    return complex(g), complex(g * dlog * dx_dw)
+
+
+def _polish(r: _Rational, w: float, *, gain: bool) -> float | None:
+    """Newton steps on log|G| (gain crossover) or Im G (phase crossover) from w; None
+    when they do not converge near w (a spurious root of an ill-conditioned polynomial)."""
+    w0 = w
+    for _ in range(8):
+        g, dg = _response(r, w)
+        f, df = (math.log(abs(g)), (dg / g).real) if gain else (g.imag, dg.imag)
+        step = f / df if df != 0.0 else math.nan
+        if not math.isfinite(step):
+            return None
+        w -= step
+        if abs(step) <= 1e-14 * abs(w):
+            break
+    # converged (to round-off: 1e-12 relative covers a sampled loop's pole cluster), and
+    # near the start: python-control's grid estimate is within ~1e-3 of the root, its
+    # polynomial roots within round-off, so a root farther away is another one
+    if abs(step) <= 1e-12 * abs(w) and abs(w - w0) <= 1e-2 * abs(w0):
+        return float(w)
+    return None
+
+
+def margins(g: control.StateSpace | control.TransferFunction) -> Margins:
+    """Margins of a SISO channel G with the paper's convention (module docstring).
+
+    Continuous or discrete (dt from g); the crossovers come from one call of
+    python-control's stability_margins on G.
+    """
+    r = _rational(g)
+    sys = control.tf(r.num, r.den, 0 if r.dt is None else r.dt)
+    # epsw: python-control would evaluate num(0)/den(0) at w = 0 (inf or nan with an
+    # integrator); the DC phase crossover is the zero-frequency limit, taken below.
+    # A discrete loop whose polynomials are ill-conditioned makes it fall back, with a
+    # warning, to a grid (its polynomial roots there are wrong, e.g. PM 14.3 instead of
+    # 32.4 deg for gh-465 of its tests): those estimates are polished to exact roots below.
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "stability_margins: Falling back", UserWarning)
+        _, _, _, w180, wgc, _ = control.stability_margins(sys, returnall=True, epsw=1e-300)
+    nyquist = math.inf if r.dt is None else math.pi / r.dt
+
+    # gain crossovers |G| = 1, the same for -G; phase margin of -G there
+    polished = (_polish(r, float(w), gain=True) for w in np.atleast_1d(wgc) if 0 < w < nyquist)
     cross = []
-    sign = np.sign(mag - 1.0)
-    for k in np.nonzero(sign[:-1] * sign[1:] < 0)[0]:
-        cross.append(brentq(logmag, w[k], w[k + 1], xtol=1e-14, rtol=1e-13))
-    pms = []
-    for wc in cross:
-        ang = math.degrees(np.angle(-_freqresp(g, np.array([wc]))[0]))  # phase of -G
-        pms.append((ang + 180.0 + 180.0) % 360.0 - 180.0)
+    for w in sorted(w for w in polished if w is not None):
+        if not cross or w > cross[-1] * (1 + 1e-9):  # a double root found twice
+            cross.append(w)
+    pms = [float(np.angle(-_response(r, w)[0], deg=True)) % 360.0 - 180.0 for w in cross]
     if pms:
+        # the smallest (signed) margin, as MATLAB's margin; python-control takes min |PM|
         k = int(np.argmin(pms))
         pm, wc = pms[k], cross[k]
         dm = math.radians(pm) / wc * 1e3 if pm > 0 else 0.0
     else:
         pm = wc = dm = None
 
-    # phase crossovers of G as it is: Im G = 0 with Re G < 0, and w = 0 when G(0) < 0
+    # phase crossovers of G as it is: Im G = 0 with Re G < 0
     gms = []
-    g0 = _dc_gain(g)
-    if math.isfinite(g0) and g0 < 0:
-        gms.append((0.0, -20 * math.log10(abs(g0))))
-
-    def imag(x: float) -> float:
-        return float(_freqresp(g, np.array([x]))[0].imag)
-
-    im = resp.imag
-    for k in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
-        wp = brentq(imag, w[k], w[k + 1], xtol=1e-14, rtol=1e-13)
-        val = _freqresp(g, np.array([wp]))[0]
-        # |G| below 1e-6 (-120 dB) is round-off of a rolled-off response, not a crossover
-        if val.real < 0 and abs(val) > 1e-6:
+    # DC and, discrete, Nyquist: python-control skips w = 0 (epsw) and angle(z) = pi
+    ends = [(0.0, 0.0 if r.dt is None else 1.0)] + ([] if r.dt is None else [(nyquist, -1.0)])
+    for w_end, x0 in ends:
+        g_end = _limit(r, x0)
+        if math.isfinite(g_end) and g_end < 0:
+            gms.append((w_end, -20 * math.log10(-g_end)))
+    for w in np.atleast_1d(w180):
+        if not 0 < w < nyquist:
+            continue
+        wp = _polish(r, float(w), gain=False)
+        if wp is None:
+            continue
+        val = _response(r, wp)[0]
+        if val.real < 0:  # |G| = 0 (a zero on the axis) has no phase: not a crossover
             gms.append((wp, -20 * math.log10(abs(val))))
     if gms:
         wpc, gm = min(gms, key=lambda t: abs(t[1]))
@@ -112,6 +215,18 @@ def margins(g: control.StateSpace) -> Margins:
         wpc = gm = None
     return Margins(pm_deg=pm, wc_rad_s=wc, dm_ms=dm, gm_db=gm, wpc_rad_s=wpc,
                    crossovers_rad_s=tuple(cross), pms_deg=tuple(pms))
+
+
+def _dc_gain(sys) -> float:
+    """G(0) (continuous) or G(1) (discrete): the zero-frequency limit, +-inf with an
+    integrator, independent of the realization."""
+    r = _rational(sys)
+    return _limit(r, 0.0 if r.dt is None else 1.0)
+
+
+def _freqresp(sys, w: np.ndarray) -> np.ndarray:
+    """Complex response of a SISO system at w [rad/s] (on the unit circle if discrete)."""
+    return np.asarray(control.frequency_response(sys, w).complex).ravel()
 
 
 def channel_margins(model: LinearModel) -> dict[str, Margins]:
