@@ -176,12 +176,12 @@ def test_crossover_exactly_on_a_grid_point():
 
 
 def test_dc_gain_does_not_depend_on_the_realization():
-    # example21 has L(0) = -100; its state-space realization has cond(A) ~ 1e14, which
+    # example21 has L(0) = -100; its state-space realization has cond(A) = 2.6e14, which
     # the previous condition-number test took for an integrator
     for loop in (EX21, control.ss(EX21)):
         m = analysis.margins(loop)
         assert m.wpc_rad_s == 0.0
-        assert m.gm_db == pytest.approx(-40.0, abs=1e-6)  # round trip through ss: ~1e-9
+        assert m.gm_db == pytest.approx(-40.0, abs=1e-9)  # the ss round trip: ~5e-14 dB
 
 
 def test_discrete_system_uses_its_sample_time():

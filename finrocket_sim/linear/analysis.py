@@ -91,6 +91,7 @@ def _rational(g) -> _Rational:
         den = np.trim_zeros(np.asarray(g.den[0][0], dtype=float), "f")
         poles = np.roots(den)
         scale = max(1.0, float(np.max(np.abs(poles), initial=0.0)))
+        poles = _snap(poles, points, _SNAP_EPS * scale)
     else:
         a, b, c, d = (np.asarray(m, dtype=float) for m in (g.A, g.B, g.C, g.D))
         scale = max(1.0, float(np.linalg.norm(a, 1)))
@@ -103,9 +104,8 @@ def _rational(g) -> _Rational:
                                                 * np.abs(char_a))
         num[np.abs(num) <= roundoff] = 0.0
         num = np.trim_zeros(num, "f")
-        if num.size == 0:
-            num = np.zeros(1)
-    poles = _snap(poles, points, _SNAP_EPS * scale)
+    if num.size == 0:  # G = 0
+        num = np.zeros(1)
     zeros = _snap(np.roots(num), points, _SNAP_EPS * scale) if np.any(num) else np.zeros(0)
     return _Rational(num=num, den=den, dt=dt, zeros=zeros, poles=poles,
                      gain=float(num[0] / den[0]))
