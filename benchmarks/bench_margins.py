@@ -20,7 +20,7 @@ from scipy.optimize import brentq
 
 from finrocket_sim.linear import analysis
 from finrocket_sim.linear.model import linear_model
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 
 # ---- previous implementation, kept here for comparison only ----------------------------
 # A 40001-point logarithmic grid of direct linear solves, sign changes refined by brentq;

@@ -19,7 +19,7 @@ import pytest
 from finrocket_sim.linear import analysis
 from finrocket_sim.linear.model import linear_model
 from finrocket_sim.params import paper
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 
 s = control.tf("s")
 inf, nan = math.inf, math.nan
