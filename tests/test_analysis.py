@@ -70,7 +70,7 @@ def test_roll_rate_and_pitch_settling_checks(model):
 
 def test_margins_recomputed_from_printed_matrices_alone(model):
     """The A, B the CLI prints reproduce the margins with nothing but the matrices."""
-    from finrocket_sim.cli.main import analyze_report
+    from finrocket_sim.cli.analyze import analyze_report
 
     report = json.loads(json.dumps(analyze_report("paper")))
     rebuilt = LinearModel(A=np.array(report["A"]), B=np.array(report["B"]), speed=np.nan)

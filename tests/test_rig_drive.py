@@ -63,13 +63,15 @@ def params():
 # helpers
 # ---------------------------------------------------------------------------------------
 class EmulatorProcess:
-    """``python -m finrocket_sim.rig.emulator ...`` with its stdout collected by a thread."""
+    """``python -m finrocket_sim rig emulate ...`` with its stdout collected by a thread."""
 
     def __init__(self, args: list[str], stderr_path: Path) -> None:
         cmd = [
             sys.executable,
             "-m",
-            "finrocket_sim.rig.emulator",
+            "finrocket_sim",
+            "rig",
+            "emulate",
             "--duration",
             "120",
             "--quiet",

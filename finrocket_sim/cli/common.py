@@ -1,15 +1,16 @@
-"""What every command-line module shares: the two error kinds, argument parsers, the
-out-folder check. Kept apart from cli.py so that the sub-command modules need not import
-the entry point (and, under ``python -m finrocket_sim.cli.main``, see the same classes)."""
+"""What the command modules share: argument types and the out-folder check. Only the
+standard library and core are imported here: registering a parser must stay cheap."""
 
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from finrocket_sim.core.errors import CheckFailed, UserError
 
-__all__ = ["CheckFailed", "UserError", "choice_list", "ensure_out_dir", "positive_int"]
+__all__ = ["CheckFailed", "UserError", "choice_list", "ensure_out_dir", "positive_float",
+           "positive_int"]
 
 
 def ensure_out_dir(path: str | Path) -> Path:
@@ -33,6 +34,17 @@ def positive_int(text: str) -> int:
         v = 0
     if v <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return v
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
     return v
 
 

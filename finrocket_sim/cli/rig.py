@@ -1,271 +1,33 @@
-"""The ``finrocket-sim rig`` command group: ``drive`` and ``emulate``.
+"""``finrocket-sim rig``: the command group of the wind-tunnel rig, one module per verb.
 
-``register(subparsers)`` adds the group to the main parser (``finrocket_sim.cli.main``
-calls it through ``_extra_commands``).  This is CLI glue: it turns the rig
-modules' exceptions into the CLI's (``UserError`` -> exit 2, ``CheckFailed`` ->
-exit 1) and SIGTERM into ``KeyboardInterrupt`` (exit 130) while driving.
+    finrocket-sim rig drive SCENARIO --device DEV ...   (`finrocket_sim.cli.rig_drive`)
+    finrocket-sim rig emulate [--link pty|udp] ...      (`finrocket_sim.cli.rig_emulate`)
+    finrocket-sim rig replay LOG ...                    (`finrocket_sim.cli.rig_replay`)
 
-Exit codes of ``rig drive``: 0 completed; 1 a rig fault (IMU stalled, link
-lost, bad frames, rig watchdog; the fins were commanded to neutral where the
-link allowed, the log and its summary are complete up to the fault); 2 a user
-mistake (bad scenario, option, existing log); 130 Ctrl-C or SIGTERM (same
-neutral-and-close procedure).  ``rig emulate``: 0 after ``--duration``, SIGTERM,
-SIGINT or an injected disconnect; 1 if the link failed or the physics diverged;
-2 a bad option.
+A verb is a module like a command (``register(subparsers) -> parser``, ``run(args)``);
+adding one is that module plus one entry in `VERBS`.
 """
 
 from __future__ import annotations
 
-import argparse
-import math
-import signal
-import time
-from pathlib import Path
+from finrocket_sim.cli import rig_drive, rig_emulate, rig_replay
 
-from finrocket_sim.cli.common import CheckFailed, UserError
-
-__all__ = ["register", "cmd_drive", "cmd_emulate"]
+#: every ``rig`` verb, in the order ``rig --help`` lists them
+VERBS = {"drive": rig_drive, "emulate": rig_emulate, "replay": rig_replay}
 
 
-def register(subparsers) -> None:
-    """Add ``rig drive``, ``rig emulate`` and ``rig replay`` to the main parser."""
-    from finrocket_sim.rig import emulator
-
+def register(subparsers):
     rig = subparsers.add_parser(
         "rig",
         help="drive the wind-tunnel rig, or emulate one",
         description="Drive the rig over its serial (or UDP) link with the models alongside, "
-        "or run a software rig behind the same protocol.",
+        "run a software rig behind the same protocol, or replay a rig log on the models.",
     )
-    sub = rig.add_subparsers(dest="rig_command", required=True)
-
-    sp = sub.add_parser(
-        "drive",
-        help="run a scenario on the rig in real time and log it",
-        description="Send a scenario's fin commands to the rig at a fixed rate, read its IMU, "
-        "run the linear and nonlinear models on the same input, log every cycle.",
-    )
-    sp.add_argument(
-        "scenario",
-        metavar="SCENARIO",
-        help="scenario YAML file, or paper:pitch / paper:yaw / paper:roll",
-    )
-    sp.add_argument(
-        "--device",
-        required=True,
-        help="serial port (/dev/ttyACM0, COM3, a pty path) or udp://HOST:PORT",
-    )
-    sp.add_argument(
-        "--log",
-        default=None,
-        metavar="FILE",
-        help="rig log to write (default rig-drive-YYYYmmdd-HHMMSS.csv); "
-        "FILE.summary.json is written beside it",
-    )
-    sp.add_argument("--overwrite", action="store_true", help="replace an existing log")
-    sp.add_argument(
-        "--rate", type=float, default=200.0, metavar="HZ", help="control loop rate (default 200 Hz)"
-    )
-    sp.add_argument(
-        "--duration",
-        type=float,
-        default=None,
-        metavar="S",
-        help="stop after S s (default: the scenario's duration)",
-    )
-    sp.add_argument(
-        "--codec", default="finrocket-v1", help="framing: finrocket-v1 (default) or module:Class"
-    )
-    sp.add_argument("--baud", type=int, default=921600, help="serial baud rate")
-    sp.add_argument(
-        "--preset",
-        default=None,
-        help="preset for limits and models (default: the scenario's, else paper)",
-    )
-    sp.add_argument(
-        "--config",
-        choices=("ideal", "rig"),
-        default=None,
-        help="nonlinear model configuration (default: the scenario's, else ideal)",
-    )
-    sp.add_argument("--no-nonlinear", action="store_true", help="do not run the nonlinear model")
-    sp.add_argument("--no-linear", action="store_true", help="do not run the linear model")
-    sp.add_argument(
-        "--seed",
-        type=int,
-        default=None,
-        help="IMU noise seed of the nonlinear rig model (default: scenario's, 0)",
-    )
-    sp.add_argument(
-        "--air-speed",
-        type=float,
-        default=None,
-        metavar="M_S",
-        help="tunnel air speed for the models and the log (default: scenario's)",
-    )
-    sp.add_argument(
-        "--telemetry-timeout",
-        type=float,
-        default=0.2,
-        metavar="S",
-        help="fault when no valid TELEMETRY for S s (default 0.2)",
-    )
-    sp.add_argument(
-        "--max-bad-frames",
-        type=int,
-        default=10,
-        metavar="N",
-        help="fault after N bad frames without a valid TELEMETRY (default 10)",
-    )
-    sp.add_argument(
-        "--max-deflection-deg",
-        type=float,
-        default=None,
-        help="deflection limit (default: the preset's servo.deflection_range)",
-    )
-    sp.add_argument(
-        "--max-rate-deg-s",
-        type=float,
-        default=None,
-        help="fin slew limit (default: the preset's servo.rate_limit)",
-    )
-    sp.add_argument(
-        "--no-rig-watchdog-fault",
-        action="store_true",
-        help="do not end the run when the rig reports its watchdog",
-    )
-    sp.add_argument(
-        "--no-handshake", action="store_true", help="skip HELLO/ACK (a rig that streams from boot)"
-    )
-    sp.add_argument("--rig-id", default=None, help="log rig_id (default: the rig's ACK ident)")
-    sp.add_argument("--quiet", action="store_true", help="no progress lines")
-    sp.set_defaults(func=cmd_drive)
-
-    sp = sub.add_parser(
-        "emulate",
-        help="software rig on a pseudo-terminal (or UDP) for dry runs",
-        description="Run the nonlinear rig in real time behind the rig protocol; the first "
-        "line on stdout is the device to pass to 'rig drive --device'. "
-        "The pty link is POSIX only.",
-    )
-    emulator.add_arguments(sp)
-    sp.set_defaults(func=cmd_emulate)
-
-    sp = sub.add_parser(
-        "replay",
-        help="feed a rig log's commands to the models and compare them with the log",
-        description="Feed the log's commanded fins into the linear and nonlinear models on "
-        "the log's own time base (held between rows) and write the comparison report "
-        "(Table 1 and Fig. 7) with the log as the reference.",
-    )
-    sp.add_argument("log", help="rig log (finrocket-rig-log CSV)")
-    sp.add_argument("--out", default="out/replay", help="folder for the report")
-    sp.add_argument("--preset", default=None, help="models' preset (default: the log's)")
-    sp.add_argument("--config", choices=("ideal", "rig"), default=None,
-                    help="nonlinear configuration (default: the log's, else rig)")
-    sp.add_argument("--seed", type=int, default=None, help="IMU noise seed of the model")
-    sp.add_argument("--axes", default=None, help="comma-separated axes (default: commanded)")
-    sp.add_argument("--no-plots", action="store_true")
-    sp.set_defaults(func=cmd_replay)
+    verbs = rig.add_subparsers(dest="rig_command", required=True, metavar="VERB")
+    for verb in VERBS.values():
+        verb.register(verbs)
+    return rig
 
 
-def cmd_replay(args: argparse.Namespace) -> int:
-    """``finrocket-sim rig replay``."""
-    from pathlib import Path
-
-    from finrocket_sim.cli.report import write_comparison
-    from finrocket_sim.compare import compare as C
-    from finrocket_sim.io.riglog import RigLogError
-    from finrocket_sim.rig.replay import replay
-
-    if not Path(args.log).is_file():
-        raise UserError(f"{args.log}: no such rig log")
-    axes = [a.strip() for a in args.axes.split(",")] if args.axes else None
-    try:
-        entries, ref, notes = replay(args.log, preset=args.preset, config=args.config,
-                                     seed=args.seed)
-        comp = C.compare(entries, ref, axes=axes, title=f"Replay of {Path(args.log).name}: "
-                         f"models against the log")
-    except (RigLogError, C.CompareError) as exc:
-        raise UserError(str(exc)) from None
-    for n in notes:
-        print(f"note: {n}")
-    for p in write_comparison(comp, Path(args.out), plots=not args.no_plots):
-        print(f"wrote {p}")
-    return 0
-
-
-def cmd_drive(args: argparse.Namespace) -> int:
-    """``finrocket-sim rig drive``."""
-    from finrocket_sim.params.schema import ParamError, load_preset
-    from finrocket_sim.rig.drive import (
-        DriveConfigError,
-        DriveOptions,
-        RigFault,
-        drive,
-        resolve_schedule,
-    )
-
-    check_failed, user_error = CheckFailed, UserError
-    try:
-        schedule = resolve_schedule(args.scenario)
-        params = load_preset(args.preset) if args.preset else schedule.params
-        config = None if args.no_nonlinear else (args.config or schedule.config or "ideal")
-        seed = args.seed if args.seed is not None else (schedule.seed or 0)
-        for name in ("max_deflection_deg", "max_rate_deg_s", "air_speed"):
-            v = getattr(args, name)
-            if v is not None and not (math.isfinite(v) and v > 0):
-                raise DriveConfigError(f"--{name.replace('_', '-')} {v!r}: allowed > 0")
-        options = DriveOptions(
-            rate_hz=args.rate,
-            duration_s=args.duration,
-            telemetry_timeout_s=args.telemetry_timeout,
-            max_bad_frames=args.max_bad_frames,
-            rig_watchdog_fault=not args.no_rig_watchdog_fault,
-            handshake=not args.no_handshake,
-            max_deflection_rad=(
-                math.radians(args.max_deflection_deg)
-                if args.max_deflection_deg is not None
-                else None
-            ),
-            max_rate_rad_s=(
-                math.radians(args.max_rate_deg_s) if args.max_rate_deg_s is not None else None
-            ),
-            linear=not args.no_linear,
-            nonlinear_config=config,
-            seed=seed,
-            air_speed_m_s=args.air_speed,
-            codec=args.codec,
-            baud=args.baud,
-            rig_id=args.rig_id,
-            overwrite=args.overwrite,
-            progress_s=0.0 if args.quiet else 1.0,
-        )
-        log = Path(args.log) if args.log else Path(time.strftime("rig-drive-%Y%m%d-%H%M%S.csv"))
-    except (DriveConfigError, ParamError) as exc:
-        raise user_error(str(exc)) from exc
-
-    def _on_term(signum, frame):
-        raise KeyboardInterrupt
-
-    old = signal.signal(signal.SIGTERM, _on_term)
-    try:
-        drive(schedule, args.device, log, params=params, options=options)
-    except DriveConfigError as exc:
-        raise user_error(str(exc)) from exc
-    except RigFault as exc:
-        raise check_failed(f"rig fault: {exc}") from exc
-    finally:
-        signal.signal(signal.SIGTERM, old)
-    return 0
-
-
-def cmd_emulate(args: argparse.Namespace) -> int:
-    """``finrocket-sim rig emulate``."""
-    from finrocket_sim.rig.emulator import EmulatorUsageError, run_from_args
-
-    user_error = UserError
-    try:
-        return run_from_args(args)
-    except EmulatorUsageError as exc:
-        raise user_error(str(exc)) from exc
+def run(args) -> int:
+    return VERBS[args.rig_command].run(args)

@@ -9,10 +9,9 @@ and axis, backend comparisons, notes) and ``DIR/{pitch,yaw,roll,inputs}.png``; w
 ``--video`` an offscreen video of the nonlinear run (`finrocket_sim.report.render`).
 
 Exit codes: 0 done; 1 a failed check (the nonlinear run diverged); 2 a user mistake (bad
-scenario file or option: `ScenarioError` is mapped to 2 by ``cli.main``); 3 the
-environment cannot render the requested video (no OpenGL backend works, or the encoder
-failed): that is neither a mistake in the input nor a failed check, and the CSVs, summary
-and plots are already written when it happens.
+scenario file or option); 3 the environment cannot render the requested video (no OpenGL
+backend works, or the encoder failed): that is neither a mistake in the input nor a failed
+check, and the CSVs, summary and plots are already written when it happens.
 
 A plain-text progress bar goes to stderr while a run lasts longer than half a second,
 only when stderr is a terminal.
@@ -20,16 +19,16 @@ only when stderr is a terminal.
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from pathlib import Path
 
-from finrocket_sim.cli.common import choice_list, ensure_out_dir, positive_int
+from finrocket_sim.cli.common import choice_list, ensure_out_dir, positive_float, positive_int
+from finrocket_sim.core import jsonio
+from finrocket_sim.core.errors import CheckFailed, NoDisplay, UserError
+from finrocket_sim.core.names import CONFIGS
 
-__all__ = ["ProgressBar", "register"]
-
-EXIT_RENDER = 3
+__all__ = ["ProgressBar", "register", "run"]
 
 
 class ProgressBar:
@@ -63,24 +62,13 @@ class ProgressBar:
 
 
 def _backend_list(text: str) -> list[str]:
+    # the runner loads the linear model (scipy): only when --backend is given
     from finrocket_sim.runs.runner import BACKENDS
 
     return choice_list(text, BACKENDS, "backend(s)")
 
 
-def _positive_float(text: str) -> float:
-    import argparse
-
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return v
-
-
-def register(subparsers) -> None:
+def register(subparsers):
     """Add the ``run`` sub-command to the CLI's sub-parsers."""
     sp = subparsers.add_parser(
         "run", help="play a scenario on the linear and/or nonlinear backend",
@@ -91,28 +79,22 @@ def register(subparsers) -> None:
                     help="comma-separated backends (default: linear,nonlinear)")
     sp.add_argument("--out", default=None,
                     help="output folder (default: out/run/<scenario name>)")
-    sp.add_argument("--config", choices=("ideal", "rig"), default=None,
+    sp.add_argument("--config", choices=CONFIGS, default=None,
                     help="override the scenario's rig configuration")
     sp.add_argument("--video", default=None,
                     help="write a video of the nonlinear run (.mp4: H.264, .gif)")
     sp.add_argument("--camera", default="oblique", help="scene camera (side, front, oblique)")
     sp.add_argument("--width", type=positive_int, default=640, help="video width [px]")
     sp.add_argument("--height", type=positive_int, default=480, help="video height [px]")
-    sp.add_argument("--fps", type=_positive_float, default=30.0, help="video frame rate [1/s]")
+    sp.add_argument("--fps", type=positive_float, default=30.0, help="video frame rate [1/s]")
     sp.add_argument("--shadows", action="store_true",
                     help="render shadows and reflections (about 10x slower in software GL)")
     sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    sp.set_defaults(func=cmd_run)
+    return sp
 
 
-def _error(msg: str, code: int) -> int:
-    kind = "check failed" if code == 1 else "error"
-    print(f"finrocket-sim: {kind}: {msg}", file=sys.stderr)
-    return code
-
-
-def cmd_run(args) -> int:
-    from finrocket_sim.core import jsonio
+def run(args) -> int:
+    # mujoco (nonlinear backend, renderer), scipy (linear backend): only a run needs them
     from finrocket_sim.nonlinear.simulator import SimulationDiverged
     from finrocket_sim.report import render
     from finrocket_sim.runs import runner
@@ -125,19 +107,19 @@ def cmd_run(args) -> int:
     backends = args.backend
     if args.video:
         if "nonlinear" not in backends:
-            return _error("--video renders the nonlinear run: add 'nonlinear' to --backend", 2)
+            raise UserError("--video renders the nonlinear run: add 'nonlinear' to --backend")
         try:
             render.check_video_options(args.video, width=args.width, height=args.height,
                                        fps=args.fps)
         except ValueError as exc:
-            return _error(str(exc), 2)
+            raise UserError(str(exc)) from None
         if args.fps * scenario.timestep > 1.0:
-            return _error(f"--fps {args.fps:g} exceeds the physics rate "
-                          f"{1 / scenario.timestep:g} Hz", 2)
+            raise UserError(f"--fps {args.fps:g} exceeds the physics rate "
+                            f"{1 / scenario.timestep:g} Hz")
         cams = render.camera_names(scenario.params, scenario.config)
         if args.camera not in cams:
-            return _error(f"--camera {args.camera!r} is not in the scene; choose one of "
-                          f"{', '.join(cams)}", 2)
+            raise UserError(f"--camera {args.camera!r} is not in the scene; choose one of "
+                            f"{', '.join(cams)}")
 
     trajectories, frames = {}, None
     for name in backends:
@@ -151,7 +133,7 @@ def cmd_run(args) -> int:
                 traj = b.run(scenario, progress=bar)
         except SimulationDiverged as exc:
             bar.close()
-            return _error(f"the run diverged: {exc}", 1)
+            raise CheckFailed(f"the run diverged: {exc}") from None
         bar.close()
         trajectories[name] = traj
         path = traj.write_csv(out / f"{name}.csv")
@@ -161,13 +143,14 @@ def cmd_run(args) -> int:
 
     summary = runner.summarize(scenario, trajectories)
     if not args.no_plots:
+        # matplotlib: not with --no-plots
         from finrocket_sim.report import scenario_plots
 
         for path in scenario_plots.scenario_figures(trajectories, out, title=scenario.name):
             print(f"wrote {path}")
     _print_summary(summary)
 
-    code = 0
+    render_failure = None
     if args.video:
         bar = ProgressBar("    video")
         try:
@@ -176,7 +159,7 @@ def cmd_run(args) -> int:
                                       shadows=args.shadows, progress=bar)
         except (render.RenderUnavailable, render.RenderError) as exc:
             bar.close()
-            code = _error(str(exc), EXIT_RENDER)
+            render_failure = str(exc)
             summary["video"] = {"path": str(args.video), "error": str(exc)}
         else:
             bar.close()
@@ -189,7 +172,9 @@ def cmd_run(args) -> int:
     spath = out / "summary.json"
     jsonio.write_json(spath, summary)
     print(f"wrote {spath}")
-    return code
+    if render_failure is not None:  # the data are written: report the video last
+        raise NoDisplay(render_failure)
+    return 0
 
 
 def _fmt(x, unit="") -> str:

@@ -1,6 +1,6 @@
 """A software rig: the nonlinear simulator behind the rig protocol, on a pty or UDP.
 
-``finrocket-sim rig emulate`` (or ``python -m finrocket_sim.rig.emulator``) runs
+``finrocket-sim rig emulate`` (`finrocket_sim.cli.rig_emulate`) runs
 :class:`~finrocket_sim.nonlinear.simulator.RigSimulator` (``rig`` configuration by default)
 in real time behind the finrocket protocol v1 (``PROTOCOL.md``), so a user can
 dry-run ``rig drive`` without hardware and the tests can exercise the host
@@ -25,22 +25,12 @@ instead of frames, a disconnect (the pty master is closed: the host's reads
 fail; over UDP the socket is closed: the host sees silence) and an IMU stall
 (no more TELEMETRY, commands still applied).
 
-Output: the first line on stdout is the device to open (a pty slave path such
-as ``/dev/pts/7``, or ``udp://127.0.0.1:PORT``), flushed at once.  Human
-messages go to stderr.  On exit (``--duration``, SIGTERM, SIGINT, disconnect)
-the emulator prints one JSON line on stdout, the *exit record* (see
-:meth:`RigEmulator.record`; also written to ``--record FILE``), and exits 0;
-it exits 1 if the physics diverged or the link failed unexpectedly.
-
 The pty link is POSIX only (``os.openpty``); the UDP link is portable.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import signal
 import sys
 import time
 from collections import deque
@@ -67,15 +57,7 @@ from finrocket_sim.rig.protocol import (
 )
 from finrocket_sim.rig.transport import FdTransport, LinkDown, Transport, UdpTransport
 
-__all__ = [
-    "EmulatorOptions",
-    "RigEmulator",
-    "open_emulator_link",
-    "add_arguments",
-    "options_from_args",
-    "run_from_args",
-    "main",
-]
+__all__ = ["EMULATOR_IDENT", "EmulatorOptions", "RigEmulator", "open_emulator_link"]
 
 EMULATOR_IDENT = "finrocket-sim emulator"
 
@@ -140,13 +122,8 @@ class EmulatorOptions:
             v = getattr(self, name)
             if not (math.isfinite(v) and 0.0 <= v <= 1.0):
                 raise ValueError(f"--{name.replace('_', '-')} {v!r}: allowed 0 .. 1")
-        for name in (
-            "corrupt_after_s",
-            "garbage_after_s",
-            "disconnect_after_s",
-            "stall_imu_after_s",
-            "duration_s",
-        ):
+        for name in ("corrupt_after_s", "garbage_after_s", "disconnect_after_s",
+                     "stall_imu_after_s", "duration_s"):
             v = getattr(self, name)
             if v is not None and not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} {v!r} s: allowed a time >= 0 s")
@@ -166,16 +143,9 @@ class RigEmulator:
         log: Callable for human messages (default: stderr).
     """
 
-    def __init__(
-        self,
-        params,
-        transport: Transport,
-        options: EmulatorOptions | None = None,
-        *,
-        codec: Codec | None = None,
-        datagrams: bool = False,
-        log: Callable[[str], None] | None = None,
-    ) -> None:
+    def __init__(self, params, transport: Transport, options: EmulatorOptions | None = None,
+                 *, codec: Codec | None = None, datagrams: bool = False,
+                 log: Callable[[str], None] | None = None) -> None:
         from finrocket_sim.nonlinear.simulator import RigSimulator
 
         self.options = options or EmulatorOptions()
@@ -209,21 +179,10 @@ class RigEmulator:
         self._last_in_release = 0.0
         self._reason = "running"
         # record
-        self.counts = {
-            "hellos": 0,
-            "acks_sent": 0,
-            "commands_applied": 0,
-            "commands_neutral": 0,
-            "commands_stale": 0,
-            "commands_corrupted": 0,
-            "heartbeats": 0,
-            "telemetry_sent": 0,
-            "frames_dropped": 0,
-            "frames_corrupted": 0,
-            "garbage_bytes_sent": 0,
-            "watchdog_trips": 0,
-            "tick_overruns": 0,
-        }
+        self.counts = dict.fromkeys(
+            ("hellos", "acks_sent", "commands_applied", "commands_neutral", "commands_stale",
+             "commands_corrupted", "heartbeats", "telemetry_sent", "frames_dropped",
+             "frames_corrupted", "garbage_bytes_sent", "watchdog_trips", "tick_overruns"), 0)
         self.last_command: dict[str, Any] | None = None
         self._tick_late: list[float] = []
 
@@ -231,12 +190,9 @@ class RigEmulator:
     def _advance(self, now: float) -> None:
         """Bring the physics up to wall time ``now``, running the watchdog on the way."""
         assert self._boot is not None
-        if (
-            not self._watchdog
-            and self._last_valid_cmd is not None
-            and now - self._last_valid_cmd > WATCHDOG_S
-        ):
-            self._step_to(self._last_valid_cmd + WATCHDOG_S)
+        last = self._last_valid_cmd
+        if not self._watchdog and last is not None and now - last > WATCHDOG_S:
+            self._step_to(last + WATCHDOG_S)
             self._watchdog = True
             self._fins_cmd = np.zeros(4)
             self.counts["watchdog_trips"] += 1
@@ -340,13 +296,9 @@ class RigEmulator:
             assert isinstance(msg, Hello)
             self.counts["hellos"] += 1
             ok = msg.protocol_version == 1
-            ack = self.codec.encode_ack(
-                self._next_seq(),
-                frame.seq,
-                MsgType.HELLO,
-                AckStatus.OK if ok else AckStatus.UNSUPPORTED_VERSION,
-                self.options.ident,
-            )
+            status = AckStatus.OK if ok else AckStatus.UNSUPPORTED_VERSION
+            ack = self.codec.encode_ack(self._next_seq(), frame.seq, MsgType.HELLO, status,
+                                        self.options.ident)
             self._send(ack, t)
             self.counts["acks_sent"] += 1
             if ok:
@@ -365,11 +317,8 @@ class RigEmulator:
             self.counts["commands_corrupted"] += 1
             self._rx_error = True
             return
-        if (
-            self.datagrams
-            and self._last_cmd_seq is not None
-            and not seq_is_newer(self._last_cmd_seq, seq)
-        ):
+        last = self._last_cmd_seq
+        if self.datagrams and last is not None and not seq_is_newer(last, seq):
             self.counts["commands_stale"] += 1
             return
         self._advance(t)  # the old command holds up to the instant this one arrived
@@ -395,11 +344,8 @@ class RigEmulator:
         }
 
     # --- main loop ---------------------------------------------------------------------
-    def run(
-        self,
-        should_stop: Callable[[], bool] = lambda: False,
-        on_ready: Callable[[], None] | None = None,
-    ) -> dict[str, Any]:
+    def run(self, should_stop: Callable[[], bool] = lambda: False,
+            on_ready: Callable[[], None] | None = None) -> dict[str, Any]:
         """Run until ``should_stop()``, the duration, or a (simulated) disconnect.
 
         Args:
@@ -496,16 +442,10 @@ class RigEmulator:
         lateness of the telemetry ticks) and ``options``.
         """
         late = np.asarray(self._tick_late) * 1e3
-        tick = (
-            {
-                "p50": float(np.percentile(late, 50)),
-                "p99": float(np.percentile(late, 99)),
-                "max": float(late.max()),
-                "n": int(late.size),
-            }
-            if late.size
-            else None
-        )
+        tick = None
+        if late.size:
+            tick = {"p50": float(np.percentile(late, 50)), "p99": float(np.percentile(late, 99)),
+                    "max": float(late.max()), "n": int(late.size)}
         return {
             "event": "exit",
             "reason": self._reason,
@@ -555,192 +495,3 @@ def open_emulator_link(
         h, p = t.local_address
         return t, f"udp://{h}:{p}", True
     raise ValueError(f"link must be 'pty' or 'udp', got {link!r}")
-
-
-# --- command line ----------------------------------------------------------------------
-def add_arguments(ap: argparse.ArgumentParser) -> None:
-    """Add the ``rig emulate`` options to a parser."""
-    ap.add_argument(
-        "--link",
-        choices=("pty", "udp"),
-        default="pty",
-        help="pseudo-terminal (POSIX, default) or UDP",
-    )
-    ap.add_argument("--host", default="127.0.0.1", help="UDP address to bind")
-    ap.add_argument("--port", type=int, default=0, help="UDP port to bind (0: any free)")
-    ap.add_argument(
-        "--config",
-        choices=("rig", "ideal"),
-        default="rig",
-        help="simulator configuration (default rig)",
-    )
-    ap.add_argument("--preset", default="paper", help="preset name or .yaml path")
-    ap.add_argument("--rate", type=float, default=200.0, help="TELEMETRY rate, Hz")
-    ap.add_argument("--latency-ms", type=float, default=0.0, help="one-way delay, ms")
-    ap.add_argument(
-        "--jitter-ms", type=float, default=0.0, help="extra one-way delay, uniform 0..X ms"
-    )
-    ap.add_argument(
-        "--drop", type=float, default=0.0, help="probability that an outgoing frame is lost"
-    )
-    ap.add_argument(
-        "--corrupt",
-        type=float,
-        default=0.0,
-        help="probability that an outgoing frame fails its CRC",
-    )
-    ap.add_argument(
-        "--corrupt-after",
-        type=float,
-        default=None,
-        metavar="S",
-        help="corrupt only from S s after the first COMMAND",
-    )
-    ap.add_argument(
-        "--corrupt-commands",
-        type=float,
-        default=0.0,
-        metavar="P",
-        help="probability that an incoming COMMAND is treated as corrupted",
-    )
-    ap.add_argument(
-        "--garbage-after",
-        type=float,
-        default=None,
-        metavar="S",
-        help="send random bytes instead of frames from S s after the first COMMAND",
-    )
-    ap.add_argument(
-        "--disconnect-after",
-        type=float,
-        default=None,
-        metavar="S",
-        help="close the link S s after the first COMMAND and exit",
-    )
-    ap.add_argument(
-        "--stall-imu-after",
-        type=float,
-        default=None,
-        metavar="S",
-        help="stop TELEMETRY S s after the first COMMAND",
-    )
-    ap.add_argument(
-        "--duration", type=float, default=None, metavar="S", help="exit by itself after S s"
-    )
-    ap.add_argument(
-        "--stream-from-boot", action="store_true", help="stream TELEMETRY before any HELLO"
-    )
-    ap.add_argument("--seed", type=int, default=0, help="seed of IMU noise and faults")
-    ap.add_argument("--codec", default="finrocket-v1", help="'finrocket-v1' or module:Class")
-    ap.add_argument(
-        "--record", default=None, metavar="FILE", help="also write the JSON exit record to FILE"
-    )
-    ap.add_argument("--quiet", action="store_true", help="no messages on stderr")
-
-
-def options_from_args(args: argparse.Namespace) -> EmulatorOptions:
-    """:class:`EmulatorOptions` from parsed ``rig emulate`` arguments."""
-    return EmulatorOptions(
-        config=args.config,
-        rate_hz=args.rate,
-        latency_s=args.latency_ms / 1e3,
-        jitter_s=args.jitter_ms / 1e3,
-        drop=args.drop,
-        corrupt=args.corrupt,
-        corrupt_after_s=args.corrupt_after,
-        corrupt_commands=args.corrupt_commands,
-        garbage_after_s=args.garbage_after,
-        disconnect_after_s=args.disconnect_after,
-        stall_imu_after_s=args.stall_imu_after,
-        duration_s=args.duration,
-        stream_from_boot=args.stream_from_boot,
-        seed=args.seed,
-    )
-
-
-class EmulatorUsageError(ValueError):
-    """A bad emulator option or preset (exit code 2)."""
-
-
-def run_from_args(args: argparse.Namespace, *, restore_signals: bool = True) -> int:
-    """Run the emulator for parsed arguments; returns the exit code (0, or 1 on a failure).
-
-    SIGTERM and SIGINT stop it cleanly (exit record, exit code 0).
-
-    Args:
-        args: Parsed ``rig emulate`` arguments.
-        restore_signals: Put the previous SIGTERM/SIGINT handlers back on return
-            (in-process callers); a process about to exit keeps the clean-stop
-            handlers so that a late signal cannot kill it mid-exit.
-
-    Raises:
-        EmulatorUsageError: A bad option, preset or codec (the caller reports it, exit 2).
-    """
-    from finrocket_sim.params.schema import ParamError, load_preset
-
-    try:
-        options = options_from_args(args)
-        options.validate()
-        codec = load_codec(args.codec)
-        params = load_preset(args.preset)
-    except (ValueError, ParamError) as exc:
-        raise EmulatorUsageError(str(exc)) from exc
-    log = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
-    stop = {"flag": False}
-
-    def _on_signal(signum, _frame):
-        stop["flag"] = True
-
-    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
-    try:
-        try:
-            transport, device, datagrams = open_emulator_link(
-                args.link, host=args.host, port=args.port
-            )
-        except (OSError, ValueError) as exc:
-            raise EmulatorUsageError(f"cannot open the {args.link} link: {exc}") from exc
-        emu = RigEmulator(params, transport, options, codec=codec, datagrams=datagrams, log=log)
-
-        def ready() -> None:
-            print(device, flush=True)
-            log(
-                f"emulator: {options.config!r} rig of preset {params.name!r} on {device}, "
-                f"TELEMETRY at {options.rate_hz:g} Hz, watchdog {WATCHDOG_S:g} s"
-            )
-
-        rec = emu.run(lambda: stop["flag"], on_ready=ready)
-        line = json.dumps(rec)
-        print(line, flush=True)
-        if args.record:
-            with open(args.record, "w", encoding="utf-8") as f:
-                f.write(line + "\n")
-        c = rec["counts"]
-        log(
-            f"emulator: stopped ({rec['reason']}) at rig time {rec['rig_time_s']:.3f} s; "
-            f"{c['commands_applied']} commands applied, {c['telemetry_sent']} TELEMETRY "
-            f"sent, {c['watchdog_trips']} watchdog trips"
-        )
-    finally:
-        if restore_signals:
-            for s, h in old.items():
-                signal.signal(s, h)
-    return 1 if rec["reason"] in ("link-down", "diverged") else 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m finrocket_sim.rig.emulator [options]`` (same options as ``rig emulate``)."""
-    ap = argparse.ArgumentParser(
-        prog="python -m finrocket_sim.rig.emulator",
-        description="Software rig behind the finrocket protocol.",
-    )
-    add_arguments(ap)
-    args = ap.parse_args(argv)
-    try:
-        return run_from_args(args, restore_signals=False)
-    except EmulatorUsageError as exc:
-        print(f"emulator: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

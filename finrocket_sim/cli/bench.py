@@ -1,0 +1,37 @@
+"""``finrocket-sim bench``: step rates of the MuJoCo rig (bare engine, aerodynamics, batch).
+
+    finrocket-sim bench [--preset paper] [--config ideal|rig] [--nstep N] [--nsim N]
+                        [--nthread N] [--json]
+"""
+
+from __future__ import annotations
+
+import json
+
+from finrocket_sim.core.names import CONFIGS
+
+
+def register(subparsers):
+    sp = subparsers.add_parser("bench", help="step rates: bare engine, aerodynamics, batch")
+    sp.add_argument("--preset", default="paper")
+    sp.add_argument("--config", default="ideal", choices=CONFIGS)
+    sp.add_argument("--nstep", type=int, default=20000)
+    sp.add_argument("--nsim", type=int, default=64)
+    sp.add_argument("--nthread", type=int, default=None)
+    sp.add_argument("--json", action="store_true")
+    return sp
+
+
+def run(args) -> int:
+    # mujoco: only this command's run needs the engine
+    from finrocket_sim.nonlinear.bench import run_bench
+    from finrocket_sim.params.schema import load_preset
+
+    res = run_bench(load_preset(args.preset), args.config, nstep=args.nstep, nsim=args.nsim,
+                    nthread=args.nthread)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        for k, v in res.items():
+            print(f"  {k:<28} {v:.4g}" if isinstance(v, float) else f"  {k:<28} {v}")
+    return 0

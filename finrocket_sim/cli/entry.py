@@ -1,0 +1,95 @@
+"""The `finrocket-sim` entry point: the parser made of the command modules, and the one
+place where an error kind becomes an exit code.
+
+A command is a module of this package with ``register(subparsers) -> parser`` (add its
+sub-parser, nothing heavy imported) and ``run(args) -> int``; adding a command is that
+module plus one entry in `COMMANDS`.
+
+Exit codes: 0 success, 1 a failed check (a regression, a diverged run, a rig fault),
+2 a user mistake (bad preset, scenario or option), 3 no display to render with, 130
+Ctrl-C, 143 SIGTERM; every error is one message line, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+from finrocket_sim.cli import (
+    analyze,
+    bench,
+    compare,
+    envelope,
+    linearize,
+    params,
+    regress,
+    rig,
+    run,
+    synth_log,
+)
+from finrocket_sim.core.errors import exit_code
+
+#: every sub-command, in the order `--help` lists them
+COMMANDS = (params, analyze, linearize, bench, run, compare, synth_log, envelope, regress, rig)
+
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
+EXIT_TERMINATED = 143  # 128 + SIGTERM
+
+
+class Terminated(Exception):
+    """SIGTERM arrived while a command ran (raised by the handler `main` installs)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="finrocket-sim",
+        description="Cross-check simulator for a four-fin rocket on a 3-axis gimbal.")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in COMMANDS:
+        command.register(sub).set_defaults(run=command.run)
+    return ap
+
+
+def exit_status(exc: BaseException) -> int | None:
+    """Report an error a command raised on stderr and return its exit code; None for an
+    error that is not the user's nor a failed check (a bug: let its traceback show)."""
+    code = exit_code(exc)
+    if code is not None:
+        kind = "check failed" if code == 1 else "error"
+        message = f"{kind}: {exc}"
+    elif isinstance(exc, OSError):  # an output path the user chose cannot be written
+        code = 2
+        where = f" {exc.filename}" if exc.filename else ""
+        message = (f"error: cannot write{where}: {exc.strerror or exc}; choose a writable "
+                   "--out folder (or file) that is not an existing file")
+    elif isinstance(exc, KeyboardInterrupt):
+        code, message = EXIT_INTERRUPTED, "interrupted"
+    elif isinstance(exc, Terminated):
+        code, message = EXIT_TERMINATED, "terminated"
+    else:
+        return None
+    print(f"finrocket-sim: {message}", file=sys.stderr)
+    return code
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    # signal handlers can be set from the main thread only (a test may call main elsewhere)
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
+    try:
+        return args.run(args)
+    except (Exception, KeyboardInterrupt) as exc:
+        code = exit_status(exc)
+        if code is None:
+            raise
+        return code
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous or signal.SIG_DFL)

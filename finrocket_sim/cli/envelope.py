@@ -1,0 +1,55 @@
+"""``finrocket-sim envelope``: where the linear model stops matching the nonlinear one.
+
+    finrocket-sim envelope [--out DIR] [--quick] [--jobs N] [--preset paper]
+"""
+
+from __future__ import annotations
+
+import sys
+
+from finrocket_sim.cli.common import positive_int
+
+
+def register(subparsers):
+    sp = subparsers.add_parser(
+        "envelope", help="where the linear model stops matching the nonlinear one",
+        description="Sweep step amplitude x air speed in ideal and rig; NRMSE fit of linear "
+                    "against nonlinear (pitch angle, roll rate); envelope.json, "
+                    "envelope.png.")
+    sp.add_argument("--out", default="out/envelope", help="output folder")
+    sp.add_argument("--quick", action="store_true",
+                    help="a 2 x 2 grid of 4 s runs (for tests), not the full sweep")
+    sp.add_argument("--jobs", type=positive_int, default=None,
+                    help="worker processes (default: the CPU count)")
+    sp.add_argument("--preset", default="paper")
+    return sp
+
+
+def run(args) -> int:
+    # mujoco and scipy: the sweep runs both backends
+    from finrocket_sim.runs import envelope as E
+
+    if args.quick:
+        kw = dict(amplitudes=E.QUICK_AMPLITUDES_DEG, speeds=E.QUICK_SPEEDS_M_S,
+                  duration_s=E.QUICK_DURATION_S)
+    else:
+        kw = dict(amplitudes=E.DEFAULT_AMPLITUDES_DEG, speeds=E.DEFAULT_SPEEDS_M_S,
+                  duration_s=E.DEFAULT_DURATION_S)
+
+    def progress(done, total):
+        if sys.stderr.isatty():
+            sys.stderr.write(f"\r  envelope {done}/{total}")
+            if done == total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    env = E.run_envelope(preset=args.preset, jobs=args.jobs, progress=progress, **kw)
+    print(f"envelope: {env['runs']} runs ({len(env['amplitudes_deg'])} amplitudes x "
+          f"{len(env['speeds_m_s'])} speeds x {len(env['channels'])} channels x "
+          f"{len(env['configs'])} configs, {env['duration_s']:g} s each) in "
+          f"{env['elapsed_s']:.1f} s on {env['jobs']} process(es)")
+    for line in env["findings"]:
+        print(f"  {line}")
+    for p in E.write_envelope(env, args.out):
+        print(f"wrote {p}")
+    return 0

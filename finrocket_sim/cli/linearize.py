@@ -1,0 +1,98 @@
+"""``finrocket-sim linearize``: finite-difference A, B of the MuJoCo rig, audited entry by
+entry against the analytic linear model, with margins, modes and a Bode overlay.
+
+    finrocket-sim linearize [--preset paper] [--config ideal|rig] [--eps E] [--dt S]
+                            [--out out/linearize] [--json]
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from finrocket_sim.cli.common import ensure_out_dir
+from finrocket_sim.core import jsonio
+from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.params import paper
+
+
+def register(subparsers):
+    sp = subparsers.add_parser("linearize", help="finite-difference A, B of the MuJoCo rig, "
+                                                 "audited against the analytic model")
+    sp.add_argument("--preset", default="paper")
+    sp.add_argument("--config", default="ideal", choices=CONFIGS)
+    sp.add_argument("--eps", type=float, default=1e-6, help="finite-difference step [rad, rad/s]")
+    sp.add_argument("--dt", type=float, default=None,
+                    help="also give the zero-order-hold discrete model for this sample time [s]")
+    sp.add_argument("--out", default="out/linearize", help="folder for the Bode overlay")
+    sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    return sp
+
+
+def run(args) -> int:
+    # mujoco and python-control: the audit needs both, building the parser neither
+    from finrocket_sim.nonlinear.linearize import audit
+    from finrocket_sim.params.schema import load_preset
+
+    if not args.json:
+        ensure_out_dir(args.out)
+    report = audit(load_preset(args.preset), args.config, eps=args.eps, dt=args.dt)
+    if args.json:
+        print(jsonio.dumps(report))
+        return 0
+    _print_report(report)
+    # matplotlib: the plot is not part of --json
+    from finrocket_sim.report.linearize_plots import bode_overlay
+
+    print(f"wrote {bode_overlay(report, Path(args.out) / f'bode_overlay_{args.config}.png')}")
+    return 0
+
+
+def _print_report(report: dict) -> None:
+    print(f"finite-difference vs analytic linear model: preset {report['preset']}, "
+          f"config {report['config']}")
+    print(f"  B is taken with respect to the {report['input_meaning']}")
+    if report["extra_states"]:
+        print(f"  extra (servo) states: {', '.join(report['extra_states'])}")
+    print(f"  max relative difference A: {report['max_rel_diff_A']:.3e}"
+          + (f", B: {report['max_rel_diff_B']:.3e}" if report["max_rel_diff_B"] is not None
+             else " (B: servo command vs fin angle, not comparable entry by entry)"))
+    print(f"  largest FD value where the analytic entry is a structural zero: "
+          f"{report['max_abs_structural_zero_A']:.2e}")
+    gap = report["strip_gap"]
+    print(f"  analytic side uses the plugin's {gap['n_strips']} strips; the closed forms "
+          f"differ from it by up to {gap['max_rel_diff_A_closed_form']:.2e} (1/N^2)")
+    print(f"  {'row':<9} {'col':<9} {'FD':>13} {'analytic':>13} {'rel diff':>10}  term")
+    for e in report["entries_A"] + report["entries_B"]:
+        if e["term"] == "kinematic":
+            continue
+        print(f"  {e['row']:<9} {e['col']:<9} {e['fd']:>13.6g} {e['analytic']:>13.6g} "
+              f"{e['rel_diff']:>10.2e}  {e['term']}")
+    print("  margins (PM deg @ rad/s, DM ms, GM dB):   FD   |   analytic   |   paper")
+    for axis, m in report["margins"].items():
+        fd, an, pp = m["fd"], m["analytic"], paper.MARGINS[axis]
+        print(f"   {axis:<5}  {_mstr(fd)}  |  {_mstr(an)}  |  PM {pp['pm_deg']} @ "
+              f"{pp['wc_rad_s']}, DM {pp['dm_ms']}, GM {pp['gm_db']}")
+    print("  attitude modes (FD): eigenvalue, wn, zeta, dominant states")
+    for mode in report["modes_fd"]:
+        lam = complex(*mode["eigenvalue"])
+        zeta = "-" if mode["zeta"] is None else f"{mode['zeta']:.4f}"
+        print(f"     {lam.real:+.4f}{lam.imag:+.4f}j  wn {mode['wn_rad_s']:.4g} rad/s  "
+              f"zeta {zeta}  {', '.join(mode['shape'])}")
+    if "discrete" in report:
+        print(f"  discrete model (ZOH, dt = {report['discrete']['dt_s']} s) in --json as "
+              "discrete.Ad_fd, discrete.Bd_fd")
+    for e in report.get("effects", []):
+        print(f"  effect: {e['effect']}")
+        for en in e["entries"]:
+            print(f"     A[{en['row']}, {en['col']}]: {en['without']:.6g} -> {en['with']:.6g} "
+                  f"({en['change']:+.3g})")
+        for axis, mm in e.get("margins", {}).items():
+            print(f"     {axis}: PM {mm['pm_deg_fin_angle_input']:.2f} deg with the fin angle as "
+                  f"input -> {mm['pm_deg_with_servo']:.2f} deg through the servo")
+    for c in report["conventions"]:
+        print(f"  - {c}")
+
+
+def _mstr(m: dict) -> str:
+    gm = "none" if m["gm_db"] is None else f"{m['gm_db']:.3f}"
+    return f"PM {m['pm_deg']:.2f} @ {m['wc_rad_s']:.3f}, DM {m['dm_ms']:.1f}, GM {gm}"

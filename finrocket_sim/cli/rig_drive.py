@@ -1,0 +1,186 @@
+"""``finrocket-sim rig drive``: a scenario on the rig in real time, with the models alongside.
+
+Exit codes: 0 completed; 1 a rig fault (IMU stalled, link lost, bad frames, rig watchdog;
+the fins were commanded to neutral where the link allowed, the log and its summary are
+complete up to the fault); 2 a user mistake (bad scenario, option, existing log); 130
+Ctrl-C or SIGTERM: while driving, SIGTERM is turned into KeyboardInterrupt so that it takes
+the same neutral-and-close path as Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+from pathlib import Path
+
+from finrocket_sim.core.errors import CheckFailed, UserError
+from finrocket_sim.core.names import CONFIGS
+
+
+def register(subparsers):
+    sp = subparsers.add_parser(
+        "drive",
+        help="run a scenario on the rig in real time and log it",
+        description="Send a scenario's fin commands to the rig at a fixed rate, read its IMU, "
+        "run the linear and nonlinear models on the same input, log every cycle.",
+    )
+    sp.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        help="scenario YAML file, or paper:pitch / paper:yaw / paper:roll",
+    )
+    sp.add_argument(
+        "--device",
+        required=True,
+        help="serial port (/dev/ttyACM0, COM3, a pty path) or udp://HOST:PORT",
+    )
+    sp.add_argument(
+        "--log",
+        default=None,
+        metavar="FILE",
+        help="rig log to write (default rig-drive-YYYYmmdd-HHMMSS.csv); "
+        "FILE.summary.json is written beside it",
+    )
+    sp.add_argument("--overwrite", action="store_true", help="replace an existing log")
+    sp.add_argument(
+        "--rate", type=float, default=200.0, metavar="HZ", help="control loop rate (default 200 Hz)"
+    )
+    sp.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S s (default: the scenario's duration)",
+    )
+    sp.add_argument(
+        "--codec", default="finrocket-v1", help="framing: finrocket-v1 (default) or module:Class"
+    )
+    sp.add_argument("--baud", type=int, default=921600, help="serial baud rate")
+    sp.add_argument(
+        "--preset",
+        default=None,
+        help="preset for limits and models (default: the scenario's, else paper)",
+    )
+    sp.add_argument(
+        "--config",
+        choices=CONFIGS,
+        default=None,
+        help="nonlinear model configuration (default: the scenario's, else ideal)",
+    )
+    sp.add_argument("--no-nonlinear", action="store_true", help="do not run the nonlinear model")
+    sp.add_argument("--no-linear", action="store_true", help="do not run the linear model")
+    sp.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="IMU noise seed of the nonlinear rig model (default: scenario's, 0)",
+    )
+    sp.add_argument(
+        "--air-speed",
+        type=float,
+        default=None,
+        metavar="M_S",
+        help="tunnel air speed for the models and the log (default: scenario's)",
+    )
+    sp.add_argument(
+        "--telemetry-timeout",
+        type=float,
+        default=0.2,
+        metavar="S",
+        help="fault when no valid TELEMETRY for S s (default 0.2)",
+    )
+    sp.add_argument(
+        "--max-bad-frames",
+        type=int,
+        default=10,
+        metavar="N",
+        help="fault after N bad frames without a valid TELEMETRY (default 10)",
+    )
+    sp.add_argument(
+        "--max-deflection-deg",
+        type=float,
+        default=None,
+        help="deflection limit (default: the preset's servo.deflection_range)",
+    )
+    sp.add_argument(
+        "--max-rate-deg-s",
+        type=float,
+        default=None,
+        help="fin slew limit (default: the preset's servo.rate_limit)",
+    )
+    sp.add_argument(
+        "--no-rig-watchdog-fault",
+        action="store_true",
+        help="do not end the run when the rig reports its watchdog",
+    )
+    sp.add_argument(
+        "--no-handshake", action="store_true", help="skip HELLO/ACK (a rig that streams from boot)"
+    )
+    sp.add_argument("--rig-id", default=None, help="log rig_id (default: the rig's ACK ident)")
+    sp.add_argument("--quiet", action="store_true", help="no progress lines")
+    return sp
+
+
+def run(args) -> int:
+    # the drive loop, its models (mujoco, scipy) and the preset reader: not at start-up
+    from finrocket_sim.params.schema import ParamError, load_preset
+    from finrocket_sim.rig.drive import (
+        DriveConfigError,
+        DriveOptions,
+        RigFault,
+        drive,
+        resolve_schedule,
+    )
+
+    try:
+        schedule = resolve_schedule(args.scenario)
+        params = load_preset(args.preset) if args.preset else schedule.params
+        config = None if args.no_nonlinear else (args.config or schedule.config or "ideal")
+        seed = args.seed if args.seed is not None else (schedule.seed or 0)
+        for name in ("max_deflection_deg", "max_rate_deg_s", "air_speed"):
+            v = getattr(args, name)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise DriveConfigError(f"--{name.replace('_', '-')} {v!r}: allowed > 0")
+        options = DriveOptions(
+            rate_hz=args.rate,
+            duration_s=args.duration,
+            telemetry_timeout_s=args.telemetry_timeout,
+            max_bad_frames=args.max_bad_frames,
+            rig_watchdog_fault=not args.no_rig_watchdog_fault,
+            handshake=not args.no_handshake,
+            max_deflection_rad=(
+                math.radians(args.max_deflection_deg)
+                if args.max_deflection_deg is not None
+                else None
+            ),
+            max_rate_rad_s=(
+                math.radians(args.max_rate_deg_s) if args.max_rate_deg_s is not None else None
+            ),
+            linear=not args.no_linear,
+            nonlinear_config=config,
+            seed=seed,
+            air_speed_m_s=args.air_speed,
+            codec=args.codec,
+            baud=args.baud,
+            rig_id=args.rig_id,
+            overwrite=args.overwrite,
+            progress_s=0.0 if args.quiet else 1.0,
+        )
+        log = Path(args.log) if args.log else Path(time.strftime("rig-drive-%Y%m%d-%H%M%S.csv"))
+    except (DriveConfigError, ParamError) as exc:
+        raise UserError(str(exc)) from exc
+
+    def _on_term(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, _on_term)
+    try:
+        drive(schedule, args.device, log, params=params, options=options)
+    except DriveConfigError as exc:
+        raise UserError(str(exc)) from exc
+    except RigFault as exc:
+        raise CheckFailed(f"rig fault: {exc}") from exc
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    return 0

@@ -1,0 +1,132 @@
+"""``finrocket-sim rig emulate``: the software rig (`finrocket_sim.rig.emulator`) on a
+pseudo-terminal or UDP, for dry runs of ``rig drive`` without hardware.
+
+Output: the first line on stdout is the device to open (a pty slave path such as
+``/dev/pts/7``, or ``udp://127.0.0.1:PORT``), flushed at once; human messages go to
+stderr. On exit (``--duration``, SIGTERM, SIGINT, an injected disconnect) it prints one
+JSON line on stdout, the exit record (`RigEmulator.record`; also written to ``--record
+FILE``), and exits 0; 1 (`CheckFailed`) if the physics diverged or the link failed
+unexpectedly; 2 for a bad option, preset or codec. The pty link is POSIX only.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+
+from finrocket_sim.core.errors import CheckFailed, UserError
+from finrocket_sim.core.names import CONFIGS
+
+
+def register(subparsers):
+    sp = subparsers.add_parser(
+        "emulate",
+        help="software rig on a pseudo-terminal (or UDP) for dry runs",
+        description="Run the nonlinear rig in real time behind the rig protocol; the first "
+        "line on stdout is the device to pass to 'rig drive --device'. "
+        "The pty link is POSIX only.",
+    )
+    sp.add_argument("--link", choices=("pty", "udp"), default="pty",
+                    help="pseudo-terminal (POSIX, default) or UDP")
+    sp.add_argument("--host", default="127.0.0.1", help="UDP address to bind")
+    sp.add_argument("--port", type=int, default=0, help="UDP port to bind (0: any free)")
+    sp.add_argument("--config", choices=CONFIGS, default="rig",
+                    help="simulator configuration (default rig)")
+    sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
+    sp.add_argument("--rate", type=float, default=200.0, help="TELEMETRY rate, Hz")
+    sp.add_argument("--latency-ms", type=float, default=0.0, help="one-way delay, ms")
+    sp.add_argument("--jitter-ms", type=float, default=0.0,
+                    help="extra one-way delay, uniform 0..X ms")
+    sp.add_argument("--drop", type=float, default=0.0,
+                    help="probability that an outgoing frame is lost")
+    sp.add_argument("--corrupt", type=float, default=0.0,
+                    help="probability that an outgoing frame fails its CRC")
+    sp.add_argument("--corrupt-after", type=float, default=None, metavar="S",
+                    help="corrupt only from S s after the first COMMAND")
+    sp.add_argument("--corrupt-commands", type=float, default=0.0, metavar="P",
+                    help="probability that an incoming COMMAND is treated as corrupted")
+    sp.add_argument("--garbage-after", type=float, default=None, metavar="S",
+                    help="send random bytes instead of frames from S s after the first "
+                         "COMMAND")
+    sp.add_argument("--disconnect-after", type=float, default=None, metavar="S",
+                    help="close the link S s after the first COMMAND and exit")
+    sp.add_argument("--stall-imu-after", type=float, default=None, metavar="S",
+                    help="stop TELEMETRY S s after the first COMMAND")
+    sp.add_argument("--duration", type=float, default=None, metavar="S",
+                    help="exit by itself after S s")
+    sp.add_argument("--stream-from-boot", action="store_true",
+                    help="stream TELEMETRY before any HELLO")
+    sp.add_argument("--seed", type=int, default=0, help="seed of IMU noise and faults")
+    sp.add_argument("--codec", default="finrocket-v1", help="'finrocket-v1' or module:Class")
+    sp.add_argument("--record", default=None, metavar="FILE",
+                    help="also write the JSON exit record to FILE")
+    sp.add_argument("--quiet", action="store_true", help="no messages on stderr")
+    return sp
+
+
+def options_from_args(args):
+    """`EmulatorOptions` from parsed ``rig emulate`` arguments."""
+    # the emulator (and through it the simulator): not needed to build the parser
+    from finrocket_sim.rig.emulator import EmulatorOptions
+
+    return EmulatorOptions(
+        config=args.config, rate_hz=args.rate, latency_s=args.latency_ms / 1e3,
+        jitter_s=args.jitter_ms / 1e3, drop=args.drop, corrupt=args.corrupt,
+        corrupt_after_s=args.corrupt_after, corrupt_commands=args.corrupt_commands,
+        garbage_after_s=args.garbage_after, disconnect_after_s=args.disconnect_after,
+        stall_imu_after_s=args.stall_imu_after, duration_s=args.duration,
+        stream_from_boot=args.stream_from_boot, seed=args.seed)
+
+
+def run(args) -> int:
+    """Serve the link until the duration, a signal or a disconnect; SIGTERM and SIGINT
+    stop it cleanly (exit record, exit code 0)."""
+    # the emulator, its protocol and the preset reader: not needed to build the parser
+    from finrocket_sim.params.schema import ParamError, load_preset
+    from finrocket_sim.rig.emulator import RigEmulator, open_emulator_link
+    from finrocket_sim.rig.protocol import WATCHDOG_S, load_codec
+
+    try:
+        options = options_from_args(args)
+        options.validate()
+        codec = load_codec(args.codec)
+        params = load_preset(args.preset)
+    except (ValueError, ParamError) as exc:
+        raise UserError(str(exc)) from exc
+    log = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
+    stop = {"flag": False}
+
+    def _on_signal(signum, _frame):
+        stop["flag"] = True
+
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        try:
+            transport, device, datagrams = open_emulator_link(
+                args.link, host=args.host, port=args.port)
+        except (OSError, ValueError) as exc:
+            raise UserError(f"cannot open the {args.link} link: {exc}") from exc
+        emu = RigEmulator(params, transport, options, codec=codec, datagrams=datagrams, log=log)
+
+        def ready() -> None:
+            print(device, flush=True)
+            log(f"emulator: {options.config!r} rig of preset {params.name!r} on {device}, "
+                f"TELEMETRY at {options.rate_hz:g} Hz, watchdog {WATCHDOG_S:g} s")
+
+        rec = emu.run(lambda: stop["flag"], on_ready=ready)
+        line = json.dumps(rec)
+        print(line, flush=True)
+        if args.record:
+            with open(args.record, "w", encoding="utf-8") as f:
+                f.write(line + "\n")
+        c = rec["counts"]
+        log(f"emulator: stopped ({rec['reason']}) at rig time {rec['rig_time_s']:.3f} s; "
+            f"{c['commands_applied']} commands applied, {c['telemetry_sent']} TELEMETRY "
+            f"sent, {c['watchdog_trips']} watchdog trips")
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    if rec["reason"] in ("link-down", "diverged"):
+        raise CheckFailed(f"the emulator stopped: {rec['reason']}")
+    return 0

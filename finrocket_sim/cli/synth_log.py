@@ -1,0 +1,73 @@
+"""``finrocket-sim synth-log``: a SYNTHETIC rig log from the nonlinear rig simulator.
+
+    finrocket-sim synth-log SCENARIO --out LOG [--config rig|ideal] [--seed N] [--overwrite]
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.names import CONFIGS
+
+
+def register(subparsers):
+    sp = subparsers.add_parser(
+        "synth-log", help="a SYNTHETIC rig log from the nonlinear rig simulator",
+        description="Run a scenario on the nonlinear backend (config rig: IMU noise, "
+                    "saturation, friction) and write what its IMU and servos report as a "
+                    "rig log marked 'synthetic: true'. It is not a measurement.")
+    sp.add_argument("scenario", help="scenario YAML file")
+    sp.add_argument("--out", required=True, help="rig log file to write")
+    sp.add_argument("--config", choices=CONFIGS, default="rig",
+                    help="nonlinear configuration (default rig)")
+    sp.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    sp.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    return sp
+
+
+def run(args) -> int:
+    # mujoco: the log comes from the nonlinear backend
+    from finrocket_sim.io.riglog import RigLogError, RigLogWriter, rig_log_columns
+    from finrocket_sim.runs.runner import run_scenario
+    from finrocket_sim.runs.scenario import load_scenario
+
+    overrides = {"config": args.config}
+    if args.seed is not None:
+        if args.seed < 0:
+            raise UserError(f"--seed must be >= 0, got {args.seed}")
+        overrides["seed"] = args.seed
+    sc = load_scenario(args.scenario, overrides=overrides)
+    traj = run_scenario(sc, "nonlinear")
+    cols = rig_log_columns(measured_fins=True, seq=True)
+    meta = {"rig_id": f"synthetic-{sc.config}", "air_speed_m_s": sc.mean_air_speed(),
+            "sample_rate_hz": sc.sample_rate, "synthetic": True,
+            "scenario": sc.name, "config": sc.config, "seed": str(sc.seed),
+            "notes": (f"SYNTHETIC: not a measurement. Written by finrocket-sim synth-log from "
+                      f"scenario {sc.name} on the nonlinear simulator (config {sc.config}).\n"
+                      "Attitude and rates are what the simulated IMU reports (noise, "
+                      "saturation); delta*_meas_deg the simulated servo angles.")}
+    src = {"phi_deg": "imu_phi_deg", "theta_deg": "imu_theta_deg", "psi_deg": "imu_psi_deg",
+           "p_deg_s": "imu_p_deg_s", "q_deg_s": "imu_q_deg_s", "r_deg_s": "imu_r_deg_s"}
+    for i in range(1, 5):
+        src[f"delta{i}_cmd_deg"] = f"delta{i}_deg"
+        src[f"delta{i}_meas_deg"] = f"fin{i}_deg"
+    path = Path(args.out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with RigLogWriter(path, meta, cols, overwrite=args.overwrite) as w:
+            data = {c: traj[src[c]] for c in cols if c in src}
+            data["t_s"] = traj.t
+            for k in range(len(traj)):
+                row = {c: data[c][k] for c in cols if c != "seq"}
+                row["seq"] = k
+                w.write_row(row)
+    except FileExistsError:
+        raise UserError(f"{path} exists; pass --overwrite to replace it") from None
+    except RigLogError as exc:
+        raise UserError(str(exc)) from None
+    print(f"wrote {path}: SYNTHETIC rig log, {len(traj)} rows, scenario {sc.name}, "
+          f"config {sc.config}, seed {sc.seed}")
+    for n in traj.notes:
+        print(f"  note: {n}")
+    return 0
