@@ -65,30 +65,22 @@ def register(subparsers):
     return sp
 
 
-def options_from_args(args):
-    """`EmulatorOptions` from parsed ``rig emulate`` arguments."""
-    # the emulator (and through it the simulator): not needed to build the parser
-    from finrocket_sim.rig.emulator import EmulatorOptions
-
-    return EmulatorOptions(
-        config=args.config, rate_hz=args.rate, latency_s=args.latency_ms / 1e3,
-        jitter_s=args.jitter_ms / 1e3, drop=args.drop, corrupt=args.corrupt,
-        corrupt_after_s=args.corrupt_after, corrupt_commands=args.corrupt_commands,
-        garbage_after_s=args.garbage_after, disconnect_after_s=args.disconnect_after,
-        stall_imu_after_s=args.stall_imu_after, duration_s=args.duration,
-        stream_from_boot=args.stream_from_boot, seed=args.seed)
-
-
 def run(args) -> int:
     """Serve the link until the duration, a signal or a disconnect; SIGTERM and SIGINT
     stop it cleanly (exit record, exit code 0)."""
     # the emulator, its protocol and the preset reader: not needed to build the parser
     from finrocket_sim.params.schema import ParamError, load_preset
-    from finrocket_sim.rig.emulator import RigEmulator, open_emulator_link
+    from finrocket_sim.rig.emulator import EmulatorOptions, RigEmulator, open_emulator_link
     from finrocket_sim.rig.protocol import WATCHDOG_S, load_codec
 
     try:
-        options = options_from_args(args)
+        options = EmulatorOptions(
+            config=args.config, rate_hz=args.rate, latency_s=args.latency_ms / 1e3,
+            jitter_s=args.jitter_ms / 1e3, drop=args.drop, corrupt=args.corrupt,
+            corrupt_after_s=args.corrupt_after, corrupt_commands=args.corrupt_commands,
+            garbage_after_s=args.garbage_after, disconnect_after_s=args.disconnect_after,
+            stall_imu_after_s=args.stall_imu_after, duration_s=args.duration,
+            stream_from_boot=args.stream_from_boot, seed=args.seed)
         options.validate()
         codec = load_codec(args.codec)
         params = load_preset(args.preset)
