@@ -18,8 +18,7 @@ import pytest
 
 from finrocket_sim.linear import analysis
 from finrocket_sim.linear.model import linear_model
-from finrocket_sim.params import paper
-from finrocket_sim.params import load_preset
+from finrocket_sim.params import load_preset, paper
 
 s = control.tf("s")
 inf, nan = math.inf, math.nan

@@ -66,7 +66,8 @@ def test_a_run_equals_the_one_rig_simulation_of_its_parameters(tmp_path):
     attitude, bit for bit (the batch engine and the runner step the same physics)."""
     import dataclasses
 
-    sw = load_sweep(_files(tmp_path, "servo.kp: {distribution: list, values: [0.5], unit: N m/rad}\n"))
+    vary = "servo.kp: {distribution: list, values: [0.5], unit: N m/rad}\n"
+    sw = load_sweep(_files(tmp_path, vary))
     scen = load_scenario(sw.scenario_path)
     res = run_chunk(sw, scen, np.array([0]), nthread=1)
     p = dataclasses.replace(scen.params, servo=dataclasses.replace(scen.params.servo, kp=0.5))
@@ -81,7 +82,8 @@ def test_a_run_equals_the_one_rig_simulation_of_its_parameters(tmp_path):
 
 def test_distributions_are_what_they_say(tmp_path):
     sw = load_sweep(_files(tmp_path, """\
-        air.density: {distribution: truncated_normal, mean: 1.2, std: 0.1, low: 1.15, high: 1.3, unit: kg/m^3}
+        air.density: {distribution: truncated_normal, mean: 1.2, std: 0.1, low: 1.15,
+                      high: 1.3, unit: kg/m^3}
         servo.rate_limit: {distribution: grid, low: 400, high: 800, n: 3, unit: deg/s}
         gimbal.pitch.damping: {distribution: lognormal, median: 0.0001, sigma: 0.5, unit: N m s/rad}
         """, runs=3000))
