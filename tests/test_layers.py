@@ -90,5 +90,5 @@ def test_imports_flow_upward_only(path):
 def test_the_check_sees_an_upward_import(tmp_path):
     """The walker finds an import hidden in a function (the check can fail)."""
     src = tmp_path / "mod.py"
-    src.write_text("def f():\n    from finrocket_sim.cli import main\n    return main\n")
-    assert _imports(src) == [(2, "finrocket_sim.cli"), (2, "finrocket_sim.cli.main")]
+    src.write_text("def f():\n    from finrocket_sim.cli import entry\n    return entry\n")
+    assert _imports(src) == [(2, "finrocket_sim.cli"), (2, "finrocket_sim.cli.entry")]

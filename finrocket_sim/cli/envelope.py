@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from finrocket_sim.cli.common import positive_int
 
@@ -50,6 +51,10 @@ def run(args) -> int:
           f"{env['elapsed_s']:.1f} s on {env['jobs']} process(es)")
     for line in env["findings"]:
         print(f"  {line}")
-    for p in E.write_envelope(env, args.out):
+    paths = E.write_envelope(env, args.out)
+    from finrocket_sim.report.compare_plots import envelope_figure  # matplotlib: drawing only
+
+    paths.append(envelope_figure(env, Path(args.out) / "envelope.png"))
+    for p in paths:
         print(f"wrote {p}")
     return 0
