@@ -1,0 +1,306 @@
+"""The rig's tasks on dm_control's control loop: pitch_track, attitude_hold, roll_rate_track.
+
+Each task reads its numbers from ``finrocket_sim/envs/<name>.yaml`` (`config.TaskFile`),
+draws everything random (initial state, references, rig variant, wind, IMU noise) from
+its ``random`` state, observes the rig as its IMU and servos report it, and rewards each
+control step with a value in [0, 1] built from ``dm_control.utils.rewards.tolerance``
+against the true state. docs/env.md lists the observations, actions and rewards.
+
+Actions. ``action="fins"``: the four fin commands (delta1..delta4) [rad], bounded by the
+servo's deflection range. ``action="channels"``: the paper's channel commands
+(U_theta, U_psi, U_phi) [rad], each bounded by the deflection range, mixed into fin
+commands by the channel patterns of `finrocket_sim.core.names.CHANNELS`; mixed commands
+beyond the range are clipped. Out-of-bounds actions are clipped to the bounds and counted
+(observation ``action_clipped``, `RigTask.episode_clips`), or with
+``out_of_bounds="raise"`` refused; a non-finite action or a wrong shape is always refused
+(`ActionError`).
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+
+import mujoco
+import numpy as np
+from dm_control.suite import base
+from dm_control.utils import rewards
+from dm_env import specs
+
+from finrocket_sim.core.names import CHANNELS
+from finrocket_sim.envs.config import Range, TaskFile
+from finrocket_sim.envs.physics import RigPhysics
+from finrocket_sim.envs.randomise import RigVariant, draw_variant, nominal_variant
+
+__all__ = ["ACTIONS", "OUT_OF_BOUNDS", "ActionError", "AttitudeHold", "PitchTrack", "RigTask",
+           "RollRateTrack"]
+
+ACTIONS = ("fins", "channels")
+OUT_OF_BOUNDS = ("clip", "raise")
+#: fin commands (4,) = MIX (4, 3) @ (U_theta, U_psi, U_phi)
+MIX = np.column_stack([CHANNELS[c][0] for c in ("pitch", "yaw", "roll")])
+_F64 = np.float64
+
+
+class ActionError(ValueError):
+    """An action the environment refuses (non-finite, wrong shape, out of bounds if asked)."""
+
+
+def _axes6(quat: np.ndarray) -> np.ndarray:
+    """(6,) body x axis then body z axis in tunnel axes, of a quaternion (w, x, y, z)."""
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    return rot[[0, 3, 6, 2, 5, 8]]
+
+
+def _euler_quat(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Quaternion of R = Rz(psi) Ry(theta) Rx(phi) (the gimbal's 3-2-1 order)."""
+    q = np.zeros(4)
+    mujoco.mju_euler2Quat(q, np.array([psi, theta, phi]), "ZYX")
+    return q
+
+
+class RigTask(base.Task):
+    """What the three tasks share: episodes, actions, observations, randomisation.
+
+    Subclasses give `REFERENCE_KEYS` and `REWARD_KEYS` (task file key -> unit kind),
+    `_references(n)` (the reference of each control step) and `get_reward`.
+    """
+
+    REFERENCE_KEYS: dict[str, str] = {}
+    REWARD_KEYS: dict[str, str] = {"control_weight": "scale"}
+    REFERENCE_SHAPE: tuple[int, ...] = (1,)
+    #: (tolerance key, margin key) of each tracking term of the reward
+    TRACKING_TERMS: tuple[tuple[str, str], ...] = (("tolerance", "margin"),)
+
+    def __init__(self, spec: TaskFile, *, episode_steps: int, control_timestep: float,
+                 action: str = "fins", out_of_bounds: str = "clip", randomise: bool = True,
+                 random=None):
+        super().__init__(random=random)
+        self.spec = spec
+        self.episode_steps = episode_steps
+        self.control_timestep = control_timestep
+        self.action = action
+        self.out_of_bounds = out_of_bounds
+        self.randomise = randomise
+        self.variant: RigVariant | None = None
+        self.episode_clips = 0
+        #: fixed reward numbers (SI), read once: the reward runs every control step
+        self._rw = {k: r.low for k, r in spec.reward.items()}
+        nterms = len(self.TRACKING_TERMS)
+        # tolerance input: tracking distances first, then |action| / range (before_step)
+        self._x = np.zeros(nterms + self._action_size())
+        self._x_action = self._x[nterms:]
+
+    # --- episode -----------------------------------------------------------------------
+    def initialize_episode(self, physics: RigPhysics) -> None:
+        init = self.spec.initial
+        euler = [init[k].draw(self.random) for k in ("roll", "pitch", "yaw")]
+        rates = [init[k].draw(self.random) for k in ("roll_rate", "pitch_rate", "yaw_rate")]
+        physics.set_initial_state(euler=euler, euler_rates=rates)
+        duration = self.episode_steps * self.control_timestep
+        if self.randomise:
+            self.variant = draw_variant(self.spec.randomise, physics.params, physics.config,
+                                        duration, self.random)
+        else:
+            self.variant = nominal_variant(physics.params, physics.config)
+        self.variant.apply(physics)
+        times = np.arange(self.episode_steps + 1) * self.control_timestep
+        wind_rng = np.random.default_rng(self.random.randint(2**32))
+        self._air = self.variant.wind.air_velocity(times, wind_rng)
+        physics.set_air_velocity(self._air[0])
+        self._wind_varies = self.variant.wind.varies  # still air: set once, not per step
+        self._refs = np.asarray(self._references(self.episode_steps + 1), dtype=_F64)
+        self._k = 0
+        self._target = self._refs[0]
+        self._prev_action = np.zeros(self._action_size(), dtype=_F64)
+        self._x_action[:] = 0.0
+        self._clipped = 0.0
+        self.episode_clips = 0
+        self._gyro_range = physics.params.imu.gyro_range if physics.config == "rig" else None
+        super().initialize_episode(physics)
+
+    def _references(self, n: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def _held_steps(self, n: int, hold: Range, value: Range) -> np.ndarray:
+        """(n,) piecewise-constant references: each value held for a drawn time."""
+        out = np.empty(n)
+        k = 0
+        while k < n:
+            steps = max(1, round(hold.draw(self.random) / self.control_timestep))
+            out[k:k + steps] = value.draw(self.random)
+            k += steps
+        return out
+
+    # --- actions -----------------------------------------------------------------------
+    def _action_size(self) -> int:
+        return 4 if self.action == "fins" else 3
+
+    def action_spec(self, physics: RigPhysics) -> specs.BoundedArray:
+        lim = physics.deflection_range
+        n = self._action_size()
+        names = ("delta1..delta4 [rad]" if self.action == "fins"
+                 else "U_theta, U_psi, U_phi [rad]")
+        return specs.BoundedArray((n,), _F64, -lim, lim, name=f"{self.action}: {names}")
+
+    def before_step(self, action, physics: RigPhysics) -> None:
+        a = np.asarray(action, dtype=_F64)
+        n = self._action_size()
+        if a.shape != (n,):
+            raise ActionError(f"action has shape {a.shape}; the '{self.action}' action is "
+                              f"({n},) [rad]")
+        if not np.isfinite(a).all():
+            raise ActionError(f"action {a.tolist()} is not finite (NaN or inf); send finite "
+                              "fin commands in radians")
+        lim = physics.deflection_range
+        held = np.minimum(np.maximum(a, -lim), lim)
+        clipped = int(np.count_nonzero(held != a))
+        if clipped and self.out_of_bounds == "raise":
+            raise ActionError(f"action {a.tolist()} leaves the bounds +-{lim:.6g} rad; clip it "
+                              "or load the task with out_of_bounds='clip'")
+        fins = held
+        if self.action == "channels":
+            mixed = MIX @ held
+            fins = np.minimum(np.maximum(mixed, -lim), lim)
+            clipped += int(np.count_nonzero(fins != mixed))
+        if self._wind_varies:
+            physics.set_air_velocity(self._air[self._k])
+        physics.command(fins)
+        self._target = self._refs[self._k]
+        self._k += 1
+        self._prev_action = held
+        np.abs(held, out=self._x_action)
+        self._x_action /= lim
+        self._clipped = float(clipped)
+        self.episode_clips += clipped
+
+    # --- observations ------------------------------------------------------------------
+    def observation_spec(self, physics: RigPhysics) -> collections.OrderedDict:
+        shapes = (("attitude", (6,)), ("body_rates", (3,)), ("fin_angles", (4,)),
+                  ("reference", self.REFERENCE_SHAPE),
+                  ("previous_action", (self._action_size(),)), ("action_clipped", (1,)))
+        return collections.OrderedDict(
+            (name, specs.Array(shape, _F64, name=name)) for name, shape in shapes)
+
+    def get_observation(self, physics: RigPhysics) -> collections.OrderedDict:
+        v = self.variant
+        quat = physics.imu_quaternion()
+        gyro = physics.imu_gyro()
+        if v.attitude_noise > 0 or v.gyro_noise > 0:
+            noise = self.random.standard_normal(6)
+            # the attitude noise is a small rotation of the true attitude, in body axes
+            mujoco.mju_quatIntegrate(quat, v.attitude_noise * noise[:3], 1.0)
+            gyro += v.gyro_noise * noise[3:]
+        if self._gyro_range is not None:
+            np.clip(gyro, -self._gyro_range, self._gyro_range, out=gyro)
+        obs = collections.OrderedDict()
+        obs["attitude"] = _axes6(quat)
+        obs["body_rates"] = gyro
+        obs["fin_angles"] = physics.fin_angles()
+        obs["reference"] = self._observed_reference(self._k)
+        obs["previous_action"] = self._prev_action.copy()
+        obs["action_clipped"] = np.array([self._clipped])
+        return obs
+
+    def _observed_reference(self, k: int) -> np.ndarray:
+        """The reference of control step k as observed (default: the value itself)."""
+        return self._refs[k:k + 1].copy()
+
+    # --- rewards -----------------------------------------------------------------------
+    def _tolerances(self, *values: float) -> tuple[np.ndarray, float]:
+        """(tracking terms (n,), small_control) from one ``rewards.tolerance`` call.
+
+        values: one per `TRACKING_TERMS` entry; a term is 1 for |value| <= its tolerance
+        and falls as a Gaussian to 0.1 at its margin beyond it. small_control is the mean
+        over the action of the same Gaussian of |action| / deflection range (1 at zero,
+        0.1 at the bound). Each term enters as its distance beyond its bounds in units of
+        its margin, max(|value| - tolerance, 0) / margin, so that one call with bounds
+        (0, 0) and margin 1 gives each exactly what ``tolerance(value, bounds=(-tolerance,
+        tolerance), margin=margin, value_at_margin=0.1)`` gives.
+        """
+        x, rw = self._x, self._rw
+        for i, (value, (tol, margin)) in enumerate(zip(values, self.TRACKING_TERMS,
+                                                       strict=True)):
+            x[i] = max(abs(value) - rw[tol], 0.0) / rw[margin]
+        v = rewards.tolerance(x, bounds=(0.0, 0.0), margin=1.0, value_at_margin=0.1)
+        n = len(values)
+        return v[:n], float(v[n:].mean())
+
+    def _with_control(self, tracking: float, small_control: float) -> float:
+        """tracking * ((1 - w) + w * small_control), w = reward.control_weight."""
+        w = self._rw["control_weight"]
+        return tracking * ((1.0 - w) + w * small_control)
+
+
+class PitchTrack(RigTask):
+    """Follow random steps of the pitch reference theta_ref [rad].
+
+    reward = tol(theta - theta_ref) * ((1 - w) + w * small_control), tol: 1 within
+    +-reward.tolerance, a Gaussian falling to 0.1 at reward.margin beyond it.
+    """
+
+    REFERENCE_KEYS = {"pitch": "angle", "hold": "time"}
+    REWARD_KEYS = {"tolerance": "angle", "margin": "angle", "control_weight": "scale"}
+
+    def _references(self, n: int) -> np.ndarray:
+        r = self.spec.reference
+        return self._held_steps(n, r["hold"], r["pitch"])
+
+    def get_reward(self, physics: RigPhysics) -> float:
+        v, small = self._tolerances(physics.euler()[1] - self._target)
+        return self._with_control(float(v[0]), small)
+
+
+class RollRateTrack(RigTask):
+    """Follow random steps of the body roll-rate reference p_ref [rad/s] against the
+    bearing friction.
+
+    reward = tol(p - p_ref) * ((1 - w) + w * small_control), p the true body roll rate.
+    """
+
+    REFERENCE_KEYS = {"roll_rate": "rate", "hold": "time"}
+    REWARD_KEYS = {"tolerance": "rate", "margin": "rate", "control_weight": "scale"}
+
+    def _references(self, n: int) -> np.ndarray:
+        r = self.spec.reference
+        return self._held_steps(n, r["hold"], r["roll_rate"])
+
+    def get_reward(self, physics: RigPhysics) -> float:
+        v, small = self._tolerances(physics.body_rates()[0] - self._target)
+        return self._with_control(float(v[0]), small)
+
+
+class AttitudeHold(RigTask):
+    """Hold a target attitude from a random initial attitude and rates, through gusts.
+
+    reward = tol_angle(angle to the target) * (1 + tol_rate(|body rates|)) / 2
+    * ((1 - w) + w * small_control); the angle is the rotation angle between the true and
+    the target attitude. The reference observation is the target as (body x, body z) in
+    tunnel axes, the representation of the attitude observation.
+    """
+
+    REFERENCE_KEYS = {"roll": "angle", "pitch": "angle", "yaw": "angle"}
+    REWARD_KEYS = {"angle_tolerance": "angle", "angle_margin": "angle",
+                   "rate_tolerance": "rate", "rate_margin": "rate", "control_weight": "scale"}
+    REFERENCE_SHAPE = (6,)
+    TRACKING_TERMS = (("angle_tolerance", "angle_margin"), ("rate_tolerance", "rate_margin"))
+
+    def _references(self, n: int) -> np.ndarray:
+        r = self.spec.reference
+        q = _euler_quat(r["roll"].draw(self.random), r["pitch"].draw(self.random),
+                        r["yaw"].draw(self.random))
+        return np.tile(q, (n, 1))  # the target quaternion, held for the episode
+
+    def _observed_reference(self, k: int) -> np.ndarray:
+        return _axes6(self._refs[k])
+
+    def get_reward(self, physics: RigPhysics) -> float:
+        rel = np.zeros(4)
+        inv = np.zeros(4)
+        mujoco.mju_negQuat(inv, self._target)
+        mujoco.mju_mulQuat(rel, inv, physics.imu_quaternion())
+        angle = 2.0 * math.atan2(math.sqrt(rel[1:] @ rel[1:]), abs(rel[0]))
+        w = physics.body_rates()
+        (hold, calm), small = self._tolerances(angle, math.sqrt(w @ w))
+        return self._with_control(float(hold * (1.0 + calm) / 2.0), small)
