@@ -1,0 +1,114 @@
+"""The ``finrocket-sim env`` sub-command: run a policy on one of the rig's environments.
+
+    finrocket-sim env TASK [--config rig] [--policy zero|random] [--episodes N] [--seed S]
+                      [--video FILE.mp4|FILE.gif] [--camera oblique] [--json]
+
+Prints each episode's return (sum of the per-step rewards in [0, 1]) and length (control
+steps), and their mean; ``--json`` prints one object ``{task, config, policy, seed,
+episodes: [{return, length, clipped}], mean_return}``. ``--video`` renders the first
+episode again (same seed, so the same episode) to a file.
+
+Exit codes: 0 done; 2 a user mistake (unknown task, policy, camera or video suffix, a
+bad option); 1 the physics diverged; 3 no OpenGL for ``--video`` (the returns are printed
+first).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from finrocket_sim.cli.common import CheckFailed, UserError, positive_int
+from finrocket_sim.core.errors import NoDisplay, exit_code
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers) -> None:
+    """Add the ``env`` sub-command to the CLI's sub-parsers."""
+    sp = subparsers.add_parser(
+        "env", help="run a policy on a dm_control environment of the rig",
+        description="Run episodes of a rig task (pitch_track, attitude_hold, "
+                    "roll_rate_track) with a policy; print returns and lengths.")
+    sp.add_argument("task", help="pitch_track, attitude_hold or roll_rate_track")
+    sp.add_argument("--config", default="rig", choices=("ideal", "rig"))
+    sp.add_argument("--policy", default="zero", help="zero or random (default: zero)")
+    sp.add_argument("--episodes", type=positive_int, default=1)
+    sp.add_argument("--seed", type=int, default=0, help="seed of the task and the policy")
+    sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
+    sp.add_argument("--video", default=None, help="render the first episode (.mp4 or .gif)")
+    sp.add_argument("--camera", default="oblique", help="scene camera (side, front, oblique)")
+    sp.add_argument("--width", type=positive_int, default=320, help="video width [px]")
+    sp.add_argument("--height", type=positive_int, default=240, help="video height [px]")
+    sp.add_argument("--fps", type=float, default=25.0, help="video frame rate [1/s]")
+    sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    sp.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Run the sub-command; returns the exit code."""
+    try:
+        return _run(args)
+    except (UserError, CheckFailed) as exc:
+        kind = "check failed" if isinstance(exc, CheckFailed) else "error"
+        print(f"finrocket-sim: {kind}: {exc}", file=sys.stderr)
+        return exit_code(exc)
+
+
+def _run(args) -> int:
+    from dm_control.rl.control import PhysicsError  # the environment stack is heavy
+
+    from finrocket_sim import envs
+    from finrocket_sim.envs import video
+    from finrocket_sim.report import render
+
+    if args.task not in envs.TASKS:
+        raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(envs.TASKS)}")
+    if args.policy not in envs.POLICIES:
+        raise UserError(f"unknown policy {args.policy!r}; choose one of "
+                        f"{', '.join(envs.POLICIES)}")
+    if args.video:
+        try:
+            render.check_video_options(args.video, width=args.width, height=args.height,
+                                       fps=args.fps)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+    env = envs.load(args.task, args.config, seed=args.seed, preset=args.preset)
+    if args.video and args.camera not in video.camera_names(env):
+        raise UserError(f"--camera {args.camera!r} is not in the scene; choose one of "
+                        f"{', '.join(video.camera_names(env))}")
+    policy = envs.make_policy(args.policy, env, args.seed)
+    try:
+        results = [envs.run_episode(env, policy) for _ in range(args.episodes)]
+    except PhysicsError as exc:
+        raise CheckFailed(f"the physics diverged: {exc}") from exc
+    episodes = [{"return": r.total_reward, "length": r.length, "clipped": r.clipped}
+                for r in results]
+    mean = sum(e["return"] for e in episodes) / len(episodes)
+    report = {"task": args.task, "config": args.config, "policy": args.policy,
+              "seed": args.seed, "episodes": episodes, "mean_return": mean}
+    if not args.json:
+        for k, e in enumerate(episodes):
+            print(f"episode {k}: return {e['return']:.3f} over {e['length']} steps"
+                  + (f" ({e['clipped']} action components clipped)" if e["clipped"] else ""))
+        print(f"mean return {mean:.3f} ({args.task}, {args.config}, policy {args.policy})")
+    code = 0
+    if args.video:
+        # the same seed again: the video shows episode 0
+        env = envs.load(args.task, args.config, seed=args.seed, preset=args.preset)
+        policy = envs.make_policy(args.policy, env, args.seed)
+        try:
+            res = video.record_episode(env, policy, args.video, camera=args.camera,
+                                       width=args.width, height=args.height, fps=args.fps)
+        except NoDisplay as exc:
+            print(f"finrocket-sim: error: {exc}", file=sys.stderr)
+            report["video"] = {"path": str(args.video), "error": str(exc)}
+            code = 3
+        else:
+            report["video"] = {"path": str(res.path), "frames": res.frames, "fps": res.fps,
+                               "camera": args.camera}
+            if not args.json:
+                print(f"video: {res.frames} frames at {res.fps:g} fps -> {res.path}")
+    if args.json:
+        print(json.dumps(report))
+    return code
