@@ -145,33 +145,35 @@ class RigTask(base.Task):
         return specs.BoundedArray((n,), _F64, -lim, lim, name=f"{self.action}: {names}")
 
     def before_step(self, action, physics: RigPhysics) -> None:
-        a = np.asarray(action, dtype=_F64)
-        n = self._action_size()
-        if a.shape != (n,):
+        a = np.array(action, dtype=_F64)  # a copy: the caller may reuse its array
+        if a.shape != self._x_action.shape:
             raise ActionError(f"action has shape {a.shape}; the '{self.action}' action is "
-                              f"({n},) [rad]")
-        if not np.isfinite(a).all():
-            raise ActionError(f"action {a.tolist()} is not finite (NaN or inf); send finite "
-                              "fin commands in radians")
+                              f"{self._x_action.shape} [rad]")
         lim = physics.deflection_range
-        held = np.minimum(np.maximum(a, -lim), lim)
-        clipped = int(np.count_nonzero(held != a))
-        if clipped and self.out_of_bounds == "raise":
-            raise ActionError(f"action {a.tolist()} leaves the bounds +-{lim:.6g} rad; clip it "
-                              "or load the task with out_of_bounds='clip'")
-        fins = held
+        mag = np.abs(a, out=self._x_action)
+        clipped = 0
+        if not (mag <= lim).all():  # the common in-bounds case skips the rest (NaN fails)
+            if not np.isfinite(a).all():
+                raise ActionError(f"action {a.tolist()} is not finite (NaN or inf); send "
+                                  "finite fin commands in radians")
+            if self.out_of_bounds == "raise":
+                raise ActionError(f"action {a.tolist()} leaves the bounds +-{lim:.6g} rad; "
+                                  "clip it or load the task with out_of_bounds='clip'")
+            clipped = int(np.count_nonzero(mag > lim))
+            np.clip(a, -lim, lim, out=a)
+            np.abs(a, out=mag)
+        mag /= lim  # |action| / range: the small-control term of the reward
+        fins = a
         if self.action == "channels":
-            mixed = MIX @ held
-            fins = np.minimum(np.maximum(mixed, -lim), lim)
+            mixed = MIX @ a
+            fins = np.clip(mixed, -lim, lim)
             clipped += int(np.count_nonzero(fins != mixed))
         if self._wind_varies:
             physics.set_air_velocity(self._air[self._k])
         physics.command(fins)
         self._target = self._refs[self._k]
         self._k += 1
-        self._prev_action = held
-        np.abs(held, out=self._x_action)
-        self._x_action /= lim
+        self._prev_action = a
         self._clipped = float(clipped)
         self.episode_clips += clipped
 
@@ -193,13 +195,14 @@ class RigTask(base.Task):
             mujoco.mju_quatIntegrate(quat, v.attitude_noise * noise[:3], 1.0)
             gyro += v.gyro_noise * noise[3:]
         if self._gyro_range is not None:
-            np.clip(gyro, -self._gyro_range, self._gyro_range, out=gyro)
+            np.minimum(np.maximum(gyro, -self._gyro_range, out=gyro), self._gyro_range,
+                       out=gyro)
         obs = collections.OrderedDict()
         obs["attitude"] = _axes6(quat)
         obs["body_rates"] = gyro
         obs["fin_angles"] = physics.fin_angles()
         obs["reference"] = self._observed_reference(self._k)
-        obs["previous_action"] = self._prev_action.copy()
+        obs["previous_action"] = self._prev_action  # a new array every step, never mutated
         obs["action_clipped"] = np.array([self._clipped])
         return obs
 
@@ -225,7 +228,7 @@ class RigTask(base.Task):
             x[i] = max(abs(value) - rw[tol], 0.0) / rw[margin]
         v = rewards.tolerance(x, bounds=(0.0, 0.0), margin=1.0, value_at_margin=0.1)
         n = len(values)
-        return v[:n], float(v[n:].mean())
+        return v[:n], float(v[n:].sum()) / (v.size - n)
 
     def _with_control(self, tracking: float, small_control: float) -> float:
         """tracking * ((1 - w) + w * small_control), w = reward.control_weight."""
