@@ -135,3 +135,21 @@ def test_copy_is_refused_with_a_reason():
     ph = RigPhysics.build(PARAMS, "ideal", scene=False)
     with pytest.raises(NotImplementedError, match="get_state"):
         ph.copy()
+
+
+def test_attitude_hold_target_is_the_3_2_1_rotation(tmp_path):
+    """A target of (phi, theta, psi) is observed as the columns of Rz(psi) Ry(theta) Rx(phi)."""
+    from finrocket_sim.envs.config import task_file_path
+
+    text = task_file_path("attitude_hold").read_text()
+    for key, deg in (("roll", 20.0), ("pitch", -10.0), ("yaw", 5.0)):
+        old = f"  {key}: {{value: 0.0, unit: 'deg'"
+        assert old in text
+        text = text.replace(old, f"  {key}: {{value: {deg}, unit: 'deg'")
+    path = tmp_path / "hold.yaml"
+    path.write_text(text)
+    env = envs.load("attitude_hold", "ideal", seed=0, task_file=path)
+    ref = env.reset().observation["reference"]
+    rot = _rot321(*np.radians([20.0, -10.0, 5.0]))
+    # 1e-12: the quaternion route and the matrix product differ by round-off only
+    np.testing.assert_allclose(ref, np.concatenate([rot[:, 0], rot[:, 2]]), atol=1e-12)

@@ -56,7 +56,7 @@ def _axes6(quat: np.ndarray) -> np.ndarray:
 def _euler_quat(phi: float, theta: float, psi: float) -> np.ndarray:
     """Quaternion of R = Rz(psi) Ry(theta) Rx(phi) (the gimbal's 3-2-1 order)."""
     q = np.zeros(4)
-    mujoco.mju_euler2Quat(q, np.array([psi, theta, phi]), "ZYX")
+    mujoco.mju_euler2Quat(q, np.array([psi, theta, phi]), "zyx")  # intrinsic: Rz Ry Rx
     return q
 
 
