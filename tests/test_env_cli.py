@@ -1,24 +1,21 @@
-"""The ``env`` sub-command, through its run(args) (it joins the CLI's command tuple later)."""
+"""The ``env`` sub-command."""
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import pytest
 
-from finrocket_sim.cli import env as env_cli
+from finrocket_sim.cli import main
 
 
-def _args(*argv):
-    ap = argparse.ArgumentParser()
-    env_cli.register(ap.add_subparsers())
-    return ap.parse_args(["env", *argv])
+def _env(*argv) -> int:
+    return main(["env", *argv])
 
 
 def test_json_episodes(capsys):
-    code = env_cli.run(_args("attitude_hold", "--config", "ideal", "--policy", "random",
-                             "--episodes", "2", "--seed", "3", "--json"))
+    code = _env("attitude_hold", "--config", "ideal", "--policy", "random",
+                "--episodes", "2", "--seed", "3", "--json")
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert [e["length"] for e in out["episodes"]] == [500, 500]  # 5 s of 10 ms steps
@@ -27,19 +24,19 @@ def test_json_episodes(capsys):
 
 
 def test_text_output_and_bad_names(capsys):
-    assert env_cli.run(_args("pitch_track", "--config", "ideal")) == 0
+    assert _env("pitch_track", "--config", "ideal") == 0
     assert "mean return" in capsys.readouterr().out
-    assert env_cli.run(_args("pitch_hold")) == 2
+    assert _env("pitch_hold") == 2
     assert "choose one of pitch_track" in capsys.readouterr().err
-    assert env_cli.run(_args("pitch_track", "--policy", "lqr")) == 2
-    assert env_cli.run(_args("pitch_track", "--video", "x.avi")) == 2
-    assert env_cli.run(_args("pitch_track", "--video", "x.gif", "--camera", "top")) == 2
+    assert _env("pitch_track", "--policy", "lqr") == 2
+    assert _env("pitch_track", "--video", "x.avi") == 2
+    assert _env("pitch_track", "--video", "x.gif", "--camera", "top") == 2
 
 
 def test_video_of_one_episode(tmp_path, capsys):
     path = tmp_path / "ep.gif"
-    code = env_cli.run(_args("attitude_hold", "--config", "rig", "--video", str(path),
-                             "--width", "64", "--height", "48", "--fps", "10", "--json"))
+    code = _env("attitude_hold", "--config", "rig", "--video", str(path),
+                "--width", "64", "--height", "48", "--fps", "10", "--json")
     out = json.loads(capsys.readouterr().out)
     if code == 3:  # pragma: no cover - depends on the machine's GL
         pytest.skip(f"no offscreen GL here: {out['video']['error']}")

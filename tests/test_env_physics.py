@@ -20,7 +20,7 @@ from finrocket_sim.envs.physics import RigPhysics
 from finrocket_sim.envs.policies import euler_from_attitude
 from finrocket_sim.nonlinear.plugins import aero_state_slice
 from finrocket_sim.nonlinear.simulator import RigSimulator
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 
 PARAMS = load_preset("paper")
 

@@ -13,7 +13,7 @@ from finrocket_sim import envs
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.envs.config import task_file_path
 from finrocket_sim.nonlinear.plugins import aero_state_slice
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 
 PARAMS = load_preset("paper")
 LIM = PARAMS.servo.deflection_range

@@ -51,10 +51,12 @@ def _imports(path: Path) -> list[tuple[int, str]]:
             if node.level:  # relative imports are not used in this package
                 found.append((node.lineno, "<relative>"))
             elif node.module:
-                found.append((node.lineno, node.module))
                 # `from finrocket_sim.x import y` may name a submodule y
-                found += [(node.lineno, f"{node.module}.{a.name}") for a in node.names
-                          if _is_module(f"{node.module}.{a.name}")]
+                subs = [(node.lineno, f"{node.module}.{a.name}") for a in node.names
+                        if _is_module(f"{node.module}.{a.name}")]
+                if len(subs) < len(node.names):  # names defined in the module itself
+                    found.append((node.lineno, node.module))
+                found += subs
     return [(line, m) for line, m in found if m == "<relative>" or m.split(".")[0] ==
             "finrocket_sim"]
 
@@ -88,7 +90,9 @@ def test_imports_flow_upward_only(path):
 
 
 def test_the_check_sees_an_upward_import(tmp_path):
-    """The walker finds an import hidden in a function (the check can fail)."""
+    """The walker finds imports hidden in a function, of modules and of names (the check
+    can fail)."""
     src = tmp_path / "mod.py"
-    src.write_text("def f():\n    from finrocket_sim.cli import entry\n    return entry\n")
-    assert _imports(src) == [(2, "finrocket_sim.cli"), (2, "finrocket_sim.cli.entry")]
+    src.write_text("def f():\n    from finrocket_sim.cli import entry\n"
+                   "    from finrocket_sim.cli import main\n    return entry, main\n")
+    assert _imports(src) == [(2, "finrocket_sim.cli.entry"), (3, "finrocket_sim.cli")]

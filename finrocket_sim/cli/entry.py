@@ -21,18 +21,21 @@ from finrocket_sim.cli import (
     analyze,
     bench,
     compare,
+    env,
     envelope,
     linearize,
     params,
     regress,
     rig,
     run,
+    sweep,
     synth_log,
 )
 from finrocket_sim.core.errors import exit_code
 
 #: every sub-command, in the order `--help` lists them
-COMMANDS = (params, analyze, linearize, bench, run, compare, synth_log, envelope, regress, rig)
+COMMANDS = (params, analyze, linearize, bench, run, compare, synth_log, envelope, sweep, env,
+            regress, rig)
 
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
 EXIT_TERMINATED = 143  # 128 + SIGTERM

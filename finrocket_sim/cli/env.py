@@ -19,7 +19,7 @@ import json
 import sys
 
 from finrocket_sim.cli.common import CheckFailed, UserError, positive_int
-from finrocket_sim.core.errors import NoDisplay, exit_code
+from finrocket_sim.core.errors import NoDisplay
 
 __all__ = ["register", "run"]
 
@@ -42,20 +42,11 @@ def register(subparsers) -> None:
     sp.add_argument("--height", type=positive_int, default=240, help="video height [px]")
     sp.add_argument("--fps", type=float, default=25.0, help="video frame rate [1/s]")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    sp.set_defaults(func=run)
+    return sp
 
 
 def run(args) -> int:
-    """Run the sub-command; returns the exit code."""
-    try:
-        return _run(args)
-    except (UserError, CheckFailed) as exc:
-        kind = "check failed" if isinstance(exc, CheckFailed) else "error"
-        print(f"finrocket-sim: {kind}: {exc}", file=sys.stderr)
-        return exit_code(exc)
-
-
-def _run(args) -> int:
+    """Run the sub-command; returns the exit code (errors are mapped by the entry point)."""
     from dm_control.rl.control import PhysicsError  # the environment stack is heavy
 
     from finrocket_sim import envs

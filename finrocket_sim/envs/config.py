@@ -16,16 +16,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from finrocket_sim.core.errors import UserError
-from finrocket_sim.runs.scenario import UNITS
+from finrocket_sim.core.units import to_si, units_of
+from finrocket_sim.core.yamlio import read_yaml
 
 __all__ = ["RANDOMISE_KEYS", "Range", "TaskFile", "TaskFileError", "load_task_file",
            "task_file_path"]
 
-#: unit kinds: accepted spellings -> factor to SI ("scale" is dimensionless)
-KINDS: dict[str, dict[str, float]] = {**UNITS, "scale": {"-": 1.0}, "count": {"-": 1.0}}
+#: unit kind of a key -> the dimension of the project's units table (core/units.py)
+_DIMENSION = {"time": "time", "angle": "angle", "rate": "rate", "speed": "speed",
+              "length": "length", "scale": "ratio", "count": "ratio"}
 
 #: the randomisation every task file has: key -> unit kind (see docs/env.md)
 RANDOMISE_KEYS: dict[str, str] = {
@@ -103,12 +104,7 @@ def load_task_file(path: str | Path, *, reference_keys: dict[str, str],
     """Read and validate a task file; reference_keys/reward_keys: key -> unit kind."""
     path = Path(path)
     src = str(path)
-    if not path.is_file():
-        raise TaskFileError(f"{src}: no such task file")
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise TaskFileError(f"{src}: not valid YAML: {exc}") from None
+    raw = read_yaml(path, what="task file", error=TaskFileError)
     if not isinstance(raw, dict):
         raise TaskFileError(f"{src}: a task file is a mapping, got {type(raw).__name__}")
     top = {"name", "description", "time_limit", "control_timestep", "initial", "randomise",
@@ -153,11 +149,11 @@ def _factor(leaf: Any, kind: str, src: str, path: str) -> tuple[Any, float]:
     if not isinstance(leaf, dict) or "value" not in leaf or "unit" not in leaf:
         raise TaskFileError(f"{src}: '{path}' must be a mapping {{value: ..., unit: ...}}")
     _reject_unknown(leaf, _LEAF_KEYS, src, path)
-    units = KINDS[kind]
+    units = ("-",) if kind == "count" else units_of(_DIMENSION[kind])
     if leaf["unit"] not in units:
         raise TaskFileError(f"{src}: '{path}.unit' is {leaf['unit']!r}; allowed: "
                             f"{', '.join(units)}")
-    return leaf["value"], units[leaf["unit"]]
+    return leaf["value"], to_si(leaf["unit"])
 
 
 def _number(v: Any, src: str, path: str) -> float:

@@ -26,7 +26,7 @@ from finrocket_sim.envs.tasks import (
     RigTask,
     RollRateTrack,
 )
-from finrocket_sim.params.schema import Params, load_preset
+from finrocket_sim.params import Params, load_preset
 
 __all__ = ["TASKS", "load", "whole_steps"]
 

@@ -1,0 +1,109 @@
+"""The ``finrocket-sim sweep`` sub-command: a dispersion or sweep file, run at engine speed.
+
+    finrocket-sim sweep FILE [--runs N] [--scheduler tcp://HOST:PORT] [--workers N]
+                        [--threads N] [--out DIR] [--resume] [--json] [--no-plots]
+
+Writes ``DIR/results.csv`` (one row per run), ``DIR/summary.json`` (statistics per metric,
+counts, wall time, rates), ``DIR/chunks/`` (one file per finished chunk, which ``--resume``
+keeps) and plots. Progress with an estimate of the time left goes to stderr: a bar on a
+terminal, a line every few seconds otherwise.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from finrocket_sim.cli.common import ensure_out_dir, positive_int
+from finrocket_sim.core import jsonio
+from finrocket_sim.core.errors import UserError
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers):
+    sp = subparsers.add_parser(
+        "sweep", help="many uncertain rigs of one scenario (dispersion, sweep)",
+        description="Run a sweep file (see sweeps/README.md) on the batch engine, or on a "
+                    "Dask cluster; write one row per run and the statistics.")
+    sp.add_argument("file", help="sweep YAML file")
+    sp.add_argument("--runs", type=positive_int, default=None,
+                    help="number of runs (default: the file's)")
+    sp.add_argument("--scheduler", default=None, metavar="ADDR",
+                    help="a running Dask scheduler, e.g. tcp://127.0.0.1:8786")
+    sp.add_argument("--workers", type=positive_int, default=None,
+                    help="start an embedded Dask LocalCluster of N worker processes "
+                         "(default: no cluster; this process's batch engine on all cores)")
+    sp.add_argument("--threads", type=positive_int, default=None,
+                    help="engine threads of the local batch (default: all CPUs)")
+    sp.add_argument("--out", default=None, help="output folder (default: out/sweep/<name>)")
+    sp.add_argument("--resume", action="store_true",
+                    help="finish an interrupted sweep in --out, keeping its finished chunks")
+    sp.add_argument("--json", action="store_true", help="print the summary as JSON")
+    sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    return sp
+
+
+class Progress:
+    """Runs done, rate and time left: a redrawn line on a terminal, else a line every 5 s."""
+
+    def __init__(self, stream=None, every_s: float = 5.0):
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.every = every_s
+        self.last = -1e9
+
+    def __call__(self, done: int, total: int, elapsed: float) -> None:
+        now = time.monotonic()
+        if done < total and now - self.last < (0.2 if self.tty else self.every):
+            return
+        self.last = now
+        rate = done / elapsed if elapsed > 0 else 0.0
+        left = (total - done) / rate if rate > 0 else float("nan")
+        text = (f"sweep {done}/{total} runs, {rate:.2f} runs/s, "
+                f"{'done' if done == total else f'about {left:.0f} s left'}")
+        if self.tty:
+            self.stream.write("\r" + text + ("\n" if done == total else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+def run(args) -> int:
+    # mujoco and scipy: only a sweep that runs needs them
+    from finrocket_sim.runs.scenario import load_scenario
+    from finrocket_sim.runs.sweep import load_sweep
+    from finrocket_sim.runs.sweep_run import execute
+
+    if args.scheduler is not None and args.workers is not None:
+        raise UserError("--scheduler and --workers exclude each other: the cluster at "
+                        "--scheduler has its own workers")
+    if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://",
+                                                                     "inproc://")):
+        raise UserError(f"--scheduler {args.scheduler!r} is not a scheduler address; write "
+                        "it as tcp://HOST:PORT")
+    sweep = load_sweep(args.file, runs=args.runs)
+    scenario = load_scenario(sweep.scenario_path)
+    out = Path(args.out) if args.out else Path("out") / "sweep" / sweep.name
+    ensure_out_dir(out)
+    summary = execute(sweep, scenario, out, scheduler=args.scheduler, workers=args.workers,
+                      nthread=args.threads or 0, resume=args.resume, progress=Progress())
+    if not args.no_plots:
+        # matplotlib: not with --no-plots
+        from finrocket_sim.report.sweep_plots import sweep_figures
+
+        summary["plots"] = [str(p) for p in sweep_figures(sweep, out)]
+        jsonio.write_json(out / "summary.json", summary)
+    if args.json:
+        print(jsonio.dumps(summary, indent=2))
+    else:
+        print(f"sweep {sweep.name}: {summary['runs']} runs ({summary['diverged']} diverged) "
+              f"in {summary['wall_s']:.1f} s on the {summary['where']}: "
+              f"{summary['runs_per_s']:.2f} runs/s, {summary['steps_per_s']:.0f} steps/s")
+        for name, s in summary["metrics"].items():
+            if s is not None:
+                print(f"  {name:<28} mean {s['mean']:.4g}  std {s['std']:.3g}  "
+                      f"p5 {s['p5']:.4g}  p50 {s['p50']:.4g}  p95 {s['p95']:.4g}")
+        print(f"wrote {out / 'results.csv'} and {out / 'summary.json'}")
+    return 0
