@@ -135,7 +135,7 @@ def siso_margins(loop: control.StateSpace, w: np.ndarray | None = None) -> dict:
     on -1) and the GM nearest 0 dB (above or below) over all phase crossovers.
     """
     w = frequency_grid(loop.dt) if w is None else w
-    frd = control.frd(_response(loop, w)[:, 0, 0], w)
+    frd = control.frd(frequency_response(loop, w)[:, 0, 0], w)
     gm, pm, _, wpc, wgc, _ = control.stability_margins(frd, returnall=True)
     gm, pm, wpc, wgc = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (gm, pm, wpc, wgc))
     out = {"pm_deg": None, "wc_rad_s": None, "dm_ms": None, "gm_db": None, "wpc_rad_s": None}
@@ -157,7 +157,7 @@ def siso_margins(loop: control.StateSpace, w: np.ndarray | None = None) -> dict:
     return out
 
 
-def _response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
+def frequency_response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
     """(n_w, ny, nu) frequency response of a discrete system at z = e^{j w dt}."""
     a, b, c, d = (np.asarray(m) for m in (sys.A, sys.B, sys.C, sys.D))
     z = np.exp(1j * w * sys.dt)
@@ -195,7 +195,7 @@ def disk_margin(l_in: control.StateSpace, w: np.ndarray) -> dict:
     mu <= sigma_max, so the D-scaled bound is only refined at the frequencies whose
     sigma_max still exceeds the largest mu found so far (largest sigma_max first).
     """
-    resp = _response(l_in, w)
+    resp = frequency_response(l_in, w)
     eye = np.eye(resp.shape[1])
     m = np.linalg.inv(eye[None] + resp) - eye[None] / 2
     sig = np.linalg.svd(m, compute_uv=False)[:, 0]
@@ -261,14 +261,14 @@ def analyse(controller: Controller, p: Params, plant: str = "analytic") -> dict:
     for ch, axis in enumerate(mixing.CHANNEL_ORDER):
         lc = broken_loop(pd, k, ch)
         entry = siso_margins(lc, w)
-        resp = _response(lc, w)[:, 0, 0]
+        resp = frequency_response(lc, w)[:, 0, 0]
         entry["peak_sensitivity"] = float(np.max(np.abs(1.0 / (1.0 + resp))))
         entry["disk_alpha"] = float(control.disk_margins(lc, w)[0])
         entry["L"] = _ss_dict(lc)
         loops[axis] = entry
     l_in = input_loop(pd, k)
-    s_peak = float(np.max(np.linalg.svd(np.linalg.inv(np.eye(3)[None] + _response(l_in, w)),
-                                        compute_uv=False)[:, 0]))
+    s_in = np.linalg.inv(np.eye(3)[None] + frequency_response(l_in, w))
+    s_peak = float(np.max(np.linalg.svd(s_in, compute_uv=False)[:, 0]))
     cl = closed_loop(pd, k)
     poles = np.linalg.eigvals(np.asarray(cl.A))
     poles = poles[np.argsort(-np.abs(poles))]

@@ -1,0 +1,111 @@
+"""`finrocket-sim design CONTROLLER`: margins of a controller file on the linear plants.
+
+    finrocket-sim design controllers/lqr.yaml [--preset P] [--plant analytic|rig|both]
+                         [--json] [--out DIR]
+
+Prints, per plant, the loop-at-a-time margins at the plant input (PM, GM, delay margin,
+crossover), the MIMO disk margin, the peak sensitivity, stability and the linear
+closed-loop step figures; --json prints the whole report instead; --out writes
+design.json and the Bode and Nyquist figures of every broken loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from finrocket_sim.cli.common import ensure_out_dir
+from finrocket_sim.core import jsonio
+
+PLANT_CHOICES = ("analytic", "rig", "both")
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add the ``design`` sub-command to an argparse sub-parsers object."""
+    p = subparsers.add_parser("design", help="margins of a controller file at the plant input",
+                              description=__doc__.split("\n\n")[0])
+    p.add_argument("controller", help="controller file (controllers/*.yaml)")
+    p.add_argument("--preset", default=None,
+                   help="parameter preset (name or .yaml path); default the file's, or paper")
+    p.add_argument("--plant", choices=PLANT_CHOICES, default="both",
+                   help="linear plant: the paper's analytic model, the rig's "
+                        "finite-difference model, or both (default)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--out", default=None, help="folder for design.json and the figures")
+    p.set_defaults(func=run)
+    return p
+
+
+def design_report(controller_path: str, preset: str | None, plant: str) -> dict:
+    """{controller, preset, plants: {name: analyse(...)}} for the chosen plant(s)."""
+    from finrocket_sim.control.design import analyse
+    from finrocket_sim.control.files import load_controller, read_controller_file
+    from finrocket_sim.params.schema import load_preset
+
+    if preset is None:
+        raw, _ = read_controller_file(controller_path)
+        preset = raw.get("preset", "paper") if isinstance(raw, dict) else "paper"
+    params = load_preset(preset)
+    ctl = load_controller(controller_path, params)
+    plants = ("analytic", "rig") if plant == "both" else (plant,)
+    reports = {name: analyse(ctl, params, name) for name in plants}
+    first = next(iter(reports.values()))
+    return {"controller": first["controller"], "preset": params.name,
+            "controller_file": str(controller_path), "plants": reports}
+
+
+def _fmt(x, spec: str) -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def print_table(report: dict) -> None:
+    c = report["controller"]
+    print(f"controller {c['name']} ({c['kind']}) at {c['rate_hz']:g} Hz, delay "
+          f"{c['delay_samples']} sample(s), roll tracks the {c['roll_mode']}; preset "
+          f"{report['preset']}")
+    print("  loops broken at the plant input, one at a time (the others closed)")
+    print(f"  {'plant':<9} {'loop':<6} {'PM deg':>7} {'wc rad/s':>9} {'GM dB':>7} "
+          f"{'wpc rad/s':>10} {'DM ms':>7} {'|S|max':>7}")
+    for name, r in report["plants"].items():
+        for axis, m in r["loops"].items():
+            print(f"  {name:<9} {axis:<6} {_fmt(m['pm_deg'], '7.1f')} "
+                  f"{_fmt(m['wc_rad_s'], '9.2f')} {_fmt(m['gm_db'], '7.1f')} "
+                  f"{_fmt(m['wpc_rad_s'], '10.1f')} {_fmt(m['dm_ms'], '7.0f')} "
+                  f"{m['peak_sensitivity']:7.2f}")
+    print(f"  {'plant':<9} {'stable':<7} {'max|z|':>7} {'disk alpha':>11} {'disk GM dB':>11} "
+          f"{'disk PM deg':>12} {'|S_in|max':>10}")
+    for name, r in report["plants"].items():
+        d = r["disk"]
+        print(f"  {name:<9} {str(r['stable']):<7} {r['max_pole_magnitude']:7.4f} "
+              f"{d['alpha']:11.3f} {_fmt(d['gm_db'], '11.1f')} {d['pm_deg']:12.1f} "
+              f"{r['peak_input_sensitivity']:10.2f}")
+    print("  linear closed-loop unit reference steps")
+    print(f"  {'plant':<9} {'axis':<6} {'signal':<8} {'overshoot %':>12} {'rise s':>7} "
+          f"{'settle 2% s':>12} {'ss error':>9} {'peak |U| per unit':>18}")
+    for name, r in report["plants"].items():
+        for axis, s in r["step"].items():
+            print(f"  {name:<9} {axis:<6} {s['signal']:<8} {s['overshoot_pct']:12.1f} "
+                  f"{s['rise_time_s']:7.2f} {s['settling_time_s']:12.2f} "
+                  f"{s['steady_state_error']:9.1e} {s['peak_command']:18.2f}")
+
+
+def run(args) -> int:
+    """Run the command for parsed arguments; returns the exit code (errors propagate as
+    the project's error kinds)."""
+    out = ensure_out_dir(args.out) if args.out else None
+    report = design_report(args.controller, args.preset, args.plant)
+    if args.json:
+        print(jsonio.dumps(report))
+    else:
+        print_table(report)
+    if out is not None:
+        from finrocket_sim.report import control_plots
+
+        paths = [jsonio.write_json(Path(out) / "design.json", report)]
+        for name, r in report["plants"].items():
+            paths.append(control_plots.bode_figure(r, Path(out) / f"bode_{name}.png"))
+            paths.append(control_plots.nyquist_figure(r, Path(out) / f"nyquist_{name}.png"))
+        if not args.json:
+            for p in paths:
+                print(f"wrote {p}")
+    return 0
