@@ -26,11 +26,11 @@ def state_space_law(ak, bk, ck, dk, *, dt: float, inputs, outputs, delay: int = 
                     roll_mode: str = "rate", integrators=()) -> LinearLaw:
     """The LinearLaw of a named discrete state space (module docstring)."""
     ak, bk, ck, dk = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (ak, bk, ck, dk))
-    n, ni, no = ak.shape[0], len(inputs), len(outputs)
+    n, ni, no = (0 if ak.size == 0 else ak.shape[0]), len(inputs), len(outputs)
     expect = {"A": (n, n), "B": (n, ni), "C": (no, n), "D": (no, ni)}
     for name, m in zip("ABCD", (ak, bk, ck, dk), strict=True):
-        if n == 0 and name in "AB":
-            continue
+        if n == 0 and name in "ABC" and m.size == 0:
+            continue  # a static gain: no states
         if m.shape != expect[name]:
             raise ControllerError(f"state_space.{name} has shape {m.shape}; with {n} states, "
                                   f"{ni} inputs and {no} outputs it must be {expect[name]}")
