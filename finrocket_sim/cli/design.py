@@ -84,8 +84,8 @@ def print_table(report: dict) -> None:
           f"{'settle 2% s':>12} {'ss error':>9} {'peak |U| per unit':>18}")
     for name, r in report["plants"].items():
         for axis, s in r["step"].items():
-            print(f"  {name:<9} {axis:<6} {s['signal']:<8} {s['overshoot_pct']:12.1f} "
-                  f"{s['rise_time_s']:7.2f} {s['settling_time_s']:12.2f} "
+            print(f"  {name:<9} {axis:<6} {s['signal']:<8} {_fmt(s['overshoot_pct'], '12.1f')} "
+                  f"{_fmt(s['rise_time_s'], '7.2f')} {_fmt(s['settling_time_s'], '12.2f')} "
                   f"{s['steady_state_error']:9.1e} {s['peak_command']:18.2f}")
 
 

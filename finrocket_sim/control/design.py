@@ -27,6 +27,7 @@ blocks. Per loop, `control.disk_margins` of L_c is reported too.
 from __future__ import annotations
 
 import math
+import warnings
 
 import control
 import numpy as np
@@ -222,18 +223,26 @@ def step_metrics(cl: control.StateSpace, *, t_end: float = 8.0) -> dict:
     tracked_out[2] = roll_ref
     for ch, axis in enumerate(mixing.CHANNEL_ORDER):
         yi = ATTITUDE_NAMES.index(tracked_out[ch])
-        resp = control.forced_response(cl[yi, ch], T=t, U=np.ones_like(t))
-        y = np.asarray(resp.outputs).ravel()
-        info = control.step_info(y, T=t, SettlingTimeThreshold=0.02)
-        out[axis] = {"signal": tracked_out[ch], "final": float(y[-1]),
-                     "steady_state_error": float(1.0 - y[-1]),
-                     "overshoot_pct": float(info["Overshoot"]),
-                     "rise_time_s": float(info["RiseTime"]),
-                     "settling_time_s": float(info["SettlingTime"]),
-                     "peak_command": float(np.max(np.abs(
-                         control.forced_response(cl[6 + ch, ch], T=t,
-                                                 U=np.ones_like(t)).outputs)))}
+        y = np.asarray(control.forced_response(cl[yi, ch], T=t, U=np.ones_like(t)).outputs)
+        u = np.asarray(control.forced_response(cl[6 + ch, ch], T=t, U=np.ones_like(t)).outputs)
+        y = y.ravel()
+        entry = {"signal": tracked_out[ch], "final": float(y[-1]),
+                 "steady_state_error": float(1.0 - y[-1]),
+                 "peak_command": float(np.max(np.abs(u)))}
+        if np.max(np.abs(y)) > 1e-9:  # a channel without control has no step figures
+            info = control.step_info(y, T=t, SettlingTimeThreshold=0.02)
+            entry.update(overshoot_pct=_finite(info["Overshoot"]),
+                         rise_time_s=_finite(info["RiseTime"]),
+                         settling_time_s=_finite(info["SettlingTime"]))
+        else:
+            entry.update(overshoot_pct=None, rise_time_s=None, settling_time_s=None)
+        out[axis] = entry
     return out
+
+
+def _finite(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
 
 
 def _ss_dict(sys: control.StateSpace) -> dict:
@@ -263,7 +272,11 @@ def analyse(controller: Controller, p: Params, plant: str = "analytic") -> dict:
         entry = siso_margins(lc, w)
         resp = frequency_response(lc, w)[:, 0, 0]
         entry["peak_sensitivity"] = float(np.max(np.abs(1.0 / (1.0 + resp))))
-        entry["disk_alpha"] = float(control.disk_margins(lc, w)[0])
+        with warnings.catch_warnings():
+            # its SISO path goes through a transfer function, which scipy finds badly
+            # conditioned at this order; the value agrees with the MIMO bound (tested)
+            warnings.simplefilter("ignore")
+            entry["disk_alpha"] = float(control.disk_margins(lc, w)[0])
         entry["L"] = _ss_dict(lc)
         loops[axis] = entry
     l_in = input_loop(pd, k)

@@ -41,7 +41,7 @@ def bode_figure(report: dict, path: Path) -> Path:
     for col, axis in enumerate(CHANNEL_ORDER):
         entry = report["loops"][axis]
         w, resp = _loop_response(entry)
-        mag = 20 * np.log10(np.abs(resp))
+        mag = 20 * np.log10(np.maximum(np.abs(resp), 1e-12))  # an open channel: L = 0
         ph = np.degrees(np.unwrap(np.angle(resp)))
         ax[0, col].semilogx(w, mag)
         ax[0, col].axhline(0, color="k", lw=0.6)

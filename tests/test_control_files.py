@@ -1,0 +1,87 @@
+"""Controller files: units at the edge, errors that name the file, the key and the fix;
+the design command end to end."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import pytest
+import yaml
+
+from finrocket_sim.cli import design as design_cli
+from finrocket_sim.control.files import controller_from_dict, load_controller
+from finrocket_sim.control.interface import ControllerError
+from finrocket_sim.core.errors import UserError, exit_code
+
+PID = {"type": "pid", "rate": {"value": 50, "unit": "Hz"}, "roll": "rate",
+       "fin_limit": {"value": 20, "unit": "deg"},
+       "pid": {"pitch": {"kp": {"value": -1.0, "unit": "-"},
+                         "ki": {"value": -2.0, "unit": "1/s"},
+                         "kd": {"value": -0.5, "unit": "s"},
+                         "derivative_filter": {"value": 20, "unit": "ms"}},
+               "roll": {"kp": {"value": -0.2, "unit": "s"}}}}
+
+
+def test_units_are_converted_at_the_edge():
+    ctl = controller_from_dict(PID)
+    assert ctl.dt == pytest.approx(0.02)
+    assert ctl.fin_limit == pytest.approx(math.radians(20))
+    # D of the pitch row on theta: -(kp + kd / (Tf + dt)) with Tf = dt = 0.02 s
+    assert ctl.law.D[0, 1] == pytest.approx(-(-1.0 - 0.5 / 0.04))
+
+
+@pytest.mark.parametrize(("change", "key", "fix"), [
+    ({"rate": {"value": 100, "unit": "rpm"}}, "'rate.unit'", "allowed: Hz"),
+    ({"type": "fuzzy"}, "'type'", "choose one of lqr, pid, state_space"),
+    ({"delay_samples": 0.5}, "'delay_samples'", "whole number"),
+    ({"pid": {"pitch": {"kp": {"value": -1.0, "unit": "s"}}}}, "'pid.pitch.kp.unit'",
+     "allowed: -"),
+    ({"pid": {"roll": {"kq": {"value": 1, "unit": "s"}}}}, "'pid.roll.kq'", "allowed here"),
+    ({"roll": "spin"}, "'roll'", "choose one of rate, angle"),
+])
+def test_bad_files_name_the_file_the_key_and_the_fix(tmp_path, change, key, fix):
+    doc = {**PID, **change}
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ControllerError) as exc:
+        load_controller(path)
+    msg = str(exc.value)
+    assert str(path) in msg and key in msg and fix in msg
+    assert exit_code(exc.value) == 2
+
+
+def test_lqr_file_needs_every_input_weight(tmp_path):
+    doc = {"type": "lqr", "rate": {"value": 100, "unit": "Hz"},
+           "lqr": {"max_state": {"int_theta": {"value": 1, "unit": "deg s"}},
+                   "max_input": {"U_theta": {"value": 5, "unit": "deg"}}}}
+    path = tmp_path / "l.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(UserError, match="lqr.max_input.U_psi"):
+        load_controller(path)
+
+
+def test_design_command_json(capsys, tmp_path):
+    parser = argparse.ArgumentParser()
+    design_cli.register(parser.add_subparsers())
+    ctl = tmp_path / "pid.yaml"
+    ctl.write_text(yaml.safe_dump(PID))
+    args = parser.parse_args(["design", str(ctl), "--plant", "analytic", "--json",
+                              "--out", str(tmp_path / "out")])
+    assert args.func(args) == 0
+    rep = json.loads(capsys.readouterr().out)
+    loops = rep["plants"]["analytic"]["loops"]
+    assert set(loops) == {"pitch", "yaw", "roll"}
+    for key in ("pm_deg", "gm_db", "dm_ms", "wc_rad_s", "L"):
+        assert key in loops["pitch"]
+    assert rep["controller"]["rate_hz"] == pytest.approx(50.0)
+    assert (tmp_path / "out" / "design.json").is_file()
+    assert (tmp_path / "out" / "bode_analytic.png").is_file()
+
+
+def test_design_command_missing_file_is_a_user_error(tmp_path):
+    args = argparse.Namespace(controller=str(tmp_path / "none.yaml"), preset="paper",
+                              plant="analytic", json=False, out=None)
+    with pytest.raises(UserError, match="no such controller file"):
+        design_cli.run(args)
