@@ -54,9 +54,11 @@ def test_linear_closed_loop_equals_python_control_feedback():
 def test_ideal_rig_follows_the_linear_closed_loop_for_a_small_step():
     """1 deg and 0.2 deg pitch steps on the `ideal` MuJoCo rig and on the linear model.
     Their difference must scale with the amplitude (it is a model difference, not a
-    nonlinearity) and stay below 0.5 % of the step: the plugin integrates the body over
-    16 strips where the linear model uses the closed forms (L2 differs by 1/N^2, 0.3 %
-    of the pitch damping), and RK4 at 1 ms is exact to far better than that."""
+    nonlinearity) and stay below 0.5 % of the step. Measured: 0.12 %, almost all of it
+    because the simulator's IMU reads the state one physics step (1 ms) old (MuJoCo
+    evaluates its sensors before it integrates a step), a little extra delay on top of
+    the controller's 10 ms; the body's 16 strips against the closed-form integrals add
+    about 0.005 %, RK4 at 1 ms far less."""
     rel = []
     for amp_deg in (1.0, 0.2):
         refs = [Reference("theta", "step", math.radians(amp_deg), start=0.1)]
