@@ -10,11 +10,11 @@ import control
 import numpy as np
 import pytest
 
-from finrocket_sim.compare.metrics import step_info
+from finrocket_sim.compare.stepinfo import step_info
 from finrocket_sim.control.files import load_controller
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import linear_model
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 from finrocket_sim.runs.closed_loop import Reference, run_closed_loop
 
 ROOT = Path(__file__).resolve().parents[1]

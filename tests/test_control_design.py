@@ -13,7 +13,7 @@ import pytest
 from finrocket_sim.control import design
 from finrocket_sim.control.files import load_controller
 from finrocket_sim.linear.discrete import zoh
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 

@@ -19,7 +19,7 @@ from finrocket_sim.control.interface import (
 from finrocket_sim.control.lqr import LQRSpec, design_lqr
 from finrocket_sim.control.pid import PIDGains, pid_law
 from finrocket_sim.control.state_space import state_space_law
-from finrocket_sim.params.schema import load_preset
+from finrocket_sim.params import load_preset
 
 DT = 0.01
 

@@ -44,7 +44,7 @@ def test_resolved_pitch_command_pitches_the_rolled_rig():
     pitch command must still move theta (and hardly psi), with the sign of the unrolled
     rig's pitch response."""
     from finrocket_sim.nonlinear.simulator import RigSimulator
-    from finrocket_sim.params.schema import load_preset
+    from finrocket_sim.params import load_preset
 
     p = load_preset("paper")
     u = np.array([math.radians(2.0), 0.0, 0.0])

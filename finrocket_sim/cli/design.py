@@ -32,7 +32,6 @@ def register(subparsers) -> argparse.ArgumentParser:
                         "finite-difference model, or both (default)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--out", default=None, help="folder for design.json and the figures")
-    p.set_defaults(func=run)
     return p
 
 
@@ -40,7 +39,7 @@ def design_report(controller_path: str, preset: str | None, plant: str) -> dict:
     """{controller, preset, plants: {name: analyse(...)}} for the chosen plant(s)."""
     from finrocket_sim.control.design import analyse
     from finrocket_sim.control.files import load_controller, read_controller_file
-    from finrocket_sim.params.schema import load_preset
+    from finrocket_sim.params import load_preset
 
     if preset is None:
         raw, _ = read_controller_file(controller_path)

@@ -21,6 +21,7 @@ from finrocket_sim.cli import (
     analyze,
     bench,
     compare,
+    design,
     env,
     envelope,
     linearize,
@@ -34,8 +35,8 @@ from finrocket_sim.cli import (
 from finrocket_sim.core.errors import exit_code
 
 #: every sub-command, in the order `--help` lists them
-COMMANDS = (params, analyze, linearize, bench, run, compare, synth_log, envelope, sweep, env,
-            regress, rig)
+COMMANDS = (params, analyze, linearize, bench, run, design, compare, synth_log, envelope, sweep,
+            env, regress, rig)
 
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
 EXIT_TERMINATED = 143  # 128 + SIGTERM

@@ -23,26 +23,21 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from finrocket_sim.control import lqr, pid, state_space
 from finrocket_sim.control.interface import ROLL_MODES, Controller, ControllerError
 from finrocket_sim.control.mixing import CHANNEL_ORDER, COMMAND_NAMES
+from finrocket_sim.core.units import to_si, units_of
+from finrocket_sim.core.yamlio import read_yaml
 from finrocket_sim.params.schema import Params
 
 TYPES = ("lqr", "pid", "state_space")
-_DEG = math.pi / 180.0
-#: accepted units per dimension -> factor to SI
-UNITS = {
-    "angle": {"rad": 1.0, "deg": _DEG},
-    "rate": {"rad/s": 1.0, "deg/s": _DEG},
-    "angle_time": {"rad s": 1.0, "deg s": _DEG},
-    "time": {"s": 1.0, "ms": 1e-3},
-    "frequency": {"Hz": 1.0},
-    "gain": {"-": 1.0, "deg/deg": 1.0, "rad/rad": 1.0},  # U per unit of tracked signal
-    "gain_per_s": {"1/s": 1.0},
-    "gain_s": {"s": 1.0},
-    "gain_s2": {"s^2": 1.0},
+#: the kind of each controller quantity -> its dimension in the units table (core/units.py)
+DIMENSIONS = {
+    "angle": "angle", "rate": "rate", "angle_time": "angle time", "time": "time",
+    "frequency": "frequency",
+    "gain": "ratio",  # U per unit of the tracked signal
+    "gain_per_s": "per time", "gain_s": "time", "gain_s2": "time squared",
 }
 _TOP = {"name", "description", "type", "rate", "period", "delay_samples", "roll",
         "resolve_roll", "fin_limit", "channel_limits", "preset", *TYPES}
@@ -69,7 +64,7 @@ class _Reader:
         return node
 
     def quantity(self, node: Any, key: str, dim: str, *, positive: bool = True) -> float:
-        units = UNITS[dim]
+        units = {u: to_si(u) for u in units_of(DIMENSIONS[dim])}
         if not isinstance(node, dict) or "value" not in node:
             self.fail(key, f"must be a mapping {{value: ..., unit: {'|'.join(units)}}}, "
                            f"got {node!r}")
@@ -101,14 +96,7 @@ class _Reader:
 
 def read_controller_file(path: str | Path) -> tuple[dict, str]:
     """(mapping, source) of a controller YAML file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ControllerError(f"{path}: no such controller file")
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ControllerError(f"{path}: not valid YAML: {exc}") from None
-    return raw, str(path)
+    return read_yaml(path, what="controller file", error=ControllerError), str(path)
 
 
 def load_controller(path: str | Path, params: Params | None = None) -> Controller:
@@ -190,7 +178,7 @@ def _lqr(rd: _Reader, node, *, dt, delay, roll_mode, params, preset):
     max_input = {k: rd.quantity(v, f"lqr.max_input.{k}", "angle") for k, v in inputs.items()}
     if params is None:
         # reading a preset is heavy only for LQR files: load it where it is needed
-        from finrocket_sim.params.schema import load_preset
+        from finrocket_sim.params import load_preset
         params = load_preset(preset)
     spec = lqr.LQRSpec(dt=dt, delay=delay, roll_mode=roll_mode, servo=servo,
                        servo_time_constant=tau, feedforward=ff, max_state=max_state,
