@@ -34,7 +34,7 @@ def test_rerun_reproduces_shipped_preset():
 
 def test_identified_channel_shapes():
     idf = identify.identify()
-    # NOTES.md: wn ~ 2.83 rad/s, zeta ~ 0.097, DC gain ~ -0.91 per unit input
+    # docs/model.md section 6: wn ~ 2.83 rad/s, zeta ~ 0.097, DC gain ~ -0.91 per unit input
     assert idf.wn == pytest.approx(2.83, abs=0.005)
     assert idf.zeta == pytest.approx(0.097, abs=0.0005)
     assert idf.k_pitch / idf.wn**2 == pytest.approx(10 ** (-0.807 / 20), rel=1e-12)

@@ -44,7 +44,7 @@ def test_mass_model_is_physical_and_centred():
     ev = np.linalg.eigvalsh(p.inertia)
     assert ev.min() > 0 and ev[0] + ev[1] >= ev[2]
     assert np.allclose(p.cm, 0.0, atol=1e-12)
-    # the numbers force J_xx/J_yy ~ 0.12 (NOTES.md)
+    # the numbers force J_xx/J_yy ~ 0.12 (docs/model.md section 6)
     assert p.inertia[0, 0] / p.inertia[1, 1] == pytest.approx(0.12, rel=0.02)
 
 

@@ -94,7 +94,7 @@ def run(args) -> int:
     print(_table_row("pitch settling (2 %)", report["step_info"]["pitch"]["settling_time_s"],
                      paper.PITCH_SETTLING_S, "s"))
     print("  note: the paper's delay margins are about 0.7 % above PM/w_c of its own "
-          "PM and w_c (NOTES.md)")
+          "PM and w_c (docs/model.md)")
     for path in _plots(args.preset, Path(args.out)):
         print(f"wrote {path}")
     return 0

@@ -1,6 +1,6 @@
 """The paper's analytic linear model: A (12x12) and B (12x4) of Eq. (42).
 
-Rebuilt from Eqs. (36)-(41) with the corrections of ../shared/paper/NOTES.md:
+Rebuilt from Eqs. (36)-(41) with the corrections of docs/model.md (section 3):
 
 - fin angles of attack (Eq. 35, with the rate terms divided by v_c)::
 

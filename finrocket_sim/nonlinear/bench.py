@@ -1,6 +1,6 @@
 """Step-rate measurements of the MuJoCo rig, all taken in one process and one run.
 
-Ratios are only meaningful within a run (ARCHITECTURE.md: `import mujoco` installs a
+Ratios are only meaningful within a run (docs/model.md section 7: `import mujoco` installs a
 profiler hook, and the machine is shared), so every figure is measured here together.
 """
 

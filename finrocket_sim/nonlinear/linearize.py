@@ -2,7 +2,7 @@
 
 Continuous time: x = [qpos; qvel] (all joints are hinges or slides, so the tangent space
 is qpos itself) and xdot = [qvel; qacc]; A and B come from central differences of qacc
-computed by mj_forward (ARCHITECTURE.md: this agreed to 2e-10 across step sizes, while
+computed by mj_forward (docs/model.md section 7: this agreed to 2e-10 across step sizes, while
 (A_d - I)/dt from mjd_transitionFD was 19 % off, and that function refuses RK4).
 
 The paper's rdd rows are force over mass: the model is built with ``free_cm`` (slide

@@ -1,4 +1,4 @@
-"""Numbers published in the paper (see ../shared/paper/NOTES.md), as reference data.
+"""Numbers published in the paper (see docs/model.md section 5), as reference data.
 
 Units as printed in the paper: degrees, rad/s, milliseconds, percent.
 No experimental time series is public: only these scalars.

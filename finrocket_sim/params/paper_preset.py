@@ -1,7 +1,7 @@
 """Identify what the paper's text lacks from its published numbers, and write the preset.
 
 The nomenclature (S, L_hb, L_wb, L_xm, m, J, air speed) is missing from the text. The
-margins fix the channels whatever the geometry (NOTES.md, "What the published numbers
+margins fix the channels whatever the geometry (docs/model.md, "What the published numbers
 force"); this module solves for the values step by step:
 
 1. pitch: a second-order channel K/(s^2 + 2 zeta wn s + wn^2) (inverted) with
