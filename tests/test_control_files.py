@@ -3,14 +3,13 @@ the design command end to end."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 
 import pytest
 import yaml
 
-from finrocket_sim.cli import design as design_cli
+from finrocket_sim.cli import main
 from finrocket_sim.control.files import controller_from_dict, load_controller
 from finrocket_sim.control.interface import ControllerError
 from finrocket_sim.core.errors import UserError, exit_code
@@ -63,13 +62,10 @@ def test_lqr_file_needs_every_input_weight(tmp_path):
 
 
 def test_design_command_json(capsys, tmp_path):
-    parser = argparse.ArgumentParser()
-    design_cli.register(parser.add_subparsers())
     ctl = tmp_path / "pid.yaml"
     ctl.write_text(yaml.safe_dump(PID))
-    args = parser.parse_args(["design", str(ctl), "--plant", "analytic", "--json",
-                              "--out", str(tmp_path / "out")])
-    assert args.func(args) == 0
+    assert main(["design", str(ctl), "--plant", "analytic", "--json",
+                 "--out", str(tmp_path / "out")]) == 0
     rep = json.loads(capsys.readouterr().out)
     loops = rep["plants"]["analytic"]["loops"]
     assert set(loops) == {"pitch", "yaw", "roll"}
@@ -80,8 +76,6 @@ def test_design_command_json(capsys, tmp_path):
     assert (tmp_path / "out" / "bode_analytic.png").is_file()
 
 
-def test_design_command_missing_file_is_a_user_error(tmp_path):
-    args = argparse.Namespace(controller=str(tmp_path / "none.yaml"), preset="paper",
-                              plant="analytic", json=False, out=None)
-    with pytest.raises(UserError, match="no such controller file"):
-        design_cli.run(args)
+def test_design_command_missing_file_is_a_user_error(tmp_path, capsys):
+    assert main(["design", str(tmp_path / "none.yaml"), "--plant", "analytic"]) == 2
+    assert "no such controller file" in capsys.readouterr().err

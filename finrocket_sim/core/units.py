@@ -42,8 +42,6 @@ UNITS: dict[str, tuple[str, float]] = {
     "1/deg": ("per angle", 1.0 / _DEG),
     "-": ("ratio", 1.0),
     "%": ("ratio", 0.01),
-    "deg/deg": ("ratio", 1.0),
-    "rad/rad": ("ratio", 1.0),
     "1/s": ("per time", 1.0),
     "s^2": ("time squared", 1.0),
     "rad s": ("angle time", 1.0),
