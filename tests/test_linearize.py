@@ -148,3 +148,45 @@ def test_other_euler_orders_agree_to_first_order(order):
     fd = linearize(p, "ideal")
     an = linear_model(p, n_strips=p.body.n_strips)
     assert max_rel_diff(fd.A12, an.A) < REL and max_rel_diff(fd.B12, an.B) < REL
+
+
+def test_roll_trim_matches_the_linear_balance_at_low_rate():
+    """The fins that hold a roll rate r balance the roll damping: from the paper's roll row,
+    -L_y S q C (4 L_y r / v + sum delta) = 0, delta = -L_y r / v. The plugin's exact local
+    flow angle departs from the small-angle one as r^2: 2.8e-6 relative at 20 deg/s,
+    2.8e-4 at 200 deg/s (measured), hence 1e-5 at 20 deg/s and a quadratic growth."""
+    from finrocket_sim.nonlinear.linearize import trim_roll_rate
+
+    p = load_preset("paper")
+    gaps = []
+    for rate_deg_s in (20.0, 200.0):
+        r = np.radians(rate_deg_s)
+        delta = trim_roll_rate(p, "ideal", r)
+        assert np.all(delta == delta[0])
+        gaps.append(delta[0] / (-p.fins.r_cp * r / p.air.speed) - 1.0)
+    assert abs(gaps[0]) < 1e-5
+    assert 50 < gaps[1] / gaps[0] < 200  # 10x the rate, ~100x the gap
+
+
+def test_trim_out_of_range_is_refused():
+    from finrocket_sim.nonlinear.linearize import trim_roll_rate
+
+    with pytest.raises(ValueError, match="no common fin deflection"):
+        trim_roll_rate(load_preset("paper"), "ideal", np.radians(1e5))
+
+
+def test_gyroscopic_coupling_at_a_trimmed_spin_is_j_xx_over_j_yy_times_the_rate():
+    """Spinning at r about x, a symmetric body's pitch and yaw couple by J_xx r / J_yy
+    (Euler's equations with J_yy = J_zz). The rings' inertia is removed in the effects
+    table's base; the fin plates and servos (part of J) spin with the rocket, so the closed
+    form holds to the finite difference's accuracy and the small ring stand-in (1e-12)."""
+    from finrocket_sim.nonlinear.linearize import rig_effects
+    from finrocket_sim.params.mass import mass_properties
+
+    p = load_preset("paper")
+    _, _, j = mass_properties(p)
+    expect = j[0, 0] / j[1, 1] * np.radians(1200.0)
+    gyro = next(e for e in rig_effects(p) if e["effect"].startswith("gyroscopic"))
+    got = {(x["row"], x["col"]): x["change"] for x in gyro["entries"]}
+    assert got[("psidot", "thetadot")] == pytest.approx(expect, rel=2e-3)
+    assert got[("thetadot", "psidot")] == pytest.approx(-expect, rel=2e-3)

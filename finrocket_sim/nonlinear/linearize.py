@@ -203,6 +203,40 @@ def linearize(p: Params, config: str = "ideal", *, euler=(0.0, 0.0, 0.0),
                            input_meaning=meaning, rdot_columns=rdot)
 
 
+def trim_roll_rate(p: Params, config: str, roll_rate: float, *,
+                   model: mujoco.MjModel | None = None) -> np.ndarray:
+    """The common fin command [rad] (all four fins alike, the roll pattern) that holds a
+    roll rate [rad/s] steady: zero roll acceleration at zero pitch and yaw.
+
+    Solved on the linearization model (dry friction off, as in `linearize`), so the fins
+    balance the aerodynamic roll damping and the viscous bearing friction. ValueError if
+    no deflection within the servo range holds that rate.
+    """
+    from scipy.optimize import brentq  # only for a trim
+
+    m = linearization_model(p, config) if model is None else model
+    d = mujoco.MjData(m)
+    roll = m.joint("roll")
+
+    def roll_accel(delta: float) -> float:
+        mujoco.mj_resetDataKeyframe(m, d, 0)
+        d.qvel[roll.dofadr[0]] = roll_rate
+        d.ctrl[:] = delta
+        if config == "rig":
+            for name in FIN_NAMES:
+                d.qpos[m.joint(name).qposadr[0]] = delta
+        mujoco.mj_forward(m, d)
+        return float(d.qacc[roll.dofadr[0]])
+
+    lim = p.servo.deflection_range
+    lo, hi = roll_accel(-lim), roll_accel(lim)
+    if lo * hi > 0:
+        raise ValueError(f"no common fin deflection within +-{np.degrees(lim):g} deg holds a "
+                         f"roll rate of {np.degrees(roll_rate):g} deg/s")
+    delta = brentq(roll_accel, -lim, lim, xtol=1e-12, rtol=1e-12)
+    return np.full(4, delta)
+
+
 # ---------------------------------------------------------------------------------------
 # the audit
 # ---------------------------------------------------------------------------------------
@@ -354,7 +388,10 @@ def rig_effects(p: Params, *, eps: float = 1e-6) -> list[dict]:
     Starting from ``rig`` with every extra effect removed (ring inertia ~0, no viscous
     friction, no drag), add one at a time and report the entries that change most.
     Gyroscopic coupling needs a spinning operating point: it is measured at a roll rate
-    of 1200 deg/s (the paper's steady roll at 10 deg).
+    of 1200 deg/s (the paper's steady roll at 10 deg), trimmed: the fins hold that rate
+    (`trim_roll_rate`), so the roll is steady and the change is the rotation's, not that of
+    fins at 0 deg decelerating the roll. At a spinning point the system is periodic: B
+    turns with the roll angle, so A, B hold for the roll angle they were taken at (0 here).
     """
     base_model = linearization_model(p, "rig")
     rings = [base_model.body(n).id for n in ("outer_ring", "inner_ring")]
@@ -370,15 +407,16 @@ def rig_effects(p: Params, *, eps: float = 1e-6) -> list[dict]:
         return m
 
     base = linearize(p, "rig", model=model_with(False, False), drag_scale=0.0, eps=eps)
+    spin = (np.radians(1200.0), 0.0, 0.0)
     steps = [
         ("ring inertia (yaw carries both rings, pitch the inner one)",
          dict(model=model_with(True, False), drag_scale=0.0)),
         ("viscous bearing friction", dict(model=model_with(False, True), drag_scale=0.0)),
         ("fin drag and drag along the local flow", dict(model=model_with(False, False),
                                                         drag_scale=1.0)),
-        ("gyroscopic coupling at 1200 deg/s roll rate",
-         dict(model=model_with(False, False), drag_scale=0.0,
-              euler_rates=(np.radians(1200.0), 0.0, 0.0))),
+        ("gyroscopic coupling at 1200 deg/s roll rate, trimmed (fins holding the rate)",
+         dict(model=model_with(False, False), drag_scale=0.0, euler_rates=spin,
+              command=trim_roll_rate(p, "rig", spin[0], model=model_with(False, False)))),
     ]
     out = []
     names = base.state_names
