@@ -1,6 +1,6 @@
 """The ``finrocket-sim env`` sub-command: run a policy on one of the rig's environments.
 
-    finrocket-sim env TASK [--config rig] [--policy zero|random] [--episodes N] [--seed S]
+    finrocket-sim env TASK [--config rig] [--policy zero|random|lqr|pid] [--episodes N] [--seed S]
                       [--video FILE.mp4|FILE.gif] [--camera oblique] [--json]
 
 Prints each episode's return (sum of the per-step rewards in [0, 1]) and length (control
@@ -32,7 +32,8 @@ def register(subparsers) -> None:
                     "roll_rate_track) with a policy; print returns and lengths.")
     sp.add_argument("task", help="pitch_track, attitude_hold or roll_rate_track")
     sp.add_argument("--config", default="rig", choices=("ideal", "rig"))
-    sp.add_argument("--policy", default="zero", help="zero or random (default: zero)")
+    sp.add_argument("--policy", default="zero", help="zero, random, lqr or pid (default: zero); lqr and pid are the controllers "
+                         "of controllers/lqr.yaml and pid.yaml, designed for --preset")
     sp.add_argument("--episodes", type=positive_int, default=1)
     sp.add_argument("--seed", type=int, default=0, help="seed of the task and the policy")
     sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
