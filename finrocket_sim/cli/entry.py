@@ -25,6 +25,7 @@ from finrocket_sim.cli import (
     env,
     envelope,
     linearize,
+    model,
     params,
     regress,
     rig,
@@ -36,7 +37,8 @@ from finrocket_sim.core.errors import exit_code
 
 #: every sub-command, in the order `--help` lists them
 COMMANDS = (params, analyze, linearize, bench, run, design, compare, synth_log, envelope, sweep,
-            env, regress, rig)
+            env, regress, rig,
+            model)
 
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
 EXIT_TERMINATED = 143  # 128 + SIGTERM

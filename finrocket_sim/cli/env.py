@@ -32,8 +32,9 @@ def register(subparsers) -> None:
                     "roll_rate_track) with a policy; print returns and lengths.")
     sp.add_argument("task", help="pitch_track, attitude_hold or roll_rate_track")
     sp.add_argument("--config", default="rig", choices=("ideal", "rig"))
-    sp.add_argument("--policy", default="zero", help="zero, random, lqr or pid (default: zero); lqr and pid are the controllers "
-                         "of controllers/lqr.yaml and pid.yaml, designed for --preset")
+    sp.add_argument("--policy", default="zero",
+                    help="zero, random, lqr or pid (default: zero); lqr and pid are the "
+                         "controllers of controllers/lqr.yaml and pid.yaml, for --preset")
     sp.add_argument("--episodes", type=positive_int, default=1)
     sp.add_argument("--seed", type=int, default=0, help="seed of the task and the policy")
     sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
