@@ -28,9 +28,15 @@ def test_text_output_and_bad_names(capsys):
     assert "mean return" in capsys.readouterr().out
     assert _env("pitch_hold") == 2
     assert "choose one of pitch_track" in capsys.readouterr().err
-    assert _env("pitch_track", "--policy", "lqr") == 2
+    assert _env("pitch_track", "--policy", "no_such_policy") == 2
     assert _env("pitch_track", "--video", "x.avi") == 2
     assert _env("pitch_track", "--video", "x.gif", "--camera", "top") == 2
+
+
+def test_controller_policy_runs_from_the_command_line(capsys):
+    assert _env("attitude_hold", "--config", "ideal", "--policy", "pid", "--json") == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["policy"] == "pid" and out["episodes"][0]["length"] == 500
 
 
 def test_video_of_one_episode(tmp_path, capsys):

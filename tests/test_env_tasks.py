@@ -221,8 +221,8 @@ def test_policies():
     a = np.array([envs.make_policy("random", env, 5)(None) for _ in range(200)])
     assert a.shape == (200, 3) and np.all(np.abs(a) <= LIM)
     assert a.std() > LIM / 4  # uniform on [-LIM, LIM]: std LIM / sqrt(3)
-    with pytest.raises(UserError, match="zero, random"):
-        envs.make_policy("lqr", env)
+    with pytest.raises(UserError, match="zero, random, lqr, pid"):
+        envs.make_policy("no_such_policy", env)
 
 
 def test_episode_return_sums_the_rewards():
