@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 import numpy as np
@@ -80,9 +81,11 @@ def main() -> None:
     rows = [bench(t, c, args.repeats)
             for t in ([args.task] if args.task else TASKS)
             for c in ([args.config] if args.config else ("ideal", "rig"))]
+    load = os.getloadavg()  # the machine is shared: the figures are read against this
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(json.dumps({"load_average_1_5_15_min": load, "rows": rows}, indent=2))
         return
+    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     print(f"{'task':<16} {'config':<6} {'bare ctrl/s':>12} {'env steps/s':>12} "
           f"{'overhead':>9} {'randomised/s':>13}   (target: overhead <= 30 %)")
     for r in rows:

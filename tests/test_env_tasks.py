@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import dm_env
+import mujoco
 import numpy as np
 import pytest
 from dm_control.utils import rewards
@@ -122,6 +123,41 @@ def test_pitch_reward_is_the_plain_tolerance_formula():
         w = rw["control_weight"]
         # 1e-12: the same Gaussian, reached through a rescaled argument
         assert ts.reward == pytest.approx(track * ((1 - w) + w * small), abs=1e-12)
+
+
+def _tol(x, bound, margin):
+    return rewards.tolerance(x, bounds=(-bound, bound), margin=margin, value_at_margin=0.1)
+
+
+def test_roll_rate_and_attitude_rewards_are_the_plain_tolerance_formula():
+    """The closed-form Gaussian of the other two tasks equals tolerance() with the file's
+    numbers; attitude_hold's angle from the rotation matrices (trace formula), not quaternions."""
+    rng = np.random.default_rng(5)
+    for task in ("roll_rate_track", "attitude_hold"):
+        env = envs.load(task, "rig", seed=1)
+        env.reset()
+        rw = {k: r.low for k, r in env.task.spec.reward.items()}
+        w = rw["control_weight"]
+        for _ in range(30):
+            a = rng.uniform(-LIM, LIM, 4)
+            target = np.array(env.task._refs[env.task._k])
+            ts = env.step(a)
+            small = np.mean([rewards.tolerance(x / LIM, margin=1.0, value_at_margin=0.1)
+                             for x in a])
+            rates = env.physics.body_rates()
+            if task == "roll_rate_track":
+                track = _tol(rates[0] - target, rw["tolerance"], rw["margin"])
+            else:
+                rot_t = np.zeros(9)
+                mujoco.mju_quat2Mat(rot_t, target)
+                cos = (np.trace(rot_t.reshape(3, 3).T @ env.physics.body_axes()) - 1) / 2
+                angle = math.acos(min(1.0, cos))
+                track = (_tol(angle, rw["angle_tolerance"], rw["angle_margin"])
+                         * (1 + _tol(np.linalg.norm(rates), rw["rate_tolerance"],
+                                     rw["rate_margin"])) / 2)
+            # 1e-9: the trace formula's acos loses half the digits near a zero angle (the
+            # reward's Gaussian is flat there); elsewhere the two agree to rounding
+            assert ts.reward == pytest.approx(float(track) * ((1 - w) + w * small), abs=1e-9)
 
 
 def test_reward_is_one_on_target_with_fins_neutral():

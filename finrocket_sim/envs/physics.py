@@ -15,6 +15,8 @@ state rather than the start of the last substep.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
@@ -26,6 +28,21 @@ from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
 from finrocket_sim.params.schema import Params
 
 __all__ = ["RigPhysics", "min_friction_scale"]
+
+
+def _reader(array: np.ndarray, idx) -> Callable[[], np.ndarray]:
+    """A function returning a fresh copy of array[idx].
+
+    Where the indices are consecutive (either way) it is the ``copy`` of a view fixed
+    once: the read-outs run every control step, and a view skips both the index array and
+    the binding's attribute lookup. (MjData's arrays never move, so the view stays valid.)
+    """
+    idx = np.asarray(idx)
+    step = int(idx[1] - idx[0]) if len(idx) > 1 else 1
+    if abs(step) == 1 and np.all(np.diff(idx) == step):
+        stop = int(idx[-1]) + step
+        return array[int(idx[0]):None if stop < 0 else stop:step].copy
+    return lambda: array[idx]  # an index array: the indexing copies
 
 
 def min_friction_scale(params: Params) -> float:
@@ -72,6 +89,15 @@ class RigPhysics(dm_mujoco.Physics):
         gyro, quat = m.sensor("imu_gyro"), m.sensor("imu_quat")
         self._gyro = slice(int(gyro.adr[0]), int(gyro.adr[0]) + 3)
         self._quat = slice(int(quat.adr[0]), int(quat.adr[0]) + 4)
+        d = sim.data
+        # the read-outs of every control step (see _reader)
+        self._read_euler = _reader(d.qpos, self._hinge_qpos)
+        self._read_rates = _reader(d.qvel, self._hinge_dof)
+        self._read_fins = (
+            _reader(d.qpos, [m.joint(n).qposadr[0] for n in FIN_NAMES]) if sim.config == "rig"
+            else _reader(d.ctrl, self._act))  # ideal: the fin angle is the command
+        self._read_gyro = _reader(d.sensordata, range(self._gyro.start, self._gyro.stop))
+        self._imu_quat = d.sensordata[self._quat]  # a view
         self._tunnel_inv = np.zeros(4)
         mujoco.mju_negQuat(self._tunnel_inv, m.body("tunnel").quat)
         rot = np.zeros(9)
@@ -110,13 +136,14 @@ class RigPhysics(dm_mujoco.Physics):
 
     def step(self, nstep: int = 1) -> None:
         """nstep physics steps holding the fin command (the simulator's own step)."""
-        with self.check_invalid_state():
-            try:
-                self._sim.step(None, nstep)
-            except SimulationDiverged as exc:  # dm_control's name for the same event
-                raise control.PhysicsError(str(exc)) from exc
-            if self.legacy_step:
-                mujoco.mj_step1(self._sim.model, self._sim.data)
+        # no check_invalid_state block: the simulator's own check after its steps refuses
+        # every MuJoCo warning and a non-finite state, a superset of dm_control's check
+        try:
+            self._sim.step(None, nstep)
+        except SimulationDiverged as exc:  # dm_control's name for the same event
+            raise control.PhysicsError(str(exc)) from exc
+        if self.legacy_step:
+            mujoco.mj_step1(self._sim.model, self._sim.data)
 
     def set_control(self, control_):
         """The four fin commands [rad] (see `command`)."""
@@ -181,11 +208,11 @@ class RigPhysics(dm_mujoco.Physics):
     # --- read-outs (SI units) ------------------------------------------------------------
     def euler(self) -> np.ndarray:
         """(3,) gimbal angles (phi, theta, psi) [rad], roll unwrapped."""
-        return self._sim.data.qpos[self._hinge_qpos].copy()
+        return self._read_euler()
 
     def euler_rates(self) -> np.ndarray:
         """(3,) gimbal joint rates (phidot, thetadot, psidot) [rad/s]."""
-        return self._sim.data.qvel[self._hinge_dof].copy()
+        return self._read_rates()
 
     def body_rates(self) -> np.ndarray:
         """(3,) angular velocity in body axes (p, q, r) [rad/s]."""
@@ -193,16 +220,16 @@ class RigPhysics(dm_mujoco.Physics):
 
     def fin_angles(self) -> np.ndarray:
         """(4,) actual fin deflections [rad] (the command itself in ``ideal``)."""
-        return self._sim.fin_angles()
+        return self._read_fins()
 
     def imu_gyro(self) -> np.ndarray:
         """(3,) the gyro sensor, body axes [rad/s], before noise (saturated in ``rig``)."""
-        return self._sim.data.sensordata[self._gyro].copy()
+        return self._read_gyro()
 
     def imu_quaternion(self) -> np.ndarray:
         """(4,) IMU attitude (w, x, y, z) relative to the tunnel axes, before noise."""
-        q = np.zeros(4)
-        mujoco.mju_mulQuat(q, self._tunnel_inv, self._sim.data.sensordata[self._quat])
+        q = np.empty(4)
+        mujoco.mju_mulQuat(q, self._tunnel_inv, self._imu_quat)
         return q
 
     def body_axes(self) -> np.ndarray:

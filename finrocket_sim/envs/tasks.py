@@ -24,7 +24,6 @@ import math
 import mujoco
 import numpy as np
 from dm_control.suite import base
-from dm_control.utils import rewards
 from dm_env import specs
 
 from finrocket_sim.core.names import CHANNELS
@@ -42,15 +41,28 @@ MIX = np.column_stack([CHANNELS[c][0] for c in ("pitch", "yaw", "roll")])
 _F64 = np.float64
 
 
+#: dm_control's Gaussian sigmoid at value_at_margin 0.1 (``rewards._sigmoids``)
+_GAUSSIAN_SCALE = math.sqrt(-2.0 * math.log(0.1))
+
+
+def _gaussian(x: float) -> float:
+    """``rewards.tolerance``'s Gaussian of the distance x beyond the bounds, in margins:
+    1 at 0, 0.1 at 1."""
+    return math.exp(-0.5 * (x * _GAUSSIAN_SCALE) ** 2)
+
+
 class ActionError(ValueError):
     """An action the environment refuses (non-finite, wrong shape, out of bounds if asked)."""
+
+
+_AXES6 = np.array([0, 3, 6, 2, 5, 8])  # the first and last columns of a row-major 3x3
 
 
 def _axes6(quat: np.ndarray) -> np.ndarray:
     """(6,) body x axis then body z axis in tunnel axes, of a quaternion (w, x, y, z)."""
     rot = np.empty(9)
     mujoco.mju_quat2Mat(rot, quat)
-    return rot[[0, 3, 6, 2, 5, 8]]
+    return rot[_AXES6]
 
 
 def _euler_quat(phi: float, theta: float, psi: float) -> np.ndarray:
@@ -87,10 +99,10 @@ class RigTask(base.Task):
         self.episode_clips = 0
         #: fixed reward numbers (SI), read once: the reward runs every control step
         self._rw = {k: r.low for k, r in spec.reward.items()}
-        nterms = len(self.TRACKING_TERMS)
-        # tolerance input: tracking distances first, then |action| / range (before_step)
-        self._x = np.zeros(nterms + self._action_size())
-        self._x_action = self._x[nterms:]
+        self._terms = [(self._rw[tol], self._rw[margin]) for tol, margin in self.TRACKING_TERMS]
+        # |action| of the last step (before_step), for small_control
+        self._x_action = np.zeros(self._action_size())
+        self._lim = 1.0  # the deflection range, set per episode
 
     # --- episode -----------------------------------------------------------------------
     def initialize_episode(self, physics: RigPhysics) -> None:
@@ -118,6 +130,8 @@ class RigTask(base.Task):
         self._clipped = 0.0
         self.episode_clips = 0
         self._gyro_range = physics.params.imu.gyro_range if physics.config == "rig" else None
+        self._lim = physics.deflection_range  # read once: before_step and the reward use it
+        self._noisy = self.variant.attitude_noise > 0 or self.variant.gyro_noise > 0
         super().initialize_episode(physics)
 
     def _references(self, n: int) -> np.ndarray:
@@ -149,10 +163,10 @@ class RigTask(base.Task):
         if a.shape != self._x_action.shape:
             raise ActionError(f"action has shape {a.shape}; the '{self.action}' action is "
                               f"{self._x_action.shape} [rad]")
-        lim = physics.deflection_range
+        lim = self._lim
         mag = np.abs(a, out=self._x_action)
         clipped = 0
-        if not (mag <= lim).all():  # the common in-bounds case skips the rest (NaN fails)
+        if not mag.max() <= lim:  # the common in-bounds case skips the rest (NaN fails)
             if not np.isfinite(a).all():
                 raise ActionError(f"action {a.tolist()} is not finite (NaN or inf); send "
                                   "finite fin commands in radians")
@@ -162,7 +176,6 @@ class RigTask(base.Task):
             clipped = int(np.count_nonzero(mag > lim))
             np.clip(a, -lim, lim, out=a)
             np.abs(a, out=mag)
-        mag /= lim  # |action| / range: the small-control term of the reward
         fins = a
         if self.action == "channels":
             mixed = MIX @ a
@@ -189,7 +202,7 @@ class RigTask(base.Task):
         v = self.variant
         quat = physics.imu_quaternion()
         gyro = physics.imu_gyro()
-        if v.attitude_noise > 0 or v.gyro_noise > 0:
+        if self._noisy:
             noise = self.random.standard_normal(6)
             # the attitude noise is a small rotation of the true attitude, in body axes
             mujoco.mju_quatIntegrate(quat, v.attitude_noise * noise[:3], 1.0)
@@ -211,24 +224,23 @@ class RigTask(base.Task):
         return self._refs[k:k + 1].copy()
 
     # --- rewards -----------------------------------------------------------------------
-    def _tolerances(self, *values: float) -> tuple[np.ndarray, float]:
-        """(tracking terms (n,), small_control) from one ``rewards.tolerance`` call.
+    def _tolerances(self, *values: float) -> tuple[list[float], float]:
+        """(tracking terms, small_control): ``rewards.tolerance``'s Gaussian, in closed form.
 
         values: one per `TRACKING_TERMS` entry; a term is 1 for |value| <= its tolerance
-        and falls as a Gaussian to 0.1 at its margin beyond it. small_control is the mean
-        over the action of the same Gaussian of |action| / deflection range (1 at zero,
-        0.1 at the bound). Each term enters as its distance beyond its bounds in units of
-        its margin, max(|value| - tolerance, 0) / margin, so that one call with bounds
-        (0, 0) and margin 1 gives each exactly what ``tolerance(value, bounds=(-tolerance,
-        tolerance), margin=margin, value_at_margin=0.1)`` gives.
+        and falls as a Gaussian to 0.1 at its margin beyond it, exactly what
+        ``tolerance(value, bounds=(-tolerance, tolerance), margin=margin,
+        value_at_margin=0.1)`` gives. small_control is the mean over the action of the
+        same Gaussian of |action| / deflection range (1 at zero, 0.1 at the bound). The
+        Gaussian is written out (`_gaussian`, dm_control's own formula) on plain floats:
+        ``tolerance`` spends about 15 us of numpy dispatch on these few numbers, a
+        quarter of the environment's cost per control step.
         """
-        x, rw = self._x, self._rw
-        for i, (value, (tol, margin)) in enumerate(zip(values, self.TRACKING_TERMS,
-                                                       strict=True)):
-            x[i] = max(abs(value) - rw[tol], 0.0) / rw[margin]
-        v = rewards.tolerance(x, bounds=(0.0, 0.0), margin=1.0, value_at_margin=0.1)
-        n = len(values)
-        return v[:n], float(v[n:].sum()) / (v.size - n)
+        terms = [_gaussian(max(abs(value) - tol, 0.0) / margin)
+                 for value, (tol, margin) in zip(values, self._terms, strict=True)]
+        mags = self._x_action.tolist()
+        inv = 1.0 / self._lim
+        return terms, sum([_gaussian(m * inv) for m in mags]) / len(mags)
 
     def _with_control(self, tracking: float, small_control: float) -> float:
         """tracking * ((1 - w) + w * small_control), w = reward.control_weight."""
@@ -251,8 +263,8 @@ class PitchTrack(RigTask):
         return self._held_steps(n, r["hold"], r["pitch"])
 
     def get_reward(self, physics: RigPhysics) -> float:
-        v, small = self._tolerances(physics.euler()[1] - self._target)
-        return self._with_control(float(v[0]), small)
+        (track,), small = self._tolerances(physics.euler()[1] - self._target)
+        return self._with_control(track, small)
 
 
 class RollRateTrack(RigTask):
@@ -270,8 +282,8 @@ class RollRateTrack(RigTask):
         return self._held_steps(n, r["hold"], r["roll_rate"])
 
     def get_reward(self, physics: RigPhysics) -> float:
-        v, small = self._tolerances(physics.body_rates()[0] - self._target)
-        return self._with_control(float(v[0]), small)
+        (track,), small = self._tolerances(physics.body_rates()[0] - self._target)
+        return self._with_control(track, small)
 
 
 class AttitudeHold(RigTask):
@@ -289,6 +301,10 @@ class AttitudeHold(RigTask):
     REFERENCE_SHAPE = (6,)
     TRACKING_TERMS = (("angle_tolerance", "angle_margin"), ("rate_tolerance", "rate_margin"))
 
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._rel, self._inv = np.zeros(4), np.zeros(4)
+
     def _references(self, n: int) -> np.ndarray:
         r = self.spec.reference
         q = _euler_quat(r["roll"].draw(self.random), r["pitch"].draw(self.random),
@@ -299,11 +315,11 @@ class AttitudeHold(RigTask):
         return _axes6(self._refs[k])
 
     def get_reward(self, physics: RigPhysics) -> float:
-        rel = np.zeros(4)
-        inv = np.zeros(4)
+        rel, inv = self._rel, self._inv  # buffers: the reward runs every control step
         mujoco.mju_negQuat(inv, self._target)
         mujoco.mju_mulQuat(rel, inv, physics.imu_quaternion())
-        angle = 2.0 * math.atan2(math.sqrt(rel[1:] @ rel[1:]), abs(rel[0]))
-        w = physics.body_rates()
-        (hold, calm), small = self._tolerances(angle, math.sqrt(w @ w))
-        return self._with_control(float(hold * (1.0 + calm) / 2.0), small)
+        w, x, y, z = rel.tolist()
+        angle = 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
+        p, q, r = physics.body_rates().tolist()
+        (hold, calm), small = self._tolerances(angle, math.sqrt(p * p + q * q + r * r))
+        return self._with_control(hold * (1.0 + calm) / 2.0, small)
