@@ -1,16 +1,13 @@
-"""Policies for the rig's environments, and the registry the controllers will join.
+"""Policies for the rig's environments, and the registry the controllers join.
 
 A policy is a callable ``policy(time_step) -> action`` (an array matching the
 environment's action spec); a policy factory builds one for an environment:
-``factory(env, seed) -> policy``. `POLICIES` maps names to factories; the shipped ones
-are ``zero`` (fins neutral) and ``random`` (uniform within the action bounds).
-
-Controllers (LQR, PID of `finrocket_sim.control`) join through `register_policy`: a
-factory that designs the controller for ``env.physics.params`` at
-``env.control_timestep()`` and returns a policy that converts the observation
-(`euler_from_attitude` turns the ``attitude`` observation into 3-2-1 angles) into the
-controller's measurement. No such factory is registered yet: asking for one names the
-registered ones.
+``factory(env, seed) -> policy``. `POLICIES` maps names to factories: ``zero`` (fins
+neutral) and ``random`` (uniform within the action bounds) are here; the project's
+controllers ``lqr`` and ``pid`` join through `register_policy` when
+`finrocket_sim.envs.controllers` is imported (the package does), converting the
+observation (`euler_from_attitude` turns the ``attitude`` observation into 3-2-1 angles)
+into the controller's measurement.
 """
 
 from __future__ import annotations
