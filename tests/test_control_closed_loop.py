@@ -15,10 +15,15 @@ from finrocket_sim.control.files import load_controller
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import linear_model
 from finrocket_sim.params import load_preset
-from finrocket_sim.runs.closed_loop import Reference, run_closed_loop
+from finrocket_sim.runs.closed_loop import run_closed_loop
+from finrocket_sim.runs.scenario import ReferenceTerm
 
 ROOT = Path(__file__).resolve().parents[1]
 P = load_preset("paper")
+
+
+def _ref(target, signal, amplitude, **kw):
+    return ReferenceTerm(target=target, signal=signal, amplitude=amplitude, **kw)
 
 
 def _lqr():
@@ -31,7 +36,7 @@ def test_linear_closed_loop_equals_python_control_feedback():
     driven through the reference path: forced_response must give the runner's theta."""
     ctl = _lqr()
     dt, amp = ctl.dt, math.radians(5.0)
-    run = run_closed_loop(ctl, P, "linear", [Reference("theta", "step", amp)], 3.0)
+    run = run_closed_loop(ctl, P, "linear", [_ref("theta", "step", amp)], 3.0)
     m = linear_model(P)
     ad, bd = zoh(m.A, m.B, dt)
     from finrocket_sim.control.mixing import MIX
@@ -61,7 +66,7 @@ def test_ideal_rig_follows_the_linear_closed_loop_for_a_small_step():
     about 0.005 %, RK4 at 1 ms far less."""
     rel = []
     for amp_deg in (1.0, 0.2):
-        refs = [Reference("theta", "step", math.radians(amp_deg), start=0.1)]
+        refs = [_ref("theta", "step", math.radians(amp_deg), start=0.1)]
         lin = run_closed_loop(_lqr(), P, "linear", refs, 3.0)
         rig = run_closed_loop(_lqr(), P, "ideal", refs, 3.0)
         rel.append(np.max(np.abs(lin["theta_deg"] - rig["theta_deg"])) / amp_deg)
@@ -73,8 +78,8 @@ def test_ideal_rig_follows_the_linear_closed_loop_for_a_small_step():
 def test_lqr_pitch_step_on_the_rig_meets_its_targets():
     """10 deg pitch reference on `rig` (friction, servo, slew, stall, IMU noise): 2 %
     settling <= 2.0 s, overshoot <= 15 %, steady-state error <= 0.2 deg."""
-    run = run_closed_loop(_lqr(), P, "rig", [Reference("theta", "step", math.radians(10),
-                                                       start=0.5)], 5.0)
+    run = run_closed_loop(_lqr(), P, "rig", [_ref("theta", "step", math.radians(10),
+                                                  start=0.5)], 5.0)
     m = run.t >= 0.5
     info = step_info(run.t[m] - 0.5, run["theta_deg"][m], y_final=10.0)
     assert info.settling_time_s <= 2.0
@@ -89,8 +94,8 @@ def test_roll_rate_reference_against_the_bearing_friction(name):
     about 15 deg of average fin deflection, far more than the linear model's 3 deg; the
     integrator must find it (and anti-windup keep it sane at the 30 deg fin limit)."""
     ctl = load_controller(ROOT / "controllers" / f"{name}.yaml", P)
-    run = run_closed_loop(ctl, P, "rig", [Reference("phidot", "step", math.radians(360),
-                                                    start=0.5)], 6.0)
+    run = run_closed_loop(ctl, P, "rig", [_ref("phidot", "step", math.radians(360),
+                                               start=0.5)], 6.0)
     tail = run.t >= 5.0
     assert abs(np.mean(run["err_phidot_deg_s"][tail])) < 0.02 * 360
     # the pitch and yaw loops, resolved by the roll angle, hold the rocket level
@@ -99,9 +104,12 @@ def test_roll_rate_reference_against_the_bearing_friction(name):
 
 def test_reference_signals():
     t = np.arange(0, 3.0, 0.5)
-    assert list(Reference("theta", "step", 1.0, start=1.0, stop=2.0).values(t)) == \
-        [0, 0, 1, 1, 0, 0]
-    assert list(Reference("theta", "ramp", 2.0, start=0.5, width=1.0).values(t)) == \
+    assert list(_ref("theta", "step", 1.0, start=1.0, stop=2.0).values(t)) == [0, 0, 1, 1, 0, 0]
+    assert list(_ref("theta", "ramp", 2.0, start=0.5, duration=1.0).values(t)) == \
         [0, 0, 1, 2, 2, 2]
-    assert list(Reference("theta", "doublet", 1.0, start=0.5, width=0.5).values(t)) == \
+    assert list(_ref("phidot", "doublet", 1.0, start=0.5, width=0.5).values(t)) == \
         [0, 1, -1, 0, 0, 0]
+    with pytest.raises(ValueError, match="tracks one of"):
+        _ref("q", "step", 1.0)
+    with pytest.raises(ValueError, match="width"):
+        _ref("theta", "doublet", 1.0)

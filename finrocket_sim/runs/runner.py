@@ -39,6 +39,7 @@ from finrocket_sim.core.trajectory import FrameRecord, Trajectory
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import LinearModel, linear_model
 from finrocket_sim.runs.scenario import Scenario, frame_steps
+from finrocket_sim.runs.tracking import tracking_summary
 
 __all__ = ["AXES", "BACKENDS", "Backend", "LinearBackend", "NonlinearBackend", "backend",
            "run_scenario", "summarize"]
@@ -80,6 +81,8 @@ class LinearBackend:
                             n_strips=self.n_strips)
 
     def run(self, scenario: Scenario, *, progress: ProgressFn | None = None) -> Trajectory:
+        if scenario.closed_loop:
+            return _closed_loop(scenario, self.name, progress=progress)[0]
         model = self.model(scenario)
         period = scenario.sample_period
         ad, bd = zoh(model.A, model.B, period)
@@ -146,6 +149,8 @@ class NonlinearBackend:
         The poses are taken between the same physics steps as without recording, so the
         trajectory is identical either way (see `finrocket_sim.runs.scenario.frame_steps`).
         """
+        if scenario.closed_loop:
+            return _closed_loop(scenario, "nonlinear", fps=fps, progress=progress)
         import mujoco
 
         from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
@@ -244,6 +249,14 @@ class NonlinearBackend:
                                  times=fsteps * p.simulation.timestep, qpos=qpos,
                                  joints=joints, config=scenario.config)
         return traj, frames
+
+
+def _closed_loop(scenario: Scenario, backend: str, **kw):
+    """A closed-loop scenario (a controller flies it) on the linear or nonlinear plant."""
+    # python-control (the controller interface): only a closed-loop scenario needs it
+    from finrocket_sim.runs import closed_loop
+
+    return closed_loop.run_scenario(scenario, backend, **kw)
 
 
 # ---------------------------------------------------------------------------------------
@@ -345,6 +358,8 @@ def summarize(scenario: Scenario, trajectories: dict[str, Trajectory]) -> dict:
         out["backends"][name] = {
             "notes": list(traj.notes), "meta": traj.meta,
             "axes": {axis: axis_summary(traj, axis) for axis in AXES}}
+        if scenario.closed_loop:  # per axis: the final reference beside the step figures
+            out["backends"][name]["tracking"] = tracking_summary(traj)
     if len(trajectories) > 1:
         ref_name = "nonlinear" if "nonlinear" in trajectories else next(iter(trajectories))
         out["comparison"] = {

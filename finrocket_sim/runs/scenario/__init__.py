@@ -28,17 +28,31 @@ The package holds the scenario's parts (`inputs`: the input signals; `wind`: the
 air; `spec`: the validated `Scenario`, its initial state and the frame time base) and the
 reading of scenario files (`loader`: `load_scenario`, `scenario_from_dict`; `validator`:
 the checks of each key, through the one unit parser of `finrocket_sim.core.units`).
-Importing it loads neither python-control nor MuJoCo.
+Closed loop. A ``controller`` (a controller file relative to the scenario, or an inline
+mapping in the schema of controllers/README.md) flies the scenario and tracks its
+``references`` (each a signal shape as above on ``track: pitch|yaw|roll_rate|roll_angle``);
+the ``inputs`` are then disturbances added to the controller's fin command.
+
+Importing it loads neither python-control nor MuJoCo (a controller section loads the
+control layer when it is read).
 """
 
 from finrocket_sim.core.names import CONFIGS
-from finrocket_sim.runs.scenario.inputs import SIGNALS, InputTerm
+from finrocket_sim.runs.scenario.inputs import (
+    SIGNALS,
+    TRACKS,
+    InputTerm,
+    ReferenceTerm,
+    SignalShape,
+    reference_values,
+)
 from finrocket_sim.runs.scenario.loader import load_scenario, scenario_from_dict
 from finrocket_sim.runs.scenario.spec import InitialState, Scenario, frame_steps
 from finrocket_sim.runs.scenario.validator import ScenarioError
 from finrocket_sim.runs.scenario.wind import Gust, Turbulence, Wind, WindStep
 
 __all__ = [
-    "CONFIGS", "SIGNALS", "Gust", "InitialState", "InputTerm", "Scenario", "ScenarioError",
-    "Turbulence", "Wind", "WindStep", "frame_steps", "load_scenario", "scenario_from_dict",
+    "CONFIGS", "SIGNALS", "TRACKS", "Gust", "InitialState", "InputTerm", "ReferenceTerm",
+    "Scenario", "ScenarioError", "SignalShape", "Turbulence", "Wind", "WindStep",
+    "frame_steps", "load_scenario", "reference_values", "scenario_from_dict",
 ]

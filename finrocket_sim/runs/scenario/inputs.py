@@ -1,6 +1,10 @@
-"""Input signals: one signal s(t) [rad] on a fin pattern (a paper channel or one fin).
+"""Signals of time: one shape s(t) (step, doublet, ramp, chirp, table), used twice.
 
-The fin command is the sum delta(t) = sum_k pattern_k s_k(t) over a scenario's terms.
+`SignalShape` is the one implementation of the shapes. An `InputTerm` puts a shape on a fin
+pattern (a paper channel or one fin) [rad]: the fin command is the sum
+delta(t) = sum_k pattern_k s_k(t) over a scenario's terms. A `ReferenceTerm` puts a shape
+on a signal a controller tracks (theta, psi [rad], phi [rad] or phidot [rad/s]); terms on
+the same signal add.
 """
 
 from __future__ import annotations
@@ -10,24 +14,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["INTERPOLATIONS", "SIGNALS", "SWEEPS", "InputTerm"]
+__all__ = ["INTERPOLATIONS", "SIGNALS", "SWEEPS", "TRACKS", "InputTerm", "ReferenceTerm",
+           "SignalShape"]
 
 SIGNALS = ("step", "doublet", "ramp", "chirp", "table")
 SWEEPS = ("logarithmic", "linear")
 INTERPOLATIONS = ("linear", "previous")
+#: what a reference may track (the scenario's spelling) -> the tracked signal's name
+TRACKS = {"pitch": "theta", "yaw": "psi", "roll_rate": "phidot", "roll_angle": "phi"}
 
 
-@dataclass(frozen=True)
-class InputTerm:
-    """One input signal s(t) [rad] on a target fin pattern.
-
-    target: ``pitch``, ``yaw``, ``roll`` or ``fin1`` ... ``fin4``; pattern: (4,) the fin
-    pattern the signal multiplies. Times [s], frequencies [Hz], amplitude [rad].
-    """
+@dataclass(frozen=True, kw_only=True)
+class SignalShape:
+    """One signal s(t) in SI units: times [s], frequencies [Hz], amplitude and table values
+    in the unit of what the signal drives."""
 
     signal: str
-    target: str
-    pattern: tuple
     amplitude: float = 0.0
     start: float = 0.0
     stop: float | None = None
@@ -42,7 +44,7 @@ class InputTerm:
     file: str | None = None
 
     def values(self, t: np.ndarray) -> np.ndarray:
-        """s(t) [rad] at times t [s] (any shape)."""
+        """s(t) at times t [s] (any shape)."""
         t = np.asarray(t, dtype=float)
         tau = t - self.start
         a = self.amplitude
@@ -76,3 +78,47 @@ class InputTerm:
             idx = np.clip(np.searchsorted(tt, t, side="right") - 1, 0, tt.size - 1)
             return yy[idx]
         raise AssertionError(self.signal)  # pragma: no cover - validated at load
+
+
+@dataclass(frozen=True, kw_only=True)
+class InputTerm(SignalShape):
+    """A signal [rad] on a target fin pattern.
+
+    target: ``pitch``, ``yaw``, ``roll`` or ``fin1`` ... ``fin4``; pattern: (4,) the fin
+    pattern the signal multiplies.
+    """
+
+    target: str
+    pattern: tuple
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceTerm(SignalShape):
+    """A reference signal on a tracked signal ``target`` (a value of `TRACKS`: theta, psi,
+    phi [rad] or phidot [rad/s])."""
+
+    target: str
+
+    def __post_init__(self):
+        if self.target not in TRACKS.values():
+            raise ValueError(f"a reference tracks one of {', '.join(TRACKS.values())}, "
+                             f"not {self.target!r}")
+        if self.signal not in SIGNALS:
+            raise ValueError(f"a reference signal is one of {', '.join(SIGNALS)}")
+        if self.signal == "doublet" and not (self.width and self.width > 0):
+            raise ValueError("a doublet reference needs a width > 0 s")
+        if self.signal in ("ramp", "chirp") and not (self.duration and self.duration > 0):
+            raise ValueError(f"a {self.signal} reference needs a duration > 0 s")
+
+
+def reference_values(references, names, t: np.ndarray) -> dict:
+    """name -> (n,) summed reference values at times t, for every name in `names` (0 where
+    no term tracks it); ValueError for a term on a signal not in `names`."""
+    t = np.asarray(t, dtype=float)
+    out = {n: np.zeros(t.size) for n in names}
+    for ref in references:
+        if ref.target not in out:
+            raise ValueError(f"no reference on {ref.target} can be tracked here; the tracked "
+                             f"signals are {', '.join(names)}")
+        out[ref.target] = out[ref.target] + ref.values(t)
+    return out

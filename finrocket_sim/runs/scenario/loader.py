@@ -50,7 +50,8 @@ def scenario_from_dict(raw: Any, *, source: str = "<dict>",
                        base_dir: str | Path = ".") -> Scenario:
     """Build and validate a `Scenario` from a mapping (as read from YAML).
 
-    base_dir: folder that relative paths (preset file, CSV tables) are resolved against.
+    base_dir: folder that relative paths (preset file, CSV tables, controller file) are
+    resolved against.
     """
     v = Validator(source, Path(base_dir))
     if not isinstance(raw, dict):
@@ -71,9 +72,14 @@ def scenario_from_dict(raw: Any, *, source: str = "<dict>",
     inputs = v.inputs(raw.get("inputs", []), rate)
     wind = v.wind(raw.get("wind", {}), params.air.speed)
     initial = v.initial(raw.get("initial_state", {}), params, config)
-    return Scenario(name=name, description=description, source=source, preset=preset,
-                    params=params, config=config, duration=duration, sample_rate=rate,
-                    seed=seed, inputs=tuple(inputs), wind=wind, initial=initial, raw=raw)
+    controller = v.controller(raw.get("controller"), params)
+    refs = v.references(raw.get("references", []), rate, controller)
+    sc = Scenario(name=name, description=description, source=source, preset=preset,
+                  params=params, config=config, duration=duration, sample_rate=rate,
+                  seed=seed, inputs=tuple(inputs), wind=wind, initial=initial,
+                  controller=controller, references=tuple(refs), raw=raw)
+    v.check_reference_travel(sc.references, sc.tracked, sc.times(), params, config)
+    return sc
 
 
 def _load_params(preset: str, v: Validator) -> Params:

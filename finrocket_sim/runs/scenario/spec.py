@@ -1,5 +1,10 @@
 """The validated scenario (SI units), its initial state, and the frame time base.
 
+A closed-loop scenario also holds a controller (a `finrocket_sim.control.interface.Controller`,
+kept as a prototype: every run takes its own fresh copy, `Scenario.new_controller`) and the
+reference signals it tracks; its ``inputs`` are then disturbances added to the controller's
+fin command.
+
 Outputs are sampled every ``1 / sample_rate`` seconds, a whole number of physics steps;
 the fin commands and the wind are sampled at the same instants and held in between
 (zero-order hold, as the rig's computer drives its servos). Sample k is at
@@ -8,13 +13,16 @@ the fin commands and the wind are sampled at the same instants and held in betwe
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 
 from finrocket_sim.params.schema import Params
+from finrocket_sim.runs.scenario.inputs import reference_values
 from finrocket_sim.runs.scenario.wind import Wind
 
 __all__ = ["InitialState", "Scenario", "frame_steps"]
@@ -48,7 +56,32 @@ class Scenario:
     inputs: tuple
     wind: Wind
     initial: InitialState
+    controller: Any = field(default=None, repr=False, compare=False)
+    references: tuple = ()
     raw: dict = field(repr=False, compare=False, default_factory=dict)
+
+    @property
+    def closed_loop(self) -> bool:
+        """True when a controller flies the scenario (its inputs are disturbances)."""
+        return self.controller is not None
+
+    def new_controller(self):
+        """A fresh copy of the scenario's controller (reset), for one run."""
+        if self.controller is None:
+            raise ValueError(f"scenario '{self.name}' has no controller")
+        ctl = copy.deepcopy(self.controller)
+        ctl.reset()
+        return ctl
+
+    @property
+    def tracked(self) -> tuple:
+        """The signals the controller tracks (theta, psi, phi or phidot); () open loop."""
+        return () if self.controller is None else tuple(self.controller.law.reference_names)
+
+    def reference_values(self, t: np.ndarray | None = None) -> dict:
+        """name -> (n,) reference [rad or rad/s] of every tracked signal at times t."""
+        t = self.times() if t is None else np.asarray(t, dtype=float)
+        return reference_values(self.references, self.tracked, t)
 
     @property
     def timestep(self) -> float:
@@ -80,7 +113,8 @@ class Scenario:
         return np.arange(self.n_samples) * self.sample_period
 
     def fin_commands(self, t: np.ndarray | None = None) -> np.ndarray:
-        """(n, 4) commanded fin deflections delta_1..4 [rad] at times t (default: samples)."""
+        """(n, 4) commanded fin deflections delta_1..4 [rad] at times t (default: samples);
+        in a closed-loop scenario the disturbance added to the controller's command."""
         t = self.times() if t is None else np.asarray(t, dtype=float)
         out = np.zeros((t.size, 4))
         for term in self.inputs:

@@ -10,18 +10,28 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CHANNELS
 from finrocket_sim.core.units import parse_quantities, parse_quantity, to_si, units_of
 from finrocket_sim.params import Params
-from finrocket_sim.runs.scenario.inputs import INTERPOLATIONS, SIGNALS, SWEEPS, InputTerm
+from finrocket_sim.runs.scenario.inputs import (
+    INTERPOLATIONS,
+    SIGNALS,
+    SWEEPS,
+    TRACKS,
+    InputTerm,
+    ReferenceTerm,
+    reference_values,
+)
 from finrocket_sim.runs.scenario.spec import InitialState
 from finrocket_sim.runs.scenario.wind import Gust, Turbulence, Wind, WindStep
 
 __all__ = ["TOP_KEYS", "ScenarioError", "Validator"]
 
 TOP_KEYS = ("name", "description", "preset", "config", "duration", "sample_rate", "seed",
-            "inputs", "wind", "initial_state")
+            "inputs", "wind", "initial_state", "controller", "references")
 _SIGNAL_KEYS = {
     "step": {"amplitude", "start", "stop"},
     "doublet": {"amplitude", "start", "width"},
@@ -30,6 +40,9 @@ _SIGNAL_KEYS = {
     "table": {"file", "column", "unit", "interpolation"},
 }
 _TARGET_KEYS = {"channel", "fin", "signal", "note"}
+_REFERENCE_KEYS = {"track", "signal", "note"}
+#: the dimension of a tracked signal's values
+_TRACK_DIMS = {"theta": "angle", "psi": "angle", "phi": "angle", "phidot": "rate"}
 _FIN_PATTERNS = {f"fin{i + 1}": tuple(float(i == k) for k in range(4)) for i in range(4)}
 
 
@@ -131,11 +144,16 @@ class Validator:
                 raise self.err(self.join(path, "fin"), f"is {fin!r}; allowed: 1, 2, 3, 4")
             target = f"fin{fin}"
             pattern = _FIN_PATTERNS[target]
-        kw: dict[str, Any] = {"signal": signal, "target": target, "pattern": pattern}
+        return InputTerm(target=target, pattern=pattern,
+                         **self.shape(d, path, signal, rate, "angle"))
+
+    def shape(self, d: dict, path: str, signal: str, rate: float, dim: str) -> dict:
+        """The keyword arguments of a `SignalShape` whose values have dimension `dim`."""
+        kw: dict[str, Any] = {"signal": signal}
         if signal == "table":
-            kw.update(self.table(d, path))
-            return InputTerm(**kw)
-        kw["amplitude"] = self.quantity(d, "amplitude", path, "angle", required=True)
+            kw.update(self.table(d, path, dim))
+            return kw
+        kw["amplitude"] = self.quantity(d, "amplitude", path, dim, required=True)
         kw["start"] = self.quantity(d, "start", path, "time", check="nonneg", default=0.0)
         if signal == "step":
             stop = self.quantity(d, "stop", path, "time", default=None)
@@ -161,19 +179,19 @@ class Validator:
                     raise self.err(self.join(path, k), f"{kw[k]:g} Hz must be below half the "
                                                        f"sample rate ({nyq:g} Hz); lower it or "
                                                        "raise 'sample_rate'")
-        return InputTerm(**kw)
+        return kw
 
-    def table(self, d: dict, path: str) -> dict:
+    def table(self, d: dict, path: str, dim: str = "angle") -> dict:
         where = self.join(path, "file")
         fname = d.get("file")
         if not isinstance(fname, str) or not fname:
             raise self.err(where, "must name a CSV file (relative to the scenario file) with "
                                   "a header row holding 't_s' and a value column")
         unit = d.get("unit")
-        if unit not in units_of("angle"):
+        if unit not in units_of(dim):
             raise self.err(self.join(path, "unit"),
                            f"is {unit!r}; give the unit of the table's values: "
-                           f"{', '.join(units_of('angle'))}")
+                           f"{', '.join(units_of(dim))}")
         interp = self.choice(d, "interpolation", path, INTERPOLATIONS, default="linear")
         fpath = Path(fname) if Path(fname).is_absolute() else self.base_dir / fname
         if not fpath.is_file():
@@ -290,3 +308,74 @@ class Validator:
                 raise self.err(f"{path}.fins", f"exceeds the servo range "
                                                f"{math.degrees(s.deflection_range):g} deg")
         return InitialState(euler=euler, euler_rates=rates, fins=fins)
+
+    # --- closed loop ----------------------------------------------------------------
+    def controller(self, raw: Any, p: Params):
+        """The scenario's `Controller` (None without a 'controller' key): a controller file
+        (relative to the scenario) or an inline mapping in the same schema."""
+        if raw is None:
+            return None
+        # python-control and the LQR design: only a closed-loop scenario loads them
+        from finrocket_sim.control.files import controller_from_dict, load_controller
+        from finrocket_sim.control.interface import ControllerError
+
+        try:
+            if isinstance(raw, str) and raw:
+                path = Path(raw) if Path(raw).is_absolute() else self.base_dir / raw
+                if not path.is_file():
+                    raise self.err("controller", f"names {path}, which does not exist; give a "
+                                                 "controller file (controllers/*.yaml) "
+                                                 "relative to the scenario, or a mapping")
+                ctl = load_controller(path, p)
+            elif isinstance(raw, dict):
+                ctl = controller_from_dict(raw, source=f"{self.source}: controller", params=p,
+                                           default_name="controller")
+            else:
+                raise self.err("controller", f"must be a controller file path or a mapping "
+                                             f"(controllers/README.md), got {raw!r}")
+            ctl.steps_per_sample(p.simulation.timestep)
+        except ControllerError as exc:
+            raise ScenarioError(f"{self.source}: 'controller': {exc}") from None
+        return ctl
+
+    def references(self, raw: Any, rate: float, controller) -> list[ReferenceTerm]:
+        if raw is None:
+            return []
+        if not isinstance(raw, list):
+            raise self.err("references", "must be a list of reference terms (each with "
+                                         "'track' and 'signal'), got " + type(raw).__name__)
+        if raw and controller is None:
+            raise self.err("references", "need a 'controller' to track them; add one "
+                                         "(e.g. controller: ../controllers/lqr.yaml)")
+        tracked = controller.law.reference_names if controller is not None else ()
+        out = []
+        for k, item in enumerate(raw):
+            path = f"references[{k}]"
+            d = self.mapping(item, path)
+            track = self.choice(d, "track", path, tuple(TRACKS))
+            signal = self.choice(d, "signal", path, SIGNALS)
+            self.reject_unknown(d, _REFERENCE_KEYS | _SIGNAL_KEYS[signal], path)
+            target = TRACKS[track]
+            if target not in tracked:
+                mode = controller.law.roll_mode
+                other = "roll_rate" if mode == "rate" else "roll_angle"
+                raise self.err(self.join(path, "track"),
+                               f"is {track!r}, but controller '{controller.name}' tracks the "
+                               f"roll {mode} (roll: {mode}); use '{other}' or a controller "
+                               f"with roll: {'angle' if mode == 'rate' else 'rate'}")
+            out.append(ReferenceTerm(target=target,
+                                     **self.shape(d, path, signal, rate, _TRACK_DIMS[target])))
+        return out
+
+    def check_reference_travel(self, refs, tracked, times, p: Params, config: str) -> None:
+        """On the rig, a pitch or yaw reference must stay inside the gimbal's travel."""
+        if config != "rig" or not refs:
+            return
+        vals = reference_values(refs, tracked, times)
+        for name, lim, axis in (("theta", p.gimbal.pitch_limit, "pitch"),
+                                ("psi", p.gimbal.yaw_limit, "yaw")):
+            peak = float(np.max(np.abs(vals[name]))) if name in vals else 0.0
+            if peak > lim:
+                raise self.err("references", f"ask for {axis} {math.degrees(peak):g} deg, "
+                                             f"beyond the rig's travel limit "
+                                             f"{math.degrees(lim):g} deg")
