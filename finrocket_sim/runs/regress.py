@@ -1,15 +1,21 @@
 """Regression gate: a scenario suite on both backends against stored baselines.
 
 `run_suite` plays every case of `SUITE` (the paper's three experiments, the Eq. 45
-analysis steps, a large step, a doublet, a gusty run) on the linear and the nonlinear
-backend and flattens `runner.summarize` into metric paths::
+analysis steps, a large step, a doublet, a gusty run, and closed loops: LQR and PID
+reference steps, a roll-rate reference, an attitude hold in gusts) on the linear and the
+nonlinear backend and flattens `runner.summarize` into metric paths::
 
     <case>/<backend>/<axis>/<figure>                  peak, peak_time_s, steady_state,
                                                       overshoot_pct, rise_time_s,
                                                       settling_time_s
+    <case>/<backend>/tracking/<axis>/<figure>         closed loops: reference_final, peak,
+                                                      overshoot_pct, settling_time_s,
+                                                      steady_state_error, max_abs_error,
+                                                      rms_error (`runs.tracking`)
     <case>/linear_vs_nonlinear/<axis>/<signal>/<fig>  nrmse_fit_pct, peak_error, rms_error
 
-for every axis (and signal) the run excites. `compare_metrics` checks them against a
+for every axis (and signal) the run excites (a tracked axis: its reference changes or
+its error exceeds 1e-6 in its unit). `compare_metrics` checks them against a
 baseline file (``baselines/regress.json``) within `tolerance`; `write_baselines` rewrites
 it (``finrocket-sim regress --update``).
 
@@ -70,6 +76,10 @@ SUITE: tuple[tuple[str, str | None], ...] = (
     ("pitch_step_30deg", None),      # ideal, large angles
     ("yaw_doublet", None),           # rig
     ("gusty_pitch", None),           # rig, wind steps, gust, seeded turbulence
+    ("lqr_pitch_step", None),        # rig, closed loop: LQR tracks a 10 deg pitch step
+    ("pid_pitch_step", None),        # rig, closed loop: PID, the same step
+    ("lqr_roll_rate", None),         # rig, closed loop: 360 deg/s against the friction
+    ("lqr_gust_hold", None),         # rig, closed loop: attitude hold in gusts
 )
 
 _TIME_FIGURES = ("peak_time_s", "rise_time_s", "settling_time_s")
@@ -131,6 +141,11 @@ def suite_cases(only: list[str] | None = None) -> list[tuple[str, str | None]]:
     return [names[n] for n in only]
 
 
+_TRACKING_FIGURES = ("reference_final", "peak", "overshoot_pct", "settling_time_s",
+                     "steady_state_error", "max_abs_error", "rms_error")
+_EXCITED = 1e-6  # as the runner's: below this (deg, deg/s) a tracking error is round-off
+
+
 def _flatten(case: str, summary: dict) -> dict:
     out = {}
     for backend, b in summary["backends"].items():
@@ -140,6 +155,11 @@ def _flatten(case: str, summary: dict) -> dict:
             for k in ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s",
                       "settling_time_s"):
                 out[f"{case}/{backend}/{axis}/{k}"] = a.get(k)
+        for axis, a in b.get("tracking", {}).items():
+            if a["reference_change"] == 0.0 and a["max_abs_error"] < _EXCITED:
+                continue
+            for k in _TRACKING_FIGURES:
+                out[f"{case}/{backend}/tracking/{axis}/{k}"] = a.get(k)
     comp = summary.get("comparison")
     if comp:
         for model, axes in comp["models"].items():
