@@ -10,7 +10,7 @@ rate: {value: 100, unit: Hz}
 delay_samples: 1
 roll: rate
 resolve_roll: true
-fin_limit: {value: 30, unit: deg, note: "the paper's linear range; the servo stops at 35 deg"}
+fin_limit: {value: 25, unit: deg, note: "the fin's lift peaks at 25 deg (rig stall table): more deflection gives less moment; the servo stops at 35 deg"}
 lqr:
   servo: params
   feedforward: false   # the integrators carry the steady state (less overshoot)

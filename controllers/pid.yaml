@@ -9,7 +9,7 @@ rate: {value: 100, unit: Hz}
 delay_samples: 1
 roll: rate
 resolve_roll: true
-fin_limit: {value: 30, unit: deg, note: "the paper's linear range; the servo stops at 35 deg"}
+fin_limit: {value: 25, unit: deg, note: "the fin's lift peaks at 25 deg (rig stall table): more deflection gives less moment; the servo stops at 35 deg"}
 pid:
   pitch:
     kp: {value: -1.0, unit: '-', note: fin rad per rad of pitch error}

@@ -92,7 +92,7 @@ def test_lqr_pitch_step_on_the_rig_meets_its_targets():
 def test_roll_rate_reference_against_the_bearing_friction(name):
     """360 deg/s roll-rate reference on `rig`: the roll bearing's breakaway torque needs
     about 15 deg of average fin deflection, far more than the linear model's 3 deg; the
-    integrator must find it (and anti-windup keep it sane at the 30 deg fin limit)."""
+    integrator must find it (and anti-windup keep it sane at the 25 deg fin limit)."""
     ctl = load_controller(ROOT / "controllers" / f"{name}.yaml", P)
     run = run_closed_loop(ctl, P, "rig", [_ref("phidot", "step", math.radians(360),
                                                start=0.5)], 6.0)
