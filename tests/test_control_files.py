@@ -69,7 +69,7 @@ def test_design_command_json(capsys, tmp_path):
     ctl.write_text(yaml.safe_dump(PID))
     args = parser.parse_args(["design", str(ctl), "--plant", "analytic", "--json",
                               "--out", str(tmp_path / "out")])
-    assert args.func(args) == 0
+    assert design_cli.run(args) == 0
     rep = json.loads(capsys.readouterr().out)
     loops = rep["plants"]["analytic"]["loops"]
     assert set(loops) == {"pitch", "yaw", "roll"}

@@ -427,3 +427,93 @@ def test_frame_steps_are_k_over_fps(duration, fps, dt):
     assert k.size == math.floor(duration * fps + 1e-9) + 1
     assert np.all(np.abs(steps * dt - k / fps) <= dt / 2 + 1e-12)
     assert np.all(np.diff(steps) > 0)
+
+
+# ---------------------------------------------------------------------------------------
+# closed loop: controller and references
+# ---------------------------------------------------------------------------------------
+CONTROLLERS = SCENARIOS.parent / "controllers"
+
+
+def ref(**kw) -> dict:
+    r = {"track": "pitch", "signal": "step", "amplitude": {"value": 5, "unit": "deg"}}
+    r.update(kw)
+    return r
+
+
+CLOSED_LOOP_ERRORS = [
+    ("references without controller", dict(references=[ref()]),
+     ["'references' need a 'controller'"]),
+    ("missing controller file", dict(controller="nope.yaml", references=[ref()]),
+     ["'controller' names", "nope.yaml, which does not exist"]),
+    ("controller not a mapping", dict(controller=5), ["'controller' must be a controller file"]),
+    ("inline controller bad key", dict(controller={"type": "pid", "rate": {
+        "value": 100, "unit": "Hz"}, "pid": {}, "gain": 1}),
+     ["'controller': case.yaml: controller: unknown key 'gain'"]),
+    ("controller rate off the physics grid", dict(controller={"type": "pid", "rate": {
+        "value": 300, "unit": "Hz"}, "pid": {}}), ["'controller'", "whole multiple"]),
+    ("roll angle on a rate controller", dict(controller=str(CONTROLLERS / "pid.yaml"),
+                                             references=[ref(track="roll_angle")]),
+     ["'references[0].track' is 'roll_angle'", "use 'roll_rate'"]),
+    ("unknown track", dict(controller=str(CONTROLLERS / "pid.yaml"),
+                           references=[ref(track="heave")]),
+     ["'references[0].track' is 'heave'; allowed: pitch, yaw, roll_rate, roll_angle"]),
+    ("rate reference in degrees", dict(controller=str(CONTROLLERS / "pid.yaml"),
+                                       references=[ref(track="roll_rate")]),
+     ["'references[0].amplitude.unit' is 'deg'", "deg/s"]),
+    ("reference unknown key", dict(controller=str(CONTROLLERS / "pid.yaml"),
+                                   references=[ref(width={"value": 1, "unit": "s"})]),
+     ["unknown key 'references[0].width'"]),
+    ("reference beyond travel", dict(config="rig", controller=str(CONTROLLERS / "pid.yaml"),
+                                     references=[ref(amplitude={"value": 40, "unit": "deg"})]),
+     ["'references' ask for pitch 40 deg, beyond the rig's travel limit 30 deg"]),
+    ("references not a list", dict(controller=str(CONTROLLERS / "pid.yaml"), references=ref()),
+     ["'references' must be a list"]),
+]
+
+
+@pytest.mark.parametrize("label,changes,expect", CLOSED_LOOP_ERRORS,
+                         ids=[c[0] for c in CLOSED_LOOP_ERRORS])
+def test_closed_loop_errors_name_file_key_and_fix(label, changes, expect):
+    with pytest.raises(ScenarioError) as exc:
+        build(doc(**changes))
+    msg = str(exc.value)
+    assert msg.startswith("case.yaml: "), msg
+    for part in expect:
+        assert part in msg, f"{part!r} not in {msg!r}"
+
+
+def test_references_use_the_input_signal_shapes(tmp_path):
+    """A reference is the same shape as an input term: the same values at the same times."""
+    (tmp_path / "r.csv").write_text("t_s,r\n0,0\n1,30\n2,30\n")
+    shapes = [
+        {"signal": "ramp", "amplitude": {"value": 90, "unit": "deg/s"},
+         "start": {"value": 0.5, "unit": "s"}, "duration": {"value": 1, "unit": "s"}},
+        {"signal": "doublet", "amplitude": {"value": 20, "unit": "deg/s"},
+         "start": {"value": 2, "unit": "s"}, "width": {"value": 0.5, "unit": "s"}},
+        {"signal": "table", "file": "r.csv", "unit": "deg/s", "interpolation": "previous"},
+    ]
+    refs = [{"track": "roll_rate", **s} for s in shapes]
+    inputs = [{"channel": "roll", **s, **({"unit": "deg"} if s["signal"] == "table" else {}),
+               **({"amplitude": {"value": s["amplitude"]["value"], "unit": "deg"}}
+                  if "amplitude" in s else {})} for s in shapes]
+    sc = build(doc(controller=str(CONTROLLERS / "pid.yaml"), references=refs, inputs=inputs,
+                   duration={"value": 4, "unit": "s"}), base_dir=tmp_path)
+    assert sc.closed_loop and sc.tracked == ("theta", "psi", "phidot")
+    t = np.linspace(0, 4, 81)
+    r = sc.reference_values(t)
+    np.testing.assert_array_equal(r["theta"], 0.0)
+    # the roll pattern is [1 1 1 1]: fin 1 carries the summed input signals, in rad as the
+    # rates are in rad/s; the same numbers
+    np.testing.assert_allclose(r["phidot"], sc.fin_commands(t)[:, 0], rtol=0, atol=1e-15)
+    assert r["phidot"].max() == pytest.approx(math.radians(90 + 20 + 30))  # all three add
+
+
+def test_a_controller_file_is_read_relative_to_the_scenario(tmp_path):
+    d = doc(controller="../controllers/lqr.yaml", references=[ref()])
+    sc = build(d, base_dir=SCENARIOS)
+    assert sc.controller.name == "lqr" and sc.references[0].target == "theta"
+    a, b = sc.new_controller(), sc.new_controller()
+    assert a is not b and a is not sc.controller  # every run takes its own copy
+    a.update(np.zeros(6), {"theta": 0.1})
+    assert b.state is None and sc.controller.state is None

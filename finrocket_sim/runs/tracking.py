@@ -25,7 +25,7 @@ import numpy as np
 
 from finrocket_sim.core.trajectory import Trajectory
 
-__all__ = ["AXIS_OF", "SETTLING_BAND", "tracking_figures", "tracking_summary"]
+__all__ = ["AXIS_OF", "SETTLING_BAND", "settling_time", "tracking_figures", "tracking_summary"]
 
 #: the summary's axis of each tracked signal
 AXIS_OF = {"theta": "pitch", "psi": "yaw", "phi": "roll", "phidot": "roll"}
@@ -62,7 +62,7 @@ def tracking_figures(t: np.ndarray, ref: np.ndarray, y: np.ndarray) -> dict:
     peak = float(seg_y[k])
     out["peak"] = peak
     out["overshoot_pct"] = max(0.0, sgn * (peak - ref[-1])) / abs(delta) * 100.0
-    out["settling_time_s"] = _settling(seg_t, np.abs(seg_y - ref[-1]),
+    out["settling_time_s"] = settling_time(seg_t, np.abs(seg_y - ref[-1]),
                                        SETTLING_BAND * abs(delta), t0)
     return out
 
@@ -71,7 +71,7 @@ def _rms(e: np.ndarray) -> float:
     return float(np.sqrt(np.mean(e**2)))
 
 
-def _settling(t: np.ndarray, err: np.ndarray, band: float, t0: float) -> float | None:
+def settling_time(t: np.ndarray, err: np.ndarray, band: float, t0: float) -> float | None:
     """Time from t0 after which err stays within band (crossing interpolated)."""
     outside = np.nonzero(err > band)[0]
     if outside.size == 0:
