@@ -1,5 +1,8 @@
 """``finrocket-sim rig drive``: a scenario on the rig in real time, with the models alongside.
 
+A closed-loop scenario puts its controller in the real-time loop (`finrocket_sim.rig.drive_loop`);
+a non-finite or out-of-range controller output is a rig fault (exit 1).
+
 Exit codes: 0 completed; 1 a rig fault (IMU stalled, link lost, bad frames, rig watchdog;
 the fins were commanded to neutral where the link allowed, the log and its summary are
 complete up to the fault); 2 a user mistake (bad scenario, option, existing log); 130
@@ -23,7 +26,9 @@ def register(subparsers):
         "drive",
         help="run a scenario on the rig in real time and log it",
         description="Send a scenario's fin commands to the rig at a fixed rate, read its IMU, "
-        "run the linear and nonlinear models on the same input, log every cycle.",
+        "run the linear and nonlinear models on the same input, log every cycle. A "
+        "closed-loop scenario (controller:, references:) runs its controller in the loop on "
+        "the rig's telemetry, the models fly their own copies of it.",
     )
     sp.add_argument(
         "scenario",

@@ -225,7 +225,7 @@ class _Drive:
             if t >= self.duration:
                 return self.finish_neutral(models, t, start)
             try:
-                req = self.schedule.command_at(t)
+                req = self.schedule.command(t, link.latest)  # closed loop: on the telemetry
                 u = limiter(req)
             except ValueError as exc:
                 raise DriveFault(
@@ -408,7 +408,9 @@ def drive(
     error: Exception | None = None
     try:
         try:
-            models = ModelBank(
+            # closed loop: the models fly their own copies of the controller
+            bank = ModelBank if schedule.loop is None else schedule.loop.model_bank
+            models = bank(
                 params,
                 linear=o.linear,
                 nonlinear_config=o.nonlinear_config,

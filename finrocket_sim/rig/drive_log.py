@@ -2,7 +2,9 @@
 
 The file format is :mod:`finrocket_sim.io.riglog`; a drive log has the standard
 columns with measured fins, ``seq`` and ``flags``, then the link columns
-(:data:`LINK_COLUMNS`), then the models' columns.  Its metadata records what
+(:data:`LINK_COLUMNS`), then the models' columns (in closed loop first the rig
+controller's ``ref_<signal>`` and ``U_*_deg`` columns, and per model its own command and
+channel commands: :mod:`finrocket_sim.rig.drive_loop`).  Its metadata records what
 :func:`~finrocket_sim.rig.model_bank.replay_models` needs to reproduce the model
 columns from the log alone.
 """
@@ -87,7 +89,7 @@ def drive_log_meta(
         "air_speed_m_s": air_speed_m_s,
         "sample_rate_hz": o.rate_hz,
         "synthetic": synthetic,
-        "units": dict(LINK_COLUMNS),
+        "units": {**LINK_COLUMNS, **_loop_units(schedule, o)},
         "source": "finrocket-sim rig drive",
         "scenario": schedule.name,
         "device": device,
@@ -102,6 +104,8 @@ def drive_log_meta(
         "max_rate_deg_s": repr(math.degrees(limiter.max_rate_rad_s)),
         "summary": summary_path(log_path).name,
     }
+    if schedule.loop is not None:
+        meta.update(schedule.loop.meta())
     notes = [
         "delta*_cmd_deg: the command as sent, after the deflection and slew limits; "
         "seq, flags: newest TELEMETRY frame; the last row is the stop cycle "
@@ -110,6 +114,14 @@ def drive_log_meta(
     ]
     meta["notes"] = "\n".join(notes)
     return meta
+
+
+def _loop_units(schedule: CommandSchedule, o: DriveOptions) -> dict[str, str]:
+    """Units of a closed loop's columns (references, channel commands), none open loop."""
+    if schedule.loop is None:
+        return {}
+    prefixes = (("linear",) if o.linear else ()) + (("nonlinear",) if o.nonlinear_config else ())
+    return schedule.loop.column_units(prefixes)
 
 
 def log_row(

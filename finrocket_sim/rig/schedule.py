@@ -3,6 +3,9 @@
 A :class:`CommandSchedule` is built in (the paper's experiment steps,
 :func:`paper_step_schedule`) or read from a scenario file
 (:func:`schedule_from_scenario`); :func:`resolve_schedule` takes either spelling.
+A closed-loop scenario (``controller:``) gives a schedule with a ``loop``
+(:class:`~finrocket_sim.rig.drive_loop.RigLoop`): its command depends on the rig's
+telemetry, :meth:`CommandSchedule.command`.
 """
 
 from __future__ import annotations
@@ -34,6 +37,9 @@ class CommandSchedule:
         seed: Seed the scenario names (IMU noise of the nonlinear ``rig`` model).
         air_speed_m_s: Mean air speed of the scenario (None: the preset's).
         notes: Remarks for the log (e.g. what of the scenario the drive ignores).
+        loop: The closed loop (:class:`~finrocket_sim.rig.drive_loop.RigLoop`) of a
+            closed-loop scenario, None for an open-loop schedule; ``command_at`` is
+            then its disturbance inputs alone.
     """
 
     name: str
@@ -44,6 +50,18 @@ class CommandSchedule:
     seed: int | None = None
     air_speed_m_s: float | None = None
     notes: tuple[str, ...] = ()
+    loop: Any = None
+
+    def command(self, t: float, telemetry=None) -> np.ndarray:
+        """The fin command [rad] of the cycle at t (before the safety limits): the
+        schedule's, or its controller's on the newest TELEMETRY plus the disturbances.
+
+        Raises:
+            ValueError: The controller's output is not finite or out of range.
+        """
+        if self.loop is None:
+            return self.command_at(t)
+        return self.loop.command(t, telemetry)
 
 
 def paper_step_schedule(
@@ -107,6 +125,20 @@ def schedule_from_scenario(path: str | os.PathLike) -> CommandSchedule:
             "the scenario's initial state is ignored: the models start at rest "
             "at neutral, like the rig"
         )
+    loop = None
+    if sc.closed_loop:
+        # the control layer (python-control): only a closed-loop scenario needs it
+        from finrocket_sim.rig.drive_loop import RigLoop
+
+        loop = RigLoop(sc)
+        ctl = loop.controller
+        notes.append(
+            f"closed loop: controller '{ctl.name}' ({ctl.law.kind}, {ctl.rate_hz:g} Hz, "
+            f"delay {ctl.delay} sample(s)) on the rig's telemetry, its command through the "
+            "limiter; delta*_cmd_deg is the command sent (controller plus the scenario's "
+            "inputs); the models fly their own copies of the controller on their own "
+            "outputs (their columns are not a replay of the rig's commands)"
+        )
     return CommandSchedule(
         name=sc.name,
         duration_s=float(sc.duration),
@@ -116,6 +148,7 @@ def schedule_from_scenario(path: str | os.PathLike) -> CommandSchedule:
         seed=int(sc.seed),
         air_speed_m_s=float(sc.mean_air_speed()),
         notes=tuple(notes),
+        loop=loop,
     )
 
 
