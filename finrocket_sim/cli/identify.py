@@ -1,0 +1,159 @@
+"""The ``finrocket-sim identify`` sub-command: rig parameters from rig logs.
+
+    finrocket-sim identify LOG [LOG ...] --params KEY[,KEY...] [--preset P] [--config rig]
+                           [--weights noise|range] [--bounds KEY=LO:HI ...] [--out DIR]
+                           [--json] [--no-plots]
+    finrocket-sim identify --paper [--preset P] [--out DIR] [--json]
+
+With logs: output-error identification of the named parameters (`finrocket_sim.ident`);
+writes DIR/identify.json, DIR/identified.yaml (the preset with the estimates, ``source:
+identified``), DIR/overlay_<log>.png and DIR/correlation.png, and prints the estimates
+with their 95 % intervals, the correlation warnings and the fits before and after.
+
+With ``--paper``: the best `rig` parameter set for the paper's published observations
+(`finrocket_sim.ident.consistency`); writes DIR/paper_consistency.json and prints the
+consistency table.
+
+Exit codes: 0 done; 2 a user mistake (unknown key, unreadable log, bad bounds).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from finrocket_sim.cli.common import UserError, ensure_out_dir
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers) -> None:
+    """Add the ``identify`` sub-command."""
+    sp = subparsers.add_parser(
+        "identify", help="identify rig parameters from rig logs (or the paper's numbers)",
+        description="Fit named preset parameters (fins.lift_slope, gimbal.roll.coulomb, "
+                    "scale.drag, ...) to rig logs by simulating the nonlinear model over "
+                    "each log's commands; estimates with 95 %% intervals, correlations, "
+                    "fits before and after, and the identified preset.")
+    sp.add_argument("logs", nargs="*", metavar="LOG", help="rig log files")
+    sp.add_argument("--params", default=None,
+                    help="comma-separated key paths to identify (preset keys or "
+                         "scale.fin_lift, scale.body_lift, scale.drag)")
+    sp.add_argument("--preset", default="paper", help="preset name or .yaml path to start from")
+    sp.add_argument("--config", choices=("ideal", "rig"), default="rig",
+                    help="nonlinear configuration of the model (default rig)")
+    sp.add_argument("--weights", choices=("noise", "range"), default="noise",
+                    help="residual weights: 1/IMU noise (default) or 1/signal range")
+    sp.add_argument("--bounds", action="append", default=[], metavar="KEY=LO:HI",
+                    help="bounds of one parameter in SI units (repeatable)")
+    sp.add_argument("--paper", action="store_true",
+                    help="fit the assumed rig parameters to the paper's observations")
+    sp.add_argument("--out", default=None, help="output folder (default out/identify)")
+    sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    sp.set_defaults(func=run)
+
+
+def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
+    out = {}
+    for item in items:
+        key, eq, rng = item.partition("=")
+        lo, colon, hi = rng.partition(":")
+        try:
+            pair = (float(lo), float(hi))
+        except ValueError:
+            pair = None
+        if not eq or not colon or pair is None or not all(map(math.isfinite, pair)):
+            raise UserError(f"--bounds {item!r}: write KEY=LOW:HIGH in SI units, e.g. "
+                            "gimbal.roll.coulomb=0.05:0.3")
+        out[key.strip()] = pair
+    return out
+
+
+def run(args) -> int:
+    """Run the sub-command; UserError for a mistake in the input."""
+    from finrocket_sim.core import jsonio
+    from finrocket_sim.params import load_preset
+
+    out = Path(args.out or "out/identify")
+    if args.paper:
+        if args.logs or args.params:
+            raise UserError("identify --paper fits the paper's observations: give no LOG "
+                            "or --params with it")
+        return _run_paper(args, out)
+    if not args.logs:
+        raise UserError("identify needs at least one rig log (or --paper)")
+    if not args.params:
+        raise UserError("identify needs --params KEY[,KEY...] (e.g. fins.lift_slope)")
+    from finrocket_sim.ident import (
+        identify,
+        load_log,
+        resolve_parameters,
+        write_identified_preset,
+    )
+
+    params = load_preset(args.preset)
+    keys = [k.strip() for k in args.params.split(",") if k.strip()]
+    free = resolve_parameters(keys, params, _bounds(args.bounds))
+    logs = [load_log(p) for p in args.logs]
+    if "air.speed" in keys:
+        speeds = {round(log.air_speed, 6) for log in logs}
+        if len(speeds) > 1:
+            raise UserError("air.speed is identified as one speed, but the logs were taken "
+                            f"at {', '.join(map(str, sorted(speeds)))} m/s; identify them "
+                            "apart")
+    ensure_out_dir(out)
+    result = identify(logs, free, params, config=args.config, weights=args.weights)
+    report = result.to_dict()
+    report["preset"] = params.source
+    paths = [jsonio.write_json(out / "identify.json", report)]
+    paths.append(write_identified_preset(params.source, result, out / "identified.yaml",
+                                               name=f"{params.name}_identified"))
+    if not args.no_plots:
+        from finrocket_sim.report.ident_plots import correlation_figure, overlay_figure
+
+        for lf in result.logs:
+            paths.append(overlay_figure(lf, out / f"overlay_{lf.log.name}.png"))
+        paths.append(correlation_figure(result.keys, result.correlation,
+                                        out / "correlation.png"))
+    if args.json:
+        print(jsonio.dumps(report))
+        return 0
+    print(format_result(result))
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
+def format_result(result) -> str:
+    """The estimates, warnings, costs and fits as text."""
+    lines = [f"{'parameter':<24} {'initial':>12} {'estimate':>12} {'95 % CI +-':>12} unit"]
+    for e in result.estimates:
+        lines.append(f"{e.key:<24} {e.initial:>12.6g} {e.value:>12.6g} {e.ci95:>12.3g} "
+                     f"{e.unit}")
+    lines.append(f"cost {result.cost_before:.6g} -> {result.cost_after:.6g} "
+                 f"(s^2 = {result.s2:.3g}, {result.nfev} batch evaluations)")
+    for lf in result.logs:
+        fits = [f"{a} {lf.fit_before[a]:.1f} -> {lf.fit_after[a]:.1f} %"
+                for a in lf.fit_before if lf.fit_before[a] is not None]
+        lines.append(f"{lf.log.name}: NRMSE fit " + (", ".join(fits) or "(no axis excited)"))
+    lines += [f"warning: {w}" for w in result.warnings]
+    return "\n".join(lines)
+
+
+def _run_paper(args, out: Path) -> int:
+    from finrocket_sim.core import jsonio
+    from finrocket_sim.ident import consistency
+    from finrocket_sim.params import load_preset
+
+    params = load_preset(args.preset)
+    ensure_out_dir(out)
+    report = consistency.paper_consistency(params)
+    path = jsonio.write_json(out / "paper_consistency.json", report)
+    if args.json:
+        print(jsonio.dumps(report))
+        return 0
+    print(consistency.format_report(report))
+    print(f"wrote {path}", file=sys.stdout)
+    return 0

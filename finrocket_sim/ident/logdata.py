@@ -1,0 +1,121 @@
+"""A rig log as identification data: its commands on its own time base and what its IMU
+measured, in SI units.
+
+The commands of row k are held from t_k until t_{k+1} (zero-order hold: the rig's computer
+drives its servos this way); the outputs of row k are the state at t_k, before row k's
+command acts. The roll angle is unwrapped (the log wraps it to +-180 deg), so that a
+residual never jumps by a full turn. Times are taken relative to the first row.
+
+The initial state: one row's attitude carries the IMU's noise, and a pitch offset of one
+noise deviation (0.05 deg) starts a free oscillation of 0.05 deg x 2.8 rad/s = 0.14 deg/s,
+more than the gyro's own noise. So the simulation starts from the mean of the rows before
+the first command change (at most `REST_WINDOW_S`): the rig is taken to be at rest in its
+initial state there, and averaging N rows divides the noise by sqrt(N). A log whose command
+changes at its first row starts from that row alone.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from finrocket_sim.core.errors import UserError
+from finrocket_sim.io.riglog import (
+    ATTITUDE_COLUMNS,
+    FIN_COMMAND_COLUMNS,
+    FIN_MEASURED_COLUMNS,
+    RATE_COLUMNS,
+    RigLogError,
+    read_rig_log,
+)
+
+__all__ = ["OUTPUT_NAMES", "LogData", "euler_rates_from_body", "load_log"]
+
+#: the measured outputs, in the order of `LogData.outputs` columns (SI: rad, rad/s)
+OUTPUT_NAMES = ("phi", "theta", "psi", "p", "q", "r")
+#: the log column of each output
+OUTPUT_COLUMNS = (*ATTITUDE_COLUMNS, *RATE_COLUMNS)
+#: longest stretch of rows averaged into the initial state [s]: long enough to average
+#: the noise of tens of rows, short against the pitch period (about 2.2 s)
+REST_WINDOW_S = 0.5
+
+
+@dataclass(frozen=True)
+class LogData:
+    """One log, SI units: (n,) times from 0 [s], (n, 4) commands [rad], (n, 6) outputs
+    (phi unwrapped, theta, psi [rad]; p, q, r [rad/s]), the initial fin angles [rad]."""
+
+    name: str
+    path: str
+    t: np.ndarray
+    commands: np.ndarray
+    outputs: np.ndarray
+    fins0: np.ndarray
+    air_speed: float
+    synthetic: bool
+
+    def __len__(self) -> int:
+        return self.t.size
+
+    @property
+    def rest_rows(self) -> int:
+        """Rows before the first command change (at least 1, at most `REST_WINDOW_S`)."""
+        changed = np.flatnonzero(np.any(self.commands != self.commands[0], axis=1))
+        first = int(changed[0]) if changed.size else len(self)
+        if np.any(self.commands[0] != self.fins0):
+            first = 1  # the first row's command already moves the fins
+        return max(1, min(first, int(np.searchsorted(self.t, REST_WINDOW_S, side="right"))))
+
+    @property
+    def initial_outputs(self) -> np.ndarray:
+        """(6,) attitude [rad] and body rates [rad/s] the simulation starts from."""
+        return self.outputs[:self.rest_rows].mean(axis=0)
+
+    @property
+    def euler0(self) -> np.ndarray:
+        return self.initial_outputs[:3]
+
+    @property
+    def euler_rates0(self) -> np.ndarray:
+        y0 = self.initial_outputs
+        return euler_rates_from_body(y0[:3], y0[3:])
+
+
+def euler_rates_from_body(euler: np.ndarray, body: np.ndarray) -> np.ndarray:
+    """3-2-1 Euler rates (phidot, thetadot, psidot) [rad/s] of body rates (p, q, r) at
+    attitude (phi, theta, psi) [rad] (the gimbal's hinge rates)."""
+    phi, theta, _ = euler
+    p, q, r = body
+    s, c = np.sin(phi), np.cos(phi)
+    return np.array([p + (q * s + r * c) * np.tan(theta), q * c - r * s,
+                     (q * s + r * c) / np.cos(theta)])
+
+
+def load_log(path: str | os.PathLike) -> LogData:
+    """Read a rig log for identification; UserError (one line) if it cannot be used."""
+    path = Path(path)
+    try:
+        data, meta = read_rig_log(path)
+    except RigLogError as exc:
+        raise UserError(str(exc)) from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read the rig log ({exc.strerror or exc}); give "
+                        "the path of a finrocket-rig-log file") from None
+    n = data["t_s"].size
+    if n < 10:
+        raise UserError(f"{path}: {n} data rows; identification needs at least 10")
+    t = data["t_s"] - data["t_s"][0]
+    cmd = np.radians(np.column_stack([data[c] for c in FIN_COMMAND_COLUMNS]))
+    out = np.column_stack([data[c] for c in OUTPUT_COLUMNS]).astype(float)
+    out[:, 0] = np.unwrap(out[:, 0], period=360.0)
+    out = np.radians(out)
+    if all(c in data for c in FIN_MEASURED_COLUMNS):
+        fins0 = np.radians([data[c][0] for c in FIN_MEASURED_COLUMNS])
+    else:  # no servo feedback in the log: the rig starts with its fins neutral
+        fins0 = np.zeros(4)
+    return LogData(name=path.stem, path=str(path), t=t, commands=cmd, outputs=out,
+                   fins0=np.asarray(fins0, dtype=float), air_speed=float(meta["air_speed_m_s"]),
+                   synthetic=bool(meta["synthetic"]))

@@ -1,0 +1,80 @@
+"""The nonlinear model over a log's own commands: many parameter cases in one batch.
+
+Each case of a batch is one simulation of `RigBatch` (its own compiled model where a
+model parameter differs, its own aero scales and air speed). All of them start from the
+log's first row (attitude, rates, fin angles), advance to each row's time in whole physics
+steps (``round(t_k / timestep)``, as the rig's model bank does), are read, and then get
+that row's command, held until the next row.
+
+What is compared with the log is what the IMU would report without its noise: the
+attitude (the gimbal's 3-2-1 angles, roll unwrapped) and the body rates clipped to the
+gyro's range. Noise is not simulated: the log carries its own.
+
+The IMU lag: the simulated rig's IMU (`RigSimulator.imu`, and so every synthetic log) reads
+MuJoCo's sensors after a step, which describe the state at the start of that step: one
+physics step (1 ms) behind the row's time. ``imu_lag_steps`` (default 1) reads the model
+that many steps before each row's time, so that a synthetic log is reproduced exactly; a
+real rig's IMU has its own latency (0 reads the state at the row's time).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from finrocket_sim.core.errors import UserError
+from finrocket_sim.ident.logdata import LogData
+from finrocket_sim.ident.parameters import Case
+from finrocket_sim.nonlinear.batch import RigBatch
+from finrocket_sim.nonlinear.model import build_model
+from finrocket_sim.params.schema import Params
+
+__all__ = ["simulate_log", "tunnel_wind"]
+
+
+def tunnel_wind(model: mujoco.MjModel, speeds: np.ndarray) -> np.ndarray:
+    """(n, 3) world-frame air velocity [m/s] of tunnel speeds (n,) [m/s]: (-v, 0, 0) in
+    the tunnel frame, turned into the world frame."""
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, model.body("tunnel").quat)
+    air = np.zeros((np.size(speeds), 3))
+    air[:, 0] = -np.asarray(speeds, dtype=float)
+    return air @ rot.reshape(3, 3).T
+
+
+#: physics steps the simulated IMU reports behind its row (see the module docstring)
+IMU_LAG_STEPS = 1
+
+
+def simulate_log(log: LogData, cases: Sequence[Case], base: Params, config: str = "rig",
+                 *, imu_lag_steps: int = IMU_LAG_STEPS, nthread: int = 0) -> np.ndarray:
+    """(ncase, n, 6) noise-free outputs of every case over the log (SI, `OUTPUT_NAMES`
+    order); NaN from the sample a simulation diverged at."""
+    if base.gimbal.euler_order != "zyx":
+        raise UserError(f"{base.source}: identification compares the log's 3-2-1 attitude "
+                        "with the gimbal angles, which needs gimbal.euler_order zyx")
+    n = len(cases)
+    models = None
+    if any(c.params is not base for c in cases):
+        models = [build_model(c.params, config) for c in cases]
+    rb = RigBatch(base, config, nsim=n, nthread=nthread, models=models)
+    rb.reset(euler=log.euler0, euler_rates=log.euler_rates0, fins=log.fins0)
+    rb.set_scales(**{k: np.array([c.scales[k] for c in cases]) for k in cases[0].scales})
+    rb.set_wind(tunnel_wind(rb.model, np.array([c.speed for c in cases])))
+    ts = float(base.simulation.timestep)
+    targets = np.rint(log.t / ts).astype(np.int64)
+    gyro_range = base.imu.gyro_range if config == "rig" else np.inf
+    out = np.empty((n, len(log), 6))
+    for k in range(len(log)):
+        read_at = max(int(targets[k]) - imu_lag_steps, 0)
+        rb.advance(read_at - rb.steps, strict=False)
+        o = rb.outputs()
+        out[:, k, :3] = o.euler
+        out[:, k, 3:] = np.clip(o.body_rates, -gyro_range, gyro_range)
+        rb.advance(int(targets[k]) - rb.steps, strict=False)
+        rb.command(log.commands[k])
+    # a diverged simulation stops stepping; its samples from then on mean nothing
+    out[rb.diverged] = np.nan
+    return out
