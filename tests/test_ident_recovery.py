@@ -16,6 +16,7 @@ import yaml
 
 from finrocket_sim.cli.main import main as cli_main
 from finrocket_sim.ident import identify, load_log, resolve_parameters
+from finrocket_sim.ident.parameters import with_value
 from finrocket_sim.params import load_preset
 from tests.conftest import paper_doc, set_value
 
@@ -121,10 +122,12 @@ def test_joint_recovery_from_three_logs(truth_logs):
 def test_correlated_friction_is_flagged(truth_logs):
     """Pitch damping and pitch sliding friction both slow the pitch oscillation: from a
     doublet they come out strongly anti-correlated, and the result says so."""
-    _, logs = truth_logs
-    base = load_preset("paper")
+    truth, logs = truth_logs
+    # start from the truth with the damping put back: the model is right but for these two
+    base = with_value(truth, "gimbal.pitch.damping", 1e-4)
     free = resolve_parameters(["gimbal.pitch.damping", "gimbal.pitch.coulomb"], base)
     res = identify([logs["pitch_doublet"]], free, base)
+    assert res.s2 == pytest.approx(1.0, abs=0.1)  # nothing but the noise is left over
     assert res.correlation[0, 1] < -0.95
     assert any("cannot tell them apart" in w for w in res.warnings)
     # an anti-correlated pair is tied along one line: each interval is wide on its own

@@ -31,7 +31,7 @@ from finrocket_sim.ident.simulate import simulate_log
 from finrocket_sim.params import paper
 from finrocket_sim.params.schema import Params
 
-__all__ = ["FREE_KEYS", "asymmetry", "breakaway_deg", "half_turn_study", "holdouts",
+__all__ = ["FREE_KEYS", "asymmetry", "sensitivity", "breakaway_deg", "half_turn_study", "holdouts",
            "joint_fit", "observe", "paper_consistency", "rig_with"]
 
 SAMPLE_S = 0.01  # 100 Hz, as the paper's scenarios sample
@@ -190,6 +190,22 @@ def asymmetry(rig: Params) -> list[dict]:
     return out
 
 
+def sensitivity(rig: Params) -> list[dict]:
+    """Each ``vary`` value of `PLAUSIBLE` at the two ends of its range (the others as in
+    `rig`), with the observations it gives: what the assumed values can move."""
+    keys = [k for k, r in PLAUSIBLE.items() if r.role == "vary" and k != "body.width"]
+    rigs, rows = [], []
+    for k in keys:
+        r = PLAUSIBLE[k]
+        for end, v in (("low", r.low), ("high", r.high)):
+            rigs.append(rig_with(rig, {k: v}))
+            rows.append({"key": k, "end": end, "value": v})
+    o = observe(rigs, rig)
+    for i, row in enumerate(rows):
+        row.update({name: float(o[name][i]) for name in o})
+    return rows
+
+
 # ---------------------------------------------------------------------------------------
 def holdouts(rig: Params) -> dict[str, float]:
     """The paper's linear-model-versus-rig errors with `rig` as the rig: e = linear - rig on
@@ -304,6 +320,7 @@ def paper_consistency(base: Params, *, holdout: str = "roll_half_turn") -> dict:
         "fit_all": {k: v for k, v in fit_all.items() if k != "rig"},
         "fit_without_holdout": {k: v for k, v in fit_out.items() if k != "rig"},
         "asymmetry": asymmetry(fit_out["rig"]),
+        "sensitivity": sensitivity(fit_out["rig"]),
         "published_holdouts": {name: {"paper": v, "unit": u, "text": txt}
                                for name, v, u, txt in HOLDOUTS},
         "holdout_predictions": holdouts(fit_out["rig"]),
