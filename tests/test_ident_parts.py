@@ -103,7 +103,7 @@ def test_intervals_cover_the_truth_95_percent_of_the_time():
 @pytest.fixture(scope="module")
 def paper_log(tmp_path_factory):
     """A short synthetic log of the unchanged preset (pitch step)."""
-    from finrocket_sim.cli.main import main as cli_main
+    from finrocket_sim.cli import main as cli_main
 
     d = tmp_path_factory.mktemp("identparts")
     scen = d / "step.yaml"

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from finrocket_sim.cli.main import main as cli_main
+from finrocket_sim.cli import main as cli_main
 from finrocket_sim.ident import identify, load_log, resolve_parameters
 from finrocket_sim.ident.parameters import with_value
 from finrocket_sim.params import load_preset

@@ -13,8 +13,8 @@ import pytest
 
 #: bottom to top; a module may import its own layer and the ones before it (README:
 #: Development). The package face (__init__, __main__) sits on top of all.
-LAYERS = ("core", "params", "linear", "nonlinear", "control", "io", "compare", "runs", "envs",
-          "report", "rig", "cli")
+LAYERS = ("core", "params", "linear", "nonlinear", "control", "io", "compare", "runs", "ident",
+          "envs", "report", "rig", "cli")
 
 PACKAGE = Path(__file__).resolve().parents[1] / "finrocket_sim"
 

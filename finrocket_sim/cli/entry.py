@@ -24,6 +24,7 @@ from finrocket_sim.cli import (
     design,
     env,
     envelope,
+    identify,
     linearize,
     model,
     params,
@@ -37,8 +38,7 @@ from finrocket_sim.core.errors import exit_code
 
 #: every sub-command, in the order `--help` lists them
 COMMANDS = (params, analyze, linearize, bench, run, design, compare, synth_log, envelope, sweep,
-            env, regress, rig,
-            model)
+            identify, env, model, regress, rig)
 
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
 EXIT_TERMINATED = 143  # 128 + SIGTERM

@@ -52,7 +52,7 @@ def register(subparsers) -> None:
     sp.add_argument("--out", default=None, help="output folder (default out/identify)")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    sp.set_defaults(func=run)
+    return sp
 
 
 def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
