@@ -1,7 +1,7 @@
 """``finrocket-sim analyze``: margins, step information and poles of the paper's linear
 model next to the paper's numbers; step, Bode and Nyquist plots.
 
-    finrocket-sim analyze [--preset paper] [--out out/analyze] [--json]
+    finrocket-sim analyze [--preset paper] [--out out/analyze/<preset>] [--json]
 """
 
 from __future__ import annotations
@@ -9,15 +9,16 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from finrocket_sim.cli.common import ensure_out_dir
 from finrocket_sim.core import jsonio
+from finrocket_sim.core.outputs import OutputFolder, default_out
 from finrocket_sim.params import paper
 
 
 def register(subparsers):
     sp = subparsers.add_parser("analyze", help="margins, step responses, Bode and Nyquist plots")
     sp.add_argument("--preset", default="paper")
-    sp.add_argument("--out", default="out/analyze", help="folder for the PNG plots")
+    sp.add_argument("--out", default=None,
+                    help="folder for the PNG plots (default out/analyze/<preset name>)")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     return sp
 
@@ -73,12 +74,24 @@ def _table_row(name, ours, theirs, unit):
 
 
 def run(args) -> int:
-    if not args.json:
-        ensure_out_dir(args.out)
-    report = analyze_report(args.preset)
     if args.json:
-        print(jsonio.dumps(report))
+        print(jsonio.dumps(analyze_report(args.preset)))
         return 0
+    # the schema reads YAML: the preset's name names the default folder
+    from finrocket_sim.params import load_preset
+
+    out = OutputFolder(args.out or default_out("analyze", load_preset(args.preset).name),
+                       "analyze", settings={"preset": args.preset})
+    with out:  # opened before the analysis: a bad --out fails before any work
+        report = analyze_report(args.preset)
+        _print_table(report)
+        paths = _plots(args.preset, out.path)
+    for path in paths:
+        print(f"wrote {out.shown(path)}")
+    return 0
+
+
+def _print_table(report: dict) -> None:
     print(f"preset {report['preset']}: air speed {report['air_speed_m_s']:.4f} m/s")
     print(f"  {'quantity':<26} {'ours':>12} {'paper':>12} {'diff':>8}")
     for axis in ("pitch", "yaw", "roll"):
@@ -95,9 +108,6 @@ def run(args) -> int:
                      paper.PITCH_SETTLING_S, "s"))
     print("  note: the paper's delay margins are about 0.7 % above PM/w_c of its own "
           "PM and w_c (NOTES.md)")
-    for path in _plots(args.preset, Path(args.out)):
-        print(f"wrote {path}")
-    return 0
 
 
 def _plots(preset: str, out: Path) -> list[Path]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 
+from finrocket_sim.cli.common import in_range
 from finrocket_sim.core.names import CONFIGS
 
 
@@ -15,10 +16,14 @@ def register(subparsers):
     sp = subparsers.add_parser("bench", help="step rates: bare engine, aerodynamics, batch")
     sp.add_argument("--preset", default="paper")
     sp.add_argument("--config", default="ideal", choices=CONFIGS)
-    sp.add_argument("--nstep", type=int, default=20000)
-    sp.add_argument("--nsim", type=int, default=64)
-    sp.add_argument("--nthread", type=int, default=None)
-    sp.add_argument("--json", action="store_true")
+    # a rate needs at least one step; the upper bounds keep a typo from running for hours
+    sp.add_argument("--nstep", type=in_range(1, 10**8, integer=True), default=20000,
+                    help="steps of each single-run timing (1 to 1e8, default 20000)")
+    sp.add_argument("--nsim", type=in_range(1, 4096, integer=True), default=64,
+                    help="simulations in the batch timing (1 to 4096, default 64)")
+    sp.add_argument("--nthread", type=in_range(1, 256, integer=True), default=None,
+                    help="batch threads (1 to 256, default min(2, CPUs))")
+    sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     return sp
 
 

@@ -5,12 +5,88 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 
 from finrocket_sim.core.errors import CheckFailed, UserError
 
-__all__ = ["CheckFailed", "UserError", "choice_list", "ensure_out_dir", "positive_float",
-           "positive_int"]
+__all__ = ["AIR_SPEED_M_S", "SEED_MAX", "CheckFailed", "OneLineParser", "UserError", "choice_list",
+           "ensure_out_dir", "in_range", "positive_float", "positive_int", "writable_file"]
+
+#: tunnel air speed [m/s]: above 0, at most ~Mach 0.3 where the models' incompressible
+#: aerodynamics stop holding (the paper's rig runs near 13 m/s)
+AIR_SPEED_M_S = (0.0, 100.0)
+#: largest seed numpy's generators take from one 32-bit word (every seed here is one)
+SEED_MAX = 2**32 - 1
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line on stderr (exit 2), like every other
+    user error of the command line, naming where the full usage is."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _num(v: float) -> str:
+    return f"{v:g}"
+
+
+def in_range(lo: float | None = None, hi: float | None = None, *, integer: bool = False,
+             lo_open: bool = False, unit: str = ""):
+    """argparse type: a finite number (an integer with ``integer``) in [lo, hi]
+    (``lo_open``: lo itself excluded). The message states the range the check accepts."""
+    unit_s = f" {unit}" if unit else ""
+    kind = "an integer" if integer else "a number"
+    if lo is not None and hi is not None:
+        allowed = (f"> {_num(lo)} and <= {_num(hi)}{unit_s}" if lo_open
+                   else f"from {_num(lo)} to {_num(hi)}{unit_s}")
+    elif lo is not None:
+        allowed = f"{'>' if lo_open else '>='} {_num(lo)}{unit_s}"
+    else:
+        allowed = f"<= {_num(hi)}{unit_s}"
+
+    def parse(text: str):
+        try:
+            v = int(text) if integer else float(text)
+        except ValueError:
+            v = None
+        ok = v is not None and math.isfinite(v)
+        if ok and lo is not None:
+            ok = v > lo if lo_open else v >= lo
+        if ok and hi is not None:
+            ok = v <= hi
+        if not ok:
+            raise argparse.ArgumentTypeError(f"must be {kind} {allowed}, got {text!r}")
+        return v
+
+    parse.__name__ = "integer" if integer else "number"  # argparse names the type with it
+    return parse
+
+
+def writable_file(path: str | Path, option: str) -> Path:
+    """Check, before any work, that a file can be created at path (a video, a log): its
+    folder exists or can be made, it is not a folder, and a file can be written there."""
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(f"{option} {path} is a directory; give a file name")
+    parent = path.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"{option} {path}: cannot create the folder {parent} "
+                        f"({exc.strerror}); choose a writable place") from None
+    probe = parent / f".{path.name}.probe-{os.getpid()}"
+    try:
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        raise UserError(f"{option} {path}: cannot write in {parent} ({exc.strerror}); "
+                        "choose a writable place") from None
+    if path.exists() and not os.access(path, os.W_OK):
+        raise UserError(f"{option} {path}: the existing file is read-only; choose another "
+                        "name")
+    return path
 
 
 def ensure_out_dir(path: str | Path) -> Path:

@@ -7,18 +7,23 @@
 
 TRAJ is a run CSV (``out/x/linear.csv``) or a rig log (recognised by its
 ``# format: finrocket-rig-log`` first line), optionally ``LABEL=PATH``. A mistake in the
-input (unreadable file, no overlap, unknown reference) is a `UserError` (exit 2).
+input (unreadable file, no overlap, unknown reference, a file whose folder's manifest says
+it is incomplete) is a `UserError` (exit 2). The output goes to
+``out/compare/<reference label>`` (``out/compare/paper_table`` with --paper) unless
+--out says otherwise; it replaces the previous comparison there as a whole
+(`finrocket_sim.core.outputs`).
 """
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
 
-from finrocket_sim.cli.common import choice_list
+from finrocket_sim.cli.common import AIR_SPEED_M_S, choice_list, in_range
+from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.outputs import OutputFolder, check_input, default_out
 
 
 def _axes(text: str) -> list[str]:
@@ -39,8 +44,9 @@ def register(subparsers):
                     help="run CSV or rig log, optionally LABEL=PATH")
     sp.add_argument("--reference", default=None,
                     help="label (e.g. nonlinear, a rig log's stem) or file of the reference")
-    sp.add_argument("--out", default=None, help="output folder (default out/compare, "
-                                                "out/paper with --paper)")
+    sp.add_argument("--out", default=None,
+                    help="output folder (default out/compare/<reference label>, "
+                         "out/compare/paper_table with --paper)")
     sp.add_argument("--axes", type=_axes, default=None,
                     help="axes to tabulate (default: those the reference's commands excite)")
     sp.add_argument("--log-models", action="store_true",
@@ -51,8 +57,9 @@ def register(subparsers):
     sp.add_argument("--paper", action="store_true",
                     help="our models against the paper's experiment numbers (Sec. V-B)")
     sp.add_argument("--preset", default="paper", help="preset of --paper and --bode")
-    sp.add_argument("--air-speed", type=float, default=None,
-                    help="air speed of the analytic Bode [m/s] (default: the reference's)")
+    sp.add_argument("--air-speed", type=in_range(*AIR_SPEED_M_S, lo_open=True, unit="m/s"),
+                    default=None, help="air speed of the analytic Bode [m/s] (> 0 and <= "
+                                       f"{AIR_SPEED_M_S[1]:g}; default: the reference's)")
     sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     return sp
 
@@ -72,7 +79,11 @@ def run(args) -> int:
                         "is one), or --paper")
     if not args.trajectories:
         raise UserError("compare needs at least one TRAJ (run CSV or rig log)")
-    out = Path(args.out or "out/compare")
+    # the inputs are read (never written) before --out is checked: a mistake in them is
+    # the first thing to report; nothing is written before both are known good
+    for spec in [*args.trajectories, args.reference]:
+        for warning in check_input(_spec_path(spec)):
+            print(f"finrocket-sim: warning: {warning}", file=sys.stderr)
     try:
         entries, ref = resolve_entries(args.trajectories, args.reference,
                                          log_models=args.log_models)
@@ -80,12 +91,22 @@ def run(args) -> int:
     except (CompareError, ValueError) as exc:
         raise UserError(str(exc)) from None
     bode = _compare_bode(args, comp) if args.bode else None
-    paths = write_comparison(comp, out, plots=not args.no_plots)
-    if bode is not None:
-        paths += _write_bode(args, comp, bode, out)
+    out = OutputFolder(args.out or default_out("compare", ref), "compare",
+                       inputs=[_spec_path(s) for s in args.trajectories],
+                       settings={"reference": args.reference, "axes": args.axes})
+    with out:
+        paths = write_comparison(comp, out.path, plots=not args.no_plots)
+        if bode is not None:
+            paths += _write_bode(args, comp, bode, out.path)
     for p in paths:
-        print(f"wrote {p}")
+        print(f"wrote {out.shown(p)}")
     return 0
+
+
+def _spec_path(spec: str) -> Path:
+    """The file of a ``PATH`` or ``LABEL=PATH`` argument (as the entries reader splits it)."""
+    label, sep, rest = spec.partition("=")
+    return Path(rest) if sep and label and not Path(spec).exists() else Path(spec)
 
 
 def write_comparison(comp, out: Path, *, plots: bool = True) -> list[Path]:
@@ -144,8 +165,7 @@ def _write_bode(args, comp, bode: dict, out: Path) -> list[Path]:
                 ana, ests, out / f"bode_{axis}.png",
                 title=f"{axis}: chirp estimates over the linear model's Bode{synth}"))
     jpath = out / "frequency_response.json"
-    jpath.write_text(json.dumps({"synthetic": comp.table["synthetic"], "axes": report},
-                                indent=2) + "\n")
+    jsonio.write_json(jpath, {"synthetic": comp.table["synthetic"], "axes": report})
     return [jpath, *paths]
 
 
@@ -156,30 +176,35 @@ def _compare_paper(args) -> int:
     from finrocket_sim.io.tables import paper_table_markdown, write_paper_table
     from finrocket_sim.runs.paper_runs import paper_runs
 
-    out = Path(args.out or "out/paper")
+    stem = Path(args.preset).stem
+    name = "paper_table" if args.preset == "paper" else f"paper_table-{stem}"
+    folder = OutputFolder(args.out or default_out("compare", name), "compare --paper",
+                          settings={"preset": args.preset})
     t0 = time.perf_counter()
-    runs = paper_runs(args.preset)
-    table = paper_table(runs, preset=args.preset)
-    fr = _paper_chirp(args.preset, out, plots=not args.no_plots)
-    if fr is not None:
-        table["frequency_response"] = fr[0]
-    paths = write_paper_table(table, out)
-    print(paper_table_markdown(table))
-    if fr is not None:
-        for lab, s in fr[0]["estimates"].items():
-            print(f"pitch chirp {lab}: max |dmag| {s['max_abs_mag_diff_db']:.2f} dB, "
-                  f"max |dphase| {s['max_abs_phase_diff_deg']:.1f} deg against the analytic "
-                  f"Bode ({s['w_min_rad_s']:.2g}-{s['w_max_rad_s']:.2g} rad/s)")
-        paths += fr[1]
-    if not args.no_plots:
-        # matplotlib: not with --no-plots
-        from finrocket_sim.report.compare_plots import fig7_figure
+    with folder:  # opened before the runs: a bad --out fails before any work
+        out = folder.path
+        runs = paper_runs(args.preset)
+        table = paper_table(runs, preset=args.preset)
+        fr = _paper_chirp(args.preset, out, plots=not args.no_plots)
+        if fr is not None:
+            table["frequency_response"] = fr[0]
+        paths = write_paper_table(table, out)
+        print(paper_table_markdown(table))
+        if fr is not None:
+            for lab, s in fr[0]["estimates"].items():
+                print(f"pitch chirp {lab}: max |dmag| {s['max_abs_mag_diff_db']:.2f} dB, "
+                      f"max |dphase| {s['max_abs_phase_diff_deg']:.1f} deg against the "
+                      f"analytic Bode ({s['w_min_rad_s']:.2g}-{s['w_max_rad_s']:.2g} rad/s)")
+            paths += fr[1]
+        if not args.no_plots:
+            # matplotlib: not with --no-plots
+            from finrocket_sim.report.compare_plots import fig7_figure
 
-        for axis in AXES:
-            comp = paper_comparison(runs, axis)
-            paths.append(fig7_figure(comp, axis, out / f"paper_table_fig7_{axis}.png"))
+            for axis in AXES:
+                comp = paper_comparison(runs, axis)
+                paths.append(fig7_figure(comp, axis, out / f"paper_table_fig7_{axis}.png"))
     for p in paths:
-        print(f"wrote {p}")
+        print(f"wrote {folder.shown(p)}")
     print(f"({time.perf_counter() - t0:.1f} s)")
     return 0
 

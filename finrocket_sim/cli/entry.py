@@ -32,6 +32,7 @@ from finrocket_sim.cli import (
     sweep,
     synth_log,
 )
+from finrocket_sim.cli.common import OneLineParser
 from finrocket_sim.core.errors import exit_code
 
 #: every sub-command, in the order `--help` lists them
@@ -47,7 +48,7 @@ class Terminated(Exception):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = OneLineParser(
         prog="finrocket-sim",
         description="Cross-check simulator for a four-fin rocket on a 3-axis gimbal.")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")

@@ -1,6 +1,9 @@
 """``finrocket-sim envelope``: where the linear model stops matching the nonlinear one.
 
     finrocket-sim envelope [--out DIR] [--quick] [--jobs N] [--preset paper]
+
+The output goes to ``out/envelope/<preset>`` (``-quick`` with --quick) unless --out says
+otherwise, and replaces the previous envelope there as a whole.
 """
 
 from __future__ import annotations
@@ -8,7 +11,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from finrocket_sim.cli.common import positive_int
+from finrocket_sim.cli.common import in_range
+from finrocket_sim.core.outputs import OutputFolder, default_out
 
 
 def register(subparsers):
@@ -17,11 +21,13 @@ def register(subparsers):
         description="Sweep step amplitude x air speed in ideal and rig; NRMSE fit of linear "
                     "against nonlinear (pitch angle, roll rate); envelope.json, "
                     "envelope.png.")
-    sp.add_argument("--out", default="out/envelope", help="output folder")
+    sp.add_argument("--out", default=None,
+                    help="output folder (default out/envelope/<preset name>, "
+                         "out/envelope/<preset name>-quick with --quick)")
     sp.add_argument("--quick", action="store_true",
                     help="a 2 x 2 grid of 4 s runs (for tests), not the full sweep")
-    sp.add_argument("--jobs", type=positive_int, default=None,
-                    help="worker processes (default: the CPU count)")
+    sp.add_argument("--jobs", type=in_range(1, 256, integer=True), default=None,
+                    help="worker processes (1 to 256, default: the CPU count)")
     sp.add_argument("--preset", default="paper")
     return sp
 
@@ -44,6 +50,17 @@ def run(args) -> int:
                 sys.stderr.write("\n")
             sys.stderr.flush()
 
+    name = Path(args.preset).stem + ("-quick" if args.quick else "")
+    out = OutputFolder(args.out or default_out("envelope", name), "envelope",
+                       settings={"preset": args.preset, "quick": args.quick})
+    with out:  # opened before the sweep: a bad --out fails before any work
+        paths = _sweep(args, E, kw, progress, out.path)
+    for p in paths:
+        print(f"wrote {out.shown(p)}")
+    return 0
+
+
+def _sweep(args, E, kw: dict, progress, out: Path) -> list[Path]:
     env = E.run_envelope(preset=args.preset, jobs=args.jobs, progress=progress, **kw)
     print(f"envelope: {env['runs']} runs ({len(env['amplitudes_deg'])} amplitudes x "
           f"{len(env['speeds_m_s'])} speeds x {len(env['channels'])} channels x "
@@ -51,10 +68,8 @@ def run(args) -> int:
           f"{env['elapsed_s']:.1f} s on {env['jobs']} process(es)")
     for line in env["findings"]:
         print(f"  {line}")
-    paths = E.write_envelope(env, args.out)
+    paths = E.write_envelope(env, out)
     from finrocket_sim.report.compare_plots import envelope_figure  # matplotlib: drawing only
 
-    paths.append(envelope_figure(env, Path(args.out) / "envelope.png"))
-    for p in paths:
-        print(f"wrote {p}")
-    return 0
+    paths.append(envelope_figure(env, out / "envelope.png"))
+    return paths

@@ -2,16 +2,15 @@
 entry against the analytic linear model, with margins, modes and a Bode overlay.
 
     finrocket-sim linearize [--preset paper] [--config ideal|rig] [--eps E] [--dt S]
-                            [--out out/linearize] [--json]
+                            [--out out/linearize/<preset>-<config>] [--json]
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from finrocket_sim.cli.common import ensure_out_dir
+from finrocket_sim.cli.common import in_range
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.core.outputs import OutputFolder, default_out
 from finrocket_sim.params import paper
 
 
@@ -20,10 +19,14 @@ def register(subparsers):
                                                  "audited against the analytic model")
     sp.add_argument("--preset", default="paper")
     sp.add_argument("--config", default="ideal", choices=CONFIGS)
-    sp.add_argument("--eps", type=float, default=1e-6, help="finite-difference step [rad, rad/s]")
-    sp.add_argument("--dt", type=float, default=None,
-                    help="also give the zero-order-hold discrete model for this sample time [s]")
-    sp.add_argument("--out", default="out/linearize", help="folder for the Bode overlay")
+    # below 1e-10 round-off swamps the difference; above 1e-2 it is no longer local
+    sp.add_argument("--eps", type=in_range(1e-10, 1e-2, unit="rad, rad/s"), default=1e-6,
+                    help="finite-difference step [rad, rad/s] (1e-10 to 0.01, default 1e-6)")
+    sp.add_argument("--dt", type=in_range(0, 10, lo_open=True, unit="s"), default=None,
+                    help="also give the zero-order-hold discrete model for this sample time "
+                         "[s] (> 0 and <= 10)")
+    sp.add_argument("--out", default=None, help="folder for the Bode overlay (default "
+                                                "out/linearize/<preset name>-<config>)")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     return sp
 
@@ -33,17 +36,21 @@ def run(args) -> int:
     from finrocket_sim.nonlinear.linearize import audit
     from finrocket_sim.params import load_preset
 
-    if not args.json:
-        ensure_out_dir(args.out)
-    report = audit(load_preset(args.preset), args.config, eps=args.eps, dt=args.dt)
+    params = load_preset(args.preset)
     if args.json:
-        print(jsonio.dumps(report))
+        print(jsonio.dumps(audit(params, args.config, eps=args.eps, dt=args.dt)))
         return 0
-    _print_report(report)
-    # matplotlib: the plot is not part of --json
-    from finrocket_sim.report.linearize_plots import bode_overlay
+    out = OutputFolder(args.out or default_out("linearize", f"{params.name}-{args.config}"),
+                       "linearize", settings={"preset": args.preset, "config": args.config,
+                                              "eps": args.eps, "dt": args.dt})
+    with out:  # opened before the audit: a bad --out fails before any work
+        report = audit(params, args.config, eps=args.eps, dt=args.dt)
+        _print_report(report)
+        # matplotlib: the plot is not part of --json
+        from finrocket_sim.report.linearize_plots import bode_overlay
 
-    print(f"wrote {bode_overlay(report, Path(args.out) / f'bode_overlay_{args.config}.png')}")
+        path = bode_overlay(report, out.file(f"bode_overlay_{args.config}.png"))
+    print(f"wrote {out.shown(path)}")
     return 0
 
 

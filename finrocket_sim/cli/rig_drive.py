@@ -14,8 +14,11 @@ import signal
 import time
 from pathlib import Path
 
+from finrocket_sim.cli.common import AIR_SPEED_M_S, SEED_MAX, in_range, writable_file
 from finrocket_sim.core.errors import CheckFailed, UserError
 from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.core.outputs import safe_name
+from finrocket_sim.rig.transport import check_device
 
 
 def register(subparsers):
@@ -39,16 +42,22 @@ def register(subparsers):
         "--log",
         default=None,
         metavar="FILE",
-        help="rig log to write (default rig-drive-YYYYmmdd-HHMMSS.csv); "
+        help="rig log to write (default out/rig-drive/<scenario name>-YYYYmmdd-HHMMSS.csv); "
         "FILE.summary.json is written beside it",
     )
     sp.add_argument("--overwrite", action="store_true", help="replace an existing log")
     sp.add_argument(
-        "--rate", type=float, default=200.0, metavar="HZ", help="control loop rate (default 200 Hz)"
+        "--rate",
+        # DriveOptions.validate's range: well above 1/WATCHDOG_S = 4 Hz, below what a
+        # serial link carries
+        type=in_range(16, 2000, unit="Hz"),
+        default=200.0,
+        metavar="HZ",
+        help="control loop rate (16 to 2000 Hz, default 200 Hz)",
     )
     sp.add_argument(
         "--duration",
-        type=float,
+        type=in_range(0, 86400, lo_open=True, unit="s"),
         default=None,
         metavar="S",
         help="stop after S s (default: the scenario's duration)",
@@ -56,7 +65,8 @@ def register(subparsers):
     sp.add_argument(
         "--codec", default="finrocket-v1", help="framing: finrocket-v1 (default) or module:Class"
     )
-    sp.add_argument("--baud", type=int, default=921600, help="serial baud rate")
+    sp.add_argument("--baud", type=in_range(50, 16_000_000, integer=True), default=921600,
+                    help="serial baud rate (50 to 16000000, default 921600)")
     sp.add_argument(
         "--preset",
         default=None,
@@ -72,40 +82,40 @@ def register(subparsers):
     sp.add_argument("--no-linear", action="store_true", help="do not run the linear model")
     sp.add_argument(
         "--seed",
-        type=int,
+        type=in_range(0, SEED_MAX, integer=True),
         default=None,
         help="IMU noise seed of the nonlinear rig model (default: scenario's, 0)",
     )
     sp.add_argument(
         "--air-speed",
-        type=float,
+        type=in_range(*AIR_SPEED_M_S, lo_open=True, unit="m/s"),
         default=None,
         metavar="M_S",
         help="tunnel air speed for the models and the log (default: scenario's)",
     )
     sp.add_argument(
         "--telemetry-timeout",
-        type=float,
+        type=in_range(0, 60, lo_open=True, unit="s"),
         default=0.2,
         metavar="S",
         help="fault when no valid TELEMETRY for S s (default 0.2)",
     )
     sp.add_argument(
         "--max-bad-frames",
-        type=int,
+        type=in_range(1, 10**6, integer=True),
         default=10,
         metavar="N",
         help="fault after N bad frames without a valid TELEMETRY (default 10)",
     )
     sp.add_argument(
         "--max-deflection-deg",
-        type=float,
+        type=in_range(0, 90, lo_open=True, unit="deg"),
         default=None,
         help="deflection limit (default: the preset's servo.deflection_range)",
     )
     sp.add_argument(
         "--max-rate-deg-s",
-        type=float,
+        type=in_range(0, 100_000, lo_open=True, unit="deg/s"),
         default=None,
         help="fin slew limit (default: the preset's servo.rate_limit)",
     )
@@ -123,6 +133,14 @@ def register(subparsers):
 
 
 def run(args) -> int:
+    # the device and an explicit --log are checked first, before the scenario, the models
+    # and the engine load: a wrong path fails at once and no byte goes to the rig
+    try:
+        check_device(args.device)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    if args.log:
+        _check_log(Path(args.log), args.overwrite)
     # the drive loop, its models (mujoco, scipy) and the preset reader: not at start-up
     from finrocket_sim.params import ParamError, load_preset
     from finrocket_sim.rig.drive import RigFault, drive
@@ -134,10 +152,6 @@ def run(args) -> int:
         params = load_preset(args.preset) if args.preset else schedule.params
         config = None if args.no_nonlinear else (args.config or schedule.config or "ideal")
         seed = args.seed if args.seed is not None else (schedule.seed or 0)
-        for name in ("max_deflection_deg", "max_rate_deg_s", "air_speed"):
-            v = getattr(args, name)
-            if v is not None and not (math.isfinite(v) and v > 0):
-                raise DriveConfigError(f"--{name.replace('_', '-')} {v!r}: allowed > 0")
         options = DriveOptions(
             rate_hz=args.rate,
             duration_s=args.duration,
@@ -163,7 +177,12 @@ def run(args) -> int:
             overwrite=args.overwrite,
             progress_s=0.0 if args.quiet else 1.0,
         )
-        log = Path(args.log) if args.log else Path(time.strftime("rig-drive-%Y%m%d-%H%M%S.csv"))
+        if args.log:
+            log = Path(args.log)
+        else:
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            log = Path("out") / "rig-drive" / f"{safe_name(schedule.name)}-{stamp}.csv"
+            _check_log(log, args.overwrite)
     except (DriveConfigError, ParamError) as exc:
         raise UserError(str(exc)) from exc
 
@@ -180,3 +199,10 @@ def run(args) -> int:
     finally:
         signal.signal(signal.SIGTERM, old)
     return 0
+
+
+def _check_log(log: Path, overwrite: bool) -> None:
+    """UserError unless the rig log can be created (before the rig is touched)."""
+    writable_file(log, "--log")
+    if log.exists() and not overwrite:
+        raise UserError(f"--log {log} exists; choose another --log or pass --overwrite")

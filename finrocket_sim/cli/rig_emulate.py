@@ -15,8 +15,13 @@ import json
 import signal
 import sys
 
+from finrocket_sim.cli.common import SEED_MAX, in_range
 from finrocket_sim.core.errors import CheckFailed, UserError
 from finrocket_sim.core.names import CONFIGS
+
+_DELAY_MS = in_range(0, 10_000, unit="ms")
+_PROBABILITY = in_range(0, 1)
+_AFTER_S = in_range(0, 86_400, unit="s")  # a time from 0 to one day
 
 
 def register(subparsers):
@@ -30,34 +35,39 @@ def register(subparsers):
     sp.add_argument("--link", choices=("pty", "udp"), default="pty",
                     help="pseudo-terminal (POSIX, default) or UDP")
     sp.add_argument("--host", default="127.0.0.1", help="UDP address to bind")
-    sp.add_argument("--port", type=int, default=0, help="UDP port to bind (0: any free)")
+    sp.add_argument("--port", type=in_range(0, 65535, integer=True), default=0,
+                    help="UDP port to bind (1 to 65535; 0, the default: any free port)")
     sp.add_argument("--config", choices=CONFIGS, default="rig",
                     help="simulator configuration (default rig)")
     sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
-    sp.add_argument("--rate", type=float, default=200.0, help="TELEMETRY rate, Hz")
-    sp.add_argument("--latency-ms", type=float, default=0.0, help="one-way delay, ms")
-    sp.add_argument("--jitter-ms", type=float, default=0.0,
-                    help="extra one-way delay, uniform 0..X ms")
-    sp.add_argument("--drop", type=float, default=0.0,
-                    help="probability that an outgoing frame is lost")
-    sp.add_argument("--corrupt", type=float, default=0.0,
-                    help="probability that an outgoing frame fails its CRC")
-    sp.add_argument("--corrupt-after", type=float, default=None, metavar="S",
+    # the ranges of EmulatorOptions.validate, checked here before anything starts
+    sp.add_argument("--rate", type=in_range(1, 5000, unit="Hz"), default=200.0,
+                    help="TELEMETRY rate, Hz (1 to 5000, default 200)")
+    sp.add_argument("--latency-ms", type=_DELAY_MS, default=0.0,
+                    help="one-way delay, ms (0 to 10000)")
+    sp.add_argument("--jitter-ms", type=_DELAY_MS, default=0.0,
+                    help="extra one-way delay, uniform 0..X ms (X from 0 to 10000)")
+    sp.add_argument("--drop", type=_PROBABILITY, default=0.0,
+                    help="probability that an outgoing frame is lost (0 to 1)")
+    sp.add_argument("--corrupt", type=_PROBABILITY, default=0.0,
+                    help="probability that an outgoing frame fails its CRC (0 to 1)")
+    sp.add_argument("--corrupt-after", type=_AFTER_S, default=None, metavar="S",
                     help="corrupt only from S s after the first COMMAND")
-    sp.add_argument("--corrupt-commands", type=float, default=0.0, metavar="P",
+    sp.add_argument("--corrupt-commands", type=_PROBABILITY, default=0.0, metavar="P",
                     help="probability that an incoming COMMAND is treated as corrupted")
-    sp.add_argument("--garbage-after", type=float, default=None, metavar="S",
+    sp.add_argument("--garbage-after", type=_AFTER_S, default=None, metavar="S",
                     help="send random bytes instead of frames from S s after the first "
                          "COMMAND")
-    sp.add_argument("--disconnect-after", type=float, default=None, metavar="S",
+    sp.add_argument("--disconnect-after", type=_AFTER_S, default=None, metavar="S",
                     help="close the link S s after the first COMMAND and exit")
-    sp.add_argument("--stall-imu-after", type=float, default=None, metavar="S",
+    sp.add_argument("--stall-imu-after", type=_AFTER_S, default=None, metavar="S",
                     help="stop TELEMETRY S s after the first COMMAND")
-    sp.add_argument("--duration", type=float, default=None, metavar="S",
+    sp.add_argument("--duration", type=_AFTER_S, default=None, metavar="S",
                     help="exit by itself after S s")
     sp.add_argument("--stream-from-boot", action="store_true",
                     help="stream TELEMETRY before any HELLO")
-    sp.add_argument("--seed", type=int, default=0, help="seed of IMU noise and faults")
+    sp.add_argument("--seed", type=in_range(0, SEED_MAX, integer=True), default=0,
+                    help=f"seed of IMU noise and faults (0 to {SEED_MAX})")
     sp.add_argument("--codec", default="finrocket-v1", help="'finrocket-v1' or module:Class")
     sp.add_argument("--record", default=None, metavar="FILE",
                     help="also write the JSON exit record to FILE")

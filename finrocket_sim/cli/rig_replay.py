@@ -8,9 +8,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from finrocket_sim.cli.common import SEED_MAX, in_range
 from finrocket_sim.cli.compare import write_comparison
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.core.outputs import OutputFolder, default_out
 
 
 def register(subparsers):
@@ -22,11 +24,13 @@ def register(subparsers):
         "(Table 1 and Fig. 7) with the log as the reference.",
     )
     sp.add_argument("log", help="rig log (finrocket-rig-log CSV)")
-    sp.add_argument("--out", default="out/replay", help="folder for the report")
+    sp.add_argument("--out", default=None,
+                    help="folder for the report (default out/rig-replay/<log name>)")
     sp.add_argument("--preset", default=None, help="models' preset (default: the log's)")
     sp.add_argument("--config", choices=CONFIGS, default=None,
                     help="nonlinear configuration (default: the log's, else rig)")
-    sp.add_argument("--seed", type=int, default=None, help="IMU noise seed of the model")
+    sp.add_argument("--seed", type=in_range(0, SEED_MAX, integer=True), default=None,
+                    help=f"IMU noise seed of the model (0 to {SEED_MAX})")
     sp.add_argument("--axes", default=None, help="comma-separated axes (default: commanded)")
     sp.add_argument("--no-plots", action="store_true")
     return sp
@@ -39,18 +43,26 @@ def run(args) -> int:
     from finrocket_sim.io.riglog import RigLogError
     from finrocket_sim.rig.replay import replay
 
-    if not Path(args.log).is_file():
-        raise UserError(f"{args.log}: no such rig log")
+    log = Path(args.log)
+    if log.is_dir():
+        raise UserError(f"{log} is a directory, not a rig log; give the log's .csv file")
+    if not log.is_file():
+        raise UserError(f"{log}: no such rig log")
+    out = OutputFolder(args.out or default_out("rig-replay", log.stem), "rig replay",
+                       inputs=[log], settings={"preset": args.preset, "config": args.config,
+                                               "seed": args.seed})
     axes = [a.strip() for a in args.axes.split(",")] if args.axes else None
     try:
         entries, ref, notes = replay(args.log, preset=args.preset, config=args.config,
                                      seed=args.seed)
-        comp = compare(entries, ref, axes=axes, title=f"Replay of {Path(args.log).name}: "
+        comp = compare(entries, ref, axes=axes, title=f"Replay of {log.name}: "
                          f"models against the log")
     except (RigLogError, CompareError) as exc:
         raise UserError(str(exc)) from None
     for n in notes:
         print(f"note: {n}")
-    for p in write_comparison(comp, Path(args.out), plots=not args.no_plots):
-        print(f"wrote {p}")
+    with out:
+        paths = write_comparison(comp, out.path, plots=not args.no_plots)
+    for p in paths:
+        print(f"wrote {out.shown(p)}")
     return 0

@@ -19,14 +19,16 @@ only when stderr is a terminal.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
 
-from finrocket_sim.cli.common import choice_list, ensure_out_dir, positive_float, positive_int
+from finrocket_sim.cli.common import choice_list, in_range, writable_file
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import CheckFailed, NoDisplay, UserError
 from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.core.outputs import OutputFolder, default_out, replace_file, staging_file
 
 __all__ = ["ProgressBar", "register", "run"]
 
@@ -84,9 +86,13 @@ def register(subparsers):
     sp.add_argument("--video", default=None,
                     help="write a video of the nonlinear run (.mp4: H.264, .gif)")
     sp.add_argument("--camera", default="oblique", help="scene camera (side, front, oblique)")
-    sp.add_argument("--width", type=positive_int, default=640, help="video width [px]")
-    sp.add_argument("--height", type=positive_int, default=480, help="video height [px]")
-    sp.add_argument("--fps", type=positive_float, default=30.0, help="video frame rate [1/s]")
+    # the renderer's limits (report/render.py: 16..4096 px); the physics rate bounds --fps
+    sp.add_argument("--width", type=in_range(16, 4096, integer=True), default=640,
+                    help="video width [px] (16 to 4096, even for .mp4)")
+    sp.add_argument("--height", type=in_range(16, 4096, integer=True), default=480,
+                    help="video height [px] (16 to 4096, even for .mp4)")
+    sp.add_argument("--fps", type=in_range(0, 1000, lo_open=True, unit="1/s"), default=30.0,
+                    help="video frame rate [1/s] (> 0, at most the physics rate)")
     sp.add_argument("--shadows", action="store_true",
                     help="render shadows and reflections (about 10x slower in software GL)")
     sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -94,87 +100,129 @@ def register(subparsers):
 
 
 def run(args) -> int:
+    # every output place is checked before the scenario, the models and the engine load:
+    # a bad --out or --video fails in a fraction of a second, before any work
+    if args.video:
+        writable_file(args.video, "--video")
+    if args.out:
+        OutputFolder(args.out, "run")
     # mujoco (nonlinear backend, renderer), scipy (linear backend): only a run needs them
-    from finrocket_sim.nonlinear.simulator import SimulationDiverged
-    from finrocket_sim.report import render
-    from finrocket_sim.runs import runner
     from finrocket_sim.runs.scenario import load_scenario
 
     overrides = {"config": args.config} if args.config else None
     scenario = load_scenario(args.scenario, overrides=overrides)
-    out = Path(args.out) if args.out else Path("out") / "run" / scenario.name
-    ensure_out_dir(out)  # before the (possibly long) runs, not after them
+    out = OutputFolder(args.out or default_out("run", scenario.name), "run",
+                       inputs=[args.scenario],
+                       settings={"backends": args.backend, "config": scenario.config})
     backends = args.backend
     if args.video:
-        if "nonlinear" not in backends:
-            raise UserError("--video renders the nonlinear run: add 'nonlinear' to --backend")
-        try:
-            render.check_video_options(args.video, width=args.width, height=args.height,
-                                       fps=args.fps)
-        except ValueError as exc:
-            raise UserError(str(exc)) from None
-        if args.fps * scenario.timestep > 1.0:
-            raise UserError(f"--fps {args.fps:g} exceeds the physics rate "
-                            f"{1 / scenario.timestep:g} Hz")
-        cams = render.camera_names(scenario.params, scenario.config)
-        if args.camera not in cams:
-            raise UserError(f"--camera {args.camera!r} is not in the scene; choose one of "
-                            f"{', '.join(cams)}")
+        _check_video(args, scenario, backends)
 
-    trajectories, frames = {}, None
-    for name in backends:
-        bar = ProgressBar(f"{name:>9}")
-        t0 = time.perf_counter()
-        try:
-            b = runner.backend(name)
-            if name == "nonlinear" and args.video:
-                traj, frames = b.run_recording(scenario, fps=args.fps, progress=bar)
-            else:
-                traj = b.run(scenario, progress=bar)
-        except SimulationDiverged as exc:
+    from finrocket_sim.nonlinear.simulator import SimulationDiverged
+    from finrocket_sim.runs import runner
+
+    with out:  # a failure or Ctrl-C from here on keeps the previous output as it was
+        trajectories, frames = {}, None
+        for name in backends:
+            bar = ProgressBar(f"{name:>9}")
+            t0 = time.perf_counter()
+            try:
+                b = runner.backend(name)
+                if name == "nonlinear" and args.video:
+                    traj, frames = b.run_recording(scenario, fps=args.fps, progress=bar)
+                else:
+                    traj = b.run(scenario, progress=bar)
+            except SimulationDiverged as exc:
+                bar.close()
+                raise CheckFailed(f"the run diverged: {exc}") from None
             bar.close()
-            raise CheckFailed(f"the run diverged: {exc}") from None
-        bar.close()
-        trajectories[name] = traj
-        path = traj.write_csv(out / f"{name}.csv")
-        print(f"{name}: {len(traj)} samples in {time.perf_counter() - t0:.2f} s -> {path}")
-        for note in traj.notes:
-            print(f"  note: {note}")
+            trajectories[name] = traj
+            path = traj.write_csv(out.file(f"{name}.csv"))
+            print(f"{name}: {len(traj)} samples in {time.perf_counter() - t0:.2f} s -> "
+                  f"{out.shown(path)}")
+            for note in traj.notes:
+                print(f"  note: {note}")
 
-    summary = runner.summarize(scenario, trajectories)
-    if not args.no_plots:
-        # matplotlib: not with --no-plots
-        from finrocket_sim.report import scenario_plots
+        summary = runner.summarize(scenario, trajectories)
+        if not args.no_plots:
+            # matplotlib: not with --no-plots
+            from finrocket_sim.report import scenario_plots
 
-        for path in scenario_plots.scenario_figures(trajectories, out, title=scenario.name):
-            print(f"wrote {path}")
-    _print_summary(summary)
-
-    render_failure = None
-    if args.video:
-        bar = ProgressBar("    video")
-        try:
-            res = render.render_video(frames, scenario.params, args.video, camera=args.camera,
-                                      width=args.width, height=args.height,
-                                      shadows=args.shadows, progress=bar)
-        except (render.RenderUnavailable, render.RenderError) as exc:
-            bar.close()
-            render_failure = str(exc)
-            summary["video"] = {"path": str(args.video), "error": str(exc)}
-        else:
-            bar.close()
-            summary["video"] = {"path": str(res.path), "frames": res.frames, "fps": res.fps,
-                                "camera": args.camera, "width": res.width,
-                                "height": res.height, "gl_backend": res.gl_backend,
-                                "frame_times": "k / fps within half a physics step"}
-            print(f"video: {res.frames} frames {res.width}x{res.height} at {res.fps:g} fps "
-                  f"({res.gl_backend}, {res.frames_per_second:.0f} frames/s) -> {res.path}")
-    spath = out / "summary.json"
-    jsonio.write_json(spath, summary)
-    print(f"wrote {spath}")
+            for path in scenario_plots.scenario_figures(trajectories, out.path,
+                                                        title=scenario.name):
+                print(f"wrote {out.shown(path)}")
+        _print_summary(summary)
+        render_failure = _video(args, scenario, frames, out, summary) if args.video else None
+        spath = jsonio.write_json(out.file("summary.json"), summary)
+        print(f"wrote {out.shown(spath)}")
     if render_failure is not None:  # the data are written: report the video last
         raise NoDisplay(render_failure)
     return 0
+
+
+def _check_video(args, scenario, backends) -> None:
+    """UserError for a video request that cannot work, before any run."""
+    from finrocket_sim.report import render  # mujoco: the scene's cameras
+
+    if "nonlinear" not in backends:
+        raise UserError("--video renders the nonlinear run: add 'nonlinear' to --backend")
+    try:
+        render.check_video_options(args.video, width=args.width, height=args.height,
+                                   fps=args.fps)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    if args.fps * scenario.timestep > 1.0:
+        raise UserError(f"--fps {args.fps:g} exceeds the physics rate "
+                        f"{1 / scenario.timestep:g} Hz; choose --fps "
+                        f"{math.floor(1 / scenario.timestep):d} or less")
+    cams = render.camera_names(scenario.params, scenario.config)
+    if args.camera not in cams:
+        raise UserError(f"--camera {args.camera!r} is not in the scene; choose one of "
+                        f"{', '.join(cams)}")
+
+
+def _video(args, scenario, frames, out: OutputFolder, summary: dict) -> str | None:
+    """Render the video under a temporary name and rename it into place; the render
+    failure's message (None when it worked). A video inside --out goes with the folder."""
+    from finrocket_sim.report import render  # mujoco: the renderer
+
+    final = Path(args.video)
+    inside = _inside(final, out.final)
+    tmp = out.file(inside.as_posix()) if inside is not None else staging_file(final)
+    tmp.parent.mkdir(parents=True, exist_ok=True)
+    bar = ProgressBar("    video")
+    try:
+        res = render.render_video(frames, scenario.params, tmp, camera=args.camera,
+                                  width=args.width, height=args.height,
+                                  shadows=args.shadows, progress=bar)
+    except (render.RenderUnavailable, render.RenderError) as exc:
+        bar.close()
+        if inside is None:
+            tmp.unlink(missing_ok=True)
+        summary["video"] = {"path": str(final), "error": str(exc)}
+        return str(exc)
+    except BaseException:
+        if inside is None:  # Ctrl-C while encoding: no half-written video under any name
+            tmp.unlink(missing_ok=True)
+        raise
+    bar.close()
+    if inside is None:
+        replace_file(tmp, final)
+    summary["video"] = {"path": str(final), "frames": res.frames, "fps": res.fps,
+                        "camera": args.camera, "width": res.width,
+                        "height": res.height, "gl_backend": res.gl_backend,
+                        "frame_times": "k / fps within half a physics step"}
+    print(f"video: {res.frames} frames {res.width}x{res.height} at {res.fps:g} fps "
+          f"({res.gl_backend}, {res.frames_per_second:.0f} frames/s) -> {final}")
+    return None
+
+
+def _inside(path: Path, folder: Path) -> Path | None:
+    """path relative to folder when it lies inside it, else None."""
+    try:
+        return path.resolve().relative_to(folder.resolve())
+    except ValueError:
+        return None
 
 
 def _fmt(x, unit="") -> str:

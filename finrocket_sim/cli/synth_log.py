@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from finrocket_sim.cli.common import SEED_MAX, in_range
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CONFIGS
 
@@ -21,7 +22,8 @@ def register(subparsers):
     sp.add_argument("--out", required=True, help="rig log file to write")
     sp.add_argument("--config", choices=CONFIGS, default="rig",
                     help="nonlinear configuration (default rig)")
-    sp.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    sp.add_argument("--seed", type=in_range(0, SEED_MAX, integer=True), default=None,
+                    help=f"override the scenario's seed (0 to {SEED_MAX})")
     sp.add_argument("--overwrite", action="store_true", help="replace an existing file")
     return sp
 
@@ -34,8 +36,6 @@ def run(args) -> int:
 
     overrides = {"config": args.config}
     if args.seed is not None:
-        if args.seed < 0:
-            raise UserError(f"--seed must be >= 0, got {args.seed}")
         overrides["seed"] = args.seed
     sc = load_scenario(args.scenario, overrides=overrides)
     traj = run_scenario(sc, "nonlinear")

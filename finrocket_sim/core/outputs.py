@@ -1,0 +1,285 @@
+"""Output folders that are never stale, mixed or half-written, and names that stay names.
+
+The rule (docs/reliability.md): a command writes its whole output into a hidden staging
+folder beside the final one (``out/run/.x.partial-PID``) and, once every file is there,
+swaps it in for the previous output of the same command as a whole. An interrupted or
+failed command leaves the previous output untouched and its staging folder removed; a
+folder that holds anything else (files without a ``manifest.json``, or another command's
+output) is never replaced: the command refuses it before doing any work.
+
+``manifest.json`` in every output folder says what was written (name, bytes, SHA-256),
+by which command and version, from which inputs, and whether it is complete; a reader
+(`read_manifest`, `check_input`) refuses an input its manifest calls incomplete.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import re
+import shutil
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.version import __version__
+
+__all__ = ["MANIFEST", "OutputFolder", "check_input", "default_out", "read_manifest",
+           "replace_file", "safe_name", "staging_file"]
+
+MANIFEST = "manifest.json"
+FORMAT = "finrocket-output-manifest"
+_PARTIAL = ".partial-"
+_OLD = ".old-"
+_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+_MAX_NAME = 80  # well under any file system's 255-byte name limit, with room for suffixes
+
+
+def safe_name(text: str, *, fallback: str = "unnamed") -> str:
+    """A single file-name component made from free text (a scenario's ``name``, a label).
+
+    Letters, digits, ``.``, ``_`` and ``-`` are kept; every other run of characters
+    (``/``, ``\\``, spaces, ``:``, control characters) becomes one ``_``; leading dots
+    are dropped, so the result is never ``.``, ``..`` or a hidden name. Empty -> fallback.
+    """
+    name = _UNSAFE.sub("_", str(text)).lstrip(".")[:_MAX_NAME].rstrip(".")
+    return name or fallback
+
+
+def default_out(command: str, name: str) -> Path:
+    """The one default layout: ``out/<command>/<name>`` (name made safe)."""
+    return Path("out") / safe_name(command) / safe_name(name)
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """Hold SIGINT and SIGTERM for the few renames of a commit (POSIX, main thread), so
+    that Ctrl-C cannot land between taking the old output away and putting the new one."""
+    held = (hasattr(signal, "pthread_sigmask")
+            and threading.current_thread() is threading.main_thread())
+    if held:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        if held:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def read_manifest(folder: str | Path) -> dict | None:
+    """The manifest of an output folder; None when it has none (or it is unreadable)."""
+    path = Path(folder) / MANIFEST
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) and doc.get("format") == FORMAT else None
+
+
+def check_input(path: str | Path) -> list[str]:
+    """Refuse an input file its folder's manifest calls incomplete (UserError); return
+    warnings for one the manifest does not list or that changed since it was written."""
+    path = Path(path)
+    man = read_manifest(path.parent)
+    if man is None:
+        return []
+    if not man.get("complete", False):
+        raise UserError(f"{path}: the folder's {MANIFEST} says its output is incomplete "
+                        f"({man.get('reason') or 'the command did not finish'}); run "
+                        f"`{man.get('command', 'the command')}` again")
+    listed = {f.get("name"): f for f in man.get("files", []) if isinstance(f, dict)}
+    entry = listed.get(path.name)
+    if entry is None:
+        return [f"{path}: not listed in its folder's {MANIFEST}: not written by "
+                f"`{man.get('command')}` there"]
+    try:
+        if path.stat().st_size != entry.get("bytes") or _sha256(path) != entry.get("sha256"):
+            return [f"{path}: changed since `{man.get('command')}` wrote it"]
+    except OSError:
+        pass
+    return []
+
+
+class OutputFolder:
+    """The staging folder of one command's output, swapped in whole by `commit`.
+
+    Use as a context manager: files are written under ``.path`` (the staging folder);
+    leaving the block normally commits, an exception (a failed check, Ctrl-C, SIGTERM)
+    discards the staging folder and keeps the previous output.
+
+    Args:
+        final: The output folder the user sees.
+        command: The command line's name of the command (``run``, ``rig replay``).
+        inputs: Input files the output was made from (hashed into the manifest).
+        settings: JSON-ready options worth recording (the command's arguments).
+    """
+
+    def __init__(self, final: str | Path, command: str, *, inputs=(), settings=None) -> None:
+        # a link to a folder: replace the folder it names, not the link
+        self.final = Path(final).resolve() if Path(final).is_symlink() else Path(final)
+        self.command = command
+        self.inputs = [Path(p) for p in inputs]
+        self.settings = dict(settings or {})
+        self.path: Path | None = None
+        self.committed = False
+        self._check_final()
+
+    # -- before any work -------------------------------------------------------------
+    def _check_final(self) -> None:
+        final = self.final
+        if final.exists() and not final.is_dir():
+            raise UserError(f"--out {final} is an existing file, not a folder; choose a "
+                            "folder")
+        if final.is_dir():
+            try:
+                contents = [p.name for p in final.iterdir()]
+            except OSError as exc:
+                raise UserError(f"--out {final}: cannot read the folder ({exc.strerror}); "
+                                "choose a readable folder") from None
+            man = read_manifest(final)
+            if contents and man is None:
+                raise UserError(f"--out {final} already holds files that no finrocket-sim "
+                                f"command wrote (no {MANIFEST}); choose a new or empty folder")
+            if man is not None and man.get("command") != self.command:
+                raise UserError(f"--out {final} holds the output of `finrocket-sim "
+                                f"{man.get('command')}`; choose another folder for "
+                                f"`{self.command}`")
+
+    def __enter__(self) -> OutputFolder:
+        self.open()
+        return self
+
+    def open(self) -> Path:
+        """Create the staging folder (and the final one's parent): the first write, done
+        before the command's work so an unwritable place fails at once."""
+        parent = self.final.parent
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+            self._recover(parent)
+            self.path = parent / f".{self.final.name}{_PARTIAL}{os.getpid()}"
+            if self.path.exists():
+                shutil.rmtree(self.path)
+            self.path.mkdir()
+        except OSError as exc:
+            raise UserError(f"--out {self.final}: cannot create the folder "
+                            f"({exc.strerror or exc}); choose a writable folder") from None
+        # a staging folder found after a hard kill says it is incomplete
+        self._write_manifest(complete=False, reason="the command was still running")
+        return self.path
+
+    def _recover(self, parent: Path) -> None:
+        """Tidy what a killed earlier command left: put back an old output taken away for
+        a swap that never finished; remove dead staging folders."""
+        stem = f".{self.final.name}"
+        for p in parent.iterdir():
+            for marker in (_PARTIAL, _OLD):
+                tail = p.name[len(stem):]
+                if not p.name.startswith(stem) or not tail.startswith(marker):
+                    continue
+                pid = tail[len(marker):]
+                if not pid.isdigit() or (_pid_alive(int(pid)) and int(pid) != os.getpid()):
+                    continue
+                if marker == _OLD and not self.final.exists():
+                    os.replace(p, self.final)
+                else:
+                    shutil.rmtree(p, ignore_errors=True)
+
+    # -- while writing -----------------------------------------------------------------
+    def file(self, name: str) -> Path:
+        """Where to write ``name`` (inside the staging folder)."""
+        if self.path is None:
+            raise RuntimeError("OutputFolder.open() first")
+        return self.path / name
+
+    def shown(self, path: str | Path) -> Path:
+        """The final path of a file written in the staging folder (for messages)."""
+        path = Path(path)
+        if self.path is not None and path.is_relative_to(self.path):
+            return self.final / path.relative_to(self.path)
+        return path
+
+    # -- the end -----------------------------------------------------------------------
+    def _files(self) -> list[dict]:
+        out = []
+        for p in sorted(self.path.rglob("*")):
+            if p.is_file() and p.name != MANIFEST:
+                out.append({"name": p.relative_to(self.path).as_posix(),
+                            "bytes": p.stat().st_size, "sha256": _sha256(p)})
+        return out
+
+    def _write_manifest(self, *, complete: bool, reason: str = "") -> None:
+        inputs = []
+        for p in self.inputs:
+            entry = {"path": str(p)}
+            with contextlib.suppress(OSError):
+                entry["sha256"] = _sha256(p)
+            inputs.append(entry)
+        doc = {"format": FORMAT, "command": self.command, "version": __version__,
+               "argv": sys.argv[1:], "settings": self.settings, "inputs": inputs,
+               "written_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+               "complete": complete, "files": self._files() if complete else []}
+        if reason:
+            doc["reason"] = reason
+        tmp = self.path / f".{MANIFEST}.tmp"
+        tmp.write_text(json.dumps(doc, indent=2, default=str) + "\n", encoding="utf-8")
+        os.replace(tmp, self.path / MANIFEST)
+
+    def commit(self) -> Path:
+        """Write the manifest and swap the staging folder in for the previous output."""
+        self._write_manifest(complete=True)
+        old = self.final.parent / f".{self.final.name}{_OLD}{os.getpid()}"
+        with _signals_held():
+            if self.final.exists():
+                os.replace(self.final, old)
+            os.replace(self.path, self.final)
+        shutil.rmtree(old, ignore_errors=True)
+        self.committed = True
+        return self.final
+
+    def discard(self) -> None:
+        """Remove the staging folder; the previous output stays as it was."""
+        if self.path is not None and self.path.exists():
+            shutil.rmtree(self.path, ignore_errors=True)
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.discard()
+
+
+def staging_file(final: str | Path) -> Path:
+    """A temporary name beside ``final`` with the same suffix (an encoder may choose its
+    format by the suffix), for `replace_file` to rename into place."""
+    final = Path(final)
+    return final.with_name(f".{final.stem}{_PARTIAL}{os.getpid()}{final.suffix}")
+
+
+def replace_file(tmp: str | Path, final: str | Path) -> Path:
+    """Rename a finished temporary file onto its final name (atomic on one file system)."""
+    with _signals_held():
+        os.replace(tmp, final)
+    return Path(final)
