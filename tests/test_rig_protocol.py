@@ -547,3 +547,102 @@ def test_udp_loopback_round_trip() -> None:
 def test_read_rejects_negative_timeout() -> None:
     with UdpTransport() as t, pytest.raises(ValueError):
         t.read(-1.0)
+
+
+# ---------------------------------------------------------------------------
+# PROTOCOL.md is a contract: its example frames and its sign table are checked here
+
+PROTOCOL_MD = os.path.join(os.path.dirname(__file__), "..", "finrocket_sim", "rig",
+                           "PROTOCOL.md")
+
+
+def _doc_frames() -> list[tuple[dict[str, str], bytes]]:
+    """(named fields, bytes) of every ```frame block of PROTOCOL.md."""
+    import re
+
+    text = open(PROTOCOL_MD, encoding="utf-8").read()
+    out = []
+    for block in re.findall(r"```frame\n(.*?)```", text, flags=re.S):
+        first, *rest = block.strip().splitlines()
+        assert first.startswith("# "), first
+        kind, *pairs = first[2:].split()
+        fields = dict(p.split("=", 1) for p in pairs)
+        fields["type"] = kind
+        out.append((fields, bytes.fromhex(" ".join(rest))))
+    return out
+
+
+def _crc_bitwise(data: bytes) -> int:
+    # the loop PROTOCOL.md section 8 gives a firmware writer, written out independently
+    crc = 0xFFFF
+    for b in data:
+        crc ^= b << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else crc << 1
+            crc &= 0xFFFF
+    return crc
+
+
+def test_the_document_has_an_example_of_every_message_type():
+    kinds = {f["type"] for f, _ in _doc_frames()}
+    assert kinds == {t.name for t in MsgType}
+
+
+def test_the_documents_crc_loop_gives_its_check_value():
+    assert _crc_bitwise(b"123456789") == 0x29B1 == crc16_ccitt_false(b"123456789")
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    return tuple(float(v) for v in text.split(","))
+
+
+@pytest.mark.parametrize("fields, raw", _doc_frames(),
+                         ids=lambda v: v.get("type", "") if isinstance(v, dict) else "")
+def test_the_documents_example_frames_decode_as_they_say(fields, raw):
+    # the CRC by the document's own loop, over bytes 1 .. 5+N, sent low byte first
+    assert raw[0] == START_BYTE and len(raw) == raw[3] + HEADER_SIZE + CRC_SIZE
+    assert struct.unpack("<H", raw[-2:])[0] == _crc_bitwise(raw[1:-2])
+    codec = FinrocketCodecV1()
+    frames = codec.feed(raw)
+    assert len(frames) == 1 and codec.stats.bad_frames == 0 and codec.stats.garbage_bytes == 0
+    fr = frames[0]
+    assert fr.msg_type.name == fields["type"] and fr.seq == int(fields["seq"])
+    m = fr.message
+    if isinstance(m, Command):
+        # float32 on the wire: the document's values are exactly representable
+        assert m.fins_deg == _floats(fields["fins_deg"])
+        assert int(m.flags) == int(fields["flags"])
+    elif isinstance(m, Telemetry):
+        assert m.t_s == float(fields["t_s"])
+        assert m.attitude_deg == _floats(fields["attitude_deg"])
+        assert m.rates_deg_s == _floats(fields["rates_deg_s"])
+        assert m.fins_meas_deg == _floats(fields["fins_meas_deg"])
+        assert int(m.status) == int(fields["status"])
+        assert m.cmd_seq == int(fields["cmd_seq"])
+    elif isinstance(m, Hello):
+        assert m.protocol_version == int(fields["version"]) and m.ident == fields["ident"]
+    elif isinstance(m, Ack):
+        assert (m.acked_seq, m.acked_type, int(m.status), m.protocol_version) == (
+            int(fields["acked_seq"]), int(fields["acked_type"]), int(fields["status"]),
+            int(fields["version"]))
+        assert m.ident == fields["ident"]
+    else:
+        assert isinstance(m, Heartbeat) and m.t_s == float(fields["t_s"])
+    assert codec.encode(fr.seq, m) == raw  # and the codec writes the same bytes
+
+
+@pytest.mark.parametrize("fins, axis", [((-1, -1, -1, -1), 0), ((-1, 0, 1, 0), 1),
+                                        ((0, -1, 0, 1), 2)])
+def test_the_documents_sign_table_matches_the_simulator(fins, axis):
+    # PROTOCOL.md section 2.4: these fin patterns give positive p, q, r. A rig built from
+    # the document must turn the way the models do; 0.1 s from rest in the ideal rig
+    # (linear range), the commanded axis has moved and the others not at all (symmetry)
+    from finrocket_sim.nonlinear.simulator import RigSimulator
+    from finrocket_sim.params import load_preset
+
+    sim = RigSimulator(load_preset("paper"), "ideal")
+    sim.step(np.radians(fins), 100)
+    rates = sim.outputs().body_rates
+    assert rates[axis] > 0
+    others = np.delete(rates, axis)
+    assert np.all(np.abs(others) < 1e-9 * abs(rates[axis]))  # round-off only

@@ -10,8 +10,9 @@ from pathlib import Path
 
 from finrocket_sim.core.errors import CheckFailed, UserError
 
-__all__ = ["AIR_SPEED_M_S", "SEED_MAX", "CheckFailed", "OneLineParser", "UserError", "choice_list",
-           "ensure_out_dir", "in_range", "positive_float", "positive_int", "writable_file"]
+__all__ = ["AIR_SPEED_M_S", "SEED_MAX", "CheckFailed", "OneLineParser", "UserError",
+           "check_range", "choice_list", "ensure_out_dir", "in_range", "positive_float",
+           "positive_int", "writable_file"]
 
 #: tunnel air speed [m/s]: above 0, at most ~Mach 0.3 where the models' incompressible
 #: aerodynamics stop holding (the paper's rig runs near 13 m/s)
@@ -36,32 +37,46 @@ def in_range(lo: float | None = None, hi: float | None = None, *, integer: bool 
              lo_open: bool = False, unit: str = ""):
     """argparse type: a finite number (an integer with ``integer``) in [lo, hi]
     (``lo_open``: lo itself excluded). The message states the range the check accepts."""
-    unit_s = f" {unit}" if unit else ""
-    kind = "an integer" if integer else "a number"
-    if lo is not None and hi is not None:
-        allowed = (f"> {_num(lo)} and <= {_num(hi)}{unit_s}" if lo_open
-                   else f"from {_num(lo)} to {_num(hi)}{unit_s}")
-    elif lo is not None:
-        allowed = f"{'>' if lo_open else '>='} {_num(lo)}{unit_s}"
-    else:
-        allowed = f"<= {_num(hi)}{unit_s}"
-
     def parse(text: str):
         try:
             v = int(text) if integer else float(text)
         except ValueError:
             v = None
-        ok = v is not None and math.isfinite(v)
-        if ok and lo is not None:
-            ok = v > lo if lo_open else v >= lo
-        if ok and hi is not None:
-            ok = v <= hi
-        if not ok:
-            raise argparse.ArgumentTypeError(f"must be {kind} {allowed}, got {text!r}")
+        if v is None or not _within(v, lo, hi, lo_open):
+            raise argparse.ArgumentTypeError(
+                f"must be {_allowed(lo, hi, integer, lo_open, unit)}, got {text!r}")
         return v
 
     parse.__name__ = "integer" if integer else "number"  # argparse names the type with it
     return parse
+
+
+def _within(v, lo, hi, lo_open) -> bool:
+    if not math.isfinite(v):
+        return False
+    if lo is not None and not (v > lo if lo_open else v >= lo):
+        return False
+    return hi is None or v <= hi
+
+
+def _allowed(lo, hi, integer, lo_open, unit) -> str:
+    unit_s = f" {unit}" if unit else ""
+    kind = "an integer" if integer else "a number"
+    if lo is not None and hi is not None:
+        return (f"{kind} > {_num(lo)} and <= {_num(hi)}{unit_s}" if lo_open
+                else f"{kind} from {_num(lo)} to {_num(hi)}{unit_s}")
+    if lo is not None:
+        return f"{kind} {'>' if lo_open else '>='} {_num(lo)}{unit_s}"
+    return f"{kind} <= {_num(hi)}{unit_s}"
+
+
+def check_range(option: str, value, lo: float | None = None, hi: float | None = None, *,
+                integer: bool = False, lo_open: bool = False, unit: str = "") -> None:
+    """The run-time form of `in_range` for an option already parsed: UserError (exit 2)
+    naming the option and the range it accepts. None (an option not given) passes."""
+    if value is None or _within(value, lo, hi, lo_open):
+        return
+    raise UserError(f"{option} {value:g}: must be {_allowed(lo, hi, integer, lo_open, unit)}")
 
 
 def writable_file(path: str | Path, option: str) -> Path:

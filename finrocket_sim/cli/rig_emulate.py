@@ -15,13 +15,18 @@ import json
 import signal
 import sys
 
-from finrocket_sim.cli.common import SEED_MAX, in_range
+from finrocket_sim.cli.common import SEED_MAX, check_range, in_range, writable_file
 from finrocket_sim.core.errors import CheckFailed, UserError
 from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.core.outputs import replace_file, staging_file
 
-_DELAY_MS = in_range(0, 10_000, unit="ms")
-_PROBABILITY = in_range(0, 1)
-_AFTER_S = in_range(0, 86_400, unit="s")  # a time from 0 to one day
+#: option -> (lowest, highest, unit): EmulatorOptions.validate's ranges, checked here with
+#: the option's own name and unit before anything starts (a time: 0 to one day)
+RANGES = {"rate": (1, 5000, "Hz"), "latency_ms": (0, 10_000, "ms"),
+          "jitter_ms": (0, 10_000, "ms"), "drop": (0, 1, ""), "corrupt": (0, 1, ""),
+          "corrupt_commands": (0, 1, ""), "corrupt_after": (0, 86_400, "s"),
+          "garbage_after": (0, 86_400, "s"), "disconnect_after": (0, 86_400, "s"),
+          "stall_imu_after": (0, 86_400, "s"), "duration": (0, 86_400, "s")}
 
 
 def register(subparsers):
@@ -41,28 +46,28 @@ def register(subparsers):
                     help="simulator configuration (default rig)")
     sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
     # the ranges of EmulatorOptions.validate, checked here before anything starts
-    sp.add_argument("--rate", type=in_range(1, 5000, unit="Hz"), default=200.0,
+    sp.add_argument("--rate", type=float, default=200.0,
                     help="TELEMETRY rate, Hz (1 to 5000, default 200)")
-    sp.add_argument("--latency-ms", type=_DELAY_MS, default=0.0,
+    sp.add_argument("--latency-ms", type=float, default=0.0,
                     help="one-way delay, ms (0 to 10000)")
-    sp.add_argument("--jitter-ms", type=_DELAY_MS, default=0.0,
+    sp.add_argument("--jitter-ms", type=float, default=0.0,
                     help="extra one-way delay, uniform 0..X ms (X from 0 to 10000)")
-    sp.add_argument("--drop", type=_PROBABILITY, default=0.0,
+    sp.add_argument("--drop", type=float, default=0.0,
                     help="probability that an outgoing frame is lost (0 to 1)")
-    sp.add_argument("--corrupt", type=_PROBABILITY, default=0.0,
+    sp.add_argument("--corrupt", type=float, default=0.0,
                     help="probability that an outgoing frame fails its CRC (0 to 1)")
-    sp.add_argument("--corrupt-after", type=_AFTER_S, default=None, metavar="S",
+    sp.add_argument("--corrupt-after", type=float, default=None, metavar="S",
                     help="corrupt only from S s after the first COMMAND")
-    sp.add_argument("--corrupt-commands", type=_PROBABILITY, default=0.0, metavar="P",
+    sp.add_argument("--corrupt-commands", type=float, default=0.0, metavar="P",
                     help="probability that an incoming COMMAND is treated as corrupted")
-    sp.add_argument("--garbage-after", type=_AFTER_S, default=None, metavar="S",
+    sp.add_argument("--garbage-after", type=float, default=None, metavar="S",
                     help="send random bytes instead of frames from S s after the first "
                          "COMMAND")
-    sp.add_argument("--disconnect-after", type=_AFTER_S, default=None, metavar="S",
+    sp.add_argument("--disconnect-after", type=float, default=None, metavar="S",
                     help="close the link S s after the first COMMAND and exit")
-    sp.add_argument("--stall-imu-after", type=_AFTER_S, default=None, metavar="S",
+    sp.add_argument("--stall-imu-after", type=float, default=None, metavar="S",
                     help="stop TELEMETRY S s after the first COMMAND")
-    sp.add_argument("--duration", type=_AFTER_S, default=None, metavar="S",
+    sp.add_argument("--duration", type=float, default=None, metavar="S",
                     help="exit by itself after S s")
     sp.add_argument("--stream-from-boot", action="store_true",
                     help="stream TELEMETRY before any HELLO")
@@ -84,6 +89,10 @@ def run(args) -> int:
     from finrocket_sim.rig.emulator import EmulatorOptions, RigEmulator, open_emulator_link
     from finrocket_sim.rig.protocol import WATCHDOG_S
 
+    for name, (lo, hi, unit) in RANGES.items():
+        check_range(f"--{name.replace('_', '-')}", getattr(args, name), lo, hi, unit=unit)
+    if args.record:
+        writable_file(args.record, "--record")  # before the link opens, not at the exit
     try:
         options = EmulatorOptions(
             config=args.config, rate_hz=args.rate, latency_s=args.latency_ms / 1e3,
@@ -121,8 +130,9 @@ def run(args) -> int:
         line = json.dumps(rec)
         print(line, flush=True)
         if args.record:
-            with open(args.record, "w", encoding="utf-8") as f:
-                f.write(line + "\n")
+            tmp = staging_file(args.record)  # never a half-written record under its name
+            tmp.write_text(line + "\n", encoding="utf-8")
+            replace_file(tmp, args.record)
         c = rec["counts"]
         log(f"emulator: stopped ({rec['reason']}) at rig time {rec['rig_time_s']:.3f} s; "
             f"{c['commands_applied']} commands applied, {c['telemetry_sent']} TELEMETRY "
