@@ -14,6 +14,7 @@ from finrocket_sim.io.riglog import (
     COLUMN_LIMITS,
     REQUIRED_COLUMNS,
     RigLogError,
+    RigLogWarning,
     RigLogWriter,
     column_spec,
     read_rig_log,
@@ -246,8 +247,55 @@ def test_truncated_last_line(tmp_path: Path) -> None:
     with pytest.raises(RigLogError) as ei:
         read_rig_log(path)
     assert "truncated" in str(ei.value) and ei.value.line == _line_count(path)
-    data, _ = read_rig_log(path, allow_truncated_tail=True)
+    with pytest.warns(RigLogWarning, match=f"line {_line_count(path)}: the last row is cut off"):
+        data, _ = read_rig_log(path, allow_truncated_tail=True)
     assert len(data["t_s"]) == 4
+
+
+def test_a_complete_last_row_without_newline_is_used(tmp_path: Path) -> None:
+    # another tool (or an editor) may leave out the final newline: the row is whole
+    path = tmp_path / "t.csv"
+    rows = _write(path, n=4)
+    path.write_bytes(path.read_bytes()[:-1])  # drop the final "\n" only
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning for a whole row
+        data, _ = read_rig_log(path, allow_truncated_tail=True)
+    np.testing.assert_array_equal(data["t_s"], [r["t_s"] for r in rows])
+    data, _ = read_rig_log(path)  # the strict reading keeps it too
+    assert len(data["t_s"]) == 4
+
+
+def test_a_header_without_rows_can_be_refused(tmp_path: Path) -> None:
+    path = tmp_path / "empty.csv"
+    RigLogWriter(path, META, list(REQUIRED_COLUMNS)).close()
+    with pytest.raises(RigLogError, match="0 data row"):
+        read_rig_log(path, min_rows=2)
+
+
+def test_a_directory_is_not_a_log(tmp_path: Path) -> None:
+    with pytest.raises(RigLogError, match="is a directory"):
+        read_rig_log(tmp_path)
+
+
+def test_atomic_writer_appears_only_complete(tmp_path: Path) -> None:
+    path = tmp_path / "a.csv"
+    _write(path, n=2)
+    before = path.read_bytes()
+    cols = rig_log_columns(measured_fins=True, seq=True, flags=True)
+    with pytest.raises(KeyboardInterrupt):
+        with RigLogWriter(path, META, cols, overwrite=True, atomic=True) as w:
+            w.write_row(_row(0, cols))
+            assert path.read_bytes() == before  # nothing under the name while writing
+            raise KeyboardInterrupt
+    assert path.read_bytes() == before  # the good earlier log is kept
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv"]  # no temporary left
+    _write(path, n=3, overwrite=True, atomic=True)
+    assert len(read_rig_log(path)[0]["t_s"]) == 3
+    with pytest.raises(FileExistsError):
+        _write(path, n=1, atomic=True)  # without overwrite an existing log is kept
+    assert len(read_rig_log(path)[0]["t_s"]) == 3
 
 
 def _line_count(path: Path) -> int:

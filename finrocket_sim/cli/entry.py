@@ -16,6 +16,7 @@ import argparse
 import signal
 import sys
 import threading
+import warnings
 
 from finrocket_sim.cli import (
     analyze,
@@ -83,8 +84,21 @@ def _on_sigterm(signum, frame):
     raise Terminated
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """A warning of ours (something skipped in the user's input) as one line on stderr;
+    anyone else's warning as Python prints it."""
+    if issubclass(category, UserWarning) and category.__module__.startswith("finrocket_sim"):
+        print(f"finrocket-sim: warning: {message}", file=sys.stderr)
+    else:
+        _python_show_warning(message, category, filename, lineno, file, line)
+
+
+_python_show_warning = warnings.showwarning
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    warnings.showwarning = _show_warning
     # signal handlers can be set from the main thread only (a test may call main elsewhere)
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
@@ -96,5 +110,6 @@ def main(argv: list[str] | None = None) -> int:
             raise
         return code
     finally:
+        warnings.showwarning = _python_show_warning
         if in_main_thread:
             signal.signal(signal.SIGTERM, previous or signal.SIG_DFL)

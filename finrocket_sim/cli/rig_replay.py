@@ -6,6 +6,7 @@ A missing or unreadable log, or no overlap with the models, is a `UserError` (ex
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 from finrocket_sim.cli.common import SEED_MAX, in_range
@@ -40,7 +41,7 @@ def run(args) -> int:
     # the models (mujoco, scipy) and the comparison: not needed to build the parser
     from finrocket_sim.compare.align import compare
     from finrocket_sim.compare.entries import CompareError
-    from finrocket_sim.io.riglog import RigLogError
+    from finrocket_sim.io.riglog import RigLogError, read_rig_log
     from finrocket_sim.rig.replay import replay
 
     log = Path(args.log)
@@ -53,6 +54,11 @@ def run(args) -> int:
                                                "seed": args.seed})
     axes = [a.strip() for a in args.axes.split(",")] if args.axes else None
     try:
+        # the replay needs rows to replay: a header alone is the user's input to fix
+        # (the replay reads the file again; a log is small next to the models' work)
+        with warnings.catch_warnings():  # the replay's own read reports a cut-off row
+            warnings.simplefilter("ignore")
+            read_rig_log(log, allow_truncated_tail=True, min_rows=2)
         entries, ref, notes = replay(args.log, preset=args.preset, config=args.config,
                                      seed=args.seed)
         comp = compare(entries, ref, axes=axes, title=f"Replay of {log.name}: "

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from finrocket_sim.cli.common import SEED_MAX, in_range
+from finrocket_sim.cli.common import SEED_MAX, in_range, writable_file
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CONFIGS
 
@@ -34,6 +34,11 @@ def run(args) -> int:
     from finrocket_sim.runs.runner import run_scenario
     from finrocket_sim.runs.scenario import load_scenario
 
+    path = Path(args.out)
+    # before the (possibly long) simulation: the log can be written and does not exist
+    writable_file(path, "--out")
+    if path.exists() and not args.overwrite:
+        raise UserError(f"--out {path} exists; pass --overwrite to replace it")
     overrides = {"config": args.config}
     if args.seed is not None:
         overrides["seed"] = args.seed
@@ -52,10 +57,9 @@ def run(args) -> int:
     for i in range(1, 5):
         src[f"delta{i}_cmd_deg"] = f"delta{i}_deg"
         src[f"delta{i}_meas_deg"] = f"fin{i}_deg"
-    path = Path(args.out)
-    path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        with RigLogWriter(path, meta, cols, overwrite=args.overwrite) as w:
+        # atomic: the log appears under its name only complete; Ctrl-C leaves no trace
+        with RigLogWriter(path, meta, cols, overwrite=args.overwrite, atomic=True) as w:
             data = {c: traj[src[c]] for c in cols if c in src}
             data["t_s"] = traj.t
             for k in range(len(traj)):

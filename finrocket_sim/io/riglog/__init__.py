@@ -54,8 +54,14 @@ Crash safety: the header is written and flushed when the writer is created
 and every row is flushed as it is written (optionally ``os.fsync``-ed), so
 after a crash every completed row is on disk and the file reads back.  A
 power loss can still leave a half-written last line; ``read_rig_log(...,
-allow_truncated_tail=True)`` drops such a line (only the last line, and only
-if it has no newline).
+allow_truncated_tail=True)`` (what ``compare`` and ``rig replay`` use) keeps a last
+line without its newline when it is a complete row, and skips it with a
+``RigLogWarning`` naming the line when it is not (only the last line, and only if it
+has no newline; a cut inside the last number cannot be told from a shorter number).
+``min_rows`` turns a log with too few data rows (a header alone) into an error.
+``RigLogWriter(..., atomic=True)`` writes a log that appears under its name only when
+complete (``synth-log``); ``rig drive`` streams rows to the final name instead, so that
+a crash keeps every row measured so far.
 
 Every validation failure raises :class:`RigLogError` naming the file, the
 line number, the column and what is allowed.  Uses numpy and stdlib only.
@@ -80,6 +86,7 @@ from finrocket_sim.io.riglog.schema import (
     RATE_COLUMNS,
     REQUIRED_COLUMNS,
     RigLogError,
+    RigLogWarning,
     column_spec,
     rig_log_columns,
 )
@@ -99,6 +106,7 @@ __all__ = [
     "FIN_COMMAND_COLUMNS",
     "FIN_MEASURED_COLUMNS",
     "RigLogError",
+    "RigLogWarning",
     "RigLogWriter",
     "read_rig_log",
     "rig_log_columns",

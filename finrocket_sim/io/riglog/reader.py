@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,7 @@ from finrocket_sim.io.riglog.schema import (
     META_LIMITS,
     REQUIRED_META,
     RigLogError,
+    RigLogWarning,
     allowed_values,
     check_columns,
     check_units,
@@ -149,16 +151,19 @@ def _parse_row(
 
 
 def read_rig_log(
-    path: str | os.PathLike, *, allow_truncated_tail: bool = False
+    path: str | os.PathLike, *, allow_truncated_tail: bool = False, min_rows: int = 0
 ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Read and validate a rig log.
 
     Args:
         path: The CSV file.
-        allow_truncated_tail: Drop the last line if it has no trailing newline
-            (the writer ends every row with one, so such a line is a row cut
-            off by a crash or power loss - even if it happens to parse).  By
-            default such a line is kept if valid and an error otherwise.
+        allow_truncated_tail: A last line without its newline (a row cut off by a
+            crash or a power loss, or a file written by another tool) is used when it
+            is a complete row (every value there and a number), and otherwise skipped
+            with a :class:`RigLogWarning` naming its line.  Without it such a line is
+            kept if valid and an error otherwise.  Every other line is always checked.
+        min_rows: Fewer data rows than this is a :class:`RigLogError` naming the
+            header row (a log with a header and no rows cannot be compared).
 
     Returns:
         (data, meta).  ``data`` maps each column to a 1-D array of its values
@@ -172,10 +177,12 @@ def read_rig_log(
 
     Raises:
         RigLogError: Any format violation; the message names the file, line,
-            column and what is allowed.
+            column and what is allowed; also a folder or an empty file given as a log.
         OSError: The file cannot be read.
     """
     path = Path(path)
+    if path.is_dir():
+        raise RigLogError(path, None, None, "is a directory; allowed: a rig log file")
     with open(path, "rb") as f:
         raw_lines = f.read().split(b"\n")
     # split() leaves "" after a final newline; a non-empty last piece has none.
@@ -229,9 +236,14 @@ def read_rig_log(
         if not text.strip():
             continue
         is_tail = tail_unterminated and lineno == last_no
-        if is_tail and allow_truncated_tail:
-            break  # the writer ends every row with a newline: this one is incomplete
         pending = _parse_row(path, lineno, text, columns, is_tail)
+        if pending is not None and is_tail and allow_truncated_tail:
+            n = len(text.split(","))
+            warnings.warn(RigLogWarning(
+                f"{path}, line {lineno}: the last row is cut off ({n} of {ncol} values, no "
+                "newline); skipped"), stacklevel=2)
+            pending = None
+            break
         if pending is None:
             rows.append([float(f) for f in text.split(",")])
             row_lines.append(lineno)
@@ -275,6 +287,11 @@ def read_rig_log(
     if pending is not None:
         raise pending
 
+    if len(rows) < min_rows:
+        raise RigLogError(
+            path, header_no, None,
+            f"{len(rows)} data row(s) after the header row; allowed: at least {min_rows}",
+        )
     data: dict[str, np.ndarray] = {}
     for j, col in enumerate(columns):
         v = arr[:, j].copy()

@@ -125,6 +125,10 @@ class RigLogError(UserError, ValueError):
         super().__init__(f"{where}: {message}")
 
 
+class RigLogWarning(UserWarning):
+    """Something in a rig log was skipped on purpose (a row cut off by a crash)."""
+
+
 def column_spec(name: str) -> tuple[str | None, tuple[float, float] | None]:
     """Required unit and inclusive range of a column.
 

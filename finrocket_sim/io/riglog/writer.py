@@ -69,6 +69,11 @@ class RigLogWriter:
             one atomic ``open(..., "x")``.
         fsync: ``os.fsync`` after every row (survives power loss, not just a
             process crash; costs milliseconds per row on real disks).
+        atomic: Write under a temporary name beside ``path`` and rename it onto
+            ``path`` only when closed after a complete write; leaving the ``with``
+            block by an exception (a failure, Ctrl-C) removes it and leaves ``path`` as
+            it was. For logs made in one go (``synth-log``), not for a measurement
+            that must survive a crash row by row.
 
     Raises:
         FileExistsError: ``path`` exists and ``overwrite`` is False.
@@ -83,8 +88,11 @@ class RigLogWriter:
         *,
         overwrite: bool = False,
         fsync: bool = False,
+        atomic: bool = False,
     ) -> None:
         self.path = Path(path)
+        self.overwrite = overwrite
+        self._tmp: Path | None = None
         self.columns: tuple[str, ...] = tuple(columns)
         self.fsync = fsync
         self.rows_written = 0
@@ -93,7 +101,15 @@ class RigLogWriter:
         check_columns(self.path, None, self.columns)
         header = self._header_lines(meta)
         try:
-            self._file = open(self.path, "w" if overwrite else "x", encoding="utf-8", newline="\n")
+            if atomic:
+                if self.path.exists() and not overwrite:
+                    raise FileExistsError
+                self._tmp = self.path.with_name(f".{self.path.name}.partial-{os.getpid()}")
+                self._file = open(self._tmp, "w", encoding="utf-8", newline="\n")
+            else:
+                self._file = open(
+                    self.path, "w" if overwrite else "x", encoding="utf-8", newline="\n"
+                )
         except FileExistsError:
             raise FileExistsError(
                 errno.EEXIST,
@@ -106,6 +122,8 @@ class RigLogWriter:
             self._sync()
         except BaseException:
             self._file.close()
+            if self._tmp is not None:
+                self._tmp.unlink(missing_ok=True)
             raise
         self._line = len(header) + 1  # line number of the last line written
 
@@ -266,15 +284,52 @@ class RigLogWriter:
         self.rows_written += 1
 
     def close(self) -> None:
-        """Flush and close.  Idempotent."""
+        """Flush and close (an ``atomic`` log: then rename it into place).  Idempotent.
+
+        Raises:
+            FileExistsError: ``atomic`` without ``overwrite`` and ``path`` appeared
+                meanwhile (the temporary file is removed; ``path`` is untouched).
+        """
         if self._file is not None and not self._file.closed:
             try:
                 self._sync()
             finally:
                 self._file.close()
+            if self._tmp is not None:
+                self._commit()
+
+    def _commit(self) -> None:
+        tmp, self._tmp = self._tmp, None
+        try:
+            if self.overwrite:
+                os.replace(tmp, self.path)
+            else:  # link() refuses an existing name: no check-then-replace race
+                try:
+                    os.link(tmp, self.path)
+                except FileExistsError:
+                    raise
+                except OSError:  # a file system without hard links
+                    if self.path.exists():
+                        raise FileExistsError(errno.EEXIST, "rig log appeared meanwhile",
+                                              str(self.path)) from None
+                    os.replace(tmp, self.path)
+        finally:
+            tmp.unlink(missing_ok=True)
+
+    def abort(self) -> None:
+        """Close without keeping anything (an ``atomic`` log's temporary file is removed;
+        a streamed log keeps the rows written so far)."""
+        if self._file is not None and not self._file.closed:
+            self._file.close()
+        if self._tmp is not None:
+            self._tmp.unlink(missing_ok=True)
+            self._tmp = None
 
     def __enter__(self) -> RigLogWriter:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is not None and self._tmp is not None:
+            self.abort()
+        else:
+            self.close()
