@@ -82,8 +82,14 @@ def run(args) -> int:
     # the inputs are read (never written) before --out is checked: a mistake in them is
     # the first thing to report; nothing is written before both are known good
     for spec in [*args.trajectories, args.reference]:
-        for warning in check_input(_spec_path(spec)):
-            print(f"finrocket-sim: warning: {warning}", file=sys.stderr)
+        path = _spec_path(spec)
+        if path.is_dir():
+            raise UserError(f"{path} is a directory, not a trajectory; give a run CSV "
+                            "(out/run/<name>/linear.csv) or a rig log")
+        if path.is_file():
+            _check_run_csv(path)
+            for warning in check_input(path):
+                print(f"finrocket-sim: warning: {warning}", file=sys.stderr)
     try:
         entries, ref = resolve_entries(args.trajectories, args.reference,
                                          log_models=args.log_models)
@@ -101,6 +107,41 @@ def run(args) -> int:
     for p in paths:
         print(f"wrote {out.shown(p)}")
     return 0
+
+
+def _check_run_csv(path: Path) -> None:
+    """UserError naming the line and column of the first thing that keeps a run CSV
+    (a header of names, then rows of as many numbers) from reading; a rig log (first
+    line ``# format: ...``) is left to its own reader."""
+    try:
+        with path.open("rb") as fh:
+            raw = fh.read()
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
+    if raw.startswith(b"#"):
+        return
+    try:
+        lines = raw.decode("utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not a text file; give a run CSV or a rig log") from None
+    if not lines or not lines[0].strip():
+        raise UserError(f"{path}: empty; give a run CSV (a header row of column names, "
+                        "then rows of numbers) or a rig log")
+    names = [n.strip() for n in lines[0].split(",")]
+    for number, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        fields = line.split(",")
+        if len(fields) != len(names):
+            raise UserError(f"{path}, line {number}: {len(fields)} values where the header "
+                            f"names {len(names)} columns; every row needs one value per "
+                            "column (a file cut off or edited by hand?)")
+        for name, field in zip(names, fields, strict=True):
+            try:
+                float(field)
+            except ValueError:
+                raise UserError(f"{path}, line {number}, column {name!r}: {field.strip()!r} "
+                                "is not a number; a run CSV holds numbers only") from None
 
 
 def _spec_path(spec: str) -> Path:

@@ -55,7 +55,18 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:
         command.register(sub).set_defaults(run=command.run)
+    _name_every_parser(ap)
     return ap
+
+
+def _name_every_parser(parser: argparse.ArgumentParser) -> None:
+    """Let each (sub-)parser record its name, so that an unknown option is reported by
+    the sub-command it was given to (the deepest parser's default wins)."""
+    parser.set_defaults(usage_prog=parser.prog)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                _name_every_parser(child)
 
 
 def exit_status(exc: BaseException) -> int | None:
@@ -97,7 +108,12 @@ _python_show_warning = warnings.showwarning
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        prog = getattr(args, "usage_prog", parser.prog)
+        parser.exit(2, f"{prog}: error: unrecognized arguments: {' '.join(unknown)} "
+                       f"(see {prog} --help)\n")
     warnings.showwarning = _show_warning
     # signal handlers can be set from the main thread only (a test may call main elsewhere)
     in_main_thread = threading.current_thread() is threading.main_thread()

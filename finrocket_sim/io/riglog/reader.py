@@ -272,7 +272,8 @@ def read_rig_log(
             path,
             row_lines[k],
             "t_s",
-            f"time {t[k]!r} s is not after {t[k - 1]!r} s on line {row_lines[k - 1]}; "
+            f"time {float(t[k])!r} s is not after {float(t[k - 1])!r} s on line "
+            f"{row_lines[k - 1]}; "
             "allowed: strictly increasing times (uneven spacing is fine)",
         )
     if first_bad is not None:
@@ -282,7 +283,7 @@ def read_rig_log(
             path,
             row_lines[i],
             col,
-            f"value {arr[i, j]!r} not allowed; allowed: {allowed_values(col)}",
+            f"value {float(arr[i, j])!r} not allowed; allowed: {allowed_values(col)}",
         )
     if pending is not None:
         raise pending

@@ -238,7 +238,7 @@ def check_value(path: Any, line: int | None, col: str, v: float) -> None:
         bad = not float(v).is_integer()
     if bad:
         raise RigLogError(
-            path, line, col, f"value {v!r} not allowed; allowed: {allowed_values(col)}"
+            path, line, col, f"value {float(v)!r} not allowed; allowed: {allowed_values(col)}"
         )
 
 

@@ -40,6 +40,14 @@ def _default_software_version() -> str:
         return "finrocket-sim (not installed)"
 
 
+def _show(v: Any) -> str:
+    """A value for a message: numpy scalars as the plain numbers they are, not
+    ``np.float64(...)``."""
+    if isinstance(v, np.generic):
+        v = v.item()
+    return repr(v)
+
+
 def _fmt(col: str, v: Any) -> str:
     if col in INTEGER_COLUMNS:
         return str(int(v))
@@ -158,7 +166,8 @@ class RigLogWriter:
                 v = math.nan
             if not meta_number_ok(key, v):
                 raise RigLogError(
-                    p, None, key, f"value {value!r} not allowed; allowed: {meta_number_range(key)}"
+                    p, None, key, f"value {_show(value)} not allowed; allowed: "
+                    f"{meta_number_range(key)}"
                 )
             return repr(v)
 
@@ -263,7 +272,8 @@ class RigLogWriter:
                 fv = float(v)
             except (TypeError, ValueError):
                 raise RigLogError(
-                    self.path, line, c, f"value {v!r} is not a number; allowed: {allowed_values(c)}"
+                    self.path, line, c,
+                    f"value {_show(v)} is not a number; allowed: {allowed_values(c)}",
                 ) from None
             check_value(self.path, line, c, fv)
             fields.append(_fmt(c, fv))
