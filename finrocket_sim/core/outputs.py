@@ -44,10 +44,13 @@ def safe_name(text: str, *, fallback: str = "unnamed") -> str:
     """A single file-name component made from free text (a scenario's ``name``, a label).
 
     Letters, digits, ``.``, ``_`` and ``-`` are kept; every other run of characters
-    (``/``, ``\\``, spaces, ``:``, control characters) becomes one ``_``; leading dots
-    are dropped, so the result is never ``.``, ``..`` or a hidden name. Empty -> fallback.
+    (``/``, ``\\``, spaces, ``:``, control characters) becomes one ``_``, and so does a
+    run of dots; leading dots are dropped, so the result is never ``.``, ``..`` or a
+    hidden name. Empty -> fallback.
     """
-    name = _UNSAFE.sub("_", str(text)).lstrip(".")[:_MAX_NAME].rstrip(".")
+    name = _UNSAFE.sub("_", str(text))
+    name = re.sub(r"_{2,}", "_", re.sub(r"\.{2,}", "_", name))  # no '..' left anywhere
+    name = name.lstrip(".")[:_MAX_NAME].rstrip(".")
     return name or fallback
 
 
