@@ -1,5 +1,6 @@
 # One command per job on a fresh machine (Python >= 3.11 with venv, a C compiler).
 #   make paper  - set up, run the paper's pitch experiment on both models, write its report
+#                 (every output under out/<command>/<name>/, see docs/reliability.md)
 #   make test   - set up and run the test suite (what CI runs)
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -8,20 +9,29 @@ BIN := $(VENV)/bin
 .PHONY: setup paper test clean
 
 $(BIN)/finrocket-sim: pyproject.toml setup.py $(wildcard src/plugins/*.c src/plugins/*.h)
+	@echo "setup: creating the virtual environment $(VENV)"
 	python3 -m venv $(VENV)
+	@echo "setup: updating pip"
 	$(PY) -m pip install -q --upgrade pip
+	@echo "setup: installing finrocket-sim with mujoco, dm-control, scipy, python-control," \
+	    "matplotlib and the test tools, and compiling its C plugin (a few minutes the first time)"
 	$(PY) -m pip install -q -e ".[test]"
+	@echo "setup: done ($(BIN)/finrocket-sim)"
 	touch $@
 
 setup: $(BIN)/finrocket-sim
 
 paper: setup
-	$(BIN)/finrocket-sim analyze --preset paper --out out/analyze
-	$(BIN)/finrocket-sim run scenarios/paper_pitch_step.yaml --backend linear,nonlinear \
-	    --out out/paper_pitch_step
-	$(BIN)/finrocket-sim compare out/paper_pitch_step/linear.csv \
-	    out/paper_pitch_step/nonlinear.csv --reference nonlinear --out out/paper_pitch_step/compare
-	$(BIN)/finrocket-sim compare --paper --out out/paper_table
+	@echo "paper: margins, steps and Bode of the paper's linear model -> out/analyze/paper"
+	$(BIN)/finrocket-sim analyze --preset paper
+	@echo "paper: the pitch experiment on both models -> out/run/paper_pitch_step"
+	$(BIN)/finrocket-sim run scenarios/paper_pitch_step.yaml --backend linear,nonlinear
+	@echo "paper: Table 1 and Fig. 7, linear against nonlinear -> out/compare/paper_pitch_step"
+	$(BIN)/finrocket-sim compare out/run/paper_pitch_step/linear.csv \
+	    out/run/paper_pitch_step/nonlinear.csv --reference nonlinear \
+	    --out out/compare/paper_pitch_step
+	@echo "paper: our models next to the paper's published numbers -> out/compare/paper_table"
+	$(BIN)/finrocket-sim compare --paper
 
 test: setup
 	$(BIN)/ruff check .
