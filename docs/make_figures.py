@@ -41,10 +41,16 @@ def _run(argv: list[str]) -> None:
 
 def make(out: Path = DOCS, *, quick: bool = False) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    _run(["compare", "--paper", "--out", str(out)])
-    _run(["envelope", "--out", str(out), *(["--quick"] if quick else [])])
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        # a command replaces its own output folder as a whole and never writes into a
+        # folder of other files (docs/reliability.md): each writes its own, copied here
+        _run(["compare", "--paper", "--out", str(tmp / "paper")])
+        _run(["envelope", "--out", str(tmp / "envelope"), *(["--quick"] if quick else [])])
+        for folder in ("paper", "envelope"):
+            for f in (tmp / folder).iterdir():
+                if f.name != "manifest.json":
+                    shutil.copy(f, out / f.name)
         scenario = str(ROOT / "scenarios" / "paper_pitch_step.yaml")
         _run(["run", scenario, "--out", str(tmp / "run"), "--no-plots"])
         _run(["synth-log", scenario, "--out", str(tmp / "synthetic_rig.csv")])
