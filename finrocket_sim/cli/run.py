@@ -106,7 +106,7 @@ def run(args) -> int:
         writable_file(args.video, "--video")
     if args.out:
         OutputFolder(args.out, "run")
-    # mujoco (nonlinear backend, renderer), scipy (linear backend): only a run needs them
+    # the scenario reader (numpy, YAML): not needed to build the parser
     from finrocket_sim.runs.scenario import load_scenario
 
     overrides = {"config": args.config} if args.config else None
@@ -118,6 +118,7 @@ def run(args) -> int:
     if args.video:
         _check_video(args, scenario, backends)
 
+    # the engine and the backends: only once every input and output place is known good
     from finrocket_sim.nonlinear.simulator import SimulationDiverged
     from finrocket_sim.runs import runner
 
