@@ -7,18 +7,23 @@
 
 TRAJ is a run CSV (``out/x/linear.csv``) or a rig log (recognised by its
 ``# format: finrocket-rig-log`` first line), optionally ``LABEL=PATH``. A mistake in the
-input (unreadable file, no overlap, unknown reference) is a `UserError` (exit 2).
+input (unreadable file, no overlap, unknown reference, a file whose folder's manifest says
+it is incomplete) is a `UserError` (exit 2). The output goes to
+``out/compare/<reference label>`` (``out/compare/paper_table`` with --paper) unless
+--out says otherwise; it replaces the previous comparison there as a whole
+(`finrocket_sim.core.outputs`).
 """
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
 
-from finrocket_sim.cli.common import choice_list
+from finrocket_sim.cli.common import AIR_SPEED_M_S, choice_list, in_range
+from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.outputs import OutputFolder, check_input, default_out
 
 
 def _axes(text: str) -> list[str]:
@@ -39,8 +44,9 @@ def register(subparsers):
                     help="run CSV or rig log, optionally LABEL=PATH")
     sp.add_argument("--reference", default=None,
                     help="label (e.g. nonlinear, a rig log's stem) or file of the reference")
-    sp.add_argument("--out", default=None, help="output folder (default out/compare, "
-                                                "out/paper with --paper)")
+    sp.add_argument("--out", default=None,
+                    help="output folder (default out/compare/<reference label>, "
+                         "out/compare/paper_table with --paper)")
     sp.add_argument("--axes", type=_axes, default=None,
                     help="axes to tabulate (default: those the reference's commands excite)")
     sp.add_argument("--log-models", action="store_true",
@@ -51,8 +57,9 @@ def register(subparsers):
     sp.add_argument("--paper", action="store_true",
                     help="our models against the paper's experiment numbers (Sec. V-B)")
     sp.add_argument("--preset", default="paper", help="preset of --paper and --bode")
-    sp.add_argument("--air-speed", type=float, default=None,
-                    help="air speed of the analytic Bode [m/s] (default: the reference's)")
+    sp.add_argument("--air-speed", type=in_range(*AIR_SPEED_M_S, lo_open=True, unit="m/s"),
+                    default=None, help="air speed of the analytic Bode [m/s] (> 0 and <= "
+                                       f"{AIR_SPEED_M_S[1]:g}; default: the reference's)")
     sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     return sp
 
@@ -72,7 +79,17 @@ def run(args) -> int:
                         "is one), or --paper")
     if not args.trajectories:
         raise UserError("compare needs at least one TRAJ (run CSV or rig log)")
-    out = Path(args.out or "out/compare")
+    # the inputs are read (never written) before --out is checked: a mistake in them is
+    # the first thing to report; nothing is written before both are known good
+    for spec in [*args.trajectories, args.reference]:
+        path = _spec_path(spec)
+        if path.is_dir():
+            raise UserError(f"{path} is a directory, not a trajectory; give a run CSV "
+                            "(out/run/<name>/linear.csv) or a rig log")
+        if path.is_file():
+            _check_run_csv(path)
+            for warning in check_input(path):
+                print(f"finrocket-sim: warning: {warning}", file=sys.stderr)
     try:
         entries, ref = resolve_entries(args.trajectories, args.reference,
                                          log_models=args.log_models)
@@ -80,12 +97,57 @@ def run(args) -> int:
     except (CompareError, ValueError) as exc:
         raise UserError(str(exc)) from None
     bode = _compare_bode(args, comp) if args.bode else None
-    paths = write_comparison(comp, out, plots=not args.no_plots)
-    if bode is not None:
-        paths += _write_bode(args, comp, bode, out)
+    out = OutputFolder(args.out or default_out("compare", ref), "compare",
+                       inputs=[_spec_path(s) for s in args.trajectories],
+                       settings={"reference": args.reference, "axes": args.axes})
+    with out:
+        paths = write_comparison(comp, out.path, plots=not args.no_plots)
+        if bode is not None:
+            paths += _write_bode(args, comp, bode, out.path)
     for p in paths:
-        print(f"wrote {p}")
+        print(f"wrote {out.shown(p)}")
     return 0
+
+
+def _check_run_csv(path: Path) -> None:
+    """UserError naming the line and column of the first thing that keeps a run CSV
+    (a header of names, then rows of as many numbers) from reading; a rig log (first
+    line ``# format: ...``) is left to its own reader."""
+    try:
+        with path.open("rb") as fh:
+            raw = fh.read()
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
+    if raw.startswith(b"#"):
+        return
+    try:
+        lines = raw.decode("utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not a text file; give a run CSV or a rig log") from None
+    if not lines or not lines[0].strip():
+        raise UserError(f"{path}: empty; give a run CSV (a header row of column names, "
+                        "then rows of numbers) or a rig log")
+    names = [n.strip() for n in lines[0].split(",")]
+    for number, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        fields = line.split(",")
+        if len(fields) != len(names):
+            raise UserError(f"{path}, line {number}: {len(fields)} values where the header "
+                            f"names {len(names)} columns; every row needs one value per "
+                            "column (a file cut off or edited by hand?)")
+        for name, field in zip(names, fields, strict=True):
+            try:
+                float(field)
+            except ValueError:
+                raise UserError(f"{path}, line {number}, column {name!r}: {field.strip()!r} "
+                                "is not a number; a run CSV holds numbers only") from None
+
+
+def _spec_path(spec: str) -> Path:
+    """The file of a ``PATH`` or ``LABEL=PATH`` argument (as the entries reader splits it)."""
+    label, sep, rest = spec.partition("=")
+    return Path(rest) if sep and label and not Path(spec).exists() else Path(spec)
 
 
 def write_comparison(comp, out: Path, *, plots: bool = True) -> list[Path]:
@@ -144,8 +206,7 @@ def _write_bode(args, comp, bode: dict, out: Path) -> list[Path]:
                 ana, ests, out / f"bode_{axis}.png",
                 title=f"{axis}: chirp estimates over the linear model's Bode{synth}"))
     jpath = out / "frequency_response.json"
-    jpath.write_text(json.dumps({"synthetic": comp.table["synthetic"], "axes": report},
-                                indent=2) + "\n")
+    jsonio.write_json(jpath, {"synthetic": comp.table["synthetic"], "axes": report})
     return [jpath, *paths]
 
 
@@ -156,30 +217,35 @@ def _compare_paper(args) -> int:
     from finrocket_sim.io.tables import paper_table_markdown, write_paper_table
     from finrocket_sim.runs.paper_runs import paper_runs
 
-    out = Path(args.out or "out/paper")
+    stem = Path(args.preset).stem
+    name = "paper_table" if args.preset == "paper" else f"paper_table-{stem}"
+    folder = OutputFolder(args.out or default_out("compare", name), "compare --paper",
+                          settings={"preset": args.preset})
     t0 = time.perf_counter()
-    runs = paper_runs(args.preset)
-    table = paper_table(runs, preset=args.preset)
-    fr = _paper_chirp(args.preset, out, plots=not args.no_plots)
-    if fr is not None:
-        table["frequency_response"] = fr[0]
-    paths = write_paper_table(table, out)
-    print(paper_table_markdown(table))
-    if fr is not None:
-        for lab, s in fr[0]["estimates"].items():
-            print(f"pitch chirp {lab}: max |dmag| {s['max_abs_mag_diff_db']:.2f} dB, "
-                  f"max |dphase| {s['max_abs_phase_diff_deg']:.1f} deg against the analytic "
-                  f"Bode ({s['w_min_rad_s']:.2g}-{s['w_max_rad_s']:.2g} rad/s)")
-        paths += fr[1]
-    if not args.no_plots:
-        # matplotlib: not with --no-plots
-        from finrocket_sim.report.compare_plots import fig7_figure
+    with folder:  # opened before the runs: a bad --out fails before any work
+        out = folder.path
+        runs = paper_runs(args.preset)
+        table = paper_table(runs, preset=args.preset)
+        fr = _paper_chirp(args.preset, out, plots=not args.no_plots)
+        if fr is not None:
+            table["frequency_response"] = fr[0]
+        paths = write_paper_table(table, out)
+        print(paper_table_markdown(table))
+        if fr is not None:
+            for lab, s in fr[0]["estimates"].items():
+                print(f"pitch chirp {lab}: max |dmag| {s['max_abs_mag_diff_db']:.2f} dB, "
+                      f"max |dphase| {s['max_abs_phase_diff_deg']:.1f} deg against the "
+                      f"analytic Bode ({s['w_min_rad_s']:.2g}-{s['w_max_rad_s']:.2g} rad/s)")
+            paths += fr[1]
+        if not args.no_plots:
+            # matplotlib: not with --no-plots
+            from finrocket_sim.report.compare_plots import fig7_figure
 
-        for axis in AXES:
-            comp = paper_comparison(runs, axis)
-            paths.append(fig7_figure(comp, axis, out / f"paper_table_fig7_{axis}.png"))
+            for axis in AXES:
+                comp = paper_comparison(runs, axis)
+                paths.append(fig7_figure(comp, axis, out / f"paper_table_fig7_{axis}.png"))
     for p in paths:
-        print(f"wrote {p}")
+        print(f"wrote {folder.shown(p)}")
     print(f"({time.perf_counter() - t0:.1f} s)")
     return 0
 

@@ -16,6 +16,7 @@ import argparse
 import signal
 import sys
 import threading
+import warnings
 
 from finrocket_sim.cli import (
     analyze,
@@ -34,6 +35,7 @@ from finrocket_sim.cli import (
     sweep,
     synth_log,
 )
+from finrocket_sim.cli.common import OneLineParser
 from finrocket_sim.core.errors import exit_code
 
 #: every sub-command, in the order `--help` lists them
@@ -49,13 +51,24 @@ class Terminated(Exception):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = OneLineParser(
         prog="finrocket-sim",
         description="Cross-check simulator for a four-fin rocket on a 3-axis gimbal.")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:
         command.register(sub).set_defaults(run=command.run)
+    _name_every_parser(ap)
     return ap
+
+
+def _name_every_parser(parser: argparse.ArgumentParser) -> None:
+    """Let each (sub-)parser record its name, so that an unknown option is reported by
+    the sub-command it was given to (the deepest parser's default wins)."""
+    parser.set_defaults(usage_prog=parser.prog)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                _name_every_parser(child)
 
 
 def exit_status(exc: BaseException) -> int | None:
@@ -84,8 +97,26 @@ def _on_sigterm(signum, frame):
     raise Terminated
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """A warning of ours (something skipped in the user's input) as one line on stderr;
+    anyone else's warning as Python prints it."""
+    if issubclass(category, UserWarning) and category.__module__.startswith("finrocket_sim"):
+        print(f"finrocket-sim: warning: {message}", file=sys.stderr)
+    else:
+        _python_show_warning(message, category, filename, lineno, file, line)
+
+
+_python_show_warning = warnings.showwarning
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        prog = getattr(args, "usage_prog", parser.prog)
+        parser.exit(2, f"{prog}: error: unrecognized arguments: {' '.join(unknown)} "
+                       f"(see {prog} --help)\n")
+    warnings.showwarning = _show_warning
     # signal handlers can be set from the main thread only (a test may call main elsewhere)
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
@@ -97,5 +128,6 @@ def main(argv: list[str] | None = None) -> int:
             raise
         return code
     finally:
+        warnings.showwarning = _python_show_warning
         if in_main_thread:
             signal.signal(signal.SIGTERM, previous or signal.SIG_DFL)

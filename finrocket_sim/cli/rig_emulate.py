@@ -15,8 +15,18 @@ import json
 import signal
 import sys
 
+from finrocket_sim.cli.common import SEED_MAX, check_range, in_range, writable_file
 from finrocket_sim.core.errors import CheckFailed, UserError
 from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.core.outputs import replace_file, staging_file
+
+#: option -> (lowest, highest, unit): EmulatorOptions.validate's ranges, checked here with
+#: the option's own name and unit before anything starts (a time: 0 to one day)
+RANGES = {"rate": (1, 5000, "Hz"), "latency_ms": (0, 10_000, "ms"),
+          "jitter_ms": (0, 10_000, "ms"), "drop": (0, 1, ""), "corrupt": (0, 1, ""),
+          "corrupt_commands": (0, 1, ""), "corrupt_after": (0, 86_400, "s"),
+          "garbage_after": (0, 86_400, "s"), "disconnect_after": (0, 86_400, "s"),
+          "stall_imu_after": (0, 86_400, "s"), "duration": (0, 86_400, "s")}
 
 
 def register(subparsers):
@@ -30,18 +40,22 @@ def register(subparsers):
     sp.add_argument("--link", choices=("pty", "udp"), default="pty",
                     help="pseudo-terminal (POSIX, default) or UDP")
     sp.add_argument("--host", default="127.0.0.1", help="UDP address to bind")
-    sp.add_argument("--port", type=int, default=0, help="UDP port to bind (0: any free)")
+    sp.add_argument("--port", type=in_range(0, 65535, integer=True), default=0,
+                    help="UDP port to bind (1 to 65535; 0, the default: any free port)")
     sp.add_argument("--config", choices=CONFIGS, default="rig",
                     help="simulator configuration (default rig)")
     sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
-    sp.add_argument("--rate", type=float, default=200.0, help="TELEMETRY rate, Hz")
-    sp.add_argument("--latency-ms", type=float, default=0.0, help="one-way delay, ms")
+    # the ranges of EmulatorOptions.validate, checked here before anything starts
+    sp.add_argument("--rate", type=float, default=200.0,
+                    help="TELEMETRY rate, Hz (1 to 5000, default 200)")
+    sp.add_argument("--latency-ms", type=float, default=0.0,
+                    help="one-way delay, ms (0 to 10000)")
     sp.add_argument("--jitter-ms", type=float, default=0.0,
-                    help="extra one-way delay, uniform 0..X ms")
+                    help="extra one-way delay, uniform 0..X ms (X from 0 to 10000)")
     sp.add_argument("--drop", type=float, default=0.0,
-                    help="probability that an outgoing frame is lost")
+                    help="probability that an outgoing frame is lost (0 to 1)")
     sp.add_argument("--corrupt", type=float, default=0.0,
-                    help="probability that an outgoing frame fails its CRC")
+                    help="probability that an outgoing frame fails its CRC (0 to 1)")
     sp.add_argument("--corrupt-after", type=float, default=None, metavar="S",
                     help="corrupt only from S s after the first COMMAND")
     sp.add_argument("--corrupt-commands", type=float, default=0.0, metavar="P",
@@ -57,7 +71,8 @@ def register(subparsers):
                     help="exit by itself after S s")
     sp.add_argument("--stream-from-boot", action="store_true",
                     help="stream TELEMETRY before any HELLO")
-    sp.add_argument("--seed", type=int, default=0, help="seed of IMU noise and faults")
+    sp.add_argument("--seed", type=in_range(0, SEED_MAX, integer=True), default=0,
+                    help=f"seed of IMU noise and faults (0 to {SEED_MAX})")
     sp.add_argument("--codec", default="finrocket-v1", help="'finrocket-v1' or module:Class")
     sp.add_argument("--record", default=None, metavar="FILE",
                     help="also write the JSON exit record to FILE")
@@ -74,6 +89,10 @@ def run(args) -> int:
     from finrocket_sim.rig.emulator import EmulatorOptions, RigEmulator, open_emulator_link
     from finrocket_sim.rig.protocol import WATCHDOG_S
 
+    for name, (lo, hi, unit) in RANGES.items():
+        check_range(f"--{name.replace('_', '-')}", getattr(args, name), lo, hi, unit=unit)
+    if args.record:
+        writable_file(args.record, "--record")  # before the link opens, not at the exit
     try:
         options = EmulatorOptions(
             config=args.config, rate_hz=args.rate, latency_s=args.latency_ms / 1e3,
@@ -111,8 +130,9 @@ def run(args) -> int:
         line = json.dumps(rec)
         print(line, flush=True)
         if args.record:
-            with open(args.record, "w", encoding="utf-8") as f:
-                f.write(line + "\n")
+            tmp = staging_file(args.record)  # never a half-written record under its name
+            tmp.write_text(line + "\n", encoding="utf-8")
+            replace_file(tmp, args.record)
         c = rec["counts"]
         log(f"emulator: stopped ({rec['reason']}) at rig time {rec['rig_time_s']:.3f} s; "
             f"{c['commands_applied']} commands applied, {c['telemetry_sent']} TELEMETRY "

@@ -125,6 +125,10 @@ class RigLogError(UserError, ValueError):
         super().__init__(f"{where}: {message}")
 
 
+class RigLogWarning(UserWarning):
+    """Something in a rig log was skipped on purpose (a row cut off by a crash)."""
+
+
 def column_spec(name: str) -> tuple[str | None, tuple[float, float] | None]:
     """Required unit and inclusive range of a column.
 
@@ -234,7 +238,7 @@ def check_value(path: Any, line: int | None, col: str, v: float) -> None:
         bad = not float(v).is_integer()
     if bad:
         raise RigLogError(
-            path, line, col, f"value {v!r} not allowed; allowed: {allowed_values(col)}"
+            path, line, col, f"value {float(v)!r} not allowed; allowed: {allowed_values(col)}"
         )
 
 
