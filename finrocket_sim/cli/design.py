@@ -12,10 +12,9 @@ design.json and the Bode and Nyquist figures of every broken loop.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from finrocket_sim.cli.common import ensure_out_dir
 from finrocket_sim.core import jsonio
+from finrocket_sim.core.outputs import OutputFolder
 
 PLANT_CHOICES = ("analytic", "rig", "both")
 
@@ -91,20 +90,23 @@ def print_table(report: dict) -> None:
 def run(args) -> int:
     """Run the command for parsed arguments; returns the exit code (errors propagate as
     the project's error kinds)."""
-    out = ensure_out_dir(args.out) if args.out else None
+    out = (OutputFolder(args.out, "design", inputs=[args.controller],
+                        settings={"preset": args.preset, "plant": args.plant})
+           if args.out else None)  # checked before the design's work
     report = design_report(args.controller, args.preset, args.plant)
     if args.json:
         print(jsonio.dumps(report))
     else:
         print_table(report)
     if out is not None:
-        from finrocket_sim.report import control_plots
+        from finrocket_sim.report import control_plots  # matplotlib: only with --out
 
-        paths = [jsonio.write_json(Path(out) / "design.json", report)]
-        for name, r in report["plants"].items():
-            paths.append(control_plots.bode_figure(r, Path(out) / f"bode_{name}.png"))
-            paths.append(control_plots.nyquist_figure(r, Path(out) / f"nyquist_{name}.png"))
+        with out:
+            paths = [jsonio.write_json(out.file("design.json"), report)]
+            for name, r in report["plants"].items():
+                paths.append(control_plots.bode_figure(r, out.file(f"bode_{name}.png")))
+                paths.append(control_plots.nyquist_figure(r, out.file(f"nyquist_{name}.png")))
         if not args.json:
             for p in paths:
-                print(f"wrote {p}")
+                print(f"wrote {out.shown(p)}")
     return 0

@@ -23,7 +23,8 @@ import math
 import sys
 from pathlib import Path
 
-from finrocket_sim.cli.common import UserError, ensure_out_dir
+from finrocket_sim.cli.common import UserError
+from finrocket_sim.core.outputs import OutputFolder, default_out
 
 __all__ = ["register", "run"]
 
@@ -76,7 +77,11 @@ def run(args) -> int:
     from finrocket_sim.core import jsonio
     from finrocket_sim.params import load_preset
 
-    out = Path(args.out or "out/identify")
+    out_dir = Path(args.out) if args.out else default_out("identify", "paper" if args.paper
+                                                          else "logs")
+    out = OutputFolder(out_dir, "identify", inputs=list(args.logs or []),
+                       settings={"params": args.params, "preset": args.preset,
+                                 "paper": args.paper})  # checked before the fit
     if args.paper:
         if args.logs or args.params:
             raise UserError("identify --paper fits the paper's observations: give no LOG "
@@ -103,26 +108,26 @@ def run(args) -> int:
             raise UserError("air.speed is identified as one speed, but the logs were taken "
                             f"at {', '.join(map(str, sorted(speeds)))} m/s; identify them "
                             "apart")
-    ensure_out_dir(out)
     result = identify(logs, free, params, config=args.config, weights=args.weights)
     report = result.to_dict()
     report["preset"] = params.source
-    paths = [jsonio.write_json(out / "identify.json", report)]
-    paths.append(write_identified_preset(params.source, result, out / "identified.yaml",
-                                               name=f"{params.name}_identified"))
-    if not args.no_plots:
-        from finrocket_sim.report.ident_plots import correlation_figure, overlay_figure
+    with out:
+        paths = [jsonio.write_json(out.file("identify.json"), report)]
+        paths.append(write_identified_preset(params.source, result, out.file("identified.yaml"),
+                                             name=f"{params.name}_identified"))
+        if not args.no_plots:
+            from finrocket_sim.report.ident_plots import correlation_figure, overlay_figure
 
-        for lf in result.logs:
-            paths.append(overlay_figure(lf, out / f"overlay_{lf.log.name}.png"))
-        paths.append(correlation_figure(result.keys, result.correlation,
-                                        out / "correlation.png"))
+            for lf in result.logs:
+                paths.append(overlay_figure(lf, out.file(f"overlay_{lf.log.name}.png")))
+            paths.append(correlation_figure(result.keys, result.correlation,
+                                            out.file("correlation.png")))
     if args.json:
         print(jsonio.dumps(report))
         return 0
     print(format_result(result))
     for p in paths:
-        print(f"wrote {p}")
+        print(f"wrote {out.shown(p)}")
     return 0
 
 
@@ -142,18 +147,18 @@ def format_result(result) -> str:
     return "\n".join(lines)
 
 
-def _run_paper(args, out: Path) -> int:
+def _run_paper(args, out) -> int:
     from finrocket_sim.core import jsonio
     from finrocket_sim.ident import consistency
     from finrocket_sim.params import load_preset
 
     params = load_preset(args.preset)
-    ensure_out_dir(out)
     report = consistency.paper_consistency(params)
-    path = jsonio.write_json(out / "paper_consistency.json", report)
+    with out:
+        path = jsonio.write_json(out.file("paper_consistency.json"), report)
     if args.json:
         print(jsonio.dumps(report))
         return 0
     print(consistency.format_report(report))
-    print(f"wrote {path}", file=sys.stdout)
+    print(f"wrote {out.shown(path)}", file=sys.stdout)
     return 0
