@@ -12,7 +12,8 @@ import pytest
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.runs.runner import run_scenario
 from finrocket_sim.runs.scenario import load_scenario
-from finrocket_sim.runs.sweep import load_sweep, run_chunk, sample
+from finrocket_sim.runs.sweep import load_sweep, sample
+from finrocket_sim.runs.sweep_chunk import run_chunk
 from finrocket_sim.runs.sweep_run import chunk_ranges, execute
 
 SCENARIO = """\
@@ -133,3 +134,183 @@ def test_an_unphysical_draw_is_refused_with_its_run(tmp_path):
                                      "unit: N m}\n"))
     with pytest.raises(UserError, match="run 0"):
         run_chunk(sw, load_scenario(sw.scenario_path), np.array([0]))
+
+
+# ---------------------------------------------------------------------------------------
+# closed loop
+# ---------------------------------------------------------------------------------------
+def _pid_file(tmp_path: Path, rate_hz: float) -> Path:
+    text = (Path(__file__).resolve().parents[1] / "controllers" / "pid.yaml").read_text()
+    path = tmp_path / f"pid_{rate_hz:g}.yaml"
+    path.write_text(text.replace("rate: {value: 100, unit: Hz}",
+                                 f"rate: {{value: {rate_hz:g}, unit: Hz}}"))
+    return path
+
+
+def _closed_files(tmp_path: Path, *, rate_hz: float = 50, runs: int = 4, chunk: int = 2,
+                  amplitude_deg: float = 10,
+                  delay: str = "distribution: uniform, low: 20, high: 35",
+                  targets: str = "", controller: Path | None = None,
+                  duration_s: float = 1.2) -> Path:
+    ctl = controller or _pid_file(tmp_path, rate_hz)
+    sweep = tmp_path / "closed.yaml"
+    sweep.write_text(textwrap.dedent(f"""\
+        name: closed_sweep
+        scenario:
+          name: hold
+          preset: paper
+          config: rig
+          duration: {{value: {duration_s}, unit: s}}
+          sample_rate: {{value: 100, unit: Hz}}
+        controller: {ctl}
+        reference: {{axis: pitch, signal: step, amplitude: {{value: {amplitude_deg}, unit: deg}},
+                    start: {{value: 0.1, unit: s}}}}
+        runs: {runs}
+        seed: 3
+        chunk: {chunk}
+        keep: {{what: trajectories, downsample: 1}}
+        vary:
+          servo.rate_limit: {{distribution: uniform, low: 300, high: 800, unit: deg/s}}
+          servo.kp: {{distribution: uniform, low: -30, high: 30, unit: "%"}}
+          scale.fin_lift: {{distribution: normal, mean: 1.0, std: 0.1}}
+          fin.bias: {{distribution: normal, mean: 0, std: 0.5, unit: deg}}
+          controller.delay: {{{delay}, unit: ms}}
+        """) + targets)
+    return sweep
+
+
+def _reference_closed_loop(sw, scen, run: int):
+    """Run `run` of a closed-loop sweep the slow obvious way: one RigSimulator stepped one
+    physics step at a time, the servo command at step s being the controller output of
+    sample floor((s - e) / P) (e: the run's delay beyond the controller's own, P: physics
+    steps per controller sample), the sensors made current (mj_forward) at each sample."""
+    import mujoco
+
+    from finrocket_sim.control.files import load_controller
+    from finrocket_sim.nonlinear.simulator import RigSimulator
+    from finrocket_sim.runs.sweep import run_seed, run_spec
+
+    spec = run_spec(sw, scen.params, sample(sw, scen.params)[run])
+    loop = sw.closed_loop
+    ctl = load_controller(loop.controller_path)
+    ctl.reset(batch=2)
+    dt = scen.timestep
+    per, m = scen.steps_per_sample, loop.samples_per_update
+    e = int(round((spec.delay - loop.design_delay) / dt))
+    sim = RigSimulator(spec.params, scen.config, seed=run_seed(sw, run))
+    sim.set_scales(**spec.scales)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, sim.model.body("tunnel").quat)
+    air = np.array([-spec.params.air.speed, 0.0, 0.0]) @ rot.reshape(3, 3).T
+    t = scen.times()
+    outputs, theta, at_limit = [np.zeros(4)], [], 0
+    lim = min(ctl.fin_limit, spec.params.servo.deflection_range)
+    for k in range(t.size):
+        sim.set_wind(air)
+        mujoco.mj_forward(sim.model, sim.data)
+        o = sim.outputs()
+        theta.append(o.euler[1])
+        if k % m == 0:
+            r = loop.amplitude if t[k] >= loop.start else 0.0
+            meas = np.concatenate([o.imu_euler, o.imu_gyro, o.fin_angles])
+            fins = ctl.update(np.vstack([meas, meas]), {"theta": r})[0]
+            outputs.append(fins)
+            at_limit += bool(np.any(np.abs(fins) >= lim * (1 - 1e-12)))
+        if k < t.size - 1:
+            for s in range(k * per, (k + 1) * per):
+                sim.step(outputs[(s - e) // (m * per) + 1] + spec.bias, 1)
+    return np.degrees(theta), e, at_limit * loop.period
+
+
+def test_a_closed_loop_run_is_the_one_rig_loop_with_its_delay(tmp_path):
+    """Run i of a closed-loop sweep (controller at half the sample rate, delays that fall
+    between samples, servo rate limit and gain varied) is the slow one-rig loop, bit for
+    bit in a chunk of its own and in a chunk with others."""
+    # delays of 0, 13 and 7 physics steps beyond the controller's own (one sample: 10 steps)
+    sw = load_sweep(_closed_files(tmp_path, amplitude_deg=40,
+                                  delay="distribution: list, values: [20, 33, 27]"))
+    scen = sw.scenario()
+    assert sw.closed_loop.samples_per_update == 2
+    together = run_chunk(sw, scen, np.array([0, 1, 2]), nthread=2)
+    extras = []
+    for run in (0, 1, 2):
+        ref, e, sat = _reference_closed_loop(sw, scen, run)
+        extras.append(e)
+        alone = run_chunk(sw, scen, np.array([run]), nthread=1)
+        np.testing.assert_array_equal(alone["trajectories"][0, :, 1], ref)
+        np.testing.assert_array_equal(together["trajectories"][[0, 1, 2].index(run), :, 1],
+                                      ref)
+        assert alone["metrics"][0, -1] == sat  # saturation time
+    assert extras == [0, 13, 7]
+    assert together["metrics"][:, -1].max() > 0  # a 40 deg step saturates the fins
+
+
+def test_closed_loop_figures_against_their_definitions(tmp_path):
+    from finrocket_sim.compare.stepinfo import step_info
+
+    lqr = Path(__file__).resolve().parents[1] / "controllers" / "lqr.yaml"
+    sw = load_sweep(_closed_files(tmp_path, runs=1, controller=lqr, duration_s=2.5,
+                                  delay="distribution: list, values: [10]"))
+    scen = sw.scenario()
+    res = run_chunk(sw, scen, np.array([0]), nthread=1)
+    t, y = scen.times(), res["trajectories"][0, :, 1]
+    cols = sw.closed_loop.columns()
+    got = dict(zip(cols, res["metrics"][0], strict=True))
+    on = t >= 0.1
+    r = np.where(on, 10.0, 0.0)
+    tail = t >= t[-1] - 0.1 * t[-1]  # the steady state: the last 10 % of the record
+    np.testing.assert_allclose(got["pitch_final_error_deg"], 10.0 - y[tail].mean(),
+                               rtol=0, atol=1e-6)  # window edges: within a sample's weight
+    assert got["pitch_rms_error_deg"] == pytest.approx(np.sqrt(np.mean((r - y) ** 2)),
+                                                       rel=1e-12)  # the same sum
+    info = step_info(t[on] - 0.1, y[on], y_final=10.0)
+    assert y.max() > 10  # the LQR overshoots a little: the figure is not the clip at 0
+    assert got["pitch_overshoot_pct"] == pytest.approx(100 * (y.max() - 10) / 10, abs=1e-12)
+    assert np.isfinite(info.settling_time_s)  # settled within the run
+    assert got["pitch_settling_time_s"] == info.settling_time_s
+    assert got["pitch_peak_deg"] == y[np.argmax(np.abs(y))]
+
+
+def test_closed_loop_same_table_whatever_the_threads_and_chunks(tmp_path):
+    tables = []
+    for nthread, chunk in ((1, 2), (2, 2), (2, 3)):
+        sw = load_sweep(_closed_files(tmp_path, chunk=chunk, runs=5))
+        out = tmp_path / f"out_{nthread}_{chunk}"
+        execute(sw, sw.scenario(), out, nthread=nthread)
+        tables.append((out / "results.csv").read_bytes())
+    assert tables[0] == tables[1] == tables[2]
+
+
+def test_targets_fraction_is_counted_from_the_table(tmp_path):
+    targets = textwrap.dedent("""\
+        targets:
+          settling_time: {value: 0.6, unit: s}
+          overshoot: {value: 15, unit: "%"}
+          steady_state_error: {value: 0.2, unit: deg}
+        """)
+    sw = load_sweep(_closed_files(tmp_path, runs=6, chunk=3, targets=targets))
+    out = tmp_path / "out"
+    summary = execute(sw, sw.scenario(), out, nthread=2)
+    lines = (out / "results.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    rows = [dict(zip(head, line.split(","), strict=True)) for line in lines[1:]]
+
+    def meets(row):
+        f = {k: float(v) if v else np.nan for k, v in row.items()}
+        return (f["pitch_settling_time_s"] <= 0.6 and f["pitch_overshoot_pct"] <= 15
+                and abs(f["pitch_final_error_deg"]) <= 0.2 and f["diverged"] == 0)
+
+    expect = sum(meets(r) for r in rows)
+    assert summary["targets"]["met"] == expect
+    assert summary["targets"]["fraction_met"] == expect / 6
+    assert summary["targets"]["targets"]["pitch_settling_time_s"]["limit"] == 0.6
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"rate_hz": 30}, "not a whole multiple of the scenario's sample period"),
+    ({"delay": "distribution: uniform, low: 5, high: 30"}, "below the controller's own 20 ms"),
+])
+def test_bad_closed_loop_sweeps_say_the_fix(tmp_path, kw, match):
+    with pytest.raises(UserError, match=match):
+        sw = load_sweep(_closed_files(tmp_path, runs=8, **kw))
+        run_chunk(sw, sw.scenario(), np.arange(8))

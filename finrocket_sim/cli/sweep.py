@@ -72,7 +72,6 @@ class Progress:
 
 def run(args) -> int:
     # mujoco and scipy: only a sweep that runs needs them
-    from finrocket_sim.runs.scenario import load_scenario
     from finrocket_sim.runs.sweep import load_sweep
     from finrocket_sim.runs.sweep_run import execute
 
@@ -84,7 +83,7 @@ def run(args) -> int:
         raise UserError(f"--scheduler {args.scheduler!r} is not a scheduler address; write "
                         "it as tcp://HOST:PORT")
     sweep = load_sweep(args.file, runs=args.runs)
-    scenario = load_scenario(sweep.scenario_path)
+    scenario = sweep.scenario()
     out = Path(args.out) if args.out else Path("out") / "sweep" / sweep.name
     ensure_out_dir(out)
     summary = execute(sweep, scenario, out, scheduler=args.scheduler, workers=args.workers,

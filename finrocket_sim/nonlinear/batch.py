@@ -35,16 +35,19 @@ from finrocket_sim.nonlinear.simulator import SimulationDiverged, quat_to_euler_
 from finrocket_sim.params.schema import Params
 
 
-def slew_sequence(ref: np.ndarray, command: np.ndarray, dmax: float, nstep: int) -> np.ndarray:
+def slew_sequence(ref: np.ndarray, command: np.ndarray, dmax, nstep: int) -> np.ndarray:
     """Servo references of the next nstep physics steps, ``(nsim, nstep, 4)`` [rad].
 
-    Each step moves the reference towards the command by at most dmax [rad], the servo
-    controller's own slew limiter (as `RigSimulator.step` applies it before every step).
+    Each step moves the reference towards the command by at most dmax [rad] (a scalar or
+    (nsim, 1)), the servo controller's own slew limiter (as `RigSimulator.step` applies it
+    before every step). command: (nsim, 4) held, or (nsim, nstep, 4) one per step.
     """
     out = np.empty((ref.shape[0], nstep, ref.shape[1]))
+    per_step = command.ndim == 3
+    lo = -dmax
     r = ref.copy()
     for k in range(nstep):
-        r = r + np.clip(command - r, -dmax, dmax)
+        r = r + np.clip((command[:, k] if per_step else command) - r, lo, dmax)
         out[:, k] = r
     return out
 
@@ -84,16 +87,27 @@ class RigBatch:
         seeds: (nsim,) seeds of each simulation's IMU noise (``rig``); default 0..nsim-1.
         models: optional per-simulation models compiled from the same spec (parameters that
             change the model, e.g. inertia or friction), see `Batch.set_models`.
+        run_params: optional (nsim,) presets of one structure, one per simulation: each
+            simulation gets its own servo slew limit and deflection range and its own IMU
+            noise and range from its preset, and (unless `models` is given) its own model
+            compiled from it. The physics time step must be the preset's.
     """
 
     def __init__(self, params: Params, config: str = "ideal", nsim: int = 1, *,
-                 nthread: int = 0, seeds=None, models=None):
+                 nthread: int = 0, seeds=None, models=None, run_params=None):
         self.params = params
         self.config = config
         self.nsim = int(nsim)
         self.model = build_model(params, config)
         m = self.model
         self.batch = mj_batch.Batch(m, nsim=self.nsim, nthread=nthread)
+        runp = [params] * self.nsim if run_params is None else list(run_params)
+        if len(runp) != self.nsim:
+            raise ValueError(f"run_params must hold {self.nsim} presets, got {len(runp)}")
+        if any(q.simulation.timestep != params.simulation.timestep for q in runp):
+            raise ValueError("every simulation of a batch steps at the preset's time step")
+        if models is None and run_params is not None:
+            models = [build_model(q, config) for q in runp]
         if models is not None:
             self.batch.set_models(models)
         self._qpos = self.batch.bind("qpos")
@@ -113,7 +127,15 @@ class RigBatch:
         inv = np.zeros(4)
         mujoco.mju_negQuat(inv, m.body("tunnel").quat)
         self._tunnel_inv = inv
-        self._dmax = params.servo.rate_limit * m.opt.timestep
+        # per-simulation limits and noise, (nsim, 1) so they broadcast over fins and axes
+        def column(get):
+            return np.array([[float(get(q))] for q in runp])
+
+        self._dmax = column(lambda q: q.servo.rate_limit * m.opt.timestep)
+        self._deflection = column(lambda q: q.servo.deflection_range)
+        self._gyro_noise = column(lambda q: q.imu.gyro_noise)
+        self._gyro_range = column(lambda q: q.imu.gyro_range)
+        self._attitude_noise = column(lambda q: q.imu.attitude_noise)
         self.seeds = np.arange(self.nsim) if seeds is None else np.asarray(seeds)
         if self.seeds.shape != (self.nsim,):
             raise ValueError(f"seeds must have shape ({self.nsim},), got {self.seeds.shape}")
@@ -155,18 +177,26 @@ class RigBatch:
             self._plugin_state[:, s + 3 + k] = np.broadcast_to(v, (self.nsim,))
 
     # --- stepping --------------------------------------------------------------------
+    def _clip(self, fins: np.ndarray) -> np.ndarray:
+        """Commands clipped to each simulation's deflection range (``rig``'s servo)."""
+        if self.config != "rig":
+            return fins
+        lim = self._deflection if fins.ndim == 2 else self._deflection[:, :, None]
+        return np.clip(fins, -lim, lim)
+
     def command(self, fins) -> None:
         """Set every simulation's fin command [rad] ((4,) or (nsim, 4)); clipped to the
         deflection range in ``rig``."""
         fins = np.array(np.broadcast_to(np.asarray(fins, dtype=float), (self.nsim, 4)))
-        if self.config == "rig":
-            lim = self.params.servo.deflection_range
-            fins = np.clip(fins, -lim, lim)
-        self._command = fins
+        self._command = self._clip(fins)
 
-    def advance(self, nstep: int, *, strict: bool = True) -> None:
-        """Advance every simulation nstep physics steps holding its command, in one engine
-        call; then make the read-outs current.
+    def advance(self, nstep: int, *, strict: bool = True, commands=None) -> None:
+        """Advance every simulation nstep physics steps, in one engine call; then make the
+        read-outs current.
+
+        The fins hold the last `command`, or follow ``commands``: (nsim, nstep, 4) fin
+        commands [rad], one per physics step (a command that changes between samples, e.g.
+        after a computation delay of a few physics steps); the last one is held after.
 
         A simulation whose state goes non-finite or that raises a MuJoCo warning is marked in
         `diverged` (the engine stops stepping it); strict raises SimulationDiverged naming
@@ -174,12 +204,19 @@ class RigBatch:
         """
         if nstep <= 0:
             return
+        if commands is not None:
+            commands = self._clip(np.asarray(commands, dtype=float))
+            if commands.shape != (self.nsim, nstep, 4):
+                raise ValueError(f"commands must have shape ({self.nsim}, {nstep}, 4), got "
+                                 f"{commands.shape}")
+            self._command = commands[:, -1].copy()
+        held = self._command if commands is None else commands
         ctrl = np.repeat(self._ctrl[:, None, :], nstep, axis=1)
         if self.config == "rig":
             ref = self._ctrl[:, self._act].copy()
-            ctrl[:, :, self._act] = slew_sequence(ref, self._command, self._dmax, nstep)
+            ctrl[:, :, self._act] = slew_sequence(ref, held, self._dmax, nstep)
         else:
-            ctrl[:, :, self._act] = self._command[:, None, :]
+            ctrl[:, :, self._act] = held if commands is not None else held[:, None, :]
         clock = mujoco.mjtState.mjSTATE_TIME
         rec = self.batch.rollout(nstep, control=ctrl,
                                  control_spec=mujoco.mjtState.mjSTATE_CTRL, record=[clock])
@@ -198,6 +235,10 @@ class RigBatch:
                 f"warning) by t = {self.time:.4f} s")
 
     # --- read-outs -------------------------------------------------------------------
+    def held_command(self) -> np.ndarray:
+        """(nsim, 4) the fin commands the servos hold now [rad] (clipped in ``rig``)."""
+        return self._command.copy()
+
     def fin_angles(self) -> np.ndarray:
         if self._fin_qpos is None:
             return self._ctrl[:, self._act].copy()
@@ -210,10 +251,11 @@ class RigBatch:
         att = quat_to_euler_zyx(_quat_mul(self._tunnel_inv, sd[:, self._quat].T)).T
         gyro = rates.copy()
         if self.config == "rig":
-            imu = self.params.imu
-            noise = np.array([(r.standard_normal(3), r.standard_normal(3)) for r in self.rngs])
-            gyro = np.clip(gyro + imu.gyro_noise * noise[:, 0], -imu.gyro_range, imu.gyro_range)
-            att = att + imu.attitude_noise * noise[:, 1]
+            # one draw of six per simulation: the same stream as the simulator's two of three
+            noise = np.array([r.standard_normal(6) for r in self.rngs]).reshape(-1, 2, 3)
+            gyro = np.clip(gyro + self._gyro_noise * noise[:, 0], -self._gyro_range,
+                           self._gyro_range)
+            att = att + self._attitude_noise * noise[:, 1]
             att[:, 0] = (att[:, 0] + np.pi) % (2 * np.pi) - np.pi
         return BatchOutputs(time=self.time, euler=self._qpos[:, self._hinge_qpos].copy(),
                             euler_rates=self._qvel[:, self._hinge_dof].copy(),

@@ -12,8 +12,13 @@ What can vary:
   scales (per-simulation engine state; 1 = the preset);
 - ``fin.bias``: a deflection offset of each fin [angle] (servo zero error), drawn per fin;
 - any preset quantity by its key path (``fins.lift_slope``, ``gimbal.roll.coulomb``,
-  ``servo.kp``, ``air.speed``...): each run gets its own compiled model
-  (`mujoco.batch.Batch.set_models`, about 3 ms a compile).
+  ``servo.kp``, ``servo.rate_limit``, ``air.speed``...): each run gets its own compiled
+  model (`mujoco.batch.Batch.set_models`, about 3 ms a compile), servo limits and IMU noise;
+- ``controller.delay`` [time], in a closed-loop sweep: the run's computation delay
+  (`finrocket_sim.runs.sweep_loop`).
+
+A sweep with a ``controller`` section is closed-loop (`finrocket_sim.runs.sweep_loop`);
+the base scenario is a file's path or the scenario mapping itself, inline.
 """
 
 from __future__ import annotations
@@ -29,11 +34,10 @@ import numpy as np
 
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import STEP_SIGNAL
-from finrocket_sim.core.trajectory import Trajectory
 from finrocket_sim.core.units import dimension_of, to_si, units_of
 from finrocket_sim.core.yamlio import parse_yaml
-from finrocket_sim.params.presets import check_physics
-from finrocket_sim.params.schema import ParamError, Params
+from finrocket_sim.params.schema import Params
+from finrocket_sim.runs.sweep_loop import DELAY_KEY, ClosedLoop, parse_closed_loop
 
 SCALE_KEYS = ("scale.fin_lift", "scale.body_lift", "scale.drag")
 BIAS_KEY = "fin.bias"
@@ -48,7 +52,7 @@ DISTRIBUTIONS = {
 FIGURES = ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s",
            "settling_time_s")
 _TOP_KEYS = {"name", "description", "scenario", "runs", "seed", "chunk", "vary", "metrics",
-             "keep"}
+             "keep", "controller", "reference", "targets"}
 _ANGLE = {"deg": math.pi / 180.0, "rad": 1.0}
 
 
@@ -85,7 +89,7 @@ class Sweep:
     name: str
     description: str
     source: str
-    scenario_path: Path
+    scenario_path: Path | None  # the base scenario's file (None: inline)
     runs: int
     seed: int
     chunk: int
@@ -94,9 +98,31 @@ class Sweep:
     keep: str  # "metrics" or "trajectories"
     downsample: int
     digest: str  # hash of the file's bytes: a resumed sweep must be the same sweep
+    closed_loop: ClosedLoop | None = None
+    scenario_inline: dict | None = None  # the base scenario's mapping, when inline
+    base_dir: Path = Path(".")
 
     def columns(self) -> list[str]:
         return [c for v in self.variations for c in v.columns]
+
+    def scenario(self):
+        """The base scenario, loaded and validated."""
+        from finrocket_sim.runs.scenario import load_scenario, scenario_from_dict
+
+        if self.scenario_inline is not None:
+            return scenario_from_dict(self.scenario_inline, source=f"{self.source} scenario",
+                                      base_dir=self.base_dir)
+        return load_scenario(self.scenario_path)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run's draw: its preset, aerodynamic scales, fin bias [rad] and delay [s]."""
+
+    params: Params
+    scales: dict
+    bias: np.ndarray
+    delay: float | None = None  # computation delay (closed loop; None: the controller's)
 
 
 # ---------------------------------------------------------------------------------------
@@ -142,24 +168,37 @@ def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = 
     if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
         raise _err(source, "name", "must be a name of letters, digits, '_' and '-'")
     scen = raw.get("scenario")
-    if not isinstance(scen, str):
-        raise _err(source, "scenario", "must be the path of a scenario file")
-    scen_path = Path(scen) if Path(scen).is_absolute() else Path(base_dir) / scen
+    if not isinstance(scen, (str, dict)):
+        raise _err(source, "scenario", "must be the path of a scenario file, or a scenario "
+                                       "mapping (name, preset, config, duration, ...)")
+    inline = scen if isinstance(scen, dict) else None
+    scen_path = (None if inline is not None else
+                 Path(scen) if Path(scen).is_absolute() else Path(base_dir) / scen)
     n = runs if runs is not None else raw.get("runs", 100)
     n = _int({"runs": n}, "runs", source, 100, 1, 10_000_000)
     seed = _int(raw, "seed", source, 0, 0, 2**63 - 1)
     chunk = _int(raw, "chunk", source, 64, 1, 100_000)
-    from finrocket_sim.runs.scenario import load_scenario  # the base scenario's own checks
+    from finrocket_sim.runs.scenario import load_scenario, scenario_from_dict  # its own checks
 
-    base = load_scenario(scen_path)
+    base = (scenario_from_dict(inline, source=f"{source} scenario", base_dir=base_dir)
+            if inline is not None else load_scenario(scen_path))
+    loop = parse_closed_loop(raw, source=source, base_dir=Path(base_dir), scenario=base,
+                             error=SweepError)
     vary = raw.get("vary", {})
     if not isinstance(vary, dict) or not vary:
         raise _err(source, "vary", "must map at least one key path to a distribution")
+    if DELAY_KEY in vary and loop is None:
+        raise _err(source, f"vary.{DELAY_KEY}", "varies a controller's delay: the sweep needs "
+                                                 "a 'controller' (closed loop)")
+    if any(k.split(".")[0] == "simulation" for k in vary):
+        raise _err(source, "vary", "cannot vary 'simulation.*': the runs of a batch share "
+                                   "the physics time step")
     variations = tuple(_variation(k, v, base.params, source) for k, v in vary.items())
     metrics = raw.get("metrics", {})
     if not isinstance(metrics, dict):
         raise _err(source, "metrics", "must be a mapping {axes: [pitch, yaw, roll]}")
-    axes = metrics.get("axes", [a for a in STEP_SIGNAL if _excited(base, a)])
+    default_axes = [loop.axis] if loop else [a for a in STEP_SIGNAL if _excited(base, a)]
+    axes = metrics.get("axes", default_axes)
     if not isinstance(axes, list) or not axes or any(a not in STEP_SIGNAL for a in axes):
         raise _err(source, "metrics.axes", f"must be a list from {', '.join(STEP_SIGNAL)}")
     keep = raw.get("keep", {"what": "metrics"})
@@ -170,7 +209,8 @@ def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = 
     return Sweep(name=name, description=str(raw.get("description", "")), source=source,
                  scenario_path=scen_path, runs=n, seed=seed, chunk=chunk,
                  variations=variations, axes=tuple(axes), keep=what, downsample=down,
-                 digest=digest)
+                 digest=digest, closed_loop=loop, scenario_inline=inline,
+                 base_dir=Path(base_dir))
 
 
 def _excited(scenario, axis: str) -> bool:
@@ -214,6 +254,8 @@ def _variation(key: str, spec: Any, params: Params, source: str) -> Variation:
         factors, si_unit = {"-": 1.0, "%": 0.01}, "-"
     elif key == BIAS_KEY:
         factors, si_unit, per_fin = _ANGLE, "rad", True
+    elif key == DELAY_KEY:
+        factors, si_unit = {u: to_si(u) for u in units_of("time")}, "s"
     else:
         try:
             _, si_unit = _field(params, key)
@@ -300,10 +342,11 @@ def sample(sweep: Sweep, params: Params) -> np.ndarray:
     return np.hstack(cols)
 
 
-def params_for(sweep: Sweep, base: Params, row: np.ndarray) -> tuple[Params, dict, np.ndarray]:
-    """The run's preset, its aero scales and its per-fin bias [rad] from one sampled row."""
+def run_spec(sweep: Sweep, base: Params, row: np.ndarray) -> RunSpec:
+    """The run's preset, aero scales, per-fin bias and delay from one sampled row."""
     scales = {"fin_lift": 1.0, "body_lift": 1.0, "drag": 1.0}
     bias = np.zeros(4)
+    delay = None
     p = base
     j = 0
     for v in sweep.variations:
@@ -314,9 +357,11 @@ def params_for(sweep: Sweep, base: Params, row: np.ndarray) -> tuple[Params, dic
             scales[v.key.split(".", 1)[1]] = float(vals[0])
         elif v.key == BIAS_KEY:
             bias = np.asarray(vals, dtype=float)
+        elif v.key == DELAY_KEY:
+            delay = float(vals[0])
         else:
             p = _replace(p, v.key.split("."), float(vals[0]))
-    return p, scales, bias
+    return RunSpec(params=p, scales=scales, bias=bias, delay=delay)
 
 
 def _replace(node: Any, path: list[str], value: float) -> Any:
@@ -329,85 +374,3 @@ def _replace(node: Any, path: list[str], value: float) -> Any:
 def run_seed(sweep: Sweep, run: int) -> int:
     """The IMU-noise seed of run i: a function of the sweep's seed and i only."""
     return int(np.random.SeedSequence([sweep.seed, run]).generate_state(1)[0])
-
-
-# ---------------------------------------------------------------------------------------
-# one chunk of runs on the batch engine
-# ---------------------------------------------------------------------------------------
-#: what each run records per sample: attitude and Euler rates
-RECORDED = ("phi_deg", "theta_deg", "psi_deg", "phidot_deg_s", "thetadot_deg_s",
-            "psidot_deg_s")
-
-
-def metric_columns(sweep: Sweep) -> list[str]:
-    """Results-table metric columns: step figures of each collected axis, with units."""
-    cols = []
-    for axis in sweep.axes:
-        unit = "deg_s" if STEP_SIGNAL[axis].endswith("_deg_s") else "deg"
-        for fig in FIGURES:
-            suffix = "" if fig.endswith(("_s", "_pct")) else f"_{unit}"
-            cols.append(f"{axis}_{fig}{suffix}")
-    return cols
-
-
-def run_chunk(sweep: Sweep, scenario, runs: np.ndarray, *, nthread: int = 0) -> dict:
-    """Simulate the runs (indices) of one chunk together; pure in (sweep, scenario, runs).
-
-    Returns {"runs", "samples" (n, ncol), "metrics" (n, nmetric), "trajectories"
-    (n, nt, 6) or None, "steps"}.
-    """
-    from finrocket_sim.nonlinear.batch import RigBatch  # the engine, only where runs run
-    from finrocket_sim.nonlinear.model import build_model
-    from finrocket_sim.runs.runner import axis_summary
-
-    runs = np.asarray(runs, dtype=np.int64)
-    table = sample(sweep, scenario.params)[runs]
-    per_run = [params_for(sweep, scenario.params, row) for row in table]
-    for r, (p, _, _) in zip(runs, per_run, strict=True):
-        try:
-            check_physics(p)
-        except ParamError as exc:
-            raise SweepError(f"{sweep.source}: run {r} draws a rig that is not physical "
-                             f"({exc}); narrow the distributions in 'vary'") from None
-    models = [build_model(p, scenario.config) for p, _, _ in per_run]
-    rb = RigBatch(scenario.params, scenario.config, nsim=runs.size, nthread=nthread,
-                  seeds=[run_seed(sweep, int(r)) for r in runs], models=models)
-    ini = scenario.initial
-    rb.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
-    rb.set_scales(**{k: np.array([s[k] for _, s, _ in per_run]) for k in per_run[0][1]})
-    times = scenario.times()
-    cmds = scenario.fin_commands()
-    rot = np.zeros(9)
-    import mujoco  # the tunnel's orientation, as the runner turns the air into the world
-
-    mujoco.mju_quat2Mat(rot, rb.model.body("tunnel").quat)
-    # each run's tunnel air: the scenario's wind (seeded turbulence) at the run's speed
-    air = np.stack([dataclasses.replace(scenario.wind, speed=p.air.speed).air_velocity(
-        times, scenario.rngs()[0]) for p, _, _ in per_run])
-    bias = np.stack([b for _, _, b in per_run])
-    n, per = times.size, scenario.steps_per_sample
-    rec = np.empty((runs.size, n, 6))
-    for i in range(n):
-        rb.set_wind(air[:, i] @ rot.reshape(3, 3).T)
-        rb.command(cmds[i] + bias)
-        o = rb.outputs()
-        rec[:, i, :3] = o.euler
-        rec[:, i, 3:] = o.euler_rates
-        if i < n - 1:
-            rb.advance(per, strict=False)
-    deg = np.degrees(rec)
-    deg[rb.diverged] = np.nan
-    mcols = metric_columns(sweep)
-    met = np.full((runs.size, len(mcols)), np.nan)
-    for r in range(runs.size):
-        traj = Trajectory(backend="nonlinear", scenario=scenario.name,
-                          columns={"t_s": times, **{c: deg[r, :, k]
-                                                    for k, c in enumerate(RECORDED)}})
-        row = []
-        for axis in sweep.axes:
-            s = axis_summary(traj, axis)
-            row += [np.nan if s.get(f) is None else float(s[f]) for f in FIGURES]
-        met[r] = row
-    keep = deg[:, ::sweep.downsample] if sweep.keep == "trajectories" else None
-    return {"runs": runs, "samples": table, "metrics": met, "diverged": rb.diverged.copy(),
-            "trajectories": keep, "steps": runs.size * (n - 1) * per}

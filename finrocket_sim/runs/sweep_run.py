@@ -27,7 +27,9 @@ import numpy as np
 
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
-from finrocket_sim.runs.sweep import Sweep, metric_columns, run_chunk
+from finrocket_sim.runs.sweep import Sweep
+from finrocket_sim.runs.sweep_chunk import metric_columns, run_chunk
+from finrocket_sim.runs.sweep_loop import targets_summary
 
 ProgressFn = Callable[[int, int, float], None]  # (runs done, runs total, seconds elapsed)
 _MANIFEST_KEYS = ("digest", "runs", "chunk", "seed")
@@ -182,6 +184,16 @@ def assemble(sweep: Sweep, out: Path) -> dict:
                "sampled": {c: {"mean": float(np.mean(samples[:, j])),
                                "std": float(np.std(samples[:, j]))}
                            for j, c in enumerate(scols)}}
+    loop = sweep.closed_loop
+    if loop is not None:
+        summary["closed_loop"] = {
+            "controller": str(loop.controller_path), "axis": loop.axis,
+            "reference": loop.signal, "amplitude": float(np.degrees(loop.amplitude)),
+            "amplitude_unit": "deg/s" if loop.signal == "phidot" else "deg",
+            "start_s": loop.start, "controller_period_s": loop.period,
+            "controller_delay_s": loop.design_delay}
+        if loop.targets:
+            summary["targets"] = targets_summary(loop, mcols, met, div)
     if sweep.keep == "trajectories":
         traj = np.concatenate([p["trajectories"] for p in parts])
         np.save(out / "trajectories.npy", traj)

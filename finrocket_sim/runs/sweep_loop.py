@@ -1,0 +1,267 @@
+"""Closed-loop sweeps: one controller flying every rig of a batch, and its figures.
+
+A sweep file with a ``controller`` section is closed-loop: the controller file (designed
+once, on its own preset: the rigs are the uncertain ones) runs vectorised between engine
+calls, one batched `Controller.update` for all the runs of a chunk per controller sample,
+on the measurement `finrocket_sim.runs.closed_loop` gives it (IMU attitude, IMU gyro,
+measured fin angles) and one reference step.
+
+Timing. The controller period is a whole number m >= 1 of the scenario's sample periods;
+it updates at every m-th sample, at the instant of that sample, and its command goes to
+the servo after the run's computation delay. The delay is the controller's own
+(``delay_samples`` of its file, which its design assumes) unless the sweep varies
+``controller.delay`` [time]: the rig's delay from the measurement instant to the servo,
+rounded to whole physics steps. The controller's own part is its delay line; the rest
+(``controller.delay`` minus ``delay_samples`` periods, which must not be negative) is a
+transport delay of the fin commands, so a run's delay can fall between controller
+samples without a second engine call. Open-loop inputs of the scenario, and ``fin.bias``,
+add to the controller's fin commands at the servo (disturbances).
+
+Figures of the reference axis (the true gimbal angle or rate, against the reference r):
+``final_error`` r - y averaged over the last 10 % of the record; ``rms_error`` over the
+run; ``peak``; ``overshoot_pct``, ``rise_time_s`` and ``settling_time_s`` (2 % band)
+of `finrocket_sim.compare.stepinfo.step_info` about the reference amplitude, from the
+step's start; and ``saturation_time_s``: how long at least one fin command stands at its
+limit (the controller's ``fin_limit``, or the servo's range where that is smaller).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.units import parse_quantity
+
+DELAY_KEY = "controller.delay"
+#: figures of the reference axis, in results-table order
+CL_FIGURES = ("final_error", "rms_error", "peak", "overshoot_pct", "rise_time_s",
+              "settling_time_s")
+SATURATION = "saturation_time_s"
+#: the axis of a reference -> the signal the controller tracks (roll: by its roll mode)
+_AXIS_SIGNAL = {"pitch": "theta", "yaw": "psi"}
+#: targets: key -> (dimension, figure it bounds); steady_state_error bounds |final_error|
+TARGETS = {"settling_time": ("time", "settling_time_s"),
+           "overshoot": ("ratio", "overshoot_pct"),
+           "steady_state_error": (None, "final_error")}
+_REF_KEYS = {"axis", "signal", "amplitude", "start"}
+
+
+class _Err(UserError, ValueError):
+    """A mistake in a sweep file's closed-loop sections: exit code 2."""
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """The validated closed-loop part of a sweep (SI units)."""
+
+    controller_path: Path
+    axis: str  # pitch, yaw or roll
+    signal: str  # the reference's name for the controller: theta, psi, phi or phidot
+    amplitude: float  # [rad] or [rad/s]
+    start: float  # [s]
+    period: float  # controller period [s]
+    samples_per_update: int  # scenario samples per controller sample
+    design_delay: float  # the controller's own delay, delay_samples periods [s]
+    fin_limit: float  # the controller's fin command limit [rad] (inf: none)
+    targets: tuple  # ((results column, limit in its unit, absolute?), ...)
+
+    @property
+    def unit(self) -> str:
+        return "deg_s" if self.signal == "phidot" else "deg"
+
+    def columns(self) -> list[str]:
+        """Results-table columns of the closed-loop figures."""
+        out = []
+        for fig in CL_FIGURES:
+            suffix = "" if fig.endswith(("_s", "_pct")) else f"_{self.unit}"
+            out.append(f"{self.axis}_{fig}{suffix}")
+        return [*out, SATURATION]
+
+    def reference(self):
+        from finrocket_sim.runs.closed_loop import Reference  # the one reference signal
+
+        return Reference(signal=self.signal, kind="step", amplitude=self.amplitude,
+                         start=self.start)
+
+    def controller(self):
+        """A fresh controller of the file (each chunk builds its own)."""
+        from finrocket_sim.control.files import load_controller  # python-control: only here
+
+        return load_controller(self.controller_path)
+
+
+def parse_closed_loop(raw: dict, *, source: str, base_dir: Path, scenario,
+                      error: type[UserError] = _Err) -> ClosedLoop | None:
+    """The ``controller``, ``reference`` and ``targets`` sections (None: open loop)."""
+    if "controller" not in raw:
+        for key in ("reference", "targets"):
+            if key in raw:
+                raise error(f"{source}: '{key}' needs a 'controller' (the path of a "
+                            "controller file, e.g. ../controllers/lqr.yaml)")
+        return None
+    path = raw["controller"]
+    if not isinstance(path, str):
+        raise error(f"{source}: 'controller' must be the path of a controller file")
+    path = Path(path) if Path(path).is_absolute() else Path(base_dir) / path
+    from finrocket_sim.control.files import load_controller  # python-control: closed loop only
+
+    ctl = load_controller(path)
+    ts = scenario.sample_period
+    m = ctl.dt / ts
+    if round(m) < 1 or abs(m - round(m)) > 1e-9 * m:
+        raise error(f"{source}: 'controller' {path} runs every {ctl.dt * 1e3:g} ms, not a "
+                    f"whole multiple of the scenario's sample period {ts * 1e3:g} ms; give the "
+                    "scenario a sample_rate whose period divides the controller's")
+    ref = raw.get("reference")
+    if not isinstance(ref, dict):
+        raise error(f"{source}: 'reference' must be a mapping {{axis: pitch|yaw|roll, signal: "
+                    "step, amplitude: {value, unit}, start: {value, unit}}")
+    bad = sorted(set(ref) - _REF_KEYS)
+    if bad:
+        raise error(f"{source}: unknown key 'reference.{bad[0]}'; allowed: "
+                    f"{', '.join(sorted(_REF_KEYS))}")
+    axis = ref.get("axis")
+    if axis not in ("pitch", "yaw", "roll"):
+        raise error(f"{source}: 'reference.axis' is {axis!r}; choose pitch, yaw or roll")
+    if ref.get("signal", "step") != "step":
+        raise error(f"{source}: 'reference.signal' is {ref.get('signal')!r}; a sweep's "
+                    "figures are step figures: use step")
+    signal = _AXIS_SIGNAL.get(axis) or ctl.law.reference_names[2]
+    dim = "rate" if signal == "phidot" else "angle"
+    kw = dict(source=source, error=error)
+    amp = parse_quantity(ref.get("amplitude"), dim, key="reference.amplitude", **kw)
+    if amp == 0:
+        raise error(f"{source}: 'reference.amplitude' is 0; a step needs an amplitude")
+    start = (parse_quantity(ref["start"], "time", key="reference.start", check="nonneg", **kw)
+             if "start" in ref else 0.0)
+    if start >= scenario.duration:
+        raise error(f"{source}: 'reference.start' is after the scenario's end "
+                    f"({scenario.duration:g} s)")
+    loop = ClosedLoop(controller_path=path, axis=axis, signal=signal, amplitude=amp,
+                      start=start, period=ctl.dt, samples_per_update=int(round(m)),
+                      design_delay=ctl.delay * ctl.dt, fin_limit=ctl.fin_limit, targets=())
+    return _with_targets(loop, raw.get("targets"), source, error)
+
+
+def _with_targets(loop: ClosedLoop, node: Any, source: str, error) -> ClosedLoop:
+    if node is None:
+        return loop
+    if not isinstance(node, dict) or not node:
+        raise error(f"{source}: 'targets' must map {', '.join(TARGETS)} to {{value, unit}}")
+    bad = sorted(set(node) - set(TARGETS))
+    if bad:
+        raise error(f"{source}: unknown key 'targets.{bad[0]}'; allowed: "
+                    f"{', '.join(TARGETS)}")
+    cols = dict(zip(CL_FIGURES, loop.columns(), strict=False))
+    out = []
+    for key, (dim, fig) in TARGETS.items():
+        if key not in node:
+            continue
+        dim = dim or ("rate" if loop.signal == "phidot" else "angle")
+        si = parse_quantity(node[key], dim, source=source, key=f"targets.{key}",
+                            check="nonneg", error=error)
+        # the limit in the results column's unit (deg, deg/s, %, s)
+        limit = si * 100.0 if dim == "ratio" else (math.degrees(si) if dim != "time" else si)
+        out.append((cols[fig], limit, key == "steady_state_error"))
+    return ClosedLoop(**{**loop.__dict__, "targets": tuple(out)})
+
+
+def extra_delay_steps(loop: ClosedLoop, delays, timestep: float, runs, source: str,
+                      error: type[UserError] = _Err) -> np.ndarray:
+    """Each run's transport delay beyond the controller's own, in whole physics steps."""
+    delays = np.asarray(delays, dtype=float)
+    extra = np.rint((delays - loop.design_delay) / timestep).astype(np.int64)
+    low = np.flatnonzero(extra < 0)
+    if low.size:
+        r = int(np.asarray(runs)[low[0]])
+        raise error(f"{source}: run {r} draws a computation delay of {delays[low[0]] * 1e3:.4g} "
+                    f"ms, below the controller's own {loop.design_delay * 1e3:g} ms "
+                    "(delay_samples periods); raise the low end of 'vary.controller.delay' or "
+                    "lower the controller file's delay_samples")
+    return extra
+
+
+def fly(rb, loop: ClosedLoop, scenario, air_world: np.ndarray, offsets: np.ndarray,
+        extra: np.ndarray, limits: np.ndarray, rec: np.ndarray) -> np.ndarray:
+    """Fly the controller on the batch through the scenario, recording into rec.
+
+    air_world: (nsim, n, 3) wind per run and sample; offsets: (nsim, n, 4) fin commands
+    added at the servo (scenario inputs, bias); extra: (nsim,) transport delays [steps];
+    limits: (nsim,) the fin limit of each run [rad]; rec: (nsim, n, 6) euler and Euler
+    rates. Returns (nsim,) saturation time [s].
+    """
+    ctl = loop.controller()
+    nsim, n = rec.shape[0], rec.shape[1]
+    # at least two rows: numpy's matrix product takes another route for a single row
+    # (matrix-vector), whose rounding differs, and a run must not depend on its chunk
+    pad = max(0, 2 - nsim)
+    ctl.reset(batch=nsim + pad)
+    m, per = loop.samples_per_update, scenario.steps_per_sample
+    period_steps = m * per
+    r = loop.reference().values(scenario.times())
+    nupd = (n - 1) // m + 1
+    hist = np.empty((nsim, nupd + 1, 4))  # controller outputs; [0]: before the first
+    hist[:, 0] = rb.held_command()
+    rows = np.arange(nsim)[:, None]
+    at_limit = np.zeros(nsim)
+    lim = (limits * (1.0 - 1e-12))[:, None]
+    for i in range(n):
+        rb.set_wind(air_world[:, i])
+        o = rb.outputs()
+        rec[:, i, :3] = o.euler
+        rec[:, i, 3:] = o.euler_rates
+        if i % m == 0:
+            meas = np.hstack([o.imu_euler, o.imu_gyro, o.fin_angles])
+            meas = np.vstack([meas, meas[-1:].repeat(pad, axis=0)])
+            fins = ctl.update(meas, {loop.signal: r[i]})[:nsim]
+            fins = np.where(rb.diverged[:, None] | ~np.isfinite(fins), 0.0, fins)
+            hist[:, i // m + 1] = fins
+            at_limit += np.any(np.abs(fins) >= lim, axis=1)
+        if i < n - 1:
+            steps = i * per + np.arange(per)
+            j = (steps[None, :] - extra[:, None]) // period_steps  # output on the servo
+            rb.advance(per, strict=False, commands=hist[rows, j + 1] + offsets[:, i, None, :])
+    return at_limit * loop.period
+
+
+def figures(loop: ClosedLoop, t: np.ndarray, y_deg: np.ndarray) -> list[float]:
+    """The reference axis's figures of one run (CL_FIGURES order; NaN where undefined)."""
+    from finrocket_sim.compare.metrics import steady_state  # step figures: compare layer
+    from finrocket_sim.compare.stepinfo import step_info
+
+    if not np.all(np.isfinite(y_deg)):
+        return [math.nan] * len(CL_FIGURES)
+    amp = math.degrees(loop.amplitude)
+    r = np.where(t >= loop.start, amp, 0.0)
+    on = t >= loop.start
+    final = amp - float(steady_state(t, y_deg))
+    rms = float(np.sqrt(np.mean((r - y_deg) ** 2)))
+    try:
+        info = step_info(t[on] - loop.start, y_deg[on], y_final=amp)
+        step = [float(info.peak), float(info.overshoot_pct), float(info.rise_time_s),
+                float(info.settling_time_s)]
+    except ValueError:  # too few samples after the step
+        step = [math.nan] * 4
+    return [final, rms, *step]
+
+
+def targets_summary(loop: ClosedLoop, header: list[str], met: np.ndarray,
+                    diverged: np.ndarray) -> dict:
+    """Which runs meet every target: counts, the fraction, and each target's own."""
+    ok = ~diverged.astype(bool)
+    per = {}
+    for col, limit, absolute in loop.targets:
+        x = met[:, header.index(col)]
+        meets = np.isfinite(x) & ((np.abs(x) if absolute else x) <= limit) & ~diverged.astype(
+            bool)
+        ok &= meets
+        per[col] = {"limit": limit, "absolute": absolute, "met": int(meets.sum()),
+                    "fraction_met": float(meets.mean()) if meets.size else None}
+    return {"targets": per, "met": int(ok.sum()), "runs": int(ok.size),
+            "fraction_met": float(ok.mean()) if ok.size else None,
+            "settling_band_pct": 2.0}
