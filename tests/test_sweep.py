@@ -314,3 +314,121 @@ def test_bad_closed_loop_sweeps_say_the_fix(tmp_path, kw, match):
     with pytest.raises(UserError, match=match):
         sw = load_sweep(_closed_files(tmp_path, runs=8, **kw))
         run_chunk(sw, sw.scenario(), np.arange(8))
+
+
+# ---------------------------------------------------------------------------------------
+# Dask: the same table through a cluster, and after losing a worker
+# ---------------------------------------------------------------------------------------
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _dask_bin() -> Path:
+    import sys
+
+    return Path(sys.executable).parent / "dask"
+
+
+def _start(args: list[str], log: Path):
+    """A Dask process in its own session (so that the whole of it can be stopped)."""
+    import os
+    import subprocess
+
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    with open(log, "w") as fh:
+        return subprocess.Popen([str(_dask_bin()), *args], stdout=fh, stderr=subprocess.STDOUT,
+                                env=env, start_new_session=True)
+
+
+def _stop(proc) -> None:
+    import os
+    import signal
+    import subprocess
+
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        pass
+
+
+def test_a_cluster_that_loses_a_worker_gives_the_same_table(tmp_path):
+    """Scheduler and two workers on the loopback; one worker is killed once the first chunk
+    has arrived; its chunk is run again on the other and the table is the local one."""
+    import json
+    import threading
+    import time
+
+    pytest.importorskip("distributed")
+    from distributed import Client
+
+    if not _dask_bin().is_file():
+        pytest.skip("no dask command next to this Python")
+    sw = load_sweep(_closed_files(tmp_path, runs=8, chunk=2))
+    scen = sw.scenario()
+    execute(sw, scen, tmp_path / "local", nthread=2)
+    sched_file = tmp_path / "scheduler.json"
+    procs = {"scheduler": _start(["scheduler", "--host", "127.0.0.1", "--port", "0",
+                                  "--no-dashboard", "--scheduler-file", str(sched_file)],
+                                 tmp_path / "scheduler.log")}
+    client = None
+    try:
+        deadline = time.monotonic() + 60
+        while not sched_file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert sched_file.is_file(), (tmp_path / "scheduler.log").read_text()
+        for name in ("wa", "wb"):
+            procs[name] = _start(["worker", "--scheduler-file", str(sched_file), "--nthreads",
+                                  "1", "--no-nanny", "--no-dashboard", "--name", name,
+                                  "--death-timeout", "60"], tmp_path / f"{name}.log")
+        address = json.loads(sched_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        client = Client(address, timeout=30)
+        client.wait_for_workers(2, timeout=90)
+        killed = {}
+
+        def kill_one(done, total, elapsed):
+            if not killed:
+                names = {w: i.get("name") for w, i in client.scheduler_info()["workers"].items()}
+                busy = client.processing()
+                killed["busy"] = [len(v) for w, v in busy.items() if names.get(w) == "wb"]
+                _stop(procs["wb"])
+                killed["at"] = done
+
+        result = {}
+
+        def run():
+            try:
+                result["summary"] = execute(sw, scen, tmp_path / "cluster", scheduler=address,
+                                            progress=kill_one)
+            except BaseException as exc:  # reported below, in the test's thread
+                result["error"] = exc
+
+        th = threading.Thread(target=run, daemon=True)
+        th.start()
+        th.join(timeout=240)
+        assert not th.is_alive(), "the sweep did not finish within 240 s"
+        assert "error" not in result, result.get("error")
+        assert killed["at"] == 2 and killed["busy"] == [1]  # it was running a chunk
+        assert procs["wb"].poll() is not None
+        assert ((tmp_path / "cluster" / "results.csv").read_bytes()
+                == (tmp_path / "local" / "results.csv").read_bytes())
+    finally:
+        if client is not None:
+            client.close()
+        for proc in procs.values():
+            _stop(proc)
+
+
+def test_an_embedded_local_cluster_gives_the_same_table(tmp_path):
+    pytest.importorskip("distributed")
+    sw = load_sweep(_closed_files(tmp_path, runs=4, chunk=2))
+    scen = sw.scenario()
+    execute(sw, scen, tmp_path / "local", nthread=1)
+    summary = execute(sw, scen, tmp_path / "cluster", workers=2)
+    assert summary["where"].startswith("Dask LocalCluster (2 workers)")
+    assert ((tmp_path / "cluster" / "results.csv").read_bytes()
+            == (tmp_path / "local" / "results.csv").read_bytes())
