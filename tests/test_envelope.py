@@ -56,3 +56,20 @@ def test_boundary_and_findings_on_a_hand_made_grid():
     (line,) = E.findings(env)
     assert "20 m/s: below 90 % at 10, 20 deg (min 60.0 %)" in line
     assert "10 m/s: <= 10 deg" in line and "20 m/s: <= 1 deg" in line
+
+
+def test_the_batched_grid_is_the_runs_one_at_a_time():
+    """The grid on the batch engine gives every point's figures exactly as its own serial
+    run (RigSimulator through the runner): the same physics steps in the same order."""
+    kw = dict(amplitudes=(2.0, 20.0), speeds=(11.0, 16.0), duration_s=2.0, jobs=2)
+    env = E.run_envelope(**kw)
+    for cfg in env["configs"]:
+        for ch in env["channels"]:
+            r = env["results"][cfg][ch]
+            for si, v in enumerate(env["speeds_m_s"]):
+                for ai, a in enumerate(env["amplitudes_deg"]):
+                    ref = E.envelope_point((ch, a, v, cfg, 2.0, "paper"))
+                    for key in ("fit_pct", "stuck", "diverged", "linear_peak",
+                                "nonlinear_peak"):
+                        assert r[key][si][ai] == ref[key], (cfg, ch, v, a, key)
+    assert env["steps"] == env["runs"] * 2000  # 2 s at 1 ms per run

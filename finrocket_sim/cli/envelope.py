@@ -21,7 +21,7 @@ def register(subparsers):
     sp.add_argument("--quick", action="store_true",
                     help="a 2 x 2 grid of 4 s runs (for tests), not the full sweep")
     sp.add_argument("--jobs", type=positive_int, default=None,
-                    help="worker processes (default: the CPU count)")
+                    help="engine threads of the batch (default: the CPU count)")
     sp.add_argument("--preset", default="paper")
     return sp
 
@@ -48,7 +48,7 @@ def run(args) -> int:
     print(f"envelope: {env['runs']} runs ({len(env['amplitudes_deg'])} amplitudes x "
           f"{len(env['speeds_m_s'])} speeds x {len(env['channels'])} channels x "
           f"{len(env['configs'])} configs, {env['duration_s']:g} s each) in "
-          f"{env['elapsed_s']:.1f} s on {env['jobs']} process(es)")
+          f"{env['elapsed_s']:.1f} s on the batch engine ({env['jobs']} threads)")
     for line in env["findings"]:
         print(f"  {line}")
     paths = E.write_envelope(env, args.out)

@@ -235,6 +235,11 @@ class RigBatch:
                 f"warning) by t = {self.time:.4f} s")
 
     # --- read-outs -------------------------------------------------------------------
+    def gimbal(self) -> tuple[np.ndarray, np.ndarray]:
+        """(euler, euler_rates), each (nsim, 3) [rad, rad/s], now: the true gimbal state,
+        without the IMU (no noise drawn)."""
+        return self._qpos[:, self._hinge_qpos].copy(), self._qvel[:, self._hinge_dof].copy()
+
     def held_command(self) -> np.ndarray:
         """(nsim, 4) the fin commands the servos hold now [rad] (clipped in ``rig``)."""
         return self._command.copy()

@@ -14,10 +14,12 @@ so breakaway moves with the speed): where the nonlinear roll rate never exceeds
 `STUCK_RATE_DEG_S` the fit is undefined (a still reference) and the point is marked
 ``stuck``.
 
-Cost: one 8 s nonlinear run is about 0.3 s (ideal) to 0.7 s (rig); the default grid (9
-amplitudes x 5 speeds x 2 channels x 2 configurations = 180 runs) takes about 90 s on one
-core, about 46 s spread over 2 processes (``jobs``); ``--quick`` (2 x 2 x 2 x 2 runs of
-4 s) about 3 s.
+Engine. The nonlinear runs of one configuration (every channel, speed and amplitude) are
+the simulations of one `finrocket_sim.nonlinear.batch.RigBatch`, one engine call per
+sample on all cores; the batch steps the same physics as `RigSimulator`, so every figure
+is the one the runs one at a time give (`envelope_point`, the serial reference). The
+default grid (9 amplitudes x 5 speeds x 2 channels x 2 configurations = 180 runs of 8 s)
+takes about 30 s on two cores; ``--quick`` (2 x 2 x 2 x 2 runs of 4 s) about 2 s.
 """
 
 from __future__ import annotations
@@ -25,7 +27,6 @@ from __future__ import annotations
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -70,24 +71,31 @@ def step_scenario(channel: str, amplitude_deg: float, speed_m_s: float, config: 
 
 
 def envelope_point(job: tuple) -> dict:
-    """Run one grid point: job = (channel, amplitude, speed, config, duration, preset).
+    """Run one grid point on its own (the serial reference of the batched grid): job =
+    (channel, amplitude, speed, config, duration, preset).
 
-    Returns fit_pct (None when undefined), stuck, the peaks of both backends and the
-    nonlinear run's notes.
+    Returns fit_pct (None when undefined), stuck, diverged and the peaks of both backends.
     """
     channel, amp, speed, config, duration, preset = job
     sc = step_scenario(channel, amp, speed, config, duration_s=duration, preset=preset)
+    try:
+        y = run_scenario(sc, "nonlinear")[SIGNAL[channel]]
+    except SimulationDiverged as exc:
+        y = str(exc)
+    return _score(job, sc, y)
+
+
+def _score(job: tuple, sc, y) -> dict:
+    """A point's figures from its nonlinear signal y (deg or deg/s; a str: it diverged)."""
+    channel, amp, speed, config, _, _ = job
     name = SIGNAL[channel]
     lin = run_scenario(sc, "linear")
     out = {"channel": channel, "amplitude_deg": amp, "speed_m_s": speed, "config": config,
            "fit_pct": None, "stuck": False, "diverged": False,
            "linear_peak": metrics.peak_value(lin[name]), "nonlinear_peak": None}
-    try:
-        non = run_scenario(sc, "nonlinear")
-    except SimulationDiverged as exc:
-        out.update(diverged=True, error=str(exc))
+    if isinstance(y, str):
+        out.update(diverged=True, error=y)
         return out
-    y = non[name]
     out["nonlinear_peak"] = metrics.peak_value(y)
     if channel == "roll" and float(np.max(np.abs(y))) < STUCK_RATE_DEG_S:
         out["stuck"] = True
@@ -105,27 +113,27 @@ def run_envelope(*, amplitudes=DEFAULT_AMPLITUDES_DEG, speeds=DEFAULT_SPEEDS_M_S
 
     ``results[config][channel]``: ``fit_pct`` and ``stuck`` as [speed][amplitude] lists, and
     the peaks; ``boundary[config][channel]``: per speed the smallest amplitude whose fit is
-    below THRESHOLD_PCT (None: none); ``findings``: the same in words. jobs: worker
-    processes (default: the CPU count); progress(done, total) after each point.
+    below THRESHOLD_PCT (None: none); ``findings``: the same in words. jobs: engine
+    threads (default: the CPU count); progress(done, total) after each point.
     """
     amplitudes = [float(a) for a in amplitudes]
     speeds = [float(v) for v in speeds]
     grid = [(ch, a, v, cfg, float(duration_s), preset)
             for cfg in configs for ch in channels for v in speeds for a in amplitudes]
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(grid)))
+    jobs = max(1, jobs or os.cpu_count() or 1)
     t0 = time.perf_counter()
     points = []
-    if jobs == 1:
-        for k, job in enumerate(grid):
-            points.append(envelope_point(job))
+    steps = 0
+    for cfg in configs:
+        part = [job for job in grid if job[3] == cfg]
+        scenarios = [step_scenario(ch, a, v, c, duration_s=d, preset=pr)
+                     for ch, a, v, c, d, pr in part]
+        signals, n = _nonlinear_batch(scenarios, [SIGNAL[job[0]] for job in part], jobs)
+        steps += n
+        for job, sc, y in zip(part, scenarios, signals, strict=True):
+            points.append(_score(job, sc, y))
             if progress:
-                progress(k + 1, len(grid))
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for k, p in enumerate(pool.map(envelope_point, grid, chunksize=2)):
-                points.append(p)
-                if progress:
-                    progress(k + 1, len(grid))
+                progress(len(points), len(grid))
     elapsed = time.perf_counter() - t0
     results: dict = {}
     idx = {(p["config"], p["channel"], p["speed_m_s"], p["amplitude_deg"]): p for p in points}
@@ -144,10 +152,52 @@ def run_envelope(*, amplitudes=DEFAULT_AMPLITUDES_DEG, speeds=DEFAULT_SPEEDS_M_S
            "threshold_pct": THRESHOLD_PCT, "stuck_rate_deg_s": STUCK_RATE_DEG_S,
            "score": "NRMSE fit [%] of linear (Yhat) against nonlinear (Y): pitch on theta, "
                     "roll on the roll rate phidot; the linear model rebuilt at each air speed",
-           "results": results, "runs": len(grid), "jobs": jobs, "elapsed_s": elapsed}
+           "results": results, "runs": len(grid), "jobs": jobs, "elapsed_s": elapsed,
+           "steps": steps}
     env["boundary"] = _boundary(env)
     env["findings"] = findings(env)
     return env
+
+
+def _nonlinear_batch(scenarios: list, signals: list[str], nthread: int):
+    """The nonlinear runs of one configuration's scenarios as one batch.
+
+    Does what `NonlinearBackend.run` does for each scenario (its wind and fin command
+    written at every sample, then the sample's physics steps), for all of them per engine
+    call. Returns (per scenario its signal in deg or deg/s, or the divergence message;
+    the physics steps taken).
+    """
+    import mujoco  # the engine: only where the runs run
+
+    from finrocket_sim.nonlinear.batch import RigBatch
+
+    first = scenarios[0]
+    rb = RigBatch(first.params, first.config, nsim=len(scenarios), nthread=nthread,
+                  seeds=[sc.rngs()[1] for sc in scenarios])
+    ini = first.initial
+    rb.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, rb.model.body("tunnel").quat)
+    wind = np.stack([sc.air_velocity() @ rot.reshape(3, 3).T for sc in scenarios])
+    cmds = np.stack([sc.fin_commands() for sc in scenarios])
+    n, per = first.n_samples, first.steps_per_sample
+    rec = np.empty((len(scenarios), n, 6))
+    for i in range(n):
+        rb.set_wind(wind[:, i])
+        rb.command(cmds[:, i])
+        rec[:, i, :3], rec[:, i, 3:] = rb.gimbal()
+        if i < n - 1:
+            rb.advance(per, strict=False)
+    cols = ("phi_deg", "theta_deg", "psi_deg", "phidot_deg_s", "thetadot_deg_s",
+            "psidot_deg_s")
+    out = []
+    for k, (sc, name) in enumerate(zip(scenarios, signals, strict=True)):
+        if rb.diverged[k]:
+            out.append(f"scenario '{sc.name}', nonlinear backend ({sc.config}): the "
+                       "simulation diverged (non-finite state or a MuJoCo warning)")
+        else:
+            out.append(np.degrees(rec[k, :, cols.index(name)]))
+    return out, len(scenarios) * (n - 1) * per
 
 
 def _boundary(env: dict) -> dict:

@@ -79,7 +79,7 @@ def run_chunk(sweep: Sweep, scenario, runs: np.ndarray, *, nthread: int = 0) -> 
     # each run's tunnel air: the scenario's wind (seeded turbulence) at the run's speed,
     # turned into the world frame as the runner does
     air = np.stack([dataclasses.replace(scenario.wind, speed=s.params.air.speed).air_velocity(
-        times, scenario.rngs()[0]) for s in specs]) @ rot.reshape(3, 3).T
+        times, scenario.rngs()[0]) @ rot.reshape(3, 3).T for s in specs])
     bias = np.stack([s.bias for s in specs])
     n, per = times.size, scenario.steps_per_sample
     rec = np.empty((runs.size, n, 6))
@@ -87,9 +87,7 @@ def run_chunk(sweep: Sweep, scenario, runs: np.ndarray, *, nthread: int = 0) -> 
         for i in range(n):
             rb.set_wind(air[:, i])
             rb.command(cmds[i] + bias)
-            o = rb.outputs()
-            rec[:, i, :3] = o.euler
-            rec[:, i, 3:] = o.euler_rates
+            rec[:, i, :3], rec[:, i, 3:] = rb.gimbal()  # no IMU: open loop reads none
             if i < n - 1:
                 rb.advance(per, strict=False)
     else:
