@@ -432,3 +432,43 @@ def test_an_embedded_local_cluster_gives_the_same_table(tmp_path):
     assert summary["where"].startswith("Dask LocalCluster (2 workers)")
     assert ((tmp_path / "cluster" / "results.csv").read_bytes()
             == (tmp_path / "local" / "results.csv").read_bytes())
+
+
+def test_an_open_loop_run_under_changing_wind_is_the_one_rig_run(tmp_path):
+    """Stretches of steady wind go to the engine in one call each, a gust sample by sample:
+    still the runner's trajectory bit for bit (inline scenario; nominal rig)."""
+    sweep = tmp_path / "windy.yaml"
+    sweep.write_text(textwrap.dedent("""\
+        name: windy
+        scenario:
+          name: windy_pitch
+          preset: paper
+          config: rig
+          duration: {value: 1.2, unit: s}
+          sample_rate: {value: 100, unit: Hz}
+          inputs:
+            - {channel: pitch, signal: step, amplitude: {value: 6, unit: deg}}
+            - {fin: 2, signal: step, amplitude: {value: 1, unit: deg},
+               start: {value: 0.3, unit: s}, stop: {value: 0.5, unit: s}}
+          wind:
+            speed: {value: 13.2, unit: m/s}
+            steps:
+              - {time: {value: 0.4, unit: s}, change: {value: [1.5, 0, 0], unit: m/s}}
+            gusts:
+              - {start: {value: 0.6, unit: s}, duration: {value: 0.2, unit: s},
+                 peak: {value: [0, 1.0, 0], unit: m/s}}
+        runs: 2
+        seed: 1
+        vary:
+          servo.kp: {distribution: list, values: [0.6], unit: N m/rad}
+        keep: {what: trajectories, downsample: 1}
+        """))
+    sw = load_sweep(sweep)
+    assert sw.scenario_path is None and sw.scenario_inline["name"] == "windy_pitch"
+    scen = sw.scenario()
+    res = run_chunk(sw, scen, np.array([0, 1]), nthread=2)
+    ref = run_scenario(scen, "nonlinear")
+    from finrocket_sim.runs.sweep_chunk import RECORDED
+
+    for k, name in enumerate(RECORDED):
+        np.testing.assert_array_equal(res["trajectories"][0, :, k], ref[name])

@@ -190,20 +190,27 @@ class RigBatch:
         fins = np.array(np.broadcast_to(np.asarray(fins, dtype=float), (self.nsim, 4)))
         self._command = self._clip(fins)
 
-    def advance(self, nstep: int, *, strict: bool = True, commands=None) -> None:
+    def advance(self, nstep: int, *, strict: bool = True, commands=None, record: bool = False,
+                current: bool = True):
         """Advance every simulation nstep physics steps, in one engine call; then make the
         read-outs current.
 
         The fins hold the last `command`, or follow ``commands``: (nsim, nstep, 4) fin
         commands [rad], one per physics step (a command that changes between samples, e.g.
-        after a computation delay of a few physics steps); the last one is held after.
+        after a computation delay of a few physics steps, or a whole stretch of an open-loop
+        run: one call for many samples); the last one is held after.
+
+        record: return the gimbal state after every step, (euler, euler_rates), each
+        (nsim, nstep, 3). current=False skips making the sensors and body rates current (a
+        second engine call) for a caller that reads only the gimbal (`gimbal`,
+        `fin_angles`, the records): `outputs` is then stale until the next current call.
 
         A simulation whose state goes non-finite or that raises a MuJoCo warning is marked in
         `diverged` (the engine stops stepping it); strict raises SimulationDiverged naming
         them, otherwise the others go on.
         """
         if nstep <= 0:
-            return
+            return None
         if commands is not None:
             commands = self._clip(np.asarray(commands, dtype=float))
             if commands.shape != (self.nsim, nstep, 4):
@@ -218,10 +225,12 @@ class RigBatch:
         else:
             ctrl[:, :, self._act] = held if commands is not None else held[:, None, :]
         clock = mujoco.mjtState.mjSTATE_TIME
+        items = [clock, "qpos", "qvel"] if record else [clock]
         rec = self.batch.rollout(nstep, control=ctrl,
-                                 control_spec=mujoco.mjtState.mjSTATE_CTRL, record=[clock])
+                                 control_spec=mujoco.mjtState.mjSTATE_CTRL, record=items)
         self.steps += nstep
-        self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+        if current:
+            self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
         # the engine stops a simulation whose warning counters rise: its clock falls behind
         stopped = rec[clock][:, -1, 0] < self.time - 0.5 * float(self.model.opt.timestep)
         finite = (np.all(np.isfinite(self._qpos), axis=1)
@@ -233,6 +242,42 @@ class RigBatch:
                 f"simulation(s) {', '.join(map(str, ids[:10]))}"
                 f"{' ...' if ids.size > 10 else ''} diverged (non-finite state or a MuJoCo "
                 f"warning) by t = {self.time:.4f} s")
+        if record:
+            return rec["qpos"][:, :, self._hinge_qpos], rec["qvel"][:, :, self._hinge_dof]
+        return None
+
+    def play(self, commands, wind, per: int, *, strict: bool = True,
+             block_steps: int = 2000) -> np.ndarray:
+        """Play an open-loop run sampled at n instants and return the gimbal state at every
+        sample, (nsim, n, 6): euler [rad] then Euler rates [rad/s].
+
+        commands (nsim, n, 4) [rad] and wind (nsim, n, 3) [m/s, world frame]: sample i's,
+        held for per physics steps from sample i. The same physics steps as `set_wind`,
+        `command` and `advance(per)` sample by sample, but one engine call for a stretch of
+        samples over which the wind does not change (at most block_steps steps a call).
+        """
+        commands = np.asarray(commands, dtype=float)
+        wind = np.asarray(wind, dtype=float)
+        n = commands.shape[1]
+        out = np.empty((self.nsim, n, 6))
+        out[:, 0, :3], out[:, 0, 3:] = self.gimbal()
+        longest = max(1, block_steps // per)
+        i = 0
+        while i < n - 1:
+            j = i + 1  # intervals i .. j-1 share sample i's wind
+            while j < n - 1 and j - i < longest and np.array_equal(wind[:, j], wind[:, i]):
+                j += 1
+            self.set_wind(wind[:, i])
+            euler, rates = self.advance((j - i) * per, strict=strict, record=True,
+                                        current=False,
+                                        commands=np.repeat(commands[:, i:j], per, axis=1))
+            out[:, i + 1:j + 1, :3] = euler[:, per - 1::per]
+            out[:, i + 1:j + 1, 3:] = rates[:, per - 1::per]
+            i = j
+        self.set_wind(wind[:, -1])
+        self.command(commands[:, -1])
+        self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+        return out
 
     # --- read-outs -------------------------------------------------------------------
     def gimbal(self) -> tuple[np.ndarray, np.ndarray]:

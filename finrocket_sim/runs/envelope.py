@@ -163,8 +163,8 @@ def _nonlinear_batch(scenarios: list, signals: list[str], nthread: int):
     """The nonlinear runs of one configuration's scenarios as one batch.
 
     Does what `NonlinearBackend.run` does for each scenario (its wind and fin command
-    written at every sample, then the sample's physics steps), for all of them per engine
-    call. Returns (per scenario its signal in deg or deg/s, or the divergence message;
+    written at every sample, then the sample's physics steps), for all of them together
+    (`RigBatch.play`). Returns (per scenario its signal in deg or deg/s, or the divergence message;
     the physics steps taken).
     """
     import mujoco  # the engine: only where the runs run
@@ -181,13 +181,7 @@ def _nonlinear_batch(scenarios: list, signals: list[str], nthread: int):
     wind = np.stack([sc.air_velocity() @ rot.reshape(3, 3).T for sc in scenarios])
     cmds = np.stack([sc.fin_commands() for sc in scenarios])
     n, per = first.n_samples, first.steps_per_sample
-    rec = np.empty((len(scenarios), n, 6))
-    for i in range(n):
-        rb.set_wind(wind[:, i])
-        rb.command(cmds[:, i])
-        rec[:, i, :3], rec[:, i, 3:] = rb.gimbal()
-        if i < n - 1:
-            rb.advance(per, strict=False)
+    rec = rb.play(cmds, wind, per, strict=False)
     cols = ("phi_deg", "theta_deg", "psi_deg", "phidot_deg_s", "thetadot_deg_s",
             "psidot_deg_s")
     out = []

@@ -76,20 +76,17 @@ def run_chunk(sweep: Sweep, scenario, runs: np.ndarray, *, nthread: int = 0) -> 
     cmds = scenario.fin_commands()
     rot = np.zeros(9)
     mujoco.mju_quat2Mat(rot, rb.model.body("tunnel").quat)
-    # each run's tunnel air: the scenario's wind (seeded turbulence) at the run's speed,
-    # turned into the world frame as the runner does
-    air = np.stack([dataclasses.replace(scenario.wind, speed=s.params.air.speed).air_velocity(
-        times, scenario.rngs()[0]) @ rot.reshape(3, 3).T for s in specs])
+    # each run's tunnel air: the scenario's wind (seeded turbulence), at the run's air.speed
+    # where the sweep varies it, turned into the world frame as the runner does
+    varies_speed = any(v.key == "air.speed" for v in sweep.variations)
+    air = np.stack([dataclasses.replace(
+        scenario.wind, speed=s.params.air.speed if varies_speed else scenario.wind.speed
+    ).air_velocity(times, scenario.rngs()[0]) @ rot.reshape(3, 3).T for s in specs])
     bias = np.stack([s.bias for s in specs])
     n, per = times.size, scenario.steps_per_sample
     rec = np.empty((runs.size, n, 6))
     if loop is None:
-        for i in range(n):
-            rb.set_wind(air[:, i])
-            rb.command(cmds[i] + bias)
-            rec[:, i, :3], rec[:, i, 3:] = rb.gimbal()  # no IMU: open loop reads none
-            if i < n - 1:
-                rb.advance(per, strict=False)
+        rec[:] = rb.play(cmds[None] + bias[:, None], air, per, strict=False)
     else:
         limits = np.array([min(loop.fin_limit, s.params.servo.deflection_range)
                            if scenario.config == "rig" else loop.fin_limit for s in specs])

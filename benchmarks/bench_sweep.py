@@ -1,0 +1,156 @@
+"""Sweep and envelope throughput against the batch engine's own rate, in one run.
+
+    python benchmarks/bench_sweep.py [--runs 64] [--repeats 2] [--threads 2]
+                                     [--envelope-duration 4] [--no-cluster] [--json]
+
+Measured in this process, interleaved repeat by repeat (the machine is shared: the best of
+each is kept, and the load average is printed with the figures):
+
+- ``bench``: `finrocket_sim.nonlinear.bench.run_bench`'s batch rate on the ``rig`` model
+  (64 simulations, 1000 steps per engine call, nothing else): the baseline;
+- ``open``: the open-loop dispersion sweeps/paper_pitch_dispersion.yaml (``--runs``
+  runs in one chunk) through `execute`, in simulated physics steps per second of wall
+  time, everything included (sampling, model compiles, metrics, files);
+- ``closed``: the closed-loop sweeps/lqr_pitch_robustness.yaml the same way;
+- ``envelope``: `run_envelope` on 9 amplitudes x 5 speeds x 2 channels x 2 configurations
+  of ``--envelope-duration`` seconds (its linear runs included).
+
+Each rate is reported over ``bench``'s (target >= 0.8), with the share of the wall time
+spent inside the engine calls (`mujoco.batch.Batch.rollout` and ``forward``): the rest is
+the per-sample Python of the sweep. Then the same open-loop sweep cut into 4 chunks on
+the local batch engine and on an embedded Dask LocalCluster of 2 workers (start-up
+included): which is faster decides the default of ``finrocket-sim sweep``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from mujoco import batch as mj_batch
+
+from finrocket_sim.nonlinear.bench import run_bench
+from finrocket_sim.params import load_preset
+from finrocket_sim.runs import envelope as E
+from finrocket_sim.runs.sweep import load_sweep
+from finrocket_sim.runs.sweep_run import execute
+
+SWEEPS = Path(__file__).resolve().parents[1] / "sweeps"
+
+
+class EngineClock:
+    """Wall time spent inside the batch engine's calls, while installed."""
+
+    def __init__(self):
+        self.seconds = 0.0
+        self._saved = {}
+
+    def __enter__(self):
+        for name in ("rollout", "forward"):
+            original = getattr(mj_batch.Batch, name)
+            self._saved[name] = original
+
+            def timed(*a, _f=original, **kw):
+                t0 = time.perf_counter()
+                try:
+                    return _f(*a, **kw)
+                finally:
+                    self.seconds += time.perf_counter() - t0
+
+            setattr(mj_batch.Batch, name, timed)
+        return self
+
+    def __exit__(self, *exc):
+        for name, f in self._saved.items():
+            setattr(mj_batch.Batch, name, f)
+
+
+def _sweep_rate(path: Path, runs: int, nthread: int, **kw) -> dict:
+    sw = load_sweep(path, runs=runs)
+    sw = dataclasses.replace(sw, chunk=kw.pop("chunk", runs))
+    with tempfile.TemporaryDirectory() as tmp, EngineClock() as clock:
+        s = execute(sw, sw.scenario(), Path(tmp), nthread=nthread, **kw)
+    return {"steps_per_s": s["steps_per_s"], "wall_s": s["wall_s"],
+            "engine_share": clock.seconds / s["wall_s"], "where": s["where"]}
+
+
+def _envelope_rate(duration: float, nthread: int) -> dict:
+    with EngineClock() as clock:
+        env = E.run_envelope(duration_s=duration, jobs=nthread)
+    return {"steps_per_s": env["steps"] / env["elapsed_s"], "wall_s": env["elapsed_s"],
+            "engine_share": clock.seconds / env["elapsed_s"], "runs": env["runs"]}
+
+
+def bench(runs: int, repeats: int, nthread: int, env_duration: float, cluster: bool) -> dict:
+    p = load_preset("paper")
+    out: dict = {"load_before": os.getloadavg(), "cpu_count": os.cpu_count(),
+                 "threads": nthread, "runs": runs, "repeats": repeats}
+    best: dict = {}
+    for _ in range(repeats):
+        trial = {
+            "bench": {"steps_per_s": run_bench(p, "rig", nstep=2000, nsim=64,
+                                               batch_nstep=1000,
+                                               nthread=nthread)["batch_steps_per_s"]},
+            "open": _sweep_rate(SWEEPS / "paper_pitch_dispersion.yaml", runs, nthread),
+            "closed": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread),
+            "envelope": _envelope_rate(env_duration, nthread),
+        }
+        for k, v in trial.items():
+            if k not in best or v["steps_per_s"] > best[k]["steps_per_s"]:
+                best[k] = v
+    base = best["bench"]["steps_per_s"]
+    for k in ("open", "closed", "envelope"):
+        best[k]["over_bench"] = best[k]["steps_per_s"] / base
+    out["rates"] = best
+    if cluster:
+        path = SWEEPS / "paper_pitch_dispersion.yaml"
+        chunk = max(1, runs // 4)
+        local = _sweep_rate(path, runs, nthread, chunk=chunk)
+        dask = _sweep_rate(path, runs, nthread, chunk=chunk, workers=2)
+        out["local_vs_cluster"] = {
+            "chunk": chunk, "local_wall_s": local["wall_s"], "cluster_wall_s": dask["wall_s"],
+            "local_steps_per_s": local["steps_per_s"], "cluster_steps_per_s": dask["steps_per_s"],
+            "faster": "local batch engine" if local["wall_s"] <= dask["wall_s"]
+            else "Dask LocalCluster (2 workers)"}
+    out["load_after"] = os.getloadavg()
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=64)
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
+    ap.add_argument("--envelope-duration", type=float, default=4.0)
+    ap.add_argument("--no-cluster", action="store_true")
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    r = bench(a.runs, a.repeats, a.threads, a.envelope_duration, not a.no_cluster)
+    if a.json:
+        print(json.dumps(r, indent=2))
+        return
+    print(f"load average before {', '.join(f'{x:.2f}' for x in r['load_before'])}, after "
+          f"{', '.join(f'{x:.2f}' for x in r['load_after'])} ({r['cpu_count']} CPUs, "
+          f"{r['threads']} engine threads, best of {r['repeats']})")
+    rates = r["rates"]
+    print(f"  bench batch rate (rig, 64 sims)  {rates['bench']['steps_per_s']:>9.0f} steps/s")
+    for k, label in (("open", f"open-loop sweep ({r['runs']} runs)"),
+                     ("closed", f"closed-loop sweep ({r['runs']} runs)"),
+                     ("envelope", "envelope (180 runs)")):
+        v = rates[k]
+        print(f"  {label:<32} {v['steps_per_s']:>9.0f} steps/s  = {v['over_bench']:.2f} x "
+              f"bench (target >= 0.8); in the engine {100 * v['engine_share']:.0f} %")
+    if "local_vs_cluster" in r:
+        c = r["local_vs_cluster"]
+        print(f"  {r['runs']} runs in chunks of {c['chunk']}: local batch engine "
+              f"{c['local_wall_s']:.1f} s, Dask LocalCluster(2 workers) {c['cluster_wall_s']:.1f} s"
+              f" (start-up included): faster: {c['faster']}")
+
+
+if __name__ == "__main__":
+    main()
