@@ -84,6 +84,10 @@ def sweep_figures(sweep, out: str | Path) -> list[Path]:
                                 np.nanpercentile(y, hi, axis=0), color="tab:blue", alpha=a,
                                 lw=0, label=f"{lo}-{hi} %")
             ax.plot(t, np.nanmedian(y, axis=0), color="tab:blue", lw=1.2, label="median")
+            loop = sweep.closed_loop
+            if loop is not None and axis == loop.axis:
+                r = np.where(t >= loop.start, np.degrees(loop.amplitude), 0.0)
+                ax.plot(t, r, color="k", ls="--", lw=0.8, label="reference")
             ax.set_ylabel(STEP_SIGNAL[axis])
             ax.legend(fontsize=8)
         axs[-1, 0].set_xlabel("t [s]")
