@@ -472,3 +472,37 @@ def test_an_open_loop_run_under_changing_wind_is_the_one_rig_run(tmp_path):
 
     for k, name in enumerate(RECORDED):
         np.testing.assert_array_equal(res["trajectories"][0, :, k], ref[name])
+
+
+def test_the_command_runs_a_closed_loop_sweep_and_draws_it(tmp_path, capsys):
+    import json
+
+    from finrocket_sim.cli import main
+
+    sweep = _closed_files(tmp_path, runs=3, chunk=2, targets=textwrap.dedent("""\
+        targets:
+          overshoot: {value: 15, unit: "%"}
+        """))
+    out = tmp_path / "out"
+    assert main(["sweep", str(sweep), "--out", str(out), "--threads", "1", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["closed_loop"]["reference"] == "theta"
+    assert summary["closed_loop"]["controller_period_s"] == pytest.approx(0.02, rel=1e-12)
+    assert 0 <= summary["targets"]["fraction_met"] <= 1
+    for png in ("hist.png", "scatter.png", "envelope.png"):
+        assert (out / png).stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("extra, match", [
+    ("controller.delay: {distribution: list, values: [10], unit: ms}\n", "needs a 'controller'"),
+    ("simulation.timestep: {distribution: list, values: [0.001]}\n", "time step"),
+])
+def test_closed_loop_keys_need_a_closed_loop(tmp_path, extra, match):
+    with pytest.raises(UserError, match=match):
+        load_sweep(_files(tmp_path, VARY + extra))
+
+
+def test_a_reference_without_a_controller_is_refused(tmp_path):
+    path = _files(tmp_path, VARY, extra="reference: {axis: pitch}\n")
+    with pytest.raises(UserError, match="'reference' needs a 'controller'"):
+        load_sweep(path)
