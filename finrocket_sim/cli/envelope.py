@@ -27,7 +27,7 @@ def register(subparsers):
     sp.add_argument("--quick", action="store_true",
                     help="a 2 x 2 grid of 4 s runs (for tests), not the full sweep")
     sp.add_argument("--jobs", type=in_range(1, 256, integer=True), default=None,
-                    help="worker processes (1 to 256, default: the CPU count)")
+                    help="engine threads of the batch (1 to 256, default: the CPU count)")
     sp.add_argument("--preset", default="paper")
     return sp
 
@@ -65,7 +65,7 @@ def _sweep(args, E, kw: dict, progress, out: Path) -> list[Path]:
     print(f"envelope: {env['runs']} runs ({len(env['amplitudes_deg'])} amplitudes x "
           f"{len(env['speeds_m_s'])} speeds x {len(env['channels'])} channels x "
           f"{len(env['configs'])} configs, {env['duration_s']:g} s each) in "
-          f"{env['elapsed_s']:.1f} s on {env['jobs']} process(es)")
+          f"{env['elapsed_s']:.1f} s on the batch engine ({env['jobs']} threads)")
     for line in env["findings"]:
         print(f"  {line}")
     paths = E.write_envelope(env, out)
