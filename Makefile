@@ -1,12 +1,13 @@
 # One command per job on a fresh machine (Python >= 3.11 with venv, a C compiler).
 #   make paper  - set up, run the paper's pitch experiment on both models, write its report
 #                 (every output under out/<command>/<name>/, see docs/reliability.md)
-#   make test   - set up and run the test suite (what CI runs)
+#   make test   - set up and run the test suite without the slow tests (what CI runs first)
+#   make test-slow - the slow tests alone (CI runs them after make test)
 VENV ?= .venv
 PY := $(VENV)/bin/python
 BIN := $(VENV)/bin
 
-.PHONY: setup paper test clean
+.PHONY: setup paper test test-slow clean
 
 $(BIN)/finrocket-sim: pyproject.toml setup.py $(wildcard src/plugins/*.c src/plugins/*.h)
 	@echo "setup: creating the virtual environment $(VENV)"
@@ -35,7 +36,10 @@ paper: setup
 
 test: setup
 	$(BIN)/ruff check .
-	$(PY) -m pytest
+	$(PY) -m pytest -m "not slow"
+
+test-slow: setup
+	$(PY) -m pytest -m slow
 
 clean:
 	rm -rf out build *.egg-info
