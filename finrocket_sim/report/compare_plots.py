@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from finrocket_sim.core.names import AXES as AXIS_COLUMNS  # noqa: E402
+from finrocket_sim.report.figures import save_figure  # noqa: E402
 
 __all__ = ["bode_overlay_figure", "envelope_figure", "fig7_figure"]
 
@@ -26,12 +27,7 @@ _SYM = {"pitch": ("θ", "θ̇"), "yaw": ("ψ", "ψ̇"), "roll": ("φ", "φ̇")}
 
 
 def _save(fig, path: str | Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=DPI)
 
 
 def _title(comparison) -> str:

@@ -19,14 +19,11 @@ from finrocket_sim.control.design import (  # noqa: E402
     ss_from_dict,
 )
 from finrocket_sim.control.mixing import CHANNEL_ORDER  # noqa: E402
+from finrocket_sim.report.figures import save_figure  # noqa: E402
 
 
 def _save(fig, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _loop_response(entry: dict):

@@ -15,6 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from finrocket_sim.report.figures import save_figure  # noqa: E402
+
 __all__ = ["correlation_figure", "overlay_figure"]
 
 DPI = 100
@@ -22,12 +24,7 @@ _LABELS = ("φ [deg]", "θ [deg]", "ψ [deg]", "p [deg/s]", "q [deg/s]", "r [deg
 
 
 def _save(fig, path: str | Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=DPI)
 
 
 def _fits(fits: dict) -> str:

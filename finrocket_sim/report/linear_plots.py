@@ -12,14 +12,11 @@ import numpy as np  # noqa: E402
 
 from finrocket_sim.linear import analysis  # noqa: E402
 from finrocket_sim.linear.model import LinearModel  # noqa: E402
+from finrocket_sim.report.figures import save_figure  # noqa: E402
 
 
 def _save(fig, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def step_figure(model: LinearModel, path: Path, *, t_end: float = 20.0) -> Path:

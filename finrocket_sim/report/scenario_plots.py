@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from finrocket_sim.core.trajectory import Trajectory  # noqa: E402
+from finrocket_sim.report.figures import save_figure  # noqa: E402
 
 __all__ = ["AXIS_COLUMNS", "axis_figure", "input_figure", "scenario_figures"]
 
@@ -34,12 +35,7 @@ def _no_roundoff_zoom(ax) -> None:
 def _save(fig, path: Path) -> Path:
     for ax in fig.axes:
         _no_roundoff_zoom(ax)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def axis_figure(trajectories: dict[str, Trajectory], axis: str, path: str | Path, *,
