@@ -205,14 +205,14 @@ def test_trajectory_csv_round_trip(tmp_path):
 def test_diverged_run_exits_1(tmp_path, capsys, monkeypatch):
     from finrocket_sim.nonlinear import simulator
 
-    real_step = simulator.RigSimulator.step
+    real_advance = simulator.RigSimulator.advance
 
-    def step(self, fins=None, nstep=1):
-        real_step(self, fins, nstep)
+    def advance(self, ctrl, states=None):  # every engine call of a run goes through here
+        real_advance(self, ctrl, states)
         if self.time > 0.5:
             raise simulator.SimulationDiverged(f"non-finite state at t = {self.time:.4f} s")
 
-    monkeypatch.setattr(simulator.RigSimulator, "step", step)
+    monkeypatch.setattr(simulator.RigSimulator, "advance", advance)
     code = main(["run", str(SCENARIOS / "table_roll.yaml"), "--out", str(tmp_path),
                  "--no-plots"])
     assert code == 1
@@ -232,3 +232,204 @@ def test_roll_rate_in_summary_is_the_rate():
     # is still short of its final value by e^(-36/5.6) ~ 1.6e-3: hence rel=2e-3
     assert roll["steady_state"] == pytest.approx(dc * 1.0, rel=2e-3)
     assert math.isfinite(roll["settling_time_s"])
+
+
+# --- the engine-stepped run against stepping one physics step at a time ------------------
+STATE_COLUMNS = ["phi_deg", "theta_deg", "psi_deg", "phidot_deg_s", "thetadot_deg_s",
+                 "psidot_deg_s", "fin1_deg", "fin2_deg", "fin3_deg", "fin4_deg"]
+
+
+def _step_by_step(scenario, fps=None):
+    """The obvious reference: one mj_step per Python iteration, the servo's slew limiter
+    applied before every step in `rig`, wind and command written at every sample; returns
+    the state columns [deg, deg/s] per sample and qpos at the frame steps."""
+    import mujoco
+
+    from finrocket_sim.nonlinear.model import FIN_NAMES, GIMBAL_JOINTS, build_model
+    from finrocket_sim.nonlinear.plugins import aero_state_slice
+    from finrocket_sim.runs.scenario import frame_steps
+
+    p, rig = scenario.params, scenario.config == "rig"
+    m = build_model(p, scenario.config)
+    d = mujoco.MjData(m)
+    hinge_q = [m.joint(n).qposadr[0] for n in GIMBAL_JOINTS]
+    hinge_v = [m.joint(n).dofadr[0] for n in GIMBAL_JOINTS]
+    act = [m.actuator(n).id for n in FIN_NAMES]
+    fin_q = [m.joint(n).qposadr[0] for n in FIN_NAMES] if rig else None
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    ini = scenario.initial
+    d.qpos[hinge_q], d.qvel[hinge_v], d.ctrl[act] = ini.euler, ini.euler_rates, ini.fins
+    if rig:
+        d.qpos[fin_q] = ini.fins
+    mujoco.mj_forward(m, d)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, m.body("tunnel").quat)
+    wind = scenario.air_velocity() @ rot.reshape(3, 3).T
+    cmds = scenario.fin_commands()
+    if rig:
+        cmds = np.clip(cmds, -p.servo.deflection_range, p.servo.deflection_range)
+    dmax = p.servo.rate_limit * m.opt.timestep
+    fsteps = (frame_steps(scenario.duration, fps, p.simulation.timestep)[1] if fps
+              else np.zeros(0, dtype=int))
+    frames = np.empty((fsteps.size, m.nq))
+    rows, step = [], 0
+    frames[fsteps == 0] = d.qpos
+    for i in range(cmds.shape[0]):
+        d.plugin_state[aero_state_slice(m, "aero")][:3] = wind[i]
+        rows.append(np.concatenate([d.qpos[hinge_q], d.qvel[hinge_v],
+                                    d.qpos[fin_q] if rig else d.ctrl[act]]))
+        if i == cmds.shape[0] - 1:
+            break
+        for _ in range(scenario.steps_per_sample):
+            ref = d.ctrl[act]
+            d.ctrl[act] = ref + np.clip(cmds[i] - ref, -dmax, dmax) if rig else cmds[i]
+            mujoco.mj_step(m, d)
+            step += 1
+            frames[fsteps == step] = d.qpos
+    rows = np.degrees(np.array(rows))
+    return {name: rows[:, k] for k, name in enumerate(STATE_COLUMNS)}, frames
+
+
+@pytest.mark.parametrize("name,config", [("paper_pitch_step", None), ("paper_yaw_step", None),
+                                         ("paper_roll_step", "ideal"),
+                                         ("gusty_pitch", None)])
+def test_engine_run_has_the_states_of_stepping_one_step_at_a_time(name, config):
+    """The run steps inside the engine (one call per stretch of constant wind, the servo
+    slew precomputed); the angles, rates, fin angles and frames are the same bits as one
+    mj_step at a time (gusty_pitch: the wind changes at every sample)."""
+    s = load_scenario(SCENARIOS / f"{name}.yaml",
+                      overrides={"config": config} if config else None)
+    traj, frames = NonlinearBackend().run_recording(s, fps=24)
+    ref, ref_frames = _step_by_step(s, fps=24)
+    for col in STATE_COLUMNS:
+        assert np.array_equal(traj[col], ref[col]), col
+    assert np.array_equal(frames.qpos, ref_frames)
+
+
+def test_ideal_imu_reads_the_state_of_its_own_row():
+    """In `ideal` the IMU is perfect, so imu_* equals the true columns of the same row. Two
+    routes to one number (gyro site vs body frame; quaternion to 3-2-1 angles vs hinge
+    angles) differ only by rounding: a few ulp of the largest value, ~1e-12 deg/s at the
+    roll's 1500 deg/s and ~1e-11 deg for a roll angle of 1e4 deg wrapped to +-180. Reading
+    one physics step late (1 ms) would be off by ~1.5 deg at that roll rate."""
+    for name in ("paper_roll_step", "paper_pitch_step", "paper_yaw_step"):
+        s = load_scenario(SCENARIOS / f"{name}.yaml", overrides={"config": "ideal"})
+        t = run_scenario(s, "nonlinear")
+        for imu, true in (("imu_p_deg_s", "p_deg_s"), ("imu_q_deg_s", "q_deg_s"),
+                          ("imu_r_deg_s", "r_deg_s"), ("imu_theta_deg", "theta_deg"),
+                          ("imu_psi_deg", "psi_deg")):
+            np.testing.assert_allclose(t[imu], t[true], rtol=0, atol=1e-9, err_msg=imu)
+        wrapped = (t["phi_deg"] + 180.0) % 360.0 - 180.0
+        err = (t["imu_phi_deg"] - wrapped + 180.0) % 360.0 - 180.0  # +-180 is one angle
+        assert np.max(np.abs(err)) < 1e-9
+        # and the true body rates are the Euler rates' kinematics (3-2-1)
+        phi, theta = np.radians(t["phi_deg"]), np.radians(t["theta_deg"])
+        p = t["phidot_deg_s"] - t["psidot_deg_s"] * np.sin(theta)
+        q = t["thetadot_deg_s"] * np.cos(phi) + t["psidot_deg_s"] * np.sin(phi) * np.cos(theta)
+        np.testing.assert_allclose(t["p_deg_s"], p, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(t["q_deg_s"], q, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name,config", [("paper_pitch_step", "ideal"), ("gusty_pitch", None)])
+def test_run_reads_out_what_the_simulator_reads_out(name, config):
+    """Every column, IMU noise included, equals a RigSimulator stepped sample by sample and
+    read with outputs() (which recomputes the read-outs at the current state)."""
+    from finrocket_sim.nonlinear.simulator import RigSimulator
+
+    s = load_scenario(SCENARIOS / f"{name}.yaml",
+                      overrides={"config": config} if config else None)
+    traj = run_scenario(s, "nonlinear")
+    sim = RigSimulator(s.params, s.config, seed=s.rngs()[1])
+    ini = s.initial
+    sim.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
+    rot = np.zeros(9)
+    import mujoco
+
+    mujoco.mju_quat2Mat(rot, sim.model.body("tunnel").quat)
+    wind = s.air_velocity() @ rot.reshape(3, 3).T
+    rows = []
+    for i, u in enumerate(s.fin_commands()):
+        sim.set_wind(wind[i])
+        o = sim.outputs()
+        rows.append(np.concatenate([o.euler, o.euler_rates, o.body_rates, o.fin_angles,
+                                    o.imu_gyro, o.imu_euler]))
+        sim.step(u, s.steps_per_sample)
+    rows = np.degrees(np.array(rows))
+    names = (STATE_COLUMNS[:6] + ["p_deg_s", "q_deg_s", "r_deg_s"] + STATE_COLUMNS[6:]
+             + ["imu_p_deg_s", "imu_q_deg_s", "imu_r_deg_s", "imu_phi_deg", "imu_theta_deg",
+                "imu_psi_deg"])
+    for k, col in enumerate(names):
+        assert np.array_equal(traj[col], rows[:, k]), col
+
+
+def test_simulator_step_is_one_engine_call_with_the_same_bits():
+    """RigSimulator.step hands the engine the whole interval (slew precomputed); with
+    commands that slew, settle and reverse, and outputs() read in between (which must not
+    disturb the physics), the state equals one mj_step at a time."""
+    import mujoco
+
+    from finrocket_sim.nonlinear.simulator import RigSimulator
+    from finrocket_sim.params import load_preset
+
+    p = load_preset("paper")
+    for config in ("ideal", "rig"):
+        sim, ref = RigSimulator(p, config), RigSimulator(p, config)
+        for s in (sim, ref):
+            s.reset(euler=(0.1, 0.05, -0.02), euler_rates=(3.0, 0.0, 0.0))
+        m, d = ref.model, ref.data
+        dmax = p.servo.rate_limit * m.opt.timestep
+        for k in range(60):
+            u = np.radians([8.0, -3.0, -8.0, 3.0]) * (1 if (k // 20) % 2 == 0 else -1)
+            u = u * (k % 20 > 3)  # slews, holds, reverses; 0 * -x is a signed zero
+            sim.step(u, 7)
+            if k % 3 == 0:
+                sim.outputs()
+            ref.command(u)
+            for _ in range(7):
+                r = d.ctrl[ref._act]
+                d.ctrl[ref._act] = (r + np.clip(ref._command - r, -dmax, dmax)
+                                    if config == "rig" else ref._command)
+                mujoco.mj_step(m, d)
+        assert np.array_equal(sim.data.qpos, d.qpos) and np.array_equal(sim.data.qvel, d.qvel)
+        assert np.array_equal(sim.fin_angles(), ref.fin_angles())
+        assert sim.time == d.time
+
+
+def test_simulator_outputs_describe_the_current_instant():
+    """After step() the read-outs are those of mj_forward at the very same state, not of
+    the start of the last physics step."""
+    import mujoco
+
+    from finrocket_sim.nonlinear.simulator import RigSimulator
+    from finrocket_sim.params import load_preset
+
+    sim = RigSimulator(load_preset("paper"), "ideal")
+    sim.reset(euler_rates=(20.0, 0.5, -0.3))  # 1150 deg/s of roll: 1.1 deg per ms
+    sim.step(np.radians([2.0, 0.0, -2.0, 0.0]), 13)
+    o = sim.outputs()
+    d = mujoco.MjData(sim.model)
+    d.qpos[:], d.qvel[:], d.ctrl[:] = sim.data.qpos, sim.data.qvel, sim.data.ctrl
+    mujoco.mj_forward(sim.model, d)
+    np.testing.assert_array_equal(o.imu_gyro, d.sensordata[sim._gyro])
+    res = np.zeros(6)
+    mujoco.mj_objectVelocity(sim.model, d, mujoco.mjtObj.mjOBJ_XBODY, sim._rocket, res, 1)
+    np.testing.assert_allclose(o.body_rates, res[:3], rtol=0, atol=1e-12)  # two routes
+    np.testing.assert_allclose(o.imu_euler[0], o.euler[0], rtol=0, atol=1e-12)
+
+
+def test_a_real_divergence_is_reported(monkeypatch):
+    """A fin lift 1e12 times too large blows the engine up: the run stops with the
+    scenario and backend named (the engine stops stepping at the first warning)."""
+    from finrocket_sim.nonlinear import simulator
+
+    real_reset = simulator.RigSimulator.reset
+
+    def reset(self, **kw):
+        real_reset(self, **kw)
+        self.set_scales(fin_lift=1e12)
+
+    monkeypatch.setattr(simulator.RigSimulator, "reset", reset)
+    s = load_scenario(SCENARIOS / "paper_pitch_step.yaml", overrides={"config": "ideal"})
+    with pytest.raises(simulator.SimulationDiverged,
+                       match=r"'paper_pitch_step', nonlinear backend \(ideal\): .* t = "):
+        run_scenario(s, "nonlinear")

@@ -3,6 +3,18 @@
 Names keep the three kinds of rate apart: ``euler_rates`` are the gimbal joint rates
 (phidot, thetadot, psidot), ``body_rates`` the angular velocity in body axes (p, q, r),
 ``imu_gyro`` what the IMU reports (body rates, saturated per axis and noisy in ``rig``).
+
+Read-outs describe the instant they are read at. After `mj_step` MuJoCo's derived fields
+(sensors, body velocities) are those of the start of the last step, one step late; so
+before reading, the position and velocity stages are recomputed at the current state
+(`refresh`), which leaves the state, and so the next step, untouched.
+
+Stepping takes one engine call per `step`, however many physics steps it holds: the
+``rig`` servo's slew limiter depends only on the command and its own previous output, so
+its reference for every step is computed in advance (`servo_inputs`, the same recurrence
+as `finrocket_sim.nonlinear.batch.slew_sequence`) and handed to the engine as a control
+sequence (`mujoco.rollout`): the same `mj_step` calls in the same order as stepping one
+at a time, bit for bit.
 """
 
 from __future__ import annotations
@@ -11,6 +23,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from mujoco import rollout as mj_rollout
 
 from finrocket_sim.nonlinear.model import FIN_NAMES, GIMBAL_JOINTS, build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
@@ -38,6 +51,19 @@ class Outputs:
     imu_euler: np.ndarray  # (3,) IMU attitude as 3-2-1 angles [rad], roll wrapped to +-pi
 
 
+#: the engine state a recorded step holds (time, qpos, qvel, act, plugin state, ...)
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_CTRL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL)
+
+
+def state_fields(model: mujoco.MjModel, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(qpos (n, nq), qvel (n, nv)) views of engine states (n, `STATE_SPEC` size): the
+    state vector holds its components in the order of their mjtState bits."""
+    q0 = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_TIME)
+    v0 = q0 + model.nq
+    return states[:, q0:v0], states[:, v0:v0 + model.nv]
+
+
 def quat_to_euler_zyx(q: np.ndarray) -> np.ndarray:
     """(phi, theta, psi) [rad] of a unit quaternion (w, x, y, z), R = Rz(psi) Ry(theta) Rx(phi)."""
     w, x, y, z = q
@@ -45,6 +71,46 @@ def quat_to_euler_zyx(q: np.ndarray) -> np.ndarray:
     theta = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
     psi = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return np.array([phi, theta, psi])
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a (4,) times b (4, n): the (4, n) quaternions (w, x, y, z), in the
+    operation order of `mujoco.mju_mulQuat` (so the same bits)."""
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def body_rates_of(cvel: np.ndarray, xmat: np.ndarray) -> np.ndarray:
+    """(n, 3) angular velocity in body axes from a body's (n, 6) `cvel` and (n, 9) `xmat`:
+    R^T omega_world, summed in the order of `mujoco.mj_objectVelocity`."""
+    w = cvel[:, :3]
+    r = xmat.reshape(-1, 3, 3)
+    return r[:, 0] * w[:, :1] + r[:, 1] * w[:, 1:2] + r[:, 2] * w[:, 2:3]
+
+
+def imu_readings(params: Params, config: str, gyro: np.ndarray, quat: np.ndarray,
+                 tunnel_inv: np.ndarray, rng: np.random.Generator | None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """What the IMU reports from its sensors' values: (n, 3) gyro [rad/s] and attitude
+    (phi, theta, psi) [rad] from (n, 3) `imu_gyro` and (n, 4) `imu_quat` sensor values.
+
+    The attitude is relative to the tunnel (tunnel_inv: the inverse of its quaternion). In
+    ``rig`` each row draws gyro noise (3) then attitude noise (3) from rng, in row order
+    (the same stream as one row at a time), saturates the gyro and wraps roll to +-pi.
+    """
+    att = quat_to_euler_zyx(quat_mul(tunnel_inv, quat.T)).T
+    gyro = gyro.copy()
+    if config == "rig":
+        imu = params.imu
+        noise = rng.standard_normal((gyro.shape[0], 2, 3))
+        gyro = np.clip(gyro + imu.gyro_noise * noise[:, 0], -imu.gyro_range, imu.gyro_range)
+        att = att + imu.attitude_noise * noise[:, 1]
+        att[:, 0] = (att[:, 0] + np.pi) % (2 * np.pi) - np.pi  # noise must not leave +-pi
+    return gyro, att
 
 
 class RigSimulator:
@@ -71,10 +137,14 @@ class RigSimulator:
         self._fin_qpos = (np.array([m.joint(n).qposadr[0] for n in FIN_NAMES])
                           if config == "rig" else None)
         self._rocket = m.body("rocket").id
-        self._tunnel_quat = m.body("tunnel").quat.copy()
+        self._tunnel_inv = np.zeros(4)
+        mujoco.mju_negQuat(self._tunnel_inv, m.body("tunnel").quat)
         self._gyro = slice(m.sensor("imu_gyro").adr[0], m.sensor("imu_gyro").adr[0] + 3)
         self._quat = slice(m.sensor("imu_quat").adr[0], m.sensor("imu_quat").adr[0] + 4)
         self._aero_state = aero_state_slice(m, "aero") if aero else None
+        self._dmax = params.servo.rate_limit * m.opt.timestep
+        self._engine = mj_rollout.Rollout(nthread=0)  # on the calling thread
+        self._state = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
         self.seed = seed
         self.reset()
 
@@ -109,6 +179,12 @@ class RigSimulator:
         """Per-simulation coefficient scales of the aerodynamics (1 = preset)."""
         self.data.plugin_state[self._aero_state][3:6] = (fin_lift, body_lift, drag)
 
+    def get_state(self) -> np.ndarray:
+        """The engine state now (`STATE_SPEC`: time, qpos, qvel, act, plugin state, ...)."""
+        out = np.empty_like(self._state)
+        mujoco.mj_getState(self.model, self.data, out, STATE_SPEC)
+        return out
+
     # --- stepping --------------------------------------------------------------------
     def command(self, fins: np.ndarray) -> None:
         """Set the fin command [rad]; in ``rig`` clipped to the deflection range."""
@@ -119,22 +195,65 @@ class RigSimulator:
         self._command = fins
 
     def step(self, fins: np.ndarray | None = None, nstep: int = 1) -> None:
-        """Advance nstep physics steps holding the fin command [rad].
+        """Advance nstep physics steps holding the fin command [rad], in one engine call.
 
         In ``rig`` the servo reference slews towards the command at the servo's rate
         limit (the servo controller's own slew limiter), then the position servo tracks it.
         """
         if fins is not None:
             self.command(fins)
-        m, d = self.model, self.data
-        dmax = self.params.servo.rate_limit * m.opt.timestep
-        for _ in range(nstep):
-            if self.config == "rig":
-                ref = d.ctrl[self._act]
-                d.ctrl[self._act] = ref + np.clip(self._command - ref, -dmax, dmax)
+        if nstep <= 0:
+            return
+        self.advance(self.servo_inputs(self._command[None], nstep))
+
+    def servo_inputs(self, commands: np.ndarray, per: int) -> np.ndarray:
+        """The engine's ctrl for the next ``len(commands) * per`` physics steps, each
+        command (k, 4) [rad, as `command` sets them] held over ``per`` steps.
+
+        ``ideal`` takes the command as the fin angle; in ``rig`` the position servo's
+        reference slews at the rate limit, starting from the current reference. An
+        interval whose first slew step leaves the reference as it is holds it throughout
+        (the slew is at its fixed point), so the recurrence runs only while the fins move.
+        """
+        from finrocket_sim.nonlinear.batch import slew_sequence  # batch imports this module
+
+        d = self.data
+        n = commands.shape[0]
+        ctrl = np.empty((n, per, self.model.nu))
+        ctrl[:] = d.ctrl
+        if self.config != "rig":
+            ctrl[:, :, self._act] = commands[:, None, :]
+            return ctrl.reshape(n * per, -1)
+        ref = d.ctrl[self._act][None].copy()
+        for i in range(n):
+            cmd = commands[i][None]
+            first = slew_sequence(ref, cmd, self._dmax, 1)[:, 0]
+            if first.tobytes() == ref.tobytes():  # bit for bit, signed zeros included
+                ctrl[i][:, self._act] = first[0]
             else:
-                d.ctrl[self._act] = self._command
-            mujoco.mj_step(m, d)
+                seq = slew_sequence(ref, cmd, self._dmax, per)[0]
+                ctrl[i][:, self._act] = seq
+                first = seq[-1:]
+            ref = first
+        return ctrl.reshape(n * per, -1)
+
+    def advance(self, ctrl: np.ndarray, states: np.ndarray | None = None) -> None:
+        """Advance ``len(ctrl)`` physics steps in one engine call, the actuators' inputs of
+        step j being ctrl[j] (nu,); states (len(ctrl), state size), if given, receives the
+        engine state (`STATE_SPEC`) after each step.
+
+        Raises SimulationDiverged on a non-finite state or a MuJoCo warning (the engine
+        stops at the first warning).
+        """
+        m, d = self.model, self.data
+        nstep = ctrl.shape[0]
+        if nstep == 0:
+            return
+        mujoco.mj_getState(m, d, self._state, STATE_SPEC)
+        self._engine.rollout([m], [d], self._state[None], ctrl[None],
+                             control_spec=_CTRL_SPEC, nstep=nstep, skip_checks=True,
+                             initial_warmstart=d.qacc_warmstart[None].copy(),
+                             state=None if states is None else states[None], sensordata=None)
         self._check()
 
     def _check(self) -> None:
@@ -147,12 +266,22 @@ class RigSimulator:
             raise SimulationDiverged(f"MuJoCo warning(s) {', '.join(bad)} by t = {d.time:.4f} s")
 
     # --- read-outs -------------------------------------------------------------------
+    def refresh(self) -> None:
+        """Recompute the position and velocity stages (sensors, body velocities) at the
+        current state, as mj_forward does but without the acceleration stage, whose
+        solver warm start the next step reads: stepping after a refresh gives the same bits.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_sensorPos(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        mujoco.mj_sensorVel(m, d)
+
     def body_rates(self) -> np.ndarray:
-        """(p, q, r) [rad/s]: rocket angular velocity in body axes."""
-        res = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_XBODY,
-                                 self._rocket, res, 1)
-        return res[:3].copy()
+        """(p, q, r) [rad/s]: rocket angular velocity in body axes, now."""
+        self.refresh()
+        b = self._rocket
+        return body_rates_of(self.data.cvel[b][None], self.data.xmat[b][None])[0]
 
     def fin_angles(self) -> np.ndarray:
         if self._fin_qpos is None:
@@ -160,21 +289,12 @@ class RigSimulator:
         return self.data.qpos[self._fin_qpos].copy()
 
     def imu(self) -> tuple[np.ndarray, np.ndarray]:
-        """(gyro (3,) [rad/s], attitude (phi, theta, psi) [rad]) as the IMU reports them."""
-        d = self.data
-        gyro = d.sensordata[self._gyro].copy()
-        quat = np.zeros(4)
-        inv = np.zeros(4)
-        mujoco.mju_negQuat(inv, self._tunnel_quat)
-        mujoco.mju_mulQuat(quat, inv, d.sensordata[self._quat])
-        att = quat_to_euler_zyx(quat)
-        if self.config == "rig":
-            imu = self.params.imu
-            gyro = np.clip(gyro + imu.gyro_noise * self.rng.standard_normal(3),
-                           -imu.gyro_range, imu.gyro_range)
-            att = att + imu.attitude_noise * self.rng.standard_normal(3)
-            att[0] = (att[0] + np.pi) % (2 * np.pi) - np.pi  # noise must not leave +-pi
-        return gyro, att
+        """(gyro (3,) [rad/s], attitude (phi, theta, psi) [rad]) as the IMU reports them now."""
+        self.refresh()
+        sd = self.data.sensordata
+        gyro, att = imu_readings(self.params, self.config, sd[self._gyro][None],
+                                 sd[self._quat][None], self._tunnel_inv, self.rng)
+        return gyro[0], att[0]
 
     def outputs(self) -> Outputs:
         """The named outputs now (draws IMU noise in ``rig``: call once per sample)."""
@@ -184,6 +304,45 @@ class RigSimulator:
                        euler_rates=d.qvel[self._hinge_dof].copy(),
                        body_rates=self.body_rates(), fin_commands=self._command.copy(),
                        fin_angles=self.fin_angles(), imu_gyro=gyro, imu_euler=att)
+
+    def outputs_of(self, states: np.ndarray, chunk: int = 512) -> dict[str, np.ndarray]:
+        """The read-outs of many engine states at once (n, `STATE_SPEC` size), as `outputs`
+        gives them one state at a time: ``euler``, ``euler_rates``, ``body_rates``,
+        ``imu_gyro``, ``imu_euler``, each (n, 3). IMU noise (``rig``) is drawn row by row
+        from this simulator's generator, as n calls of `outputs` would draw it.
+
+        The stages are recomputed for up to `chunk` states per engine call
+        (`mujoco.batch`, the same functions as `refresh`: the same bits).
+        """
+        from mujoco import batch as mj_batch  # a bulk read-out only: not every user needs it
+
+        m = self.model
+        n = states.shape[0]
+        qpos, qvel = state_fields(m, states)
+        b = mj_batch.Batch(m, nsim=max(1, min(n, chunk)), nthread=1)
+        fields = {k: b.bind(k) for k in ("qpos", "qvel", "sensordata", "cvel", "xmat")}
+        sd = np.empty((n, m.nsensordata))
+        cvel, xmat = np.empty((n, 6)), np.empty((n, 9))
+        for lo in range(0, n, b.nsim):
+            k = min(b.nsim, n - lo)
+            fields["qpos"][:k] = qpos[lo:lo + k]
+            fields["qvel"][:k] = qvel[lo:lo + k]
+            b.forward(ids=np.arange(k), stage=mujoco.mjtStage.mjSTAGE_VEL)
+            sd[lo:lo + k] = fields["sensordata"][:k]
+            cvel[lo:lo + k] = fields["cvel"][:k, self._rocket]
+            xmat[lo:lo + k] = fields["xmat"][:k, self._rocket]
+        gyro, att = imu_readings(self.params, self.config, sd[:, self._gyro], sd[:, self._quat],
+                                 self._tunnel_inv, self.rng)
+        return {"euler": qpos[:, self._hinge_qpos], "euler_rates": qvel[:, self._hinge_dof],
+                "body_rates": body_rates_of(cvel, xmat), "imu_gyro": gyro, "imu_euler": att}
+
+    def fin_angles_of(self, states: np.ndarray, ctrl: np.ndarray) -> np.ndarray:
+        """(n, 4) fin angles [rad] of engine states reached by steps whose last ctrl rows
+        were ctrl (n, nu), as `fin_angles` reads them: the fin joints in ``rig``, the
+        commanded angle (the ctrl, not part of the state) in ``ideal``."""
+        if self._fin_qpos is None:
+            return ctrl[:, self._act]
+        return state_fields(self.model, states)[0][:, self._fin_qpos]
 
     def paper_state(self) -> np.ndarray:
         """(12,) state in the paper's order; r and rdot are zero (the gimbal holds the CM)."""

@@ -141,12 +141,21 @@ class NonlinearBackend:
                       ) -> tuple[Trajectory, FrameRecord | None]:
         """Run, and with fps also record the rig's pose at frame times k / fps.
 
-        The poses are taken between the same physics steps as without recording, so the
-        trajectory is identical either way (see `finrocket_sim.runs.scenario.frame_steps`).
+        The engine steps the whole run itself: one call per stretch of constant wind (the
+        wind lives in the engine state; a run whose wind never changes is a few calls, one
+        per progress report), the fin commands going in as a per-step control sequence
+        (`RigSimulator.servo_inputs`). The states between the same physics steps are
+        recorded, so the trajectory is identical with or without frames (see
+        `finrocket_sim.runs.scenario.frame_steps`); the read-outs of every sample are then
+        computed at once, at the instant of the sample (`RigSimulator.outputs_of`).
         """
         import mujoco
 
-        from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
+        from finrocket_sim.nonlinear.simulator import (
+            RigSimulator,
+            SimulationDiverged,
+            state_fields,
+        )
 
         p = scenario.params
         _, imu_seed = scenario.rngs()
@@ -159,7 +168,6 @@ class NonlinearBackend:
         mujoco.mju_quat2Mat(rot, sim.model.body("tunnel").quat)
         wind_world = air @ rot.reshape(3, 3).T
         n, per = cmds.shape[0], scenario.steps_per_sample
-        rec = np.empty((n, 22))
 
         if fps is not None:
             if fps * p.simulation.timestep > 1.0:
@@ -168,36 +176,30 @@ class NonlinearBackend:
             fidx, fsteps = frame_steps(scenario.duration, fps, p.simulation.timestep)
         else:
             fidx = fsteps = np.zeros(0, dtype=np.int64)
-        qpos = np.empty((fsteps.size, sim.model.nq))
-        fi = 0
-        step = 0
-        every = _progress_every(n)
+        states = np.empty((n, sim.get_state().size))
+        states[0] = sim.get_state()
+        fins = np.empty((n, 4))
+        fins[0] = sim.fin_angles()
+        frame_states = np.empty((fsteps.size, states.shape[1]))
+        frame_states[fsteps == 0] = states[0]
         try:
-            for i in range(n):
-                sim.set_wind(wind_world[i])
-                sim.command(cmds[i])
-                o = sim.outputs()
-                rec[i] = np.concatenate([o.euler, o.euler_rates, o.body_rates, o.fin_angles,
-                                         o.imu_gyro, o.imu_euler, air[i]])
-                while fi < fsteps.size and fsteps[fi] == step:
-                    qpos[fi] = sim.data.qpos
-                    fi += 1
-                if progress is not None and i % every == 0:
-                    progress(i / max(n - 1, 1))
-                if i == n - 1:
-                    break
-                target = step + per
-                while step < target:
-                    nxt = min(target, int(fsteps[fi])) if fi < fsteps.size else target
-                    sim.step(None, nxt - step)
-                    step = nxt
-                    while fi < fsteps.size and fsteps[fi] == step:
-                        qpos[fi] = sim.data.qpos
-                        fi += 1
+            for i0, i1 in _intervals(wind_world[:-1], _samples_per_call(n, per)):
+                sim.set_wind(wind_world[i0])
+                ctrl = sim.servo_inputs(cmds[i0:i1], per)
+                stepped = np.empty((ctrl.shape[0], states.shape[1]))
+                sim.advance(ctrl, stepped)
+                states[i0 + 1:i1 + 1] = stepped[per - 1::per]
+                fins[i0 + 1:i1 + 1] = sim.fin_angles_of(stepped[per - 1::per],
+                                                        ctrl[per - 1::per])
+                here = (fsteps > i0 * per) & (fsteps <= i1 * per)
+                frame_states[here] = stepped[fsteps[here] - i0 * per - 1]
+                if progress is not None:
+                    progress(i1 / max(n - 1, 1))
         except SimulationDiverged as exc:
             raise SimulationDiverged(
                 f"scenario '{scenario.name}', nonlinear backend ({scenario.config}): {exc}"
             ) from exc
+        out = sim.outputs_of(states)
         if progress is not None:
             progress(1.0)
 
@@ -205,17 +207,21 @@ class NonlinearBackend:
         cols = {"t_s": scenario.times()}
         for i, name in enumerate(_FIN_CMD):
             cols[name] = deg(cmds[:, i])
-        names = (["phi_deg", "theta_deg", "psi_deg"]
-                 + ["phidot_deg_s", "thetadot_deg_s", "psidot_deg_s"]
-                 + ["p_deg_s", "q_deg_s", "r_deg_s"]
-                 + [f"fin{i}_deg" for i in range(1, 5)]
-                 + ["imu_p_deg_s", "imu_q_deg_s", "imu_r_deg_s"]
-                 + ["imu_phi_deg", "imu_theta_deg", "imu_psi_deg"])
-        for k, name in enumerate(names):
-            cols[name] = deg(rec[:, k])
-        cols["air_speed_m_s"] = -rec[:, 19]
-        cols["wind_v_m_s"] = rec[:, 20]
-        cols["wind_w_m_s"] = rec[:, 21]
+        blocks = (("euler", ("phi_deg", "theta_deg", "psi_deg")),
+                  ("euler_rates", ("phidot_deg_s", "thetadot_deg_s", "psidot_deg_s")),
+                  ("body_rates", ("p_deg_s", "q_deg_s", "r_deg_s")))
+        for key, names in blocks:
+            for k, name in enumerate(names):
+                cols[name] = deg(out[key][:, k])
+        for k in range(4):
+            cols[f"fin{k + 1}_deg"] = deg(fins[:, k])
+        for key, names in (("imu_gyro", ("imu_p_deg_s", "imu_q_deg_s", "imu_r_deg_s")),
+                           ("imu_euler", ("imu_phi_deg", "imu_theta_deg", "imu_psi_deg"))):
+            for k, name in enumerate(names):
+                cols[name] = deg(out[key][:, k])
+        cols["air_speed_m_s"] = -air[:, 0]
+        cols["wind_v_m_s"] = air[:, 1]
+        cols["wind_w_m_s"] = air[:, 2]
 
         notes = []
         if scenario.config == "rig":
@@ -223,7 +229,7 @@ class NonlinearBackend:
             if np.any(np.abs(cmds) > lim):
                 notes.append(f"fin commands beyond the servo range +-{math.degrees(lim):g} deg "
                              "were clipped (delta*_deg is the command as given)")
-            sat = np.mean(np.any(np.abs(rec[:, 13:16]) >= p.imu.gyro_range * (1 - 1e-9),
+            sat = np.mean(np.any(np.abs(out["imu_gyro"]) >= p.imu.gyro_range * (1 - 1e-9),
                                  axis=1))
             if sat > 0:
                 notes.append(f"IMU gyro saturated at +-{math.degrees(p.imu.gyro_range):g} "
@@ -239,9 +245,31 @@ class NonlinearBackend:
             joints = tuple(m.joint(j).name for j in range(m.njnt))
             frames = FrameRecord(fps=float(fps), timestep=p.simulation.timestep,
                                  frame_index=fidx, steps=fsteps,
-                                 times=fsteps * p.simulation.timestep, qpos=qpos,
+                                 times=fsteps * p.simulation.timestep,
+                                 qpos=np.array(state_fields(m, frame_states)[0]),
                                  joints=joints, config=scenario.config)
         return traj, frames
+
+
+#: engine calls per run when nothing else splits it: one progress report per call
+_CALLS_PER_RUN = 100
+#: most physics steps per engine call (bounds the memory of the recorded states)
+_MAX_STEPS_PER_CALL = 20_000
+
+
+def _samples_per_call(n: int, per: int) -> int:
+    return max(1, min((n - 1) // _CALLS_PER_RUN, _MAX_STEPS_PER_CALL // per))
+
+
+def _intervals(winds: np.ndarray, longest: int):
+    """(i0, i1) stretches of sample intervals with the same wind (rows of winds, bit for
+    bit), at most `longest` intervals each."""
+    n = winds.shape[0]
+    change = np.flatnonzero(np.any(winds[1:] != winds[:-1], axis=1)) + 1
+    edges = np.concatenate([[0], change, [n]])
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        for i0 in range(int(lo), int(hi), longest):
+            yield i0, min(int(hi), i0 + longest)
 
 
 # ---------------------------------------------------------------------------------------
