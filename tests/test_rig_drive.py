@@ -645,3 +645,50 @@ def test_a_rig_that_never_applies_commands_is_a_fault(tmp_path, params) -> None:
     _last_row_neutral(data)
     assert rec["counts"]["commands_applied"] == 0 and rec["watchdog_active"] is True
     assert np.all(data["flags"] & int(TelemetryStatus.WATCHDOG))
+
+
+# ---------------------------------------------------------------------------------------
+# the loop's clock
+# ---------------------------------------------------------------------------------------
+def test_wait_until_does_deferred_work_only_where_it_fits() -> None:
+    from finrocket_sim.rig.drive_clock import SPIN_S, WorkCost, wait_until
+
+    done: list[float] = []
+    waits: list[float] = []
+
+    def work() -> bool:
+        done.append(time.monotonic())
+        return len(done) < 3  # three units queued
+
+    deadline = time.monotonic() + 0.05
+    wait_until(deadline, waits.append, work, WorkCost(first_guess_s=1e-4))
+    assert time.monotonic() >= deadline  # never early
+    assert len(done) == 3 and all(t < deadline - SPIN_S for t in done)
+    # a unit that would not end before the deadline is not started: the loop waits
+    done.clear()
+    deadline = time.monotonic() + 0.01
+    wait_until(deadline, lambda s: time.sleep(s), work, WorkCost(first_guess_s=1.0))
+    assert done == [] and time.monotonic() >= deadline
+
+
+def test_work_cost_is_not_held_back_by_one_slow_unit() -> None:
+    from finrocket_sim.rig.drive_clock import WorkCost
+
+    c = WorkCost(first_guess_s=1e-3, margin=1.5)
+    assert c.bound_s == 1e-3  # nothing measured yet: the guess
+    c.add(0.5)  # a first call that imports something
+    for _ in range(20):
+        c.add(1e-4)
+    assert c.bound_s == pytest.approx(1.5e-4)  # the 90th percentile, not the maximum
+
+
+def test_realtime_scheduling_is_restored_or_refused_with_a_reason() -> None:
+    from finrocket_sim.rig.drive_clock import realtime
+
+    before = os.sched_getscheduler(0) if hasattr(os, "sched_getscheduler") else None
+    with realtime(True) as granted:
+        assert granted.startswith("SCHED_FIFO") or granted.startswith("refused")
+    if before is not None:
+        assert os.sched_getscheduler(0) == before
+    with realtime(False) as granted:
+        assert granted == "not requested"

@@ -1,7 +1,7 @@
 """Drive the rig in real time: fin commands out, IMU back, the models alongside.
 
 ``finrocket-sim rig drive SCENARIO --device PATH`` runs :func:`drive`: a loop at
-a fixed rate (default 200 Hz) that, every cycle,
+a fixed rate (default 200 Hz, up to 1 kHz and beyond) that, every cycle,
 
 1. reads what the rig sent since the previous cycle (TELEMETRY frames) and runs
    the host-side watchdog checks (below);
@@ -9,13 +9,18 @@ a fixed rate (default 200 Hz) that, every cycle,
    safety limits (:class:`~finrocket_sim.rig.limiter.CommandLimiter`: clip to
    +-``servo.deflection_range``, slew at most ``servo.rate_limit`` x period per
    cycle) and sends it as a COMMAND at once;
-3. advances the linear and the nonlinear model
-   (:class:`~finrocket_sim.rig.model_bank.ModelBank`) to the cycle's time with the
-   previous cycle's command held (zero-order hold), so all three systems see the
-   same U(t);
-4. writes one log row (:mod:`finrocket_sim.rig.drive_log`): t, commanded fins
-   (as sent), measured fins, IMU attitude and rates, seq, flags, the models'
-   outputs, and a few link columns.
+3. queues the cycle's log row. Between cycles, while the next deadline leaves time,
+   queued rows are written: the linear and the nonlinear model
+   (:class:`~finrocket_sim.rig.model_bank.ModelBank`) advance to the row's time with
+   the previous row's command held (zero-order hold), so all three systems see the
+   same U(t), and one log row (:mod:`finrocket_sim.rig.drive_log`) goes out: t,
+   commanded fins (as sent), measured fins, IMU attitude and rates, seq, flags (the
+   newest TELEMETRY at the cycle), the models' outputs, a few link columns. Rows wait
+   at most 0.1 s of cycles; beyond that each cycle writes one itself.
+
+The cycle's clock (:mod:`finrocket_sim.rig.drive_clock`): deadlines on the monotonic
+clock, a short spin before each, ``SCHED_FIFO`` where the OS allows it, the garbage
+collector frozen after start-up and run only between cycles.
 
 Safety.  A fault ends the run: no valid TELEMETRY for ``telemetry_timeout_s``
 (default 0.2 s), the link going down (:class:`LinkDown`), ``max_bad_frames``
@@ -24,13 +29,12 @@ valid TELEMETRY in between, the rig's watchdog flag appearing after the rig had
 accepted our commands (or never clearing), a non-finite command, or a diverged
 model.  Then the fins are commanded to neutral (COMMAND with ``NEUTRAL`` and
 zero angles, sent ``neutral_repeats`` times, where the link still carries it),
-the cycle's row is written with the neutral command, the log and its summary
-are closed and :class:`RigFault` is raised (exit code 1 in the CLI).  Ctrl-C
-(``KeyboardInterrupt``) does the same and re-raises ``KeyboardInterrupt``
-(exit code 130).  A normal end also sends NEUTRAL: the last row of every log is
-the stop cycle, with the neutral command.  A dead link cannot carry a command:
-the rig's own watchdog (``WATCHDOG_S`` = 0.25 s, PROTOCOL.md section 5)
-centres the fins then.
+the queued rows and the cycle's row (with the neutral command) are written, the
+log and its summary are closed and :class:`RigFault` is raised (exit code 1 in the
+CLI).  Ctrl-C (``KeyboardInterrupt``) does the same and re-raises it (exit code
+130).  A normal end also sends NEUTRAL: the last row of every log is the stop
+cycle, with the neutral command.  A dead link cannot carry a command: the rig's
+own watchdog (``WATCHDOG_S`` = 0.25 s, PROTOCOL.md section 5) centres the fins.
 
 Time base.  t = 0 is the first cycle, started right after the first TELEMETRY
 frame arrived.  ``t_s`` of a row is the measured time the cycle started; cycles
@@ -38,25 +42,21 @@ are scheduled at k / rate, and a cycle that starts more than one period late
 skips the missed slots (counted as missed deadlines).  The models advance in
 whole physics steps of the preset (``simulation.timestep``) to
 ``round(t_s / timestep)`` steps, so they stay on the log's time base and
-:func:`~finrocket_sim.rig.model_bank.replay_models` reproduces their columns from the log alone.
+:func:`~finrocket_sim.rig.model_bank.replay_models` reproduces their columns.
 
-Timing statistics (loop period, start lateness "jitter", missed deadlines,
-work per cycle, telemetry age, round-trip time) go into the summary: a JSON
-sidecar ``LOG.summary.json`` (the log itself admits no comment lines after its
-header row) and on screen (:mod:`finrocket_sim.rig.drive_summary`).
-
-The schedule is :mod:`finrocket_sim.rig.schedule`, the settings
-:mod:`finrocket_sim.rig.drive_options`, the conversation with the rig (handshake,
-commands, telemetry, the host-side watchdog checks) :mod:`finrocket_sim.rig.host_link`;
-this module is the loop and the safe end of a run.
+Timing statistics go into the summary, ``LOG.summary.json``, and on screen
+(:mod:`finrocket_sim.rig.drive_summary`).  The schedule is
+:mod:`finrocket_sim.rig.schedule`, the settings :mod:`finrocket_sim.rig.drive_options`,
+the conversation with the rig :mod:`finrocket_sim.rig.host_link`; this module is
+the loop and the safe end of a run.
 """
 
 from __future__ import annotations
 
-import gc
 import math
 import os
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -66,12 +66,14 @@ import numpy as np
 
 from finrocket_sim.io.riglog import RigLogError, RigLogWriter
 from finrocket_sim.params import load_preset
+from finrocket_sim.rig.drive_clock import WorkCost, collect_young, quiet_gc, realtime, wait_until
 from finrocket_sim.rig.drive_log import NOT_SENT, drive_columns, drive_log_meta, log_row
 from finrocket_sim.rig.drive_options import DriveOptions, check_before_start
 from finrocket_sim.rig.drive_summary import (
     CycleTimes,
     build_summary,
     format_summary,
+    progress_line,
     summary_path,
     write_summary,
 )
@@ -122,17 +124,9 @@ class DriveResult:
 class _Drive:
     """State of one drive run (see :func:`drive`)."""
 
-    def __init__(
-        self,
-        schedule: CommandSchedule,
-        device: str,
-        log_path: Path,
-        params,
-        options: DriveOptions,
-        transport: Transport | None,
-        out: Callable[[str], None],
-        limiter: CommandLimiter,
-    ) -> None:
+    def __init__(self, schedule: CommandSchedule, device: str, log_path: Path, params,
+                 options: DriveOptions, transport: Transport | None,
+                 out: Callable[[str], None], limiter: CommandLimiter) -> None:
         self.schedule = schedule
         self._limiter = limiter
         self.device = device
@@ -152,20 +146,21 @@ class _Drive:
         self.values_clipped = 0
         self.neutral_sent = 0
         self.started_wall = time.time()
+        # cycles sent whose rows wait for the models: (t, cmd_deg, seq, flags, now, link)
+        self._pending: deque[tuple] = deque()
+        self.backlog_max = 0
+        self.row_cost = WorkCost(first_guess_s=0.25 * self.period)
+        #: rows that may wait (0.1 s of them); beyond, each cycle writes one itself, so a
+        #: cost estimate spoilt by one slow row (a first call) cannot hold the log back
+        self.max_backlog = max(1, int(0.1 * options.rate_hz))
+        self.realtime = "not requested"
 
     # --- log ----------------------------------------------------------------------
     def open_log(self, models: ModelBank) -> None:
         meta = drive_log_meta(
-            log_path=self.log_path,
-            device=self.device,
-            schedule=self.schedule,
-            params=self.params,
-            options=self.o,
-            link=self.link,
-            limiter=self._limiter,
-            model_timestep_s=models.ts,
-            air_speed_m_s=self.air_speed(),
-        )
+            log_path=self.log_path, device=self.device, schedule=self.schedule,
+            params=self.params, options=self.o, link=self.link, limiter=self._limiter,
+            model_timestep_s=models.ts, air_speed_m_s=self.air_speed())
         columns = drive_columns(models.columns())
         self.writer = RigLogWriter(self.log_path, meta, columns, overwrite=self.o.overwrite)
 
@@ -177,39 +172,42 @@ class _Drive:
             return float(self.schedule.air_speed_m_s)
         return float(self.params.air.speed)
 
-    def _row(
-        self, t: float, cmd_deg: np.ndarray, seq: int, flags: int, now: float, model_out: list
-    ) -> None:
+    def _row(self, t: float, cmd_deg: np.ndarray, seq: int, flags: int, now: float,
+             model_out: list, link: Any) -> None:
         assert self.writer is not None
-        row, clipped = log_row(t, cmd_deg, seq, flags, self.link, now, model_out)
+        row, clipped = log_row(t, cmd_deg, seq, flags, link, now, model_out)
         if clipped:
             self.values_clipped += 1
+        self.last_t = t  # first: a row interrupted after the write must not be rewritten
         self.writer.write_row(row)
-        self.rows += 1
-        self.last_t = t
+        self.rows = self.writer.rows_written
 
     # --- loop ---------------------------------------------------------------------
     def loop(self, models: ModelBank) -> str:
-        """Run the cycles; the last one commands neutral.  Returns the end note."""
+        """Run the cycles; the last one commands neutral.  Returns the end note.
+
+        A cycle does only what the rig waits for: take in telemetry, check health,
+        compute and send the command. Its log row (which needs the models) is queued
+        and written between cycles, while the next deadline leaves time for one more
+        (see :func:`~finrocket_sim.rig.drive_clock.wait_until`); rows left at the end
+        are written before the stop cycle's.
+        """
         o, link, times = self.o, self.link, self.times
         limiter = self._limiter
         self.t0 = time.monotonic()
         k = 0
         prev_start: float | None = None
         next_progress = o.progress_s if o.progress_s > 0 else math.inf
+        next_gc = 1.0
         self._cycle_t = 0.0
         while True:
             deadline = self.t0 + k * self.period
-            while True:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    break
-                link.read(left)
+            wait_until(deadline, link.read, lambda: self._write_pending(models), self.row_cost)
             link.read(0.0)
             start = time.monotonic()
             t = start - self.t0
-            if t <= self.last_t:
-                t = self.last_t + 1e-6
+            if t <= self._cycle_t:
+                t = self._cycle_t + 1e-6
             self._cycle_t = t
             cpu0 = time.thread_time()
             late = start - deadline
@@ -233,32 +231,53 @@ class _Drive:
                 ) from exc
             cmd_deg = np.asarray(np.degrees(u), dtype=np.float32).astype(float)
             seq = link.send_command(cmd_deg, CommandFlags.NONE, start)
-            self._models_row(models, t, cmd_deg, seq, CommandFlags.NONE, start)
+            self._pending.append((t, cmd_deg, seq, int(CommandFlags.NONE), start, link.snapshot()))
             times.work.append(time.monotonic() - start)
             times.cpu.append(time.thread_time() - cpu0)
+            self.backlog_max = max(self.backlog_max, len(self._pending))
+            if len(self._pending) > self.max_backlog:  # the models fall behind: catch up
+                self._write_pending(models)
+            if t >= next_gc:  # once a second, between the send and the next deadline
+                next_gc += 1.0
+                collect_young()
             if t >= next_progress:
                 next_progress += o.progress_s
-                self._progress(t)
+                self.out(progress_line(t, self.rows, link, times, o.rate_hz))
             k += 1
 
-    def _models_row(
-        self, models: ModelBank, t: float, cmd_deg: np.ndarray, seq: int, flags: int, now: float
-    ) -> None:
-        # MuJoCo: a drive without the nonlinear model never loads it
-        from finrocket_sim.nonlinear.simulator import SimulationDiverged
+    def _write_pending(self, models: ModelBank) -> bool:
+        """Write the oldest queued row; False when none is left."""
+        if not self._pending:
+            return False
+        t, cmd_deg, seq, flags, now, snap = self._pending.popleft()
+        wall0, cpu0 = time.monotonic(), time.thread_time()
+        self._models_row(models, t, cmd_deg, seq, flags, now, snap)
+        self.times.model_cpu.append(time.thread_time() - cpu0)
+        self.row_cost.add(time.monotonic() - wall0)
+        return bool(self._pending)
 
+    def _flush_pending(self, models: ModelBank) -> None:
+        while self._write_pending(models):
+            pass
+
+    def _models_row(
+        self, models: ModelBank, t: float, cmd_deg: np.ndarray, seq: int, flags: int,
+        now: float, link: Any = None,
+    ) -> None:
+        link = link or self.link.snapshot()
         try:
             models.advance_to(t)
             out = models.outputs()
-        except SimulationDiverged as exc:
+        except models.diverged as exc:
             raise DriveFault(f"the nonlinear model diverged: {exc}") from exc
-        self._row(t, cmd_deg, seq, int(flags), now, out)
+        self._row(t, cmd_deg, seq, int(flags), now, out, link)
         models.set_input(np.radians(cmd_deg))
-        self.times.telemetry_age.append(now - self.link.latest_rx)
+        self.times.telemetry_age.append(now - link.latest_rx)
 
     def cycle_t(self) -> float | None:
-        """Time of the current cycle if its row is not written yet, else None."""
-        return self._cycle_t if self._cycle_t > self.last_t else None
+        """Time of the current cycle if its row is not queued or written yet, else None."""
+        queued = self._pending[-1][0] if self._pending else self.last_t
+        return self._cycle_t if self._cycle_t > max(self.last_t, queued) else None
 
     def finish_neutral(self, models: ModelBank | None, t: float | None, now: float) -> str:
         """Command neutral (repeatedly, while the link lives) and write the final row.
@@ -290,6 +309,11 @@ class _Drive:
         alive = send()  # safety first: the fins go to neutral before anything else
         note = ""
         if models is not None and self.writer is not None and not self.writer.closed:
+            try:
+                self._flush_pending(models)  # the cycles already sent, in order
+            except (DriveFault, RigLogError) as exc:
+                note = f"; {len(self._pending) + 1} queued row(s) not written ({exc})"
+                self._pending.clear()
             if t is None:
                 t = time.monotonic() - self.t0
             if t <= self.last_t:
@@ -303,7 +327,7 @@ class _Drive:
             try:
                 self._models_row(models, t, zero, row_seq, flags, now)
             except (DriveFault, RigLogError) as exc:
-                note = f"; final row not written ({exc})"
+                note += f"; final row not written ({exc})"
         for _ in range(self.o.neutral_repeats - 1):
             if not alive:
                 break
@@ -320,30 +344,6 @@ class _Drive:
                 f"the fins within {WATCHDOG_S:g} s of the last command"
             ) + note
         return note
-
-    def _progress(self, t: float) -> None:
-        tel = self.link.latest
-        lat = np.asarray(self.times.late[-int(self.o.rate_hz) :]) * 1e3
-        th = f"theta rig {tel.attitude_deg[1]:+7.2f} deg" if tel is not None else ""
-        self.out(
-            f"  t = {t:6.2f} s  rows {self.rows:6d}  telemetry {self.link.tel_frames:6d}  "
-            f"late p99 {np.percentile(lat, 99):5.2f} ms  missed {self.times.missed}  {th}"
-        )
-
-
-def _gc_frozen(fn: Callable[..., Any], *args: Any) -> Any:
-    """Call fn with the objects that exist now moved out of the garbage collector's reach.
-
-    A full collection early in a process walks every object the imports made (numpy,
-    scipy, MuJoCo: ~10 ms here) and lands in the middle of a cycle; ``gc.freeze``
-    makes those collections cheap.  The objects are unfrozen again afterwards.
-    """
-    gc.collect()
-    gc.freeze()
-    try:
-        return fn(*args)
-    finally:
-        gc.unfreeze()
 
 
 def drive(
@@ -422,7 +422,9 @@ def drive(
                 f"rig drive: {schedule.name} for {d.duration:g} s at {o.rate_hz:g} Hz on "
                 f"{device} ({d.link.codec.name}); log {log_path}"
             )
-            note = _gc_frozen(d.loop, models)
+            with quiet_gc(), realtime(o.realtime) as granted:
+                d.realtime = granted
+                note = d.loop(models)
         except (KeyboardInterrupt, Exception) as exc:
             if isinstance(exc, KeyboardInterrupt):
                 interrupted = exc
@@ -458,13 +460,15 @@ def drive(
             "duration_s": d.duration,
             "started_wall": d.started_wall,
         },
-        rows=d.rows,
+        rows=d.writer.rows_written,
         t_last_s=d.last_t,
         times=d.times,
         link=d.link,
         limiter=limiter,
         neutral_sent=d.neutral_sent,
         values_clipped_rows=d.values_clipped,
+        realtime=d.realtime,
+        backlog_max=d.backlog_max,
     )
     spath = summary_path(log_path)
     write_summary(spath, summary)
@@ -475,7 +479,7 @@ def drive(
         message=message,
         log_path=log_path,
         summary_path=spath,
-        rows=d.rows,
+        rows=d.writer.rows_written,
         summary=summary,
     )
     if interrupted is not None:

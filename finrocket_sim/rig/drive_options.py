@@ -50,6 +50,8 @@ class DriveOptions:
             ``EMULATED`` flag of the first TELEMETRY.
         overwrite: Replace an existing log.
         progress_s: Print a status line this often [s]; 0: never.
+        realtime: Ask the OS for real-time scheduling (SCHED_FIFO) during the loop;
+            refused without the privilege (the summary says so), never an error.
     """
 
     rate_hz: float = 200.0
@@ -75,6 +77,7 @@ class DriveOptions:
     synthetic: bool | None = None
     overwrite: bool = False
     progress_s: float = 1.0
+    realtime: bool = True
 
     def validate(self) -> None:
         """Raise DriveConfigError naming the first bad setting."""

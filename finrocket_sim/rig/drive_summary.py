@@ -47,8 +47,10 @@ class CycleTimes:
     Attributes:
         late: Cycle start minus its deadline k / rate.
         periods: Time between consecutive cycle starts.
-        work: Wall time from cycle start to row written.
+        work: Wall time from cycle start to command sent (the log row is written
+            between cycles).
         cpu: The same in this thread's CPU time.
+        model_cpu: CPU time of each row written between cycles (models and log).
         telemetry_age: Age of the newest TELEMETRY when the row was written.
         missed: Period slots skipped because a cycle started a period or more late.
     """
@@ -57,6 +59,7 @@ class CycleTimes:
     periods: list[float] = field(default_factory=list)
     work: list[float] = field(default_factory=list)
     cpu: list[float] = field(default_factory=list)
+    model_cpu: list[float] = field(default_factory=list)
     telemetry_age: list[float] = field(default_factory=list)
     missed: int = 0
 
@@ -93,6 +96,8 @@ def build_summary(
     limiter: CommandLimiter,
     neutral_sent: int,
     values_clipped_rows: int,
+    realtime: str = "not requested",
+    backlog_max: int = 0,
 ) -> dict[str, Any]:
     """The summary of a run.
 
@@ -109,6 +114,8 @@ def build_summary(
         limiter: The safety limiter (how many commands it changed).
         neutral_sent: NEUTRAL commands sent at the end.
         values_clipped_rows: Rows whose telemetry was clipped to the log's ranges.
+        realtime: The scheduling the loop got (``SCHED_FIFO ...``, or why not).
+        backlog_max: Most rows waiting for the models at once.
     """
     dur = t_last_s if rows else 0.0
     tel_rate = link.tel_frames / dur if dur > 0 else None
@@ -134,11 +141,16 @@ def build_summary(
             "missed_deadlines": times.missed,
             "work_ms": percentiles(times.work),
             "work_cpu_ms": percentiles(times.cpu),
+            "row_cpu_ms": percentiles(times.model_cpu),
+            "row_backlog_max": backlog_max,
+            "realtime": realtime,
             "note": "start_late: cycle start minus its deadline k/rate (the loop's "
             "jitter); missed_deadlines: period slots skipped because a cycle "
             "started a full period or more late; work: wall time from cycle "
-            "start to row written, work_cpu: the same in this thread's CPU "
-            "time (work >> work_cpu means the OS preempted the loop)",
+            "start to command sent, work_cpu: the same in this thread's CPU "
+            "time (work >> work_cpu means the OS preempted the loop); row_cpu: "
+            "CPU time of one log row (models included), written between cycles; "
+            "row_backlog_max: most rows waiting at once",
         },
         "telemetry": {
             "frames": link.tel_frames,
@@ -169,6 +181,15 @@ def write_summary(path: Path, summary: Mapping[str, Any]) -> None:
     os.replace(tmp, path)
 
 
+def progress_line(t: float, rows: int, link: HostLink, times: CycleTimes, rate_hz: float) -> str:
+    """The status line the loop prints now and then (last second's lateness)."""
+    tel = link.latest
+    lat = np.asarray(times.late[-int(rate_hz):]) * 1e3
+    th = f"theta rig {tel.attitude_deg[1]:+7.2f} deg" if tel is not None else ""
+    return (f"  t = {t:6.2f} s  rows {rows:6d}  telemetry {link.tel_frames:6d}  "
+            f"late p99 {np.percentile(lat, 99):5.2f} ms  missed {times.missed}  {th}")
+
+
 def format_summary(summary: Mapping[str, Any]) -> list[str]:
     """Human-readable lines of a drive summary."""
     tm = summary["timing"]
@@ -190,6 +211,12 @@ def format_summary(summary: Mapping[str, Any]) -> list[str]:
         lines.append(
             f"  work per cycle p50 {w['p50']:.3f} ms, p99 {w['p99']:.3f} ms, "
             f"max {w['max']:.3f} ms (CPU p50 {c['p50']:.3f} ms, p99 {c['p99']:.3f} ms)"
+        )
+    if tm.get("row_cpu_ms"):
+        r = tm["row_cpu_ms"]
+        lines.append(
+            f"  log rows between cycles: CPU p50 {r['p50']:.3f} ms, p99 {r['p99']:.3f} ms; "
+            f"most waiting {tm['row_backlog_max']}; scheduling {tm['realtime']}"
         )
     d = tel["decoder"]
     rate = f"{tel['rate_hz']:.1f} frames/s" if tel["rate_hz"] else "-"

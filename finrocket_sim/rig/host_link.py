@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -27,7 +28,7 @@ from finrocket_sim.rig.protocol import (
 )
 from finrocket_sim.rig.transport import LinkDown, SerialTransport, Transport, UdpTransport
 
-__all__ = ["DriveFault", "HostLink", "open_link"]
+__all__ = ["DriveFault", "HostLink", "LinkSnapshot", "open_link"]
 
 
 class DriveFault(Exception):
@@ -60,6 +61,15 @@ def open_link(device: str, *, baud: int = 921600) -> tuple[Transport, bool]:
         local = "127.0.0.1" if host in ("127.0.0.1", "localhost") else "0.0.0.0"
         return UdpTransport(local=(local, 0), remote=(host, int(port))), True
     return SerialTransport(device, baud), False
+
+
+@dataclass(frozen=True)
+class LinkSnapshot:
+    """What a log row takes from the link, as it was at one cycle (see `HostLink`)."""
+
+    latest: Telemetry | None
+    latest_seq: int
+    latest_rx: float
 
 
 class HostLink:
@@ -97,6 +107,10 @@ class HostLink:
         self.rig_accepted = False
         self.send_time = np.full(SEQ_MODULUS, np.nan)
         self.rtt: list[float] = []
+
+    def snapshot(self) -> LinkSnapshot:
+        """The newest TELEMETRY, its sequence number and arrival time, as of now."""
+        return LinkSnapshot(self.latest, self.latest_seq, self.latest_rx)
 
     @property
     def can_send(self) -> bool:

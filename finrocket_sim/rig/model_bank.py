@@ -29,6 +29,10 @@ def wrap_deg(a: np.ndarray) -> np.ndarray:
     return (np.asarray(a, dtype=float) + 180.0) % 360.0 - 180.0
 
 
+class _NeverRaised(Exception):
+    """Stands for SimulationDiverged in a bank without the nonlinear model."""
+
+
 class ModelBank:
     """The linear and the nonlinear model, stepped on the log's time base.
 
@@ -80,11 +84,14 @@ class ModelBank:
             self._linear = linear_model(params, speed=air_speed_m_s)
             self.x = np.zeros(self._linear.A.shape[0])
         self.sim = None
+        #: what advance_to raises when the nonlinear model diverges
+        self.diverged: type[Exception] = _NeverRaised
         if nonlinear_config is not None:
             # MuJoCo: only a run with the nonlinear model loads it
-            from finrocket_sim.nonlinear.simulator import RigSimulator
+            from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
 
             self.sim = RigSimulator(params, nonlinear_config, seed=seed)
+            self.diverged = SimulationDiverged
             if air_speed_m_s is not None and air_speed_m_s != params.air.speed:
                 w = self.sim.wind()
                 self.sim.set_wind(w * (air_speed_m_s / params.air.speed))
