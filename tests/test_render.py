@@ -101,3 +101,40 @@ def test_gl_candidates_order(monkeypatch):
     assert render.gl_candidates() == ["egl", "osmesa"]
     monkeypatch.setenv("MUJOCO_GL", "osmesa")
     assert render.gl_candidates() == ["osmesa", "egl"]
+
+
+def test_workers_give_the_same_video_and_a_failed_render_keeps_the_old_file(tmp_path,
+                                                                         monkeypatch):
+    """Frames drawn by two workers come back in order: the same file as one worker. A
+    render that fails midway leaves the earlier video untouched and no partial file."""
+    s = load_scenario(SCENARIOS / "table_roll.yaml", overrides={"duration.value": 1})
+    _, frames = NonlinearBackend().run_recording(s, fps=10)
+    one, two = tmp_path / "one.mp4", tmp_path / "two.mp4"
+    try:
+        render.render_video(frames, s.params, one, width=64, height=48, workers=1)
+    except render.RenderUnavailable as exc:
+        pytest.skip(f"no offscreen GL here: {exc}")
+    render.render_video(frames, s.params, two, width=64, height=48, workers=2)
+    assert one.read_bytes() == two.read_bytes()
+    good = one.read_bytes()
+
+    real = render._encoder
+
+    class Failing:
+        def __init__(self, sink):
+            self.sink, self.n = sink, 0
+
+        def send(self, frame):
+            self.n += 1
+            if self.n == 5:
+                raise OSError("disk full")
+            self.sink.send(frame)
+
+        def close(self):
+            self.sink.close()
+
+    monkeypatch.setattr(render, "_encoder", lambda *a: Failing(real(*a)))
+    with pytest.raises(OSError, match="disk full"):
+        render.render_video(frames, s.params, one, width=64, height=48, workers=2)
+    assert one.read_bytes() == good
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["one.mp4", "two.mp4"]

@@ -5,18 +5,27 @@ records the pose after n_k = round(k / (fps dt)) physics steps (integer arithmet
 `finrocket_sim.runs.scenario.frame_steps`), so each frame is within half a time step of
 k / fps and the physics is stepped exactly as without a video.
 
-GL. Rendering runs headless in a child process (this file run as a script on a job
-folder; it imports mujoco, numpy and imageio only, not the package, to start fast),
-because MuJoCo picks its OpenGL platform from ``MUJOCO_GL`` when it is imported. The
-backends tried, in order: the user's ``MUJOCO_GL`` if set, then ``egl`` (GPU or Mesa's
-software EGL), then ``osmesa`` (software). When none can open a context,
-`RenderUnavailable` lists why each failed (the CLI exits with code 3: the environment
-cannot render; install Mesa's EGL or OSMesa libraries, e.g. ``libegl1`` / ``libosmesa6``).
+GL. Rendering runs headless in worker processes (this file run as a script on a job
+folder; it imports mujoco and numpy only, not the package, to start fast), because
+MuJoCo picks its OpenGL platform from ``MUJOCO_GL`` when it is imported. With ``workers``
+of them, worker i draws frames i, i + workers, ... in its own GL context and pipes the
+raw pixels back; this process hands them to the encoder in frame order, so the video is
+the same whatever the number of workers. The backends tried, in order: the user's
+``MUJOCO_GL`` if set, then ``egl`` (GPU or Mesa's software EGL), then ``osmesa``. When
+none can open a context, `RenderUnavailable` lists why each failed (the CLI exits with
+code 3: the environment cannot render; install Mesa's EGL or OSMesa libraries, e.g.
+``libegl1`` / ``libosmesa6``).
 
 Speed. Shadows are off by default: with software GL they cost about 10x (measured
 ~2-3 frames/s with them, ~25-30 without, at 160x120 on Mesa llvmpipe); ``shadows=True``
-turns them on. The pose is drawn from the scene model (models/scene.xml with the rig of
-the same configuration); the physics model and the scene model share their joints.
+turns them on. Workers: see docs/performance.md for the measured rates (Mesa's llvmpipe
+already spreads one context over the cores, so a second worker gains less than 2x).
+
+Files. The video is written under a temporary name beside the target and renamed over it
+only when complete: an interrupted or failed render leaves an earlier video in place.
+
+The pose is drawn from the scene model (models/scene.xml with the rig of the same
+configuration); the physics model and the scene model share their joints.
 """
 
 from __future__ import annotations
@@ -38,7 +47,8 @@ if TYPE_CHECKING:  # the render child runs this file as a script, without the pa
     from finrocket_sim.core.trajectory import FrameRecord
 
 __all__ = ["FORMATS", "GL_BACKENDS", "RenderError", "RenderUnavailable", "VideoResult",
-           "camera_names", "check_video_options", "gl_candidates", "render_video"]
+           "camera_names", "check_video_options", "default_workers", "gl_candidates",
+           "render_video"]
 
 GL_BACKENDS = ("egl", "osmesa")
 FORMATS = (".mp4", ".gif")
@@ -108,13 +118,21 @@ def check_video_options(path: str | Path, *, width: int, height: int, fps: float
         raise ValueError(f"fps must be > 0, got {fps}")
 
 
+def default_workers() -> int:
+    """Render workers by default. On 2 CPUs one worker was faster than two (llvmpipe
+    already draws on both, and the encoder needs a core: docs/performance.md); with more
+    CPUs, two."""
+    return 1 if (os.cpu_count() or 1) <= 2 else 2
+
+
 def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str = "oblique",
                  width: int = 640, height: int = 480, shadows: bool = False,
-                 progress=None) -> VideoResult:
+                 progress=None, workers: int | None = None) -> VideoResult:
     """Render the recorded poses to `path` (.mp4 or .gif) from a scene camera.
 
     frames: from `NonlinearBackend.run_recording`; params: the preset of that run.
-    progress(fraction) is called as frames are written.
+    progress(fraction) is called as frames are written. workers: render processes
+    (default `default_workers`).
     """
     import mujoco
 
@@ -136,24 +154,31 @@ def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str =
             raise RenderError(f"joint {name} is not a hinge")
         qpos[:, j.qposadr[0]] = frames.qpos[:, k]
     path.parent.mkdir(parents=True, exist_ok=True)
+    workers = max(1, min(int(workers or default_workers()), len(frames)))
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
     errors = []
     with tempfile.TemporaryDirectory(prefix="finrocket_render_") as tmp:
         job = Path(tmp)
         mujoco.mj_saveModel(model, str(job / "scene.mjb"), None)
         np.save(job / "qpos.npy", qpos)
         (job / "job.json").write_text(json.dumps({
-            "out": str(path.resolve()), "camera": camera, "width": width, "height": height,
-            "fps": frames.fps, "shadows": shadows, "plugins": plugin_library_path()}))
+            "camera": camera, "width": width, "height": height, "shadows": shadows,
+            "plugins": plugin_library_path()}))
         for gl in gl_candidates():
-            status, message, started = _run_child(job, gl, progress)
-            if status == 0:
-                res = json.loads((job / "result.json").read_text())
-                return VideoResult(path=path, frames=res["frames"], gl_backend=gl,
-                                   seconds=res["seconds"], width=width, height=height,
-                                   fps=frames.fps)
+            t0 = time.perf_counter()
+            try:
+                status, message, started = _render(job, gl, workers, partial, width, height,
+                                                   frames.fps, len(frames), progress)
+                if status == 0:
+                    os.replace(partial, path)  # only a complete video replaces the old one
+                    return VideoResult(path=path, frames=len(frames), gl_backend=gl,
+                                       seconds=time.perf_counter() - t0, width=width,
+                                       height=height, fps=frames.fps)
+            finally:
+                partial.unlink(missing_ok=True)
             if started and status != _GL_FAILED:
                 raise RenderError(f"rendering with MUJOCO_GL={gl} failed: {message}")
-            # no frame was drawn (no context, or the GL library crashed the child): next
+            # no frame was drawn (no context, or the GL library crashed a worker): next
             errors.append(f"{gl}: {message}")
     raise RenderUnavailable(
         "no OpenGL backend could render offscreen (" + "; ".join(errors) + "). Install "
@@ -161,63 +186,94 @@ def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str =
         "a backend that works here")
 
 
-def _run_child(job: Path, gl: str, progress) -> tuple[int, str, bool]:
-    """Run the render child with MUJOCO_GL=gl: (exit status, message, drew a frame)."""
+def _worker_env(gl: str) -> dict:
     env = dict(os.environ)
     env["MUJOCO_GL"] = gl
     if gl in ("egl", "osmesa"):
         env["PYOPENGL_PLATFORM"] = gl
     else:
         env.pop("PYOPENGL_PLATFORM", None)
-    errfile = job / f"stderr_{gl}.txt"
-    with errfile.open("w") as err:
-        boot = ("import runpy, sys; sys.argv = sys.argv[1:]; "
-                "runpy.run_path(sys.argv[0], run_name='__main__')")
-        proc = subprocess.Popen([sys.executable, "-c", boot, str(Path(__file__).resolve()),
-                                 str(job)], stdout=subprocess.PIPE, stderr=err, text=True,
-                                env=env)
-        started = False
-        for line in proc.stdout:
-            if line.startswith("PROGRESS "):
-                started = True
-                if progress is not None:
-                    progress(float(line.split()[1]))
-        status = proc.wait()
-    message = ""
-    msg_file = job / "error.txt"
+    return env
+
+
+def _read_frame(stream, nbytes: int) -> bytes | None:
+    """One frame's bytes from a worker, or None if it ended first."""
+    buf = bytearray()
+    while len(buf) < nbytes:
+        chunk = stream.read(nbytes - len(buf))
+        if not chunk:
+            return None
+        buf += chunk
+    return bytes(buf)
+
+
+def _render(job: Path, gl: str, workers: int, out: Path, width: int, height: int,
+            fps: float, n: int, progress) -> tuple[int, str, bool]:
+    """Render n frames with MUJOCO_GL=gl on `workers` processes into `out`:
+    (exit status, message, drew a frame)."""
+    boot = ("import runpy, sys; sys.argv = sys.argv[1:]; "
+            "runpy.run_path(sys.argv[0], run_name='__main__')")
+    procs = []
+    for i in range(workers):
+        with (job / f"stderr_{gl}_{i}.txt").open("w") as err:
+            procs.append(subprocess.Popen(
+                [sys.executable, "-c", boot, str(Path(__file__).resolve()), str(job), str(i),
+                 str(workers)], stdout=subprocess.PIPE, stderr=err, env=_worker_env(gl)))
+    for p in procs:
+        _grow_pipe(p.stdout)
+    sink = None
+    nbytes = width * height * 3
+    every = max(1, n // 100)
+    try:
+        for k in range(n):
+            i = k % workers
+            frame = _read_frame(procs[i].stdout, nbytes)
+            if frame is None:
+                status = procs[i].wait()
+                return status or 1, _worker_message(job, gl, i, status), k >= workers
+            if sink is None:
+                sink = _encoder(out, width, height, fps)
+            sink.send(frame)
+            if progress is not None and k % every == 0:
+                progress(k / max(n - 1, 1))
+        sink.close()
+        sink = None
+        for i, p in enumerate(procs):
+            status = p.wait()
+            if status:
+                return status, _worker_message(job, gl, i, status), True
+        if progress is not None:
+            progress(1.0)
+        return 0, "", True
+    finally:
+        if sink is not None:
+            sink.close()
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+            p.stdout.close()
+
+
+def _grow_pipe(stream) -> None:
+    """Let a worker draw a frame ahead (Linux: a pipe holds 64 KiB, a frame ~1 MB)."""
+    try:
+        import fcntl  # POSIX only
+
+        fcntl.fcntl(stream.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 4 << 20)
+    except (ImportError, OSError):
+        pass
+
+
+def _worker_message(job: Path, gl: str, i: int, status: int) -> str:
+    msg_file = job / f"error_{i}.txt"
     if msg_file.is_file():
         message = msg_file.read_text().strip()
         msg_file.unlink()
-    if not message:
-        tail = errfile.read_text().strip().splitlines()
-        message = tail[-1] if tail else f"exit status {status}"
-    return status, message, started
-
-
-# ---------------------------------------------------------------------------------------
-# the child: runs with MUJOCO_GL set before mujoco is imported
-# ---------------------------------------------------------------------------------------
-def _child(job: Path) -> int:
-    spec = json.loads((job / "job.json").read_text())
-    try:
-        import mujoco
-
-        mujoco.mj_loadPluginLibrary(spec["plugins"])
-        model = mujoco.MjModel.from_binary_path(str(job / "scene.mjb"))
-        model.vis.global_.offwidth = max(model.vis.global_.offwidth, spec["width"])
-        model.vis.global_.offheight = max(model.vis.global_.offheight, spec["height"])
-        renderer = mujoco.Renderer(model, height=spec["height"], width=spec["width"])
-    except Exception as exc:  # no GL context here: let the parent try the next backend
-        (job / "error.txt").write_text(f"{type(exc).__name__}: {exc}")
-        return _GL_FAILED
-    try:
-        _write_frames(model, renderer, spec, np.load(job / "qpos.npy"), job)
-    except Exception as exc:
-        (job / "error.txt").write_text(f"{type(exc).__name__}: {exc}")
-        return 1
-    finally:
-        renderer.close()
-    return 0
+        if message:
+            return message
+    tail = (job / f"stderr_{gl}_{i}.txt").read_text().strip().splitlines()
+    return tail[-1] if tail else f"exit status {status}"
 
 
 def _encoder(out: Path, width: int, height: int, fps: float):
@@ -240,31 +296,44 @@ def _encoder(out: Path, width: int, height: int, fps: float):
     return gen
 
 
-def _write_frames(model, renderer, spec: dict, qpos: np.ndarray, job: Path) -> None:
-    import mujoco
-
-    data = mujoco.MjData(model)
-    out = Path(spec["out"])
-    t0 = time.perf_counter()
-    sink = _encoder(out, spec["width"], spec["height"], float(spec["fps"]))
-    n = qpos.shape[0]
-    every = max(1, n // 100)
+# ---------------------------------------------------------------------------------------
+# the worker: runs with MUJOCO_GL set before mujoco is imported
+# ---------------------------------------------------------------------------------------
+def _worker(job: Path, index: int, count: int) -> int:
+    """Draw frames index, index + count, ... and write their RGB bytes to stdout."""
+    spec = json.loads((job / "job.json").read_text())
     try:
-        for k in range(n):
+        import mujoco
+
+        mujoco.mj_loadPluginLibrary(spec["plugins"])
+        model = mujoco.MjModel.from_binary_path(str(job / "scene.mjb"))
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, spec["width"])
+        model.vis.global_.offheight = max(model.vis.global_.offheight, spec["height"])
+        renderer = mujoco.Renderer(model, height=spec["height"], width=spec["width"])
+    except Exception as exc:  # no GL context here: let the parent try the next backend
+        (job / f"error_{index}.txt").write_text(f"{type(exc).__name__}: {exc}")
+        return _GL_FAILED
+    try:
+        data = mujoco.MjData(model)
+        qpos = np.load(job / "qpos.npy")
+        out = sys.stdout.buffer
+        for k in range(index, qpos.shape[0], count):
             data.qpos[:] = qpos[k]
             mujoco.mj_forward(model, data)
             renderer.update_scene(data, camera=spec["camera"])
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(spec["shadows"])
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = bool(spec["shadows"])
-            sink.send(np.ascontiguousarray(renderer.render()))
-            if k % every == 0:
-                print(f"PROGRESS {k / max(n - 1, 1):.4f}", flush=True)
+            out.write(np.ascontiguousarray(renderer.render()).data)
+        out.flush()
+    except BrokenPipeError:  # the parent stopped reading (another worker failed)
+        return 1
+    except Exception as exc:
+        (job / f"error_{index}.txt").write_text(f"{type(exc).__name__}: {exc}")
+        return 1
     finally:
-        sink.close()
-    print("PROGRESS 1", flush=True)
-    (job / "result.json").write_text(json.dumps({"frames": n,
-                                                 "seconds": time.perf_counter() - t0}))
+        renderer.close()
+    return 0
 
 
 if __name__ == "__main__":
-    sys.exit(_child(Path(sys.argv[1])))
+    sys.exit(_worker(Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])))
