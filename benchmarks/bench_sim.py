@@ -1,0 +1,132 @@
+"""Simulation speed of a scenario run, against the engine's floor, in one process.
+
+    python benchmarks/bench_sim.py [--scenario scenarios/paper_pitch_step.yaml]
+                                   [--config ideal] [--repeats 3] [--json OUT]
+
+Best-of-`repeats` wall times, all measured here in turn (so `import mujoco`'s profiler
+hook and the machine's load act on all alike; the load average is printed):
+
+- ``run``: `NonlinearBackend.run` of the scenario (the engine steps the whole run);
+- ``engine``: `mj_step(model, data, N)` on the same model, from the same state, for the
+  same N physics steps: the floor for this physics (target: run / engine >= 0.8 in rate);
+- ``engine_no_aero``: the same without the aerodynamics plugin (the engine alone);
+- ``previous``: the previous implementation (benchmarks/previous_runner.py: a Python
+  call per sample and per physics step);
+- ``scipy``: the paper's attitude equations integrated by solve_ivp
+  (benchmarks/scipy_rig.py), with its agreement with the linear backend.
+
+Rates are simulated seconds per wall second; ratios are against the run. Reported,
+never asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the benchmark helpers beside
+
+from previous_runner import previous_run  # noqa: E402
+from scipy_rig import ATOL, RTOL, scipy_run  # noqa: E402
+
+from finrocket_sim.nonlinear.simulator import RigSimulator  # noqa: E402
+from finrocket_sim.runs.runner import NonlinearBackend, run_scenario  # noqa: E402
+from finrocket_sim.runs.scenario import load_scenario  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _best(fn, repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _engine(scenario, aero: bool):
+    """mj_step over the run's physics steps from its initial state, in one call."""
+    sim = RigSimulator(scenario.params, scenario.config, aero=aero)
+    ini = scenario.initial
+    n = scenario.total_steps
+
+    def go():
+        sim.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
+        sim.data.ctrl[sim._act] = scenario.fin_commands()[-1]
+        mujoco.mj_step(sim.model, sim.data, n)
+
+    return go
+
+
+def run(scenario_path: str, config: str | None, repeats: int) -> dict:
+    s = load_scenario(scenario_path, overrides={"config": config} if config else None)
+    sim_s = s.duration
+    res: dict = {"scenario": s.name, "config": s.config, "duration_s": sim_s,
+                 "physics_steps": s.total_steps, "samples": s.n_samples,
+                 "loadavg_before": os.getloadavg()[0]}
+    backend = NonlinearBackend()
+    times = {
+        "run": _best(lambda: backend.run(s), repeats),
+        "engine": _best(_engine(s, True), repeats),
+        "engine_no_aero": _best(_engine(s, False), repeats),
+        "previous": _best(lambda: previous_run(s), repeats),
+        "scipy": _best(lambda: scipy_run(s), repeats),
+    }
+    res["wall_s"] = times
+    res["sim_s_per_wall_s"] = {k: sim_s / v for k, v in times.items()}
+    res["run_rate_over_engine"] = times["engine"] / times["run"]
+    res["run_rate_over_engine_no_aero"] = times["engine_no_aero"] / times["run"]
+    res["run_speedup_over_previous"] = times["previous"] / times["run"]
+    res["run_speedup_over_scipy"] = times["scipy"] / times["run"]
+    lin = run_scenario(s, "linear")
+    x = scipy_run(s)
+    res["scipy_tolerance"] = {"rtol": RTOL, "atol": ATOL}
+    res["scipy_vs_linear_max_abs_deg"] = {
+        c: float(np.max(np.abs(np.degrees(x[:, k]) - lin[c])))
+        for k, c in ((0, "phi_deg"), (1, "theta_deg"), (2, "psi_deg"))}
+    res["loadavg_after"] = os.getloadavg()[0]
+    return res
+
+
+def report(r: dict) -> list[str]:
+    w, rate = r["wall_s"], r["sim_s_per_wall_s"]
+    lines = [f"{r['scenario']} ({r['config']}), {r['duration_s']:g} s simulated, "
+             f"{r['physics_steps']} steps; load avg {r['loadavg_before']:.2f} -> "
+             f"{r['loadavg_after']:.2f}"]
+    for k in ("run", "engine", "engine_no_aero", "previous", "scipy"):
+        lines.append(f"  {k:15s} {w[k] * 1e3:9.1f} ms  {rate[k]:8.1f} sim-s/s")
+    lines.append(f"  run rate / engine floor        {r['run_rate_over_engine']:.3f}  "
+                 "(target >= 0.8)")
+    lines.append(f"  run rate / engine without aero {r['run_rate_over_engine_no_aero']:.3f}")
+    lines.append(f"  run speed-up over previous     {r['run_speedup_over_previous']:.2f}x")
+    lines.append(f"  run speed-up over scipy        {r['run_speedup_over_scipy']:.2f}x  "
+                 f"(scipy vs linear backend: max |d theta| "
+                 f"{r['scipy_vs_linear_max_abs_deg']['theta_deg']:.1e} deg)")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default=str(REPO / "scenarios" / "paper_pitch_step.yaml"))
+    ap.add_argument("--config", default="ideal", help="ideal, rig, or '' for the file's")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args(argv)
+    r = run(a.scenario, a.config or None, a.repeats)
+    for line in report(r):
+        print(line)
+    if a.json:
+        Path(a.json).write_text(json.dumps(r, indent=2) + "\n")
+    return r
+
+
+if __name__ == "__main__":
+    main()
