@@ -692,3 +692,14 @@ def test_realtime_scheduling_is_restored_or_refused_with_a_reason() -> None:
         assert os.sched_getscheduler(0) == before
     with realtime(False) as granted:
         assert granted == "not requested"
+
+
+def test_blas_runs_on_one_thread_in_the_loop_and_as_before_after() -> None:
+    from finrocket_sim.rig.drive_clock import _blas_libraries, single_threaded_blas
+
+    libs = _blas_libraries()
+    before = [get() for get, _ in libs]
+    with single_threaded_blas():
+        assert all(get() == 1 for get, _ in libs)
+        np.linalg.solve(np.eye(64) * 2.0, np.ones(64))  # still computes
+    assert [get() for get, _ in libs] == before

@@ -143,6 +143,11 @@ class RigSimulator:
         self._quat = slice(m.sensor("imu_quat").adr[0], m.sensor("imu_quat").adr[0] + 4)
         self._aero_state = aero_state_slice(m, "aero") if aero else None
         self._dmax = params.servo.rate_limit * m.opt.timestep
+        self._slew = None
+        if config == "rig":
+            from finrocket_sim.nonlinear.batch import slew_sequence  # batch imports this module
+
+            self._slew = slew_sequence
         self._engine = mj_rollout.Rollout(nthread=0)  # on the calling thread
         self._state = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
         self.seed = seed
@@ -215,8 +220,6 @@ class RigSimulator:
         interval whose first slew step leaves the reference as it is holds it throughout
         (the slew is at its fixed point), so the recurrence runs only while the fins move.
         """
-        from finrocket_sim.nonlinear.batch import slew_sequence  # batch imports this module
-
         d = self.data
         n = commands.shape[0]
         ctrl = np.empty((n, per, self.model.nu))
@@ -227,11 +230,11 @@ class RigSimulator:
         ref = d.ctrl[self._act][None].copy()
         for i in range(n):
             cmd = commands[i][None]
-            first = slew_sequence(ref, cmd, self._dmax, 1)[:, 0]
+            first = self._slew(ref, cmd, self._dmax, 1)[:, 0]
             if first.tobytes() == ref.tobytes():  # bit for bit, signed zeros included
                 ctrl[i][:, self._act] = first[0]
             else:
-                seq = slew_sequence(ref, cmd, self._dmax, per)[0]
+                seq = self._slew(ref, cmd, self._dmax, per)[0]
                 ctrl[i][:, self._act] = seq
                 first = seq[-1:]
             ref = first

@@ -19,8 +19,8 @@ a fixed rate (default 200 Hz, up to 1 kHz and beyond) that, every cycle,
    at most 0.1 s of cycles; beyond that each cycle writes one itself.
 
 The cycle's clock (:mod:`finrocket_sim.rig.drive_clock`): deadlines on the monotonic
-clock, a short spin before each, ``SCHED_FIFO`` where the OS allows it, the garbage
-collector frozen after start-up and run only between cycles.
+clock, a short spin before each, ``SCHED_FIFO`` where the OS allows it, BLAS on one
+thread, the garbage collector frozen after start-up and run only between cycles.
 
 Safety.  A fault ends the run: no valid TELEMETRY for ``telemetry_timeout_s``
 (default 0.2 s), the link going down (:class:`LinkDown`), ``max_bad_frames``
@@ -66,7 +66,14 @@ import numpy as np
 
 from finrocket_sim.io.riglog import RigLogError, RigLogWriter
 from finrocket_sim.params import load_preset
-from finrocket_sim.rig.drive_clock import WorkCost, collect_young, quiet_gc, realtime, wait_until
+from finrocket_sim.rig.drive_clock import (
+    WorkCost,
+    collect_young,
+    quiet_gc,
+    realtime,
+    single_threaded_blas,
+    wait_until,
+)
 from finrocket_sim.rig.drive_log import NOT_SENT, drive_columns, drive_log_meta, log_row
 from finrocket_sim.rig.drive_options import DriveOptions, check_before_start
 from finrocket_sim.rig.drive_summary import (
@@ -422,7 +429,7 @@ def drive(
                 f"rig drive: {schedule.name} for {d.duration:g} s at {o.rate_hz:g} Hz on "
                 f"{device} ({d.link.codec.name}); log {log_path}"
             )
-            with quiet_gc(), realtime(o.realtime) as granted:
+            with quiet_gc(), single_threaded_blas(), realtime(o.realtime) as granted:
                 d.realtime = granted
                 note = d.loop(models)
         except (KeyboardInterrupt, Exception) as exc:

@@ -7,6 +7,11 @@
 - :func:`realtime` asks for ``SCHED_FIFO`` (where the OS allows it: Linux, with the
   privilege; otherwise the run goes on under the normal scheduler and says why), so a
   cycle is not queued behind other processes' time slices.
+- :func:`single_threaded_blas` keeps the BLAS libraries (OpenBLAS, loaded by numpy and
+  scipy) on the calling thread during the loop: their worker threads run at normal
+  priority, and a SCHED_FIFO thread that waits for them waits for every process the
+  OS runs first (priority inversion: rows that computed a new zero-order hold took
+  50-130 ms instead of 1 ms, measured beside a busy loop).
 - :func:`quiet_gc` moves the objects that exist at start-up out of the collector's
   reach (``gc.freeze``: a full collection of numpy, scipy and MuJoCo's objects takes
   ~10 ms) and collects only when the loop says there is time (:func:`collect_young`).
@@ -20,7 +25,8 @@ import os
 import time
 from collections.abc import Callable, Iterator
 
-__all__ = ["SPIN_S", "WorkCost", "collect_young", "quiet_gc", "realtime", "wait_until"]
+__all__ = ["SPIN_S", "WorkCost", "collect_young", "quiet_gc", "realtime",
+           "single_threaded_blas", "wait_until"]
 
 #: spin this long before each deadline [s]; the sleeps before it wake at least this early
 SPIN_S = 2e-4
@@ -94,6 +100,47 @@ def realtime(enabled: bool = True) -> Iterator[str]:
     finally:
         with contextlib.suppress(OSError):
             os.sched_setscheduler(0, old_policy, old_param)
+
+
+_BLAS_THREADS = ("openblas_{}_num_threads", "openblas_{}_num_threads64_",
+                 "scipy_openblas_{}_num_threads", "scipy_openblas_{}_num_threads64_")
+
+
+def _blas_libraries() -> list:
+    """(get, set) of every OpenBLAS this process has loaded (Linux: /proc/self/maps)."""
+    import ctypes  # only where the loop asks for it
+
+    try:
+        with open("/proc/self/maps") as maps:
+            paths = sorted({ln.split()[-1] for ln in maps if "openblas" in ln.lower()})
+    except OSError:
+        return []
+    found = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in _BLAS_THREADS:
+            get = getattr(lib, name.format("get"), None)
+            put = getattr(lib, name.format("set"), None)
+            if get is not None and put is not None:
+                found.append((get, put))
+                break
+    return found
+
+
+@contextlib.contextmanager
+def single_threaded_blas() -> Iterator[None]:
+    """One BLAS thread in the block (every OpenBLAS loaded), as many as before afterwards."""
+    libs = [(get, put, get()) for get, put in _blas_libraries()]
+    for _, put, _ in libs:
+        put(1)
+    try:
+        yield
+    finally:
+        for _, put, n in libs:
+            put(n)
 
 
 @contextlib.contextmanager

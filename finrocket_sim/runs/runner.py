@@ -8,8 +8,10 @@ Backends share one small protocol, `Backend` (``run(scenario) -> Trajectory``):
   sample period. It has no wind input: wind that varies in time, and cross-flow, are
   reported as ignored in `Trajectory.notes`.
 - ``nonlinear``: the MuJoCo rig (`finrocket_sim.nonlinear.simulator.RigSimulator`) in the
-  scenario's configuration (``ideal`` or ``rig``), the wind written into the
-  aerodynamics plugin at every sample.
+  scenario's configuration (``ideal`` or ``rig``), stepped inside the engine (one call
+  per stretch of constant wind), the wind written into the aerodynamics plugin's state
+  where it changes; the read-outs of a sample describe its instant (sensors and body
+  rates of the state at t_k, not of the start of the last physics step).
 - the real rig will come later through the same protocol.
 
 Every backend samples its outputs at t_k = k / sample_rate and holds the fin command
