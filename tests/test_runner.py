@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import control
@@ -218,7 +219,9 @@ def test_diverged_run_exits_1(tmp_path, capsys, monkeypatch):
     assert code == 1
     err = capsys.readouterr().err
     assert "check failed: the run diverged" in err
-    assert "scenario 'table_roll', nonlinear backend (ideal): non-finite state at t = 0.5" in err
+    # the engine call that crosses 0.5 s raises: its end, within the first second
+    assert re.search(r"scenario 'table_roll', nonlinear backend \(ideal\): non-finite state "
+                     r"at t = 0\.[5-9]", err)
 
 
 def test_roll_rate_in_summary_is_the_rate():

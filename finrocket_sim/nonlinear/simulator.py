@@ -263,10 +263,11 @@ class RigSimulator:
         d = self.data
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             raise SimulationDiverged(f"non-finite state at t = {d.time:.4f} s")
-        bad = [mujoco.mjtWarning(i).name for i in range(len(d.warning))
-               if d.warning[i].number > 0]
-        if bad:
-            raise SimulationDiverged(f"MuJoCo warning(s) {', '.join(bad)} by t = {d.time:.4f} s")
+        counts = d.warning.number
+        if counts.any():
+            bad = [mujoco.mjtWarning(i).name for i in np.flatnonzero(counts)]
+            raise SimulationDiverged(
+                f"MuJoCo warning(s) {', '.join(bad)} by t = {d.time:.4f} s")
 
     # --- read-outs -------------------------------------------------------------------
     def refresh(self) -> None:

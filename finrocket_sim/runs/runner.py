@@ -253,8 +253,9 @@ class NonlinearBackend:
         return traj, frames
 
 
-#: engine calls per run when nothing else splits it: one progress report per call
-_CALLS_PER_RUN = 100
+#: engine calls per run when nothing else splits it: one progress report per call (each
+#: call costs ~0.1 ms of Python: 50 keep that near 3 % of the 13 s paper run)
+_CALLS_PER_RUN = 50
 #: most physics steps per engine call (bounds the memory of the recorded states)
 _MAX_STEPS_PER_CALL = 20_000
 
