@@ -10,11 +10,9 @@ What is compared with the log is what the IMU would report without its noise: th
 attitude (the gimbal's 3-2-1 angles, roll unwrapped) and the body rates clipped to the
 gyro's range. Noise is not simulated: the log carries its own.
 
-The IMU lag: the simulated rig's IMU (`RigSimulator.imu`, and so every synthetic log) reads
-MuJoCo's sensors after a step, which describe the state at the start of that step: one
-physics step (1 ms) behind the row's time. ``imu_lag_steps`` (default 1) reads the model
-that many steps before each row's time, so that a synthetic log is reproduced exactly; a
-real rig's IMU has its own latency (0 reads the state at the row's time).
+The IMU lag: the simulated rig's IMU (`RigSimulator.outputs`, and so every synthetic log)
+describes the instant of its row. ``imu_lag_steps`` (default 0) reads the model that many
+physics steps before each row's time, for a real rig whose IMU reports late.
 """
 
 from __future__ import annotations
@@ -45,7 +43,7 @@ def tunnel_wind(model: mujoco.MjModel, speeds: np.ndarray) -> np.ndarray:
 
 
 #: physics steps the simulated IMU reports behind its row (see the module docstring)
-IMU_LAG_STEPS = 1
+IMU_LAG_STEPS = 0
 
 
 def simulate_log(log: LogData, cases: Sequence[Case], base: Params, config: str = "rig",
