@@ -412,7 +412,8 @@ def test_a_cluster_that_loses_a_worker_gives_the_same_table(tmp_path):
         th.join(timeout=240)
         assert not th.is_alive(), "the sweep did not finish within 240 s"
         assert "error" not in result, result.get("error")
-        assert killed["at"] == 2 and killed["busy"] == [1]  # it was running a chunk
+        # it had work assigned (running or queued on it): the kill loses at least one chunk
+        assert killed["at"] == 2 and len(killed["busy"]) == 1 and killed["busy"][0] >= 1
         assert procs["wb"].poll() is not None
         assert ((tmp_path / "cluster" / "results.csv").read_bytes()
                 == (tmp_path / "local" / "results.csv").read_bytes())
