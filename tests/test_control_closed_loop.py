@@ -71,8 +71,10 @@ def test_ideal_rig_follows_the_linear_closed_loop_for_a_small_step():
         rig = run_closed_loop(_lqr(), P, "ideal", refs, 3.0)
         rel.append(np.max(np.abs(lin["theta_deg"] - rig["theta_deg"])) / amp_deg)
         assert np.max(np.abs(rig["psi_deg"])) < 1e-9 * amp_deg  # pitch does not leak
-    assert max(rel) < 5e-3
-    assert rel[0] == pytest.approx(rel[1], rel=0.05)  # linear in the amplitude
+    assert max(rel) < 5e-3  # four times the measured 0.12 % (docstring)
+    # linear in the amplitude: the rig's nonlinearity at 1 deg (sin, stall far away) is
+    # ~1e-4 relative; 5 % leaves room for the sampled peaks of the two differences
+    assert rel[0] == pytest.approx(rel[1], rel=0.05)
 
 
 def test_lqr_pitch_step_on_the_rig_meets_its_targets():
@@ -82,6 +84,7 @@ def test_lqr_pitch_step_on_the_rig_meets_its_targets():
                                                   start=0.5)], 5.0)
     m = run.t >= 0.5
     info = step_info(run.t[m] - 0.5, run["theta_deg"][m], y_final=10.0)
+    # the design targets of docs/control.md (measured: 1.08 s, 1.4 %, 0.011 deg)
     assert info.settling_time_s <= 2.0
     assert info.overshoot_pct <= 15.0
     tail = run.t >= 4.0
@@ -97,8 +100,10 @@ def test_roll_rate_reference_against_the_bearing_friction(name):
     run = run_closed_loop(ctl, P, "rig", [_ref("phidot", "step", math.radians(360),
                                                start=0.5)], 6.0)
     tail = run.t >= 5.0
+    # within the 2 % band the roll target of docs/control.md uses (measured: 0.2 deg/s)
     assert abs(np.mean(run["err_phidot_deg_s"][tail])) < 0.02 * 360
-    # the pitch and yaw loops, resolved by the roll angle, hold the rocket level
+    # the pitch and yaw loops, resolved by the roll angle, hold the rocket level (1 deg:
+    # a tenth of the pitch step the same loops are asked to follow)
     assert np.max(np.abs(run["theta_deg"])) < 1.0 and np.max(np.abs(run["psi_deg"])) < 1.0
 
 

@@ -96,7 +96,7 @@ def test_anti_windup_bounds_the_integrator():
         runs[limit] = (ctl.state[0, 0], fins)
     assert math.isclose(runs[None][0], 500 * ki * DT * e, rel_tol=1e-12)
     integ, fins = runs[lim]
-    assert np.max(np.abs(fins)) == pytest.approx(lim, rel=1e-12)
+    assert np.max(np.abs(fins)) == pytest.approx(lim, rel=1e-12)  # clipped: exact to round-off
     # it stopped within one sample's increment of where kp e + I reaches the limit
     assert lim - 0.1 * e <= integ <= lim - 0.1 * e + ki * DT * e
 
@@ -158,6 +158,8 @@ def test_lqr_gain_equals_the_riccati_solution_of_the_augmented_model():
     cols = [names.index(n) for n in ("theta", "thetadot", "servo_delta_U_theta",
                                      "servo_deltadot_U_theta", "pending0_U_theta",
                                      "int_theta")]
+    # 1e-8: two DARE solutions (the design's and scipy's on this rebuilt model) agree to
+    # the solver's residual; a wrong weight, delay or servo term moves K by percents
     np.testing.assert_allclose(des.K[0, cols], k_ref[0], rtol=1e-8)
     others = [i for i in range(len(names)) if i not in cols]
     assert np.max(np.abs(des.K[0, others])) < 1e-9 * np.max(np.abs(k_ref))  # decoupled

@@ -59,4 +59,4 @@ def test_resolved_pitch_command_pitches_the_rolled_rig():
     # same sign and size within 5 %: the rolled rig differs only by second-order coupling
     # (gyroscopic terms need a roll rate; the rig is at rest in roll)
     assert math.isclose(th90, th0, rel_tol=0.05)
-    assert abs(moved[math.pi / 2][2]) < 0.05 * abs(th0)
+    assert abs(moved[math.pi / 2][2]) < 0.05 * abs(th0)  # the same 5 %: coupling into psi
