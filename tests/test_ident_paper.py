@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from finrocket_sim.ident import consistency as C
 from finrocket_sim.ident.logdata import LogData
@@ -36,18 +37,24 @@ def test_the_shipped_rig_breaks_away_at_15_deg(rig):
     """The preset's static roll friction was fitted to 15 deg (paper_preset); the closed
     form gives it back, and the simulated rig holds 0.5 deg below and rolls 0.5 deg above
     (the margin covers the servo's 1 % settling and the bearing's stiff-constraint creep)."""
+    # 1e-9: the preset's static friction was computed from this deflection (paper_preset);
+    # only round-off and the digits the preset stores separate the two
     assert C.breakaway_deg(rig) == pytest.approx(paper.ROLL_STICTION_AVG_DEFLECTION_DEG,
                                                  rel=1e-9)
     _, held = _roll_run(rig, -(15.0 - 0.5), 1.0)
     _, rolls = _roll_run(rig, -(15.0 + 0.5), 1.0)
+    # held: only the stiff constraint's creep (hundredths of a degree); rolling: 0.5 deg of
+    # excess deflection over the breakaway turns the rocket through degrees within 1 s
     assert np.max(np.abs(np.degrees(held[:, 0]))) < 0.05
     assert np.max(np.abs(np.degrees(rolls[:, 0]))) > 1.0
 
 
 def test_frictionless_half_turn_matches_rigid_body_kinematics(rig):
-    """Without roll friction, 180 deg at -20 deg takes about 0.98 s: bounded below by
-    pure acceleration under the fins' moment at rest (pi = a t^2 / 2, a = M / J_xx), which
-    the rate damping 4 r_cp^2 S q C_la / v only slows."""
+    """Without roll friction, 180 deg at -20 deg: bounded below by pure acceleration under
+    the fins' moment at rest (pi = a t^2 / 2, a = M / J_xx), which the rate damping
+    c = 4 r_cp^2 S q C_la / v only slows. With the damping, J r' = M - c r has the closed
+    form phi(t) = (M / c) (t - (J / c) (1 - exp(-c t / J))); the servo is the only lag left,
+    and it delays the moment by at most its slew time plus its position loop's kv / kp."""
     free = rig
     for k in ("coulomb", "static", "damping"):
         free = with_value(free, f"gimbal.roll.{k}", 0.0)
@@ -57,7 +64,13 @@ def test_frictionless_half_turn_matches_rigid_body_kinematics(rig):
     moment = 4 * f.r_cp * f.area * rig.q * f.lift_slope * math.radians(20.0)
     t_pure = math.sqrt(2 * math.pi * rig.inertia[0, 0] / moment)
     assert t_pure < t180 < 1.1 * t_pure  # damping and the 33 ms servo slew add < 10 %
-    assert t180 == pytest.approx(0.98, abs=0.02)
+    c = 4 * f.r_cp**2 * f.area * rig.q * f.lift_slope / rig.air.speed
+    j = rig.inertia[0, 0]
+    t_damped = brentq(lambda x: moment / c * (x - j / c * (1 - math.exp(-c * x / j)))
+                      - math.pi, t_pure, 2 * t_pure)
+    s = rig.servo
+    servo_lag = math.radians(20.0) / s.rate_limit + s.kv / s.kp
+    assert t_damped < t180 < t_damped + servo_lag, (t_damped, t180, servo_lag)
 
 
 def test_observations_of_the_shipped_rig(rig):
