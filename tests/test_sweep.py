@@ -90,6 +90,12 @@ def test_distributions_are_what_they_say(tmp_path):
         """, runs=3000))
     x = sample(sw, load_scenario(sw.scenario_path).params)
     assert x[:, 0].min() >= 1.15 and x[:, 0].max() <= 1.3
+    # and inside them the normal's shape: scipy's truncnorm mean, within four standard
+    # errors of 3000 draws (its std / sqrt(3000) = 0.08 % of the mean)
+    from scipy.stats import truncnorm
+
+    tn = truncnorm((1.15 - 1.2) / 0.1, (1.3 - 1.2) / 0.1, loc=1.2, scale=0.1)
+    assert abs(x[:, 0].mean() - tn.mean()) < 4 * tn.std() / np.sqrt(x.shape[0])
     # the grid's points in order, in SI (rad/s)
     np.testing.assert_allclose(x[:3, 1], np.radians([400, 600, 800]), rtol=1e-15)
     # median of 3000 lognormal draws: standard error ~ 1.25 sigma/sqrt(n) = 1.1 % in log
@@ -488,7 +494,11 @@ def test_the_command_runs_a_closed_loop_sweep_and_draws_it(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert summary["closed_loop"]["reference"] == "theta"
     assert summary["closed_loop"]["controller_period_s"] == pytest.approx(0.02, rel=1e-12)
-    assert 0 <= summary["targets"]["fraction_met"] <= 1
+    lines = (out / "results.csv").read_text().splitlines()
+    rows = [dict(zip(lines[0].split(","), ln.split(","), strict=True)) for ln in lines[1:]]
+    met = sum(float(r["pitch_overshoot_pct"] or "nan") <= 15 and r["diverged"] == "0"
+              for r in rows)
+    assert summary["targets"]["fraction_met"] == met / 3  # counted from the printed table
     for png in ("hist.png", "scatter.png", "envelope.png"):
         assert (out / png).stat().st_size > 10_000
 
