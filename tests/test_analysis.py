@@ -55,6 +55,7 @@ def test_margins_agree_with_python_control_where_it_applies(model):
     dc = control.dcgain(g)
     assert dc < 0
     assert analysis.margins(g).gm_db == pytest.approx(-20 * math.log10(abs(dc)), rel=1e-12)
+    assert analysis.margins(g).wpc_rad_s == 0.0  # the crossover is at DC itself
 
 
 def test_roll_rate_and_pitch_settling_checks(model):
