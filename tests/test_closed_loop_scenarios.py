@@ -93,7 +93,7 @@ def test_closed_loop_recording_is_the_same_run_and_records_poses():
     traj, frames = NonlinearBackend().run_recording(sc, fps=10)
     for col in traj.names:
         np.testing.assert_array_equal(traj[col], plain[col], err_msg=col)
-    assert len(frames) == 31 and frames.times[-1] == pytest.approx(3.0)
+    assert len(frames) == 31 and frames.times[-1] == pytest.approx(3.0)  # 3 s at 10 fps, t = 0 too
     assert frames.qpos.shape[0] == 31 and np.any(frames.qpos[-1] != 0.0)
 
 
@@ -107,6 +107,7 @@ def test_lqr_pitch_step_meets_its_targets_and_makes_the_linear_model_predictive(
     summary = json.loads((out / "summary.json").read_text())
     nl = summary["backends"]["nonlinear"]["tracking"]["pitch"]
     assert nl["reference_final"] == 10.0 and nl["change_time_s"] == pytest.approx(0.5)
+    # the design targets of docs/control.md (measured 1.08 s, 1.4 %, 0.011 deg)
     assert nl["settling_time_s"] <= 2.0
     assert nl["overshoot_pct"] <= 15.0
     assert abs(nl["steady_state_error"]) <= 0.2
@@ -121,6 +122,8 @@ def test_lqr_pitch_step_meets_its_targets_and_makes_the_linear_model_predictive(
     fit_ol = s_ol["comparison"]["models"]["linear"]["pitch"]["theta_deg"]["nrmse_fit_pct"]
     print(f"\nNRMSE fit theta, linear vs nonlinear: closed loop {fit_cl:.1f} %, open loop "
           f"{fit_ol:.1f} %")
+    # measured 97.7 % against 74.2 % (docs/control.md): 95 % is what "predictive" is taken
+    # to mean, and 15 points is the least gain that still says closing the loop helped
     assert fit_cl >= 95.0 and fit_cl - fit_ol >= 15.0
 
 
@@ -128,6 +131,7 @@ def test_pid_pitch_step_tracks():
     sc = load_scenario(SCEN / "pid_pitch_step.yaml")
     s = summarize(sc, {"nonlinear": run_scenario(sc, "nonlinear")})
     nl = s["backends"]["nonlinear"]["tracking"]["pitch"]
+    # the same targets as the LQR's (docs/control.md; measured 1.29 s, 0.009 deg)
     assert nl["settling_time_s"] <= 2.0 and abs(nl["steady_state_error"]) <= 0.2
 
 
@@ -148,7 +152,7 @@ def test_roll_rate_reaches_360_within_13_tenths_of_the_rigs_best_spin_up():
     # the rig at its best is not at the servo's end stop: the lift stalls past 25 deg
     assert math.degrees(best_d) < 30.0
     s = summarize(sc, {"nonlinear": traj})["backends"]["nonlinear"]["tracking"]["roll"]
-    assert abs(s["steady_state_error"]) < 0.02 * 360
+    assert abs(s["steady_state_error"]) < 0.02 * 360  # the 2 % band (measured 0.003 deg/s)
 
 
 def test_gust_hold_keeps_the_attitude_and_the_linear_model_says_what_it_ignored():
@@ -156,9 +160,12 @@ def test_gust_hold_keeps_the_attitude_and_the_linear_model_says_what_it_ignored(
     lin, nl = run_scenario(sc, "linear"), run_scenario(sc, "nonlinear")
     assert any("gusts" in n for n in lin.notes)
     assert np.max(np.abs(lin["theta_deg"])) == 0.0  # no wind input, no reference
-    # the gusts move the rocket (a 2 m/s cross-wind at 13 m/s is ~9 deg of incidence),
-    # the loop brings it back
+    # the gusts move the rocket (a 2 m/s cross-wind at 13 m/s is ~9 deg of incidence):
+    # ten times the IMU's attitude noise (0.05 deg) and less than the incidence itself
+    # (5 deg: the loop fights back); 3 s after the last gust ends (4.1 s) the loop has the
+    # attitude back under 1 deg, what the turbulence (0.3 m/s, ~1.3 deg of incidence) leaves
     for col in ("theta_deg", "psi_deg"):
         assert 0.5 < np.max(np.abs(nl[col])) < 5.0, col
         assert np.max(np.abs(nl[col][nl.t >= 7.0])) < 1.0, col
+    # the 2 m/s gust peaks reached the rig (turbulence adds or takes a few tenths)
     assert np.ptp(nl["wind_v_m_s"]) > 1.5 and np.ptp(nl["wind_w_m_s"]) > 1.5
