@@ -52,6 +52,8 @@ def test_lqr_pitch_step_tracks_on_the_emulated_rig(tmp_path):
     for prefix in ("", "linear_", "nonlinear_"):
         err = data["ref_theta_deg"][tail] - data[f"{prefix}theta_deg"][tail]
         # the rig (IMU attitude), and beside it the two models on their own loops
+        # 0.5 deg: the offline target is 0.2 deg (docs/control.md); the real-time loop on a
+        # shared machine skips cycles, which the margin absorbs
         assert abs(np.mean(err)) <= 0.5, prefix
     # the command sent is the rig controller's: its pitch pattern [1 0 -1 0] carries the
     # U_theta it logged (roll resolution by an IMU roll of ~0.1 deg changes it by < 1e-3,
@@ -59,7 +61,7 @@ def test_lqr_pitch_step_tracks_on_the_emulated_rig(tmp_path):
     mid = (t > 1.0) & (t < 4.0)
     u_theta = (data["delta1_cmd_deg"][mid] - data["delta3_cmd_deg"][mid]) / 2
     np.testing.assert_allclose(u_theta, data["U_theta_deg"][mid], atol=0.01)
-    assert np.max(np.abs(u_theta)) > 1.0
+    assert np.max(np.abs(u_theta)) > 1.0  # 100 times the atol: the comparison means something
     _last_row_neutral(data)
     assert rec["last_command"]["neutral"] is True
 

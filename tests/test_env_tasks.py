@@ -49,6 +49,8 @@ def test_every_step_matches_the_specs_and_ends_at_the_time_limit(task, config):
         assert 0.0 <= ts.reward <= 1.0
     # the attitude observation is two unit vectors at right angles
     att = steps[-1].observation["attitude"]
+    # 1e-9: a rotation matrix's columns from float64 quaternions, far inside round-off of
+    # 1e-15 per step accumulated over 300 steps of integration
     assert np.linalg.norm(att[:3]) == pytest.approx(1.0, abs=1e-9)
     assert att[:3] @ att[3:] == pytest.approx(0.0, abs=1e-9)
 
@@ -87,6 +89,7 @@ def test_the_variant_lands_in_the_physics():
     s = aero_state_slice(m, "aero")
     assert list(d.plugin_state[s][3:6]) == [v.fin_lift_scale, v.body_lift_scale, v.drag_scale]
     roll = m.joint("roll").dofadr[0]
+    # rel 1e-15: one product, one rounding
     assert m.dof_frictionloss[roll] == pytest.approx(PARAMS.gimbal.roll.static
                                                      * v.friction_scale, rel=1e-15)
     assert m.dof_damping[roll] == pytest.approx(PARAMS.gimbal.roll.damping * v.damping_scale,
@@ -166,6 +169,8 @@ def test_reward_is_one_on_target_with_fins_neutral():
     env.task._refs[:] = 0.0  # a zero roll-rate reference from a rig at rest
     env.physics.set_initial_state()  # at rest (the drawn pitch and yaw rates undone)
     ts = env.step(np.zeros(4))
+    # exactly on target the Gaussian is 1 to the last bit; 1e-9: the rest step's
+    # round-off-sized drift of the rates, on a curve flat at its top
     assert ts.reward == pytest.approx(1.0, abs=1e-9)
 
 
@@ -268,4 +273,5 @@ def test_episode_return_sums_the_rewards():
     env2 = envs.load("attitude_hold", "ideal", seed=0, time_limit=0.2)
     res = envs.run_episode(env2, envs.make_policy("zero", env2))
     assert res.length == 20
+    # rel 1e-12: a running sum of 20 terms against fsum
     assert res.total_reward == pytest.approx(math.fsum(s.reward for s in steps[1:]), rel=1e-12)

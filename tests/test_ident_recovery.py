@@ -77,6 +77,8 @@ def truth_logs(tmp_path_factory):
 
 def _check_recovered(est, truth, *, rel):
     assert abs(est.value - truth) <= est.ci95, (est.key, est.value, truth, est.ci95)
+    # and close in absolute terms: the perturbations are 15 % and 30 %, so 5 % tells a
+    # recovered value from the unchanged starting one
     assert est.value == pytest.approx(truth, rel=rel), est.key
 
 
@@ -112,7 +114,7 @@ def test_joint_recovery_from_three_logs(truth_logs):
     # the noise in twenty, and these fixed seeds put this one at 2.3 deviations; the point
     # is that the interval is honest and wide, not that it is tight (about +-40 %)
     assert abs(damping.value - truth.gimbal.pitch.damping) <= 3 * damping.ci95 / 1.96
-    assert damping.ci95 > 0.05 * truth.gimbal.pitch.damping
+    assert damping.ci95 > 0.05 * truth.gimbal.pitch.damping  # honest: wide (about 40 %)
     for lf in res.logs:
         for axis, fit in lf.fit_after.items():
             if fit is not None:
@@ -128,7 +130,9 @@ def test_correlated_friction_is_flagged(truth_logs):
     free = resolve_parameters(["gimbal.pitch.damping", "gimbal.pitch.coulomb"], base)
     res = identify([logs["pitch_doublet"]], free, base)
     assert res.s2 == pytest.approx(1.0, abs=0.1)  # nothing but the noise is left over
+    # -0.95: the threshold of the warning below (ident.statistics.CORRELATION_WARNING)
     assert res.correlation[0, 1] < -0.95
     assert any("cannot tell them apart" in w for w in res.warnings)
     # an anti-correlated pair is tied along one line: each interval is wide on its own
+    # 10 %: twice the 5 % the lift slope and friction are recovered to on their own
     assert np.all([e.ci95 > 0.1 * abs(e.value) for e in res.estimates])
