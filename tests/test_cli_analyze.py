@@ -24,6 +24,8 @@ def test_analyze_json_schema_and_numbers():
     for axis in ("pitch", "yaw", "roll"):
         m = out["margins"][axis]
         assert set(m) >= {"gm_db", "pm_deg", "wc_rad_s", "dm_ms"}
+        # 1 %: the paper's printed DM is 0.7 % above PM / w_c of its own PM and w_c
+        # (test_margins pins every figure to its printed digits; this checks the command)
         assert m["pm_deg"] == pytest.approx(paper.MARGINS[axis]["pm_deg"], rel=0.01)
         assert m["dm_ms"] == pytest.approx(paper.MARGINS[axis]["dm_ms"], rel=0.01)
     assert out["margins"]["roll"]["gm_db"] is None
