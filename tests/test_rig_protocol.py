@@ -356,10 +356,12 @@ def test_fuzz_garbage_interleaved_with_valid_frames(items, tail, data) -> None:
 @given(st.lists(st.binary(max_size=200), max_size=10))
 def test_fuzz_pure_garbage_never_raises(chunks) -> None:
     dec = FinrocketCodecV1()
+    delivered = 0
     for c in chunks:
-        dec.feed(c)
+        delivered += sum(len(f.raw) for f in dec.feed(c))
     assert dec.pending_bytes <= HEADER_SIZE + 255 + CRC_SIZE
-    assert isinstance(dec.stats, DecoderStats)
+    # every byte is accounted for: in a delivered frame, discarded as garbage, or pending
+    assert delivered + dec.stats.garbage_bytes + dec.pending_bytes == sum(map(len, chunks))
 
 
 # -- codec interface -----------------------------------------------------------------
