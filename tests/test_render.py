@@ -63,6 +63,8 @@ def test_frame_times_are_k_over_fps_and_do_not_change_the_run():
     # frame 3 is at t = 0.1 s, a sample instant: same roll angle as the trajectory
     roll = frames.joints.index("roll")
     i = int(np.argmin(np.abs(traj.t - 0.1)))
+    # the trajectory holds the same number as the frame; rel 1e-8 allows the deg->rad round
+    # trip (a few ulp), far below any other sample's roll (0.1 s apart)
     assert frames.qpos[3, roll] == pytest.approx(np.radians(traj["phi_deg"][i]), rel=1e-8)
     assert np.any(frames.qpos[:, roll] != 0.0)
 

@@ -205,7 +205,9 @@ def test_schedule_from_scenario_file() -> None:
     s = resolve_schedule(str(path))
     assert s.duration_s == pytest.approx(13.0)
     np.testing.assert_allclose(np.degrees(s.command_at(1.0)), [8, 0, -8, 0], atol=1e-12)
-    assert s.params is not None and s.config in ("ideal", "rig")
+    from finrocket_sim.runs.scenario import load_scenario
+
+    assert s.params is not None and s.config == load_scenario(path).config
     with pytest.raises(DriveConfigError):
         resolve_schedule(str(REPO / "scenarios" / "no_such_file.yaml"))
 
@@ -220,6 +222,8 @@ def test_command_limiter_clips_and_slews() -> None:
     for _ in range(20):
         last = np.degrees(lim(np.radians([8, 0, -40, 1])))
     np.testing.assert_allclose(last, [8, 0, -35, 1])  # clipped to the deflection range
+    # all 24 calls asked for -40 deg, beyond the 35 deg range: each one clipped; the first
+    # three could not reach 8 deg within 3 deg per cycle: slewed
     assert lim.clipped == 24 and lim.slewed >= 3
     np.testing.assert_array_equal(lim.neutral(), np.zeros(4))
     for bad in ([math.nan, 0, 0, 0], [0, 0, 0]):

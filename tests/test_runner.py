@@ -110,14 +110,16 @@ def _fit(scenario) -> tuple[float, dict]:
 
 
 def test_ideal_backends_agree_at_8deg_and_differ_at_30deg():
-    # lead's measurement ~95.8 % (closed-form linear model); small angles: tight
+    # measured 95.87 %: what is left is the small-angle model (a 12.6 deg peak) and the
+    # 16-strip body against the closed forms; 95 % keeps the claim "agree" with 0.9 points
+    # for the change of a library's rounding
     s8 = load_scenario(SCENARIOS / "paper_pitch_step.yaml", overrides={"config": "ideal"})
     fit8, _ = _fit(s8)
     assert fit8 >= 95.0
     # at 30 deg the pitch angle peaks near 50 deg: the small-angle model is visibly off
     s30 = load_scenario(SCENARIOS / "pitch_step_30deg.yaml")
     fit30, summ = _fit(s30)
-    assert fit30 < 60.0
+    assert fit30 < 60.0  # measured 34.5 %: far below the 90 % that counts as describing it
     peaks = {b: summ["backends"][b]["axes"]["pitch"]["peak"] for b in ("linear", "nonlinear")}
     assert abs(peaks["nonlinear"] - peaks["linear"]) > 2.0  # deg
 
