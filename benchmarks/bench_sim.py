@@ -12,11 +12,14 @@ hook and the machine's load act on all alike; the load average is printed):
 - ``engine_no_aero``: the same without the aerodynamics plugin (the engine alone);
 - ``previous``: the previous implementation (benchmarks/previous_runner.py: a Python
   call per sample and per physics step);
-- ``scipy``: the paper's attitude equations integrated by solve_ivp
-  (benchmarks/scipy_rig.py), with its agreement with the linear backend.
+- ``scipy``, ``scipy_tight`` (``ideal`` only): a hand-written scipy model of the same
+  nonlinear rig (benchmarks/scipy_rig.py: the gimbal's rigid-body dynamics, the plugin's
+  forces per fin and per body strip in numpy) integrated by solve_ivp (DOP853) at the
+  project's stated accuracy (rtol = atol = 1e-8) and at the engine's accuracy on this run
+  (1e-13); with the agreement of each, and of the run, with the tight solution.
 
-Rates are simulated seconds per wall second; ratios are against the run. Reported,
-never asserted.
+Rates are simulated seconds per wall second; ratios are against the run (target: the run
+>= 60x faster than the scipy model). Reported, never asserted.
 """
 
 from __future__ import annotations
@@ -34,10 +37,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the benchmark helpers beside
 
 from previous_runner import previous_run  # noqa: E402
-from scipy_rig import ATOL, RTOL, scipy_run  # noqa: E402
+from scipy_rig import ATOL, METHOD, RTOL, TIGHT, scipy_run  # noqa: E402
 
 from finrocket_sim.nonlinear.simulator import RigSimulator  # noqa: E402
-from finrocket_sim.runs.runner import NonlinearBackend, run_scenario  # noqa: E402
+from finrocket_sim.runs.runner import run_scenario  # noqa: E402
 from finrocket_sim.runs.scenario import load_scenario  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -66,32 +69,53 @@ def _engine(scenario, aero: bool):
     return go
 
 
+def _scipy_agreement(s) -> dict:
+    """Max |difference| [rad, rad/s] of the run and of the scipy model at `RTOL` from the
+    scipy model at `TIGHT`, per column (phi, theta, psi and their rates, 100 Hz)."""
+    run = run_scenario(s, "nonlinear").columns
+    cols = ("phi_deg", "theta_deg", "psi_deg", "phidot_deg_s", "thetadot_deg_s",
+            "psidot_deg_s")
+    engine = np.radians(np.column_stack([run[c] for c in cols]))
+    tight = scipy_run(s, rtol=TIGHT, atol=TIGHT)
+    stats: dict = {}
+    loose = scipy_run(s, stats=stats)
+    names = [c.replace("_deg_s", "").replace("_deg", "") for c in cols]
+    return {"method": METHOD, "rtol": RTOL, "atol": ATOL, "tight": TIGHT,
+            "nfev": stats["nfev"],
+            "run_vs_tight": dict(zip(names, np.max(np.abs(engine - tight), axis=0).tolist(),
+                                     strict=True)),
+            "scipy_vs_tight": dict(zip(names, np.max(np.abs(loose - tight), axis=0).tolist(),
+                                       strict=True))}
+
+
 def run(scenario_path: str, config: str | None, repeats: int) -> dict:
     s = load_scenario(scenario_path, overrides={"config": config} if config else None)
     sim_s = s.duration
     res: dict = {"scenario": s.name, "config": s.config, "duration_s": sim_s,
                  "physics_steps": s.total_steps, "samples": s.n_samples,
                  "loadavg_before": os.getloadavg()[0]}
-    backend = NonlinearBackend()
     times = {
-        "run": _best(lambda: backend.run(s), repeats),
+        "run": _best(lambda: run_scenario(s, "nonlinear"), repeats),
         "engine": _best(_engine(s, True), repeats),
         "engine_no_aero": _best(_engine(s, False), repeats),
         "previous": _best(lambda: previous_run(s), repeats),
-        "scipy": _best(lambda: scipy_run(s), repeats),
     }
+    if s.config == "ideal":  # the scipy model is of the ideal rig only
+        times["scipy"] = _best(lambda: scipy_run(s), repeats)
+        times["scipy_tight"] = _best(lambda: scipy_run(s, rtol=TIGHT, atol=TIGHT), repeats)
     res["wall_s"] = times
     res["sim_s_per_wall_s"] = {k: sim_s / v for k, v in times.items()}
     res["run_rate_over_engine"] = times["engine"] / times["run"]
     res["run_rate_over_engine_no_aero"] = times["engine_no_aero"] / times["run"]
     res["run_speedup_over_previous"] = times["previous"] / times["run"]
-    res["run_speedup_over_scipy"] = times["scipy"] / times["run"]
-    lin = run_scenario(s, "linear")
-    x = scipy_run(s)
-    res["scipy_tolerance"] = {"rtol": RTOL, "atol": ATOL}
-    res["scipy_vs_linear_max_abs_deg"] = {
-        c: float(np.max(np.abs(np.degrees(x[:, k]) - lin[c])))
-        for k, c in ((0, "phi_deg"), (1, "theta_deg"), (2, "psi_deg"))}
+    if s.config == "ideal":
+        res["run_speedup_over_scipy"] = times["scipy"] / times["run"]
+        res["run_speedup_over_scipy_tight"] = times["scipy_tight"] / times["run"]
+        res["scipy"] = _scipy_agreement(s)
+        # cost of one evaluation of the forces and dynamics: scipy's right-hand side
+        # against one RK4 stage of the engine (4 per physics step)
+        res["scipy_s_per_rhs"] = times["scipy"] / res["scipy"]["nfev"]
+        res["engine_s_per_rk4_stage"] = times["engine"] / (4 * s.total_steps)
     res["loadavg_after"] = os.getloadavg()[0]
     return res
 
@@ -101,15 +125,26 @@ def report(r: dict) -> list[str]:
     lines = [f"{r['scenario']} ({r['config']}), {r['duration_s']:g} s simulated, "
              f"{r['physics_steps']} steps; load avg {r['loadavg_before']:.2f} -> "
              f"{r['loadavg_after']:.2f}"]
-    for k in ("run", "engine", "engine_no_aero", "previous", "scipy"):
+    for k in w:
         lines.append(f"  {k:15s} {w[k] * 1e3:9.1f} ms  {rate[k]:8.1f} sim-s/s")
     lines.append(f"  run rate / engine floor        {r['run_rate_over_engine']:.3f}  "
                  "(target >= 0.8)")
     lines.append(f"  run rate / engine without aero {r['run_rate_over_engine_no_aero']:.3f}")
     lines.append(f"  run speed-up over previous     {r['run_speedup_over_previous']:.2f}x")
-    lines.append(f"  run speed-up over scipy        {r['run_speedup_over_scipy']:.2f}x  "
-                 f"(scipy vs linear backend: max |d theta| "
-                 f"{r['scipy_vs_linear_max_abs_deg']['theta_deg']:.1e} deg)")
+    if "scipy" in r:
+        a = r["scipy"]
+        run_err = max(a["run_vs_tight"][k] for k in ("phi", "theta", "psi"))
+        sci_err = max(a["scipy_vs_tight"][k] for k in ("phi", "theta", "psi"))
+        lines.append(f"  run speed-up over scipy        {r['run_speedup_over_scipy']:.2f}x  "
+                     f"(target >= 60x; {a['method']} rtol {a['rtol']:g}: angles within "
+                     f"{sci_err:.1e} rad of the 1e-13 solution)")
+        lines.append(f"  run speed-up over scipy tight  {r['run_speedup_over_scipy_tight']:.2f}x"
+                     f"  (rtol {a['tight']:g}; the run's angles within {run_err:.1e} rad "
+                     "of it)")
+        lines.append(f"  one evaluation: scipy rhs {r['scipy_s_per_rhs'] * 1e6:.1f} us "
+                     f"({a['nfev']} evaluations), engine RK4 stage "
+                     f"{r['engine_s_per_rk4_stage'] * 1e6:.2f} us ({4 * r['physics_steps']}):"
+                     f" {r['scipy_s_per_rhs'] / r['engine_s_per_rk4_stage']:.0f}x")
     return lines
 
 

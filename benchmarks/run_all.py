@@ -7,7 +7,8 @@ Sections (each with the load average, os.getloadavg, before and after it):
 
 - ``simulation``: the 13 s paper pitch scenario in ``ideal`` (and as shipped, ``rig``):
   run rate against the engine stepping the same steps (target >= 0.8), against the
-  previous implementation and a plain scipy model (benchmarks/bench_sim.py);
+  previous implementation and, in ``ideal``, a hand-written scipy model of the same
+  nonlinear rig (benchmarks/bench_sim.py, benchmarks/scipy_rig.py);
 - ``rig_loop``: start lateness and missed deadlines of ``rig drive`` against the emulator
   at 200/500/1000 Hz, quiet and beside a busy loop, next to a bare deadline loop
   (benchmarks/bench_rig_loop.py; 20 s each, 5 s with --quick);
