@@ -26,6 +26,7 @@ its own fin command ``<model>_delta<i>_cmd_deg`` and channel commands ``<model>_
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -86,6 +87,10 @@ class RigLoop:
         self.scenario = scenario
         self.rig = LoopController(scenario.new_controller(), scenario)
         self.limit = scenario.params.servo.deflection_range
+        # (cycle time, log values) of the commands sent: the drive writes a cycle's row
+        # later, between cycles, when the controller may already have moved on
+        self._sent: deque[tuple[float, list[float]]] = deque()
+        self._logged = self.rig.values(refs=True)
 
     @property
     def controller(self) -> Controller:
@@ -100,7 +105,15 @@ class RigLoop:
             fins = lc.update(t, meas)
             self.check(fins, t, "the controller")
             lc.accept(fins)
+        self._sent.append((t, lc.values(refs=True)))
         return lc.fins + lc.disturbance(t)
+
+    def values_at(self, t: float) -> list[float]:
+        """The log values (references, channel commands) of the command sent at cycle time
+        t: the newest sent at or before t (rows are written in cycle order)."""
+        while self._sent and self._sent[0][0] <= t:
+            self._logged = self._sent.popleft()[1]
+        return self._logged
 
     def check(self, fins: np.ndarray, t: float, who: str) -> None:
         name = self.rig.ctl.name
@@ -162,6 +175,7 @@ class ClosedLoopBank:
         self.loops = {p: LoopController(loop.scenario.new_controller(), loop.scenario)
                       for p in self.banks}
         self._out = {p: [] for p in self.banks}
+        self._rig_values = loop.values_at(-math.inf)
 
     @property
     def prefixes(self) -> tuple[str, ...]:
@@ -188,6 +202,7 @@ class ClosedLoopBank:
 
     def advance_to(self, t_s: float) -> None:
         """Advance every model to t holding its own command, then let its controller act."""
+        self._rig_values = self.loop.values_at(t_s)
         lim = self.loop.limit
         for p, bank in self.banks.items():
             bank.advance_to(t_s)
@@ -209,7 +224,7 @@ class ClosedLoopBank:
         """Ignored: the models fly their own controllers, not the rig's command."""
 
     def outputs(self) -> list[float]:
-        out = self.loop.rig.values(refs=True)
+        out = list(self._rig_values)
         for p, bank in self.banks.items():
             out += self._out[p]
             out += np.degrees(bank.u).tolist()
