@@ -29,6 +29,7 @@ import numpy as np
 from mujoco import batch as mj_batch
 
 from finrocket_sim.core.names import FIN_NAMES, GIMBAL_JOINTS
+from finrocket_sim.nonlinear.imperfections import ImuDelay, ServoInput, gyro_bias
 from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
 from finrocket_sim.nonlinear.simulator import SimulationDiverged, quat_to_euler_zyx
@@ -44,7 +45,8 @@ def slew_sequence(ref: np.ndarray, command: np.ndarray, dmax: float, nstep: int)
     out = np.empty((ref.shape[0], nstep, ref.shape[1]))
     r = ref.copy()
     for k in range(nstep):
-        r = r + np.clip(command - r, -dmax, dmax)
+        target = command[:, k] if command.ndim == 3 else command  # (nsim, nstep, 4): per step
+        r = r + np.clip(target - r, -dmax, dmax)
         out[:, k] = r
     return out
 
@@ -114,6 +116,10 @@ class RigBatch:
         mujoco.mju_negQuat(inv, m.body("tunnel").quat)
         self._tunnel_inv = inv
         self._dmax = params.servo.rate_limit * m.opt.timestep
+        # rig imperfections, by the rules RigSimulator applies (nonlinear/imperfections.py)
+        self._servo_input = ServoInput(params, m.opt.timestep)
+        self._imu_delay = ImuDelay(params)
+        self._gyro_bias = gyro_bias(params)
         self.seeds = np.arange(self.nsim) if seeds is None else np.asarray(seeds)
         if self.seeds.shape != (self.nsim,):
             raise ValueError(f"seeds must have shape ({self.nsim},), got {self.seeds.shape}")
@@ -134,6 +140,8 @@ class RigBatch:
             self._qpos[:, self._fin_qpos] = fins
         self._ctrl[:, self._act] = fins
         self._command = fins.copy()
+        self._servo_input.reset(fins)
+        self._imu_delay.reset()
         self.rngs = [np.random.default_rng(int(s)) for s in self.seeds]
         self.steps = 0
         self.diverged = np.zeros(self.nsim, dtype=bool)
@@ -177,12 +185,18 @@ class RigBatch:
         ctrl = np.repeat(self._ctrl[:, None, :], nstep, axis=1)
         if self.config == "rig":
             ref = self._ctrl[:, self._act].copy()
-            ctrl[:, :, self._act] = slew_sequence(ref, self._command, self._dmax, nstep)
+            target = (self._servo_input.targets(self._command, self.steps, nstep)
+                      if self._servo_input.active else self._command)
+            ctrl[:, :, self._act] = slew_sequence(ref, target, self._dmax, nstep)
         else:
             ctrl[:, :, self._act] = self._command[:, None, :]
         clock = mujoco.mjtState.mjSTATE_TIME
+        delay = self._imu_delay.active and self.config == "rig"
         rec = self.batch.rollout(nstep, control=ctrl,
-                                 control_spec=mujoco.mjtState.mjSTATE_CTRL, record=[clock])
+                                 control_spec=mujoco.mjtState.mjSTATE_CTRL,
+                                 record=[clock, "sensordata"] if delay else [clock])
+        if delay:  # each step's sensors, for the IMU's delayed read-outs
+            self._imu_delay.record_sequence(rec["sensordata"])
         self.steps += nstep
         self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
         # the engine stops a simulation whose warning counters rise: its clock falls behind
@@ -207,12 +221,15 @@ class RigBatch:
         """The named outputs now (draws IMU noise in ``rig``: call once per sample)."""
         sd = self._sensordata
         rates = sd[:, self._gyro].copy()
+        if self.config == "rig" and self._imu_delay.active:  # the values of instant t - D
+            sd = self._imu_delay.delayed(sd)
         att = quat_to_euler_zyx(_quat_mul(self._tunnel_inv, sd[:, self._quat].T)).T
-        gyro = rates.copy()
+        gyro = sd[:, self._gyro].copy()
         if self.config == "rig":
             imu = self.params.imu
             noise = np.array([(r.standard_normal(3), r.standard_normal(3)) for r in self.rngs])
-            gyro = np.clip(gyro + imu.gyro_noise * noise[:, 0], -imu.gyro_range, imu.gyro_range)
+            gyro = np.clip(gyro + self._gyro_bias + imu.gyro_noise * noise[:, 0],
+                           -imu.gyro_range, imu.gyro_range)
             att = att + imu.attitude_noise * noise[:, 1]
             att[:, 0] = (att[:, 0] + np.pi) % (2 * np.pi) - np.pi
         return BatchOutputs(time=self.time, euler=self._qpos[:, self._hinge_qpos].copy(),

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from finrocket_sim.nonlinear.imperfections import ImuDelay, ServoInput, gyro_bias
 from finrocket_sim.nonlinear.model import FIN_NAMES, GIMBAL_JOINTS, build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
 from finrocket_sim.params.schema import Params
@@ -75,6 +76,11 @@ class RigSimulator:
         self._gyro = slice(m.sensor("imu_gyro").adr[0], m.sensor("imu_gyro").adr[0] + 3)
         self._quat = slice(m.sensor("imu_quat").adr[0], m.sensor("imu_quat").adr[0] + 4)
         self._aero_state = aero_state_slice(m, "aero") if aero else None
+        # rig imperfections (nonlinear/imperfections.py): servo frame hold and deadband,
+        # IMU delay and bias; all off with the paper preset's defaults
+        self._servo_input = ServoInput(params, m.opt.timestep)
+        self._imu_delay = ImuDelay(params)
+        self._gyro_bias = gyro_bias(params)
         self.seed = seed
         self.reset()
 
@@ -90,6 +96,9 @@ class RigSimulator:
             self.data.qpos[self._fin_qpos] = fins
         self.data.ctrl[self._act] = fins
         self._command = fins.copy()
+        self._servo_input.reset(fins)
+        self._imu_delay.reset()
+        self._steps = 0
         self.rng = np.random.default_rng(self.seed)
         mujoco.mj_forward(self.model, self.data)
 
@@ -128,13 +137,19 @@ class RigSimulator:
             self.command(fins)
         m, d = self.model, self.data
         dmax = self.params.servo.rate_limit * m.opt.timestep
+        servo, delay = self._servo_input, self._imu_delay
         for _ in range(nstep):
             if self.config == "rig":
+                target = (servo.target_at(self._command, self._steps) if servo.active
+                          else self._command)
                 ref = d.ctrl[self._act]
-                d.ctrl[self._act] = ref + np.clip(self._command - ref, -dmax, dmax)
+                d.ctrl[self._act] = ref + np.clip(target - ref, -dmax, dmax)
             else:
                 d.ctrl[self._act] = self._command
             mujoco.mj_step(m, d)
+            self._steps += 1
+            if delay.active and self.config == "rig":
+                delay.record(d.sensordata)
         self._check()
 
     def _check(self) -> None:
@@ -162,15 +177,18 @@ class RigSimulator:
     def imu(self) -> tuple[np.ndarray, np.ndarray]:
         """(gyro (3,) [rad/s], attitude (phi, theta, psi) [rad]) as the IMU reports them."""
         d = self.data
-        gyro = d.sensordata[self._gyro].copy()
+        sensors = d.sensordata
+        if self.config == "rig" and self._imu_delay.active:  # the values of instant t - D
+            sensors = self._imu_delay.delayed(d.sensordata)
+        gyro = sensors[self._gyro].copy()
         quat = np.zeros(4)
         inv = np.zeros(4)
         mujoco.mju_negQuat(inv, self._tunnel_quat)
-        mujoco.mju_mulQuat(quat, inv, d.sensordata[self._quat])
+        mujoco.mju_mulQuat(quat, inv, sensors[self._quat])
         att = quat_to_euler_zyx(quat)
         if self.config == "rig":
             imu = self.params.imu
-            gyro = np.clip(gyro + imu.gyro_noise * self.rng.standard_normal(3),
+            gyro = np.clip(gyro + self._gyro_bias + imu.gyro_noise * self.rng.standard_normal(3),
                            -imu.gyro_range, imu.gyro_range)
             att = att + imu.attitude_noise * self.rng.standard_normal(3)
             att[0] = (att[0] + np.pi) % (2 * np.pi) - np.pi  # noise must not leave +-pi

@@ -311,9 +311,11 @@ def preset_document(idf: Identified) -> dict:
             "axial_area": _q(math.pi * ASSUMED["body.width"][0] ** 2 / 8, "m^2", "paper",
                              "Eq. (27): pi L_wb^2/8, half the frontal area; kept because "
                              "C_d0 = 0.5 was identified with it"),
-            "crossflow_cdc": _q(1.2, "-", "assumed",
-                                "Allen-Perkins viscous cross-flow of a circular cylinder, "
-                                "sub-critical Re; rig config only"),
+            "crossflow_cdc": _q(0.0, "-", "assumed",
+                                "0: the paper's body slope, identified over its 0-30 deg "
+                                "linear range, already holds the viscous cross-flow "
+                                "(docs/fidelity.md); 1.2 (Allen-Perkins, circular cylinder, "
+                                "sub-critical Re) adds it on top; rig config only"),
             "n_strips": 16,
             "tube_mass": _q(idf.tube_mass, "kg", ident,
                             "solved with the race and ballast masses: J_yy and the CM "
@@ -370,11 +372,23 @@ def preset_document(idf: Identified) -> dict:
             "deflection_range": _q(35.0, "deg", "assumed", "beyond the 30 deg linear range"),
             "rate_limit": _q(600.0, "deg/s", "assumed", "0.1 s/60 deg, a common servo rating"),
             "armature": _q(1.2e-4, "kg m^2", "assumed", "rotor inertia through the gearbox"),
+            "frame_period": _q(0.0, "ms", "assumed",
+                               "0: a new command every physics step, as the paper's model; "
+                               "a digital servo's 3.3 ms frame in docs/fidelity.md"),
+            "deadband": _q(0.0, "deg", "assumed",
+                           "0: none, as the paper's model; a typical 0.1 deg in "
+                           "docs/fidelity.md"),
         },
         "imu": {
             "gyro_range": _q(paper.IMU_GYRO_RANGE_DEG_S, "deg/s", "paper", "Sec. V-A"),
             "gyro_noise": _q(0.1, "deg/s", "assumed", "MEMS gyro at ~200 Hz"),
             "attitude_noise": _q(0.05, "deg", "assumed", "attitude filter output"),
+            "filter_delay": _q(0.0, "ms", "assumed",
+                               "0: none, as the paper's model; a 1-2 ms filter delay in "
+                               "docs/fidelity.md"),
+            "gyro_bias": _q([0.0, 0.0, 0.0], "deg/s", "assumed",
+                            "0: a calibrated gyro, as the paper's model; a MEMS gyro's "
+                            "uncalibrated bias in docs/fidelity.md"),
         },
         "simulation": {
             "timestep": _q(1.0, "ms", "assumed", "RK4 at 1 ms: accurate default"),

@@ -101,8 +101,9 @@ class Body:
     lift_slope: float = quantity("1/rad", "body cross-flow lift slope C_l_alpha,b = C_s_beta,b")
     axial_cd0: float = quantity("-", "axial drag coefficient C_d0,b", check="nonneg")
     axial_area: float = quantity("m^2", "reference area of the axial drag A_x")
-    crossflow_cdc: float = quantity("-", "viscous cross-flow drag coefficient (Allen-Perkins)",
-                                    check="nonneg")
+    crossflow_cdc: float = quantity("-", "viscous cross-flow drag coefficient C_dc "
+                                    "(Allen-Perkins) added on top of lift_slope in `rig`; "
+                                    "0 = none (docs/fidelity.md)", check="nonneg")
     n_strips: int = setting("number of body strips in the nonlinear model")
     tube_mass: float = quantity("kg", "mass of the body tube (thin-walled cylinder)")
 
@@ -161,6 +162,11 @@ class Servo:
     deflection_range: float = quantity("rad", "deflection limit (symmetric)")
     rate_limit: float = quantity("rad/s", "slew-rate limit")
     armature: float = quantity("kg m^2", "reflected rotor inertia at the fin shaft")
+    frame_period: float = quantity("s", "PWM frame period: the servo takes a new command only "
+                                   "at its frame boundaries (0 = every physics step)",
+                                   check="nonneg")
+    deadband: float = quantity("rad", "command changes within it leave the servo's target "
+                               "where it is (0 = none)", check="nonneg")
 
 
 @dataclass(frozen=True)
@@ -171,6 +177,9 @@ class Imu:
     gyro_noise: float = quantity("rad/s", "gyro white-noise standard deviation", check="nonneg")
     attitude_noise: float = quantity("rad", "attitude white-noise standard deviation",
                                      check="nonneg")
+    filter_delay: float = quantity("s", "pure delay of the IMU read-outs, a whole number of "
+                                   "physics steps (0 = none)", check="nonneg")
+    gyro_bias: tuple = quantity_list("rad/s", "constant gyro bias (p, q, r); left out = none")
 
 
 @dataclass(frozen=True)

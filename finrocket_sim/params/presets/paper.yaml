@@ -138,10 +138,12 @@ body:
     source: paper
     note: 'Eq. (27): pi L_wb^2/8, half the frontal area; kept because C_d0 = 0.5 was identified with it'
   crossflow_cdc:
-    value: 1.2
+    value: 0.0
     unit: '-'
     source: assumed
-    note: Allen-Perkins viscous cross-flow of a circular cylinder, sub-critical Re; rig config only
+    note: '0: the paper''s body slope, identified over its 0-30 deg linear range, already holds the viscous
+      cross-flow (docs/fidelity.md); 1.2 (Allen-Perkins, circular cylinder, sub-critical Re) adds it on
+      top; rig config only'
   n_strips: 16
   tube_mass:
     value: 1.0858744546703492
@@ -306,6 +308,17 @@ servo:
     unit: kg m^2
     source: assumed
     note: rotor inertia through the gearbox
+  frame_period:
+    value: 0.0
+    unit: ms
+    source: assumed
+    note: '0: a new command every physics step, as the paper''s model; a digital servo''s 3.3 ms frame
+      in docs/fidelity.md'
+  deadband:
+    value: 0.0
+    unit: deg
+    source: assumed
+    note: '0: none, as the paper''s model; a typical 0.1 deg in docs/fidelity.md'
 imu:
   gyro_range:
     value: 2000.0
@@ -322,6 +335,19 @@ imu:
     unit: deg
     source: assumed
     note: attitude filter output
+  filter_delay:
+    value: 0.0
+    unit: ms
+    source: assumed
+    note: '0: none, as the paper''s model; a 1-2 ms filter delay in docs/fidelity.md'
+  gyro_bias:
+    value:
+    - 0.0
+    - 0.0
+    - 0.0
+    unit: deg/s
+    source: assumed
+    note: '0: a calibrated gyro, as the paper''s model; a MEMS gyro''s uncalibrated bias in docs/fidelity.md'
 simulation:
   timestep:
     value: 1.0

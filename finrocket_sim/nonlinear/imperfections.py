@@ -1,0 +1,140 @@
+"""Small imperfections of the ``rig`` servos and IMU: frame hold, deadband, bias, delay.
+
+One place for the rules, used alike by `RigSimulator` (one rig, per physics step) and
+`RigBatch` (many rigs, per interval), so that both stay bit-identical (every rule is a
+selection or a copy, never arithmetic that could round differently):
+
+- `ServoInput`: what the servo takes as its target from the command. A servo driven by
+  PWM sees a new command only at its frame boundaries t = n T (``servo.frame_period`` T, a
+  zero-order hold); a physics step starting at k dt takes the command if a boundary fell in
+  ((k-1) dt, k dt] (step 0 always). A command that differs from the current target by no
+  more than ``servo.deadband`` in a fin leaves that fin's target where it is. The servo's
+  slew limiter then moves its reference towards the target.
+- `ImuDelay`: the IMU's read-outs at time t are the sensor values of instant t - D
+  (``imu.filter_delay`` D, a whole number of physics steps): a pure delay, the group delay
+  of the IMU's own low-pass filter; before t = 0 the rig rested in its reset state.
+  ``imu.gyro_bias`` adds to the gyro before its noise and saturation.
+
+docs/fidelity.md gives the assumed values and what each does to the rig's margins.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from finrocket_sim.params.schema import ParamError, Params
+
+__all__ = ["ImuDelay", "ServoInput", "delay_steps", "frame_starts", "gyro_bias"]
+
+#: a frame boundary n T and a step start k dt within this fraction of a step are the same
+#: instant (k dt and n T are both rounded products; their rounding is far below it)
+_SAME_INSTANT = 1e-9
+
+
+def frame_starts(frame_period: float, timestep: float, step0: int, nstep: int) -> np.ndarray:
+    """(nstep,) bool: whether physics step k = step0 .. step0+nstep-1 takes a new command.
+
+    frame_period 0: every step (no frame hold).
+    """
+    if frame_period <= 0:
+        return np.ones(nstep, dtype=bool)
+    k = np.arange(step0 - 1, step0 + nstep)
+    frame = np.floor(k * (timestep / frame_period) + _SAME_INSTANT)
+    starts = frame[1:] > frame[:-1]
+    if step0 == 0:
+        starts[0] = True
+    return starts
+
+
+class ServoInput:
+    """The servo's target [rad] from the command: frame hold, then deadband.
+
+    ``active`` is False with both options off: the target is then the command itself and
+    callers keep their plain path.
+    """
+
+    def __init__(self, params: Params, timestep: float):
+        self.frame_period = params.servo.frame_period
+        self.deadband = params.servo.deadband
+        self.timestep = timestep
+        self.active = self.frame_period > 0 or self.deadband > 0
+        self.target = np.zeros(4)
+
+    def reset(self, fins: np.ndarray) -> None:
+        """The servo holds the reset fin angles as its target."""
+        self.target = np.array(fins, dtype=float)
+
+    def _take(self, command: np.ndarray) -> None:
+        moved = np.abs(command - self.target) > self.deadband
+        self.target = np.where(moved, command, self.target)
+
+    def target_at(self, command: np.ndarray, step: int) -> np.ndarray:
+        """The target for physics step `step` (updates the held target)."""
+        if frame_starts(self.frame_period, self.timestep, step, 1)[0]:
+            self._take(command)
+        return self.target
+
+    def targets(self, command: np.ndarray, step0: int, nstep: int) -> np.ndarray:
+        """Targets of steps step0 .. step0+nstep-1, shape ``command.shape[:-1] + (nstep, 4)``
+        (updates the held target)."""
+        starts = frame_starts(self.frame_period, self.timestep, step0, nstep)
+        out = np.empty(command.shape[:-1] + (nstep, command.shape[-1]))
+        for k in range(nstep):
+            if starts[k]:
+                self._take(command)
+            out[..., k, :] = self.target
+        return out
+
+
+def delay_steps(params: Params) -> int:
+    """``imu.filter_delay`` in physics steps; a ParamError unless it is a whole number."""
+    dt = params.simulation.timestep
+    delay = params.imu.filter_delay
+    n = round(delay / dt)
+    if abs(n * dt - delay) > 1e-6 * dt:
+        raise ParamError(
+            f"{params.source}: 'imu.filter_delay' {delay:g} s is not a whole number of "
+            f"physics steps ({dt:g} s); give a multiple of simulation.timestep")
+    return n
+
+
+def gyro_bias(params: Params) -> np.ndarray:
+    """``imu.gyro_bias`` as (3,) [rad/s] (p, q, r); zeros when the preset leaves it out."""
+    bias = params.imu.gyro_bias
+    if len(bias) not in (0, 3):
+        raise ParamError(
+            f"{params.source}: 'imu.gyro_bias' has {len(bias)} values; give three (p, q, r) "
+            "or leave it out")
+    return np.array(bias, dtype=float) if bias else np.zeros(3)
+
+
+class ImuDelay:
+    """The sensor values of the last D physics-step instants (D = `delay_steps`).
+
+    Record after every physics step the sensor vector the engine left (that of the step's
+    starting instant: mj_step evaluates sensors before it integrates); `delayed` then gives
+    the value of instant t - D for a read-out at t. ``active`` is False for D = 0.
+    """
+
+    def __init__(self, params: Params):
+        self.steps = delay_steps(params)
+        self.active = self.steps > 0
+        self._history: deque = deque(maxlen=max(self.steps, 1))
+
+    def reset(self) -> None:
+        self._history.clear()
+
+    def record(self, sensors: np.ndarray) -> None:
+        """Add the sensor values of one more instant (a copy is kept)."""
+        self._history.append(np.array(sensors, dtype=float))
+
+    def record_sequence(self, sensors: np.ndarray) -> None:
+        """Add ``(..., nstep, n)`` sensor values of nstep instants, oldest first."""
+        for k in range(max(0, sensors.shape[-2] - self.steps), sensors.shape[-2]):
+            self.record(sensors[..., k, :])
+
+    def delayed(self, now: np.ndarray) -> np.ndarray:
+        """The sensor values of instant t - D; `now` (instant t) before the first step."""
+        return self._history[0] if self._history else now
