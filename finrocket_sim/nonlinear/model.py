@@ -11,7 +11,11 @@ Two configurations (see models/README.md):
   no viscous cross-flow; perfect IMU.
 - ``rig``: ring bodies with inertia, bearing friction (static via ``frictionloss``, the
   Stribeck drop and viscous damping), pitch/yaw travel limits, fins on hinges driven by
-  position servos, stall table, fin drag, drag along the local flow, IMU saturation.
+  position servos, stall table, fin drag, drag along the local flow, IMU saturation;
+  the body's viscous cross-flow only where ``body.crossflow_cdc`` > 0 (0 in the paper
+  preset: the paper's body slope already holds it, docs/fidelity.md). The servo's frame
+  hold and deadband and the IMU's bias and delay act in the simulators, not the model
+  (finrocket_sim.nonlinear.imperfections).
 
 Every number comes from the preset; the XML only gives the structure and names.
 """
