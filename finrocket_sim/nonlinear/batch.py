@@ -29,6 +29,7 @@ import numpy as np
 from mujoco import batch as mj_batch
 
 from finrocket_sim.core.names import FIN_NAMES, GIMBAL_JOINTS
+from finrocket_sim.nonlinear.imperfections import ImuDelay, ServoInput, gyro_bias
 from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
 from finrocket_sim.nonlinear.simulator import SimulationDiverged, quat_to_euler_zyx
@@ -136,6 +137,16 @@ class RigBatch:
         self._gyro_noise = column(lambda q: q.imu.gyro_noise)
         self._gyro_range = column(lambda q: q.imu.gyro_range)
         self._attitude_noise = column(lambda q: q.imu.attitude_noise)
+        # rig imperfections, by the rules RigSimulator applies (nonlinear/imperfections.py):
+        # the servo's frame hold and deadband and the IMU's delay are the batch's own
+        # (one setting for every run), the gyro bias is each run's
+        same = [(q.servo.frame_period, q.servo.deadband, q.imu.filter_delay) for q in runp]
+        if len(set(same)) > 1:
+            raise ValueError("the runs of a batch share servo.frame_period, servo.deadband "
+                             "and imu.filter_delay; vary them across batches")
+        self._servo_input = ServoInput(runp[0], m.opt.timestep)
+        self._imu_delay = ImuDelay(runp[0])
+        self._gyro_bias = np.array([gyro_bias(q) for q in runp])
         self.seeds = np.arange(self.nsim) if seeds is None else np.asarray(seeds)
         if self.seeds.shape != (self.nsim,):
             raise ValueError(f"seeds must have shape ({self.nsim},), got {self.seeds.shape}")
@@ -156,6 +167,8 @@ class RigBatch:
             self._qpos[:, self._fin_qpos] = fins
         self._ctrl[:, self._act] = fins
         self._command = fins.copy()
+        self._servo_input.reset(fins)
+        self._imu_delay.reset()
         self.rngs = [np.random.default_rng(int(s)) for s in self.seeds]
         self.steps = 0
         self.diverged = np.zeros(self.nsim, dtype=bool)
@@ -221,13 +234,20 @@ class RigBatch:
         ctrl = np.repeat(self._ctrl[:, None, :], nstep, axis=1)
         if self.config == "rig":
             ref = self._ctrl[:, self._act].copy()
+            if self._servo_input.active:  # frame hold and deadband: a target per step
+                held = self._servo_input.targets(held, self.steps, nstep)
             ctrl[:, :, self._act] = slew_sequence(ref, held, self._dmax, nstep)
         else:
             ctrl[:, :, self._act] = held if commands is not None else held[:, None, :]
         clock = mujoco.mjtState.mjSTATE_TIME
         items = [clock, "qpos", "qvel"] if record else [clock]
+        delay = self._imu_delay.active and self.config == "rig"
+        if delay:  # each step's sensors (of its starting instant), for the delayed IMU
+            items.append("sensordata")
         rec = self.batch.rollout(nstep, control=ctrl,
                                  control_spec=mujoco.mjtState.mjSTATE_CTRL, record=items)
+        if delay:
+            self._imu_delay.record_sequence(rec["sensordata"])
         self.steps += nstep
         if current:
             self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
@@ -298,13 +318,15 @@ class RigBatch:
         """The named outputs now (draws IMU noise in ``rig``: call once per sample)."""
         sd = self._sensordata
         rates = sd[:, self._gyro].copy()
+        if self.config == "rig" and self._imu_delay.active:  # the values of instant t - D
+            sd = self._imu_delay.delayed(sd)
         att = quat_to_euler_zyx(_quat_mul(self._tunnel_inv, sd[:, self._quat].T)).T
-        gyro = rates.copy()
+        gyro = sd[:, self._gyro].copy()
         if self.config == "rig":
             # one draw of six per simulation: the same stream as the simulator's two of three
             noise = np.array([r.standard_normal(6) for r in self.rngs]).reshape(-1, 2, 3)
-            gyro = np.clip(gyro + self._gyro_noise * noise[:, 0], -self._gyro_range,
-                           self._gyro_range)
+            gyro = np.clip(gyro + self._gyro_bias + self._gyro_noise * noise[:, 0],
+                           -self._gyro_range, self._gyro_range)
             att = att + self._attitude_noise * noise[:, 1]
             att[:, 0] = (att[:, 0] + np.pi) % (2 * np.pi) - np.pi
         return BatchOutputs(time=self.time, euler=self._qpos[:, self._hinge_qpos].copy(),

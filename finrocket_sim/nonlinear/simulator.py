@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
+from finrocket_sim.nonlinear.imperfections import ImuDelay, ServoInput, gyro_bias
 from finrocket_sim.nonlinear.model import FIN_NAMES, GIMBAL_JOINTS, build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
 from finrocket_sim.params.schema import Params
@@ -93,21 +94,24 @@ def body_rates_of(cvel: np.ndarray, xmat: np.ndarray) -> np.ndarray:
 
 
 def imu_readings(params: Params, config: str, gyro: np.ndarray, quat: np.ndarray,
-                 tunnel_inv: np.ndarray, rng: np.random.Generator | None
-                 ) -> tuple[np.ndarray, np.ndarray]:
+                 tunnel_inv: np.ndarray, rng: np.random.Generator | None,
+                 bias: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """What the IMU reports from its sensors' values: (n, 3) gyro [rad/s] and attitude
     (phi, theta, psi) [rad] from (n, 3) `imu_gyro` and (n, 4) `imu_quat` sensor values.
 
     The attitude is relative to the tunnel (tunnel_inv: the inverse of its quaternion). In
     ``rig`` each row draws gyro noise (3) then attitude noise (3) from rng, in row order
-    (the same stream as one row at a time), saturates the gyro and wraps roll to +-pi.
+    (the same stream as one row at a time), adds the gyro bias (3,) [rad/s], saturates the
+    gyro and wraps roll to +-pi.
     """
     att = quat_to_euler_zyx(quat_mul(tunnel_inv, quat.T)).T
     gyro = gyro.copy()
     if config == "rig":
         imu = params.imu
         noise = rng.standard_normal((gyro.shape[0], 2, 3))
-        gyro = np.clip(gyro + imu.gyro_noise * noise[:, 0], -imu.gyro_range, imu.gyro_range)
+        bias = np.zeros(3) if bias is None else bias
+        gyro = np.clip(gyro + bias + imu.gyro_noise * noise[:, 0], -imu.gyro_range,
+                       imu.gyro_range)
         att = att + imu.attitude_noise * noise[:, 1]
         att[:, 0] = (att[:, 0] + np.pi) % (2 * np.pi) - np.pi  # noise must not leave +-pi
     return gyro, att
@@ -148,6 +152,10 @@ class RigSimulator:
             from finrocket_sim.nonlinear.batch import slew_sequence  # batch imports this module
 
             self._slew = slew_sequence
+        # rig imperfections, by the rules RigBatch applies too (nonlinear/imperfections.py)
+        self._servo_input = ServoInput(params, m.opt.timestep)
+        self._imu_delay = ImuDelay(params)
+        self._gyro_bias = gyro_bias(params)
         self._engine = mj_rollout.Rollout(nthread=0)  # on the calling thread
         self._state = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
         self.seed = seed
@@ -165,6 +173,9 @@ class RigSimulator:
             self.data.qpos[self._fin_qpos] = fins
         self.data.ctrl[self._act] = fins
         self._command = fins.copy()
+        self._servo_input.reset(fins)
+        self._imu_delay.reset()
+        self._steps = 0
         self.rng = np.random.default_rng(self.seed)
         mujoco.mj_forward(self.model, self.data)
 
@@ -228,8 +239,15 @@ class RigSimulator:
             ctrl[:, :, self._act] = commands[:, None, :]
             return ctrl.reshape(n * per, -1)
         ref = d.ctrl[self._act][None].copy()
+        servo = self._servo_input
         for i in range(n):
             cmd = commands[i][None]
+            if servo.active:  # frame hold and deadband: a target per physics step
+                seq = self._slew(ref, servo.targets(cmd, self._steps + i * per, per),
+                                 self._dmax, per)[0]
+                ctrl[i][:, self._act] = seq
+                ref = seq[-1:]
+                continue
             first = self._slew(ref, cmd, self._dmax, 1)[:, 0]
             if first.tobytes() == ref.tobytes():  # bit for bit, signed zeros included
                 ctrl[i][:, self._act] = first[0]
@@ -253,10 +271,17 @@ class RigSimulator:
         if nstep == 0:
             return
         mujoco.mj_getState(m, d, self._state, STATE_SPEC)
+        delay = self._imu_delay.active and self.config == "rig"
+        # each step's sensors (those of its starting instant), for the delayed IMU
+        sensors = np.empty((1, nstep, m.nsensordata)) if delay else None
         self._engine.rollout([m], [d], self._state[None], ctrl[None],
                              control_spec=_CTRL_SPEC, nstep=nstep, skip_checks=True,
                              initial_warmstart=d.qacc_warmstart[None].copy(),
-                             state=None if states is None else states[None], sensordata=None)
+                             state=None if states is None else states[None],
+                             sensordata=sensors)
+        self._steps += nstep
+        if delay:
+            self._imu_delay.record_sequence(sensors[0])
         self._check()
 
     def _check(self) -> None:
@@ -296,8 +321,11 @@ class RigSimulator:
         """(gyro (3,) [rad/s], attitude (phi, theta, psi) [rad]) as the IMU reports them now."""
         self.refresh()
         sd = self.data.sensordata
+        if self.config == "rig" and self._imu_delay.active:  # the values of instant t - D
+            sd = self._imu_delay.delayed(sd)
         gyro, att = imu_readings(self.params, self.config, sd[self._gyro][None],
-                                 sd[self._quat][None], self._tunnel_inv, self.rng)
+                                 sd[self._quat][None], self._tunnel_inv, self.rng,
+                                 self._gyro_bias)
         return gyro[0], att[0]
 
     def outputs(self) -> Outputs:
@@ -309,11 +337,20 @@ class RigSimulator:
                        body_rates=self.body_rates(), fin_commands=self._command.copy(),
                        fin_angles=self.fin_angles(), imu_gyro=gyro, imu_euler=att)
 
-    def outputs_of(self, states: np.ndarray, chunk: int = 512) -> dict[str, np.ndarray]:
+    @property
+    def imu_delayed(self) -> bool:
+        """Whether the IMU reports late (``imu.filter_delay`` in ``rig``): its read-outs
+        then need the steps in between (`imu`), not only the states (`outputs_of`)."""
+        return self.config == "rig" and self._imu_delay.active
+
+    def outputs_of(self, states: np.ndarray, chunk: int = 512, *,
+                   imu: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         """The read-outs of many engine states at once (n, `STATE_SPEC` size), as `outputs`
         gives them one state at a time: ``euler``, ``euler_rates``, ``body_rates``,
         ``imu_gyro``, ``imu_euler``, each (n, 3). IMU noise (``rig``) is drawn row by row
-        from this simulator's generator, as n calls of `outputs` would draw it.
+        from this simulator's generator, as n calls of `outputs` would draw it; imu:
+        (gyro, attitude) (n, 3) each, read by `imu` as the states were reached, instead
+        (a delayed IMU).
 
         The stages are recomputed for up to `chunk` states per engine call
         (`mujoco.batch`, the same functions as `refresh`: the same bits).
@@ -335,8 +372,15 @@ class RigSimulator:
             sd[lo:lo + k] = fields["sensordata"][:k]
             cvel[lo:lo + k] = fields["cvel"][:k, self._rocket]
             xmat[lo:lo + k] = fields["xmat"][:k, self._rocket]
-        gyro, att = imu_readings(self.params, self.config, sd[:, self._gyro], sd[:, self._quat],
-                                 self._tunnel_inv, self.rng)
+        if imu is not None:
+            gyro, att = imu
+        elif self.imu_delayed:
+            raise ValueError("outputs_of reads each state at its own instant; an IMU delay "
+                             "(imu.filter_delay) needs the read-outs taken along the way (imu=)")
+        else:
+            gyro, att = imu_readings(self.params, self.config, sd[:, self._gyro],
+                                     sd[:, self._quat], self._tunnel_inv, self.rng,
+                                     self._gyro_bias)
         return {"euler": qpos[:, self._hinge_qpos], "euler_rates": qvel[:, self._hinge_dof],
                 "body_rates": body_rates_of(cvel, xmat), "imu_gyro": gyro, "imu_euler": att}
 

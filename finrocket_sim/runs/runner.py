@@ -191,8 +191,12 @@ class NonlinearBackend:
         fins[0] = sim.fin_angles()
         frame_states = np.empty((fsteps.size, states.shape[1]))
         frame_states[fsteps == 0] = states[0]
+        # a delayed IMU (imu.filter_delay) is read sample by sample, as the rig reads it
+        delayed = sim.imu_delayed
+        imu = [sim.imu()] if delayed else None
+        longest = 1 if delayed else _samples_per_call(n, per)
         try:
-            for i0, i1 in _intervals(wind_world[:-1], _samples_per_call(n, per)):
+            for i0, i1 in _intervals(wind_world[:-1], longest):
                 sim.set_wind(wind_world[i0])
                 ctrl = sim.servo_inputs(cmds[i0:i1], per)
                 stepped = np.empty((ctrl.shape[0], states.shape[1]))
@@ -202,13 +206,16 @@ class NonlinearBackend:
                                                         ctrl[per - 1::per])
                 here = (fsteps > i0 * per) & (fsteps <= i1 * per)
                 frame_states[here] = stepped[fsteps[here] - i0 * per - 1]
+                if delayed:
+                    imu.append(sim.imu())
                 if progress is not None:
                     progress(i1 / max(n - 1, 1))
         except SimulationDiverged as exc:
             raise SimulationDiverged(
                 f"scenario '{scenario.name}', nonlinear backend ({scenario.config}): {exc}"
             ) from exc
-        out = sim.outputs_of(states)
+        out = sim.outputs_of(states, imu=None if imu is None else
+                             tuple(np.array(x) for x in zip(*imu, strict=True)))
         if progress is not None:
             progress(1.0)
 
