@@ -10,7 +10,7 @@ chunk: 64
 vary:
   air.density: {distribution: truncated_normal, mean: 1.204, std: 0.02, low: 1.14, high: 1.26, unit: kg/m^3}
   body.width: {distribution: uniform, low: -5, high: 5, unit: "%"}
-  body.crossflow_cdc: {distribution: uniform, low: 0.6, high: 1.2, unit: "-"}
+  body.crossflow_cdc: {distribution: uniform, low: 0.0, high: 1.2, unit: "-"}
   fins.drag_cd0: {distribution: uniform, low: 0.01, high: 0.04, unit: "-"}
   gimbal.pitch.coulomb: {distribution: truncated_normal, mean: 0.003, std: 0.001, low: 0.001, high: 0.004, unit: N m}
   gimbal.pitch.static: {distribution: uniform, low: 0.004, high: 0.006, unit: N m}

@@ -83,8 +83,9 @@ PLAUSIBLE = {
     "fins.stall_cl": Range(None, None, "fixed", "as fins.stall_alpha"),
     "body.width": Range(0.076, 0.084, "vary",
                         "the paper: width differs by up to 0.05 (read as 5 %) between planes"),
-    "body.crossflow_cdc": Range(0.6, 1.2, "vary",
-                                "circular cylinder, super- to sub-critical cross flow"),
+    "body.crossflow_cdc": Range(0.0, 1.2, "vary",
+                                "0: the paper's body slope carries the cross flow (the default, "
+                                "docs/fidelity.md); 1.2: Allen's sub-critical term on top"),
     "parts.servo_mass": Range(None, None, "absorbed", "as fins.mass"),
     "parts.servo_x": Range(None, None, "absorbed", "as fins.mass"),
     "parts.servo_r": Range(None, None, "absorbed", "as fins.mass"),
