@@ -58,12 +58,10 @@ def test_linear_closed_loop_equals_python_control_feedback():
 
 def test_ideal_rig_follows_the_linear_closed_loop_for_a_small_step():
     """1 deg and 0.2 deg pitch steps on the `ideal` MuJoCo rig and on the linear model.
-    Their difference must scale with the amplitude (it is a model difference, not a
-    nonlinearity) and stay below 0.5 % of the step. Measured: 0.12 %, almost all of it
-    because the simulator's IMU reads the state one physics step (1 ms) old (MuJoCo
-    evaluates its sensors before it integrates a step), a little extra delay on top of
-    the controller's 10 ms; the body's 16 strips against the closed-form integrals add
-    about 0.005 %, RK4 at 1 ms far less."""
+    Measured: the largest difference is 5.9e-5 (1 deg) and 5.5e-5 (0.2 deg) of the step.
+    Most of it does not depend on the amplitude: the body's 16 strips against the linear
+    model's closed-form integrals (1.5e-3 in the A entries they feed, docs/model.md); the
+    rest grows with it: the rig's own nonlinearity (sin, the exact local flow angle)."""
     rel = []
     for amp_deg in (1.0, 0.2):
         refs = [_ref("theta", "step", math.radians(amp_deg), start=0.1)]
@@ -71,10 +69,10 @@ def test_ideal_rig_follows_the_linear_closed_loop_for_a_small_step():
         rig = run_closed_loop(_lqr(), P, "ideal", refs, 3.0)
         rel.append(np.max(np.abs(lin["theta_deg"] - rig["theta_deg"])) / amp_deg)
         assert np.max(np.abs(rig["psi_deg"])) < 1e-9 * amp_deg  # pitch does not leak
-    assert max(rel) < 5e-3  # four times the measured 0.12 % (docstring)
-    # linear in the amplitude: the rig's nonlinearity at 1 deg (sin, stall far away) is
-    # ~1e-4 relative; 5 % leaves room for the sampled peaks of the two differences
-    assert rel[0] == pytest.approx(rel[1], rel=0.05)
+    assert max(rel) < 2e-4  # three times the measured 5.9e-5: a model difference, no more
+    # the part that grows with the amplitude is small against the part that does not
+    # (the nonlinearity is second order: 5 times the step, 1.08 times the relative gap)
+    assert rel[1] < rel[0] < 1.3 * rel[1]
 
 
 def test_lqr_pitch_step_on_the_rig_meets_its_targets():
