@@ -165,7 +165,7 @@ def _full_xml_precision():
     ``_mjPRIVATE__set_xml_precision`` changes (its own tests use it to write full precision);
     the Python bindings do not expose it, so it is called through ctypes on the libmujoco
     that the bindings loaded. Without that library or symbol the writer keeps its default
-    (`tests/test_model_xml.py` then fails on the bit-for-bit comparison).
+    (`tests/nonlinear/test_model_xml.py` then fails on the bit-for-bit comparison).
     """
     lib = _libmujoco()
     setter = getattr(lib, "_mjPRIVATE__set_xml_precision", None) if lib else None

@@ -3,7 +3,7 @@ controller in the real-time loop on the rig's telemetry, the models beside it fl
 copies; a lost telemetry stream and a broken controller end the run neutral with exit 1.
 
 The emulator runs as a subprocess on a pseudo-terminal (POSIX only), as in
-tests/test_rig_drive.py, whose helpers these tests share. Behaviour is asserted, not timing.
+tests/rig/test_rig_drive.py, whose helpers these tests share. Behaviour is asserted, not timing.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from finrocket_sim.rig.drive_options import DriveOptions
 from finrocket_sim.rig.schedule import schedule_from_scenario
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="the pty link is POSIX only")
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PITCH = ROOT / "scenarios" / "lqr_pitch_step.yaml"
 P = load_preset("paper")
 

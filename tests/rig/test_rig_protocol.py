@@ -554,7 +554,7 @@ def test_read_rejects_negative_timeout() -> None:
 # ---------------------------------------------------------------------------
 # PROTOCOL.md is a contract: its example frames and its sign table are checked here
 
-PROTOCOL_MD = os.path.join(os.path.dirname(__file__), "..", "finrocket_sim", "rig",
+PROTOCOL_MD = os.path.join(os.path.dirname(__file__), "..", "..", "finrocket_sim", "rig",
                            "PROTOCOL.md")
 
 

@@ -15,7 +15,7 @@ from finrocket_sim.report import render
 from finrocket_sim.runs.runner import NonlinearBackend
 from finrocket_sim.runs.scenario import load_scenario
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def _count_frames(path: Path) -> int:

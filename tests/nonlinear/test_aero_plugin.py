@@ -1,6 +1,6 @@
 """Tests of the finrocket.aero and finrocket.stribeck MuJoCo engine plugins (C library).
 
-The aerodynamics are checked against tests/aero_oracle.py, an independent pure-numpy
+The aerodynamics are checked against tests/nonlinear/aero_oracle.py, an independent pure-numpy
 implementation; MuJoCo is used there only to map the oracle's body wrench to generalized forces.
 """
 

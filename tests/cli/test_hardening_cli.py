@@ -17,7 +17,7 @@ import pytest
 
 from finrocket_sim.cli import entry
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 SCENARIO = REPO / "scenarios" / "paper_pitch_step.yaml"
 
 

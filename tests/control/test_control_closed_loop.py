@@ -18,7 +18,7 @@ from finrocket_sim.params import load_preset
 from finrocket_sim.runs.closed_loop import run_closed_loop
 from finrocket_sim.runs.scenario import ReferenceTerm
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 P = load_preset("paper")
 
 

@@ -87,7 +87,7 @@ _CHILD = textwrap.dedent("""
 """)
 
 
-_REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def _compile_in_child(models: dict[str, str]) -> dict:

@@ -25,7 +25,7 @@ from finrocket_sim.runs.runner import run_scenario, summarize
 from finrocket_sim.runs.scenario import load_scenario, scenario_from_dict
 from finrocket_sim.runs.tracking import settling_time
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SCEN = ROOT / "scenarios"
 
 

@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper_pitch_step.yaml"
+SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "paper_pitch_step.yaml"
 
 
 def run_cli(*args, cwd=None):

@@ -146,7 +146,7 @@ def test_an_unphysical_draw_is_refused_with_its_run(tmp_path):
 # closed loop
 # ---------------------------------------------------------------------------------------
 def _pid_file(tmp_path: Path, rate_hz: float) -> Path:
-    text = (Path(__file__).resolve().parents[1] / "controllers" / "pid.yaml").read_text()
+    text = (Path(__file__).resolve().parents[2] / "controllers" / "pid.yaml").read_text()
     path = tmp_path / f"pid_{rate_hz:g}.yaml"
     path.write_text(text.replace("rate: {value: 100, unit: Hz}",
                                  f"rate: {{value: {rate_hz:g}, unit: Hz}}"))
@@ -254,7 +254,7 @@ def test_a_closed_loop_run_is_the_one_rig_loop_with_its_delay(tmp_path):
 def test_closed_loop_figures_against_their_definitions(tmp_path):
     from finrocket_sim.compare.stepinfo import step_info
 
-    lqr = Path(__file__).resolve().parents[1] / "controllers" / "lqr.yaml"
+    lqr = Path(__file__).resolve().parents[2] / "controllers" / "lqr.yaml"
     sw = load_sweep(_closed_files(tmp_path, runs=1, controller=lqr, duration_s=2.5,
                                   delay="distribution: list, values: [10]"))
     scen = sw.scenario()
@@ -325,7 +325,7 @@ def test_bad_closed_loop_sweeps_say_the_fix(tmp_path, kw, match):
 # ---------------------------------------------------------------------------------------
 # Dask: the same table through a cluster, and after losing a worker
 # ---------------------------------------------------------------------------------------
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _dask_bin() -> Path:

@@ -40,7 +40,7 @@ from finrocket_sim.rig.schedule import CommandSchedule, paper_step_schedule, res
 from finrocket_sim.rig.transport import SerialTransport, close_pty_pair, open_pty_pair
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="the pty link is POSIX only")
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 NEUTRAL = int(CommandFlags.NEUTRAL)
 STARTUP_S = 120.0  # first line of the emulator; imports are slow on a loaded machine
 # On a loaded CI machine either process can be descheduled for a while: the tests widen

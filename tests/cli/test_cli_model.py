@@ -1,6 +1,6 @@
 """The ``model`` sub-command: the MJCF file it writes is the simulator's model.
 
-Bit for bit, as tests/test_model_xml.py checks model_xml itself: the file loads (after the
+Bit for bit, as tests/nonlinear/test_model_xml.py checks model_xml itself: the file loads (after the
 plugins are registered) into a model with the same arrays, and one second of simulation under
 swept fin commands and a gust gives exactly the trajectory of the model build_model builds.
 """
@@ -10,12 +10,15 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from test_model_xml import _model_arrays, _run_one_second  # the same 1 s run and field list
 
 from finrocket_sim.cli import main
 from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.nonlinear.plugins import load_plugins, plugin_library_path
 from finrocket_sim.params import load_preset
+from tests.nonlinear.test_model_xml import (  # the same 1 s run and field list
+    _model_arrays,
+    _run_one_second,
+)
 
 
 @pytest.mark.parametrize("config, scene", [("rig", False), ("ideal", True)])

@@ -21,7 +21,7 @@ from finrocket_sim.runs.scenario import (
     scenario_from_dict,
 )
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 BASE = {
     "name": "t",
@@ -229,7 +229,7 @@ def test_importing_scenarios_loads_neither_control_nor_mujoco():
     code = ("import sys, finrocket_sim.runs.scenario as s; s.load_scenario; "
             "print(sorted(m for m in ('control', 'mujoco') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                       timeout=120, cwd=Path(__file__).resolve().parent.parent)
+                       timeout=120, cwd=Path(__file__).resolve().parents[2])
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]"
 

@@ -25,7 +25,7 @@ from finrocket_sim.runs.runner import (
 )
 from finrocket_sim.runs.scenario import load_scenario
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 BASE_COLUMNS = ["t_s", "delta1_deg", "delta2_deg", "delta3_deg", "delta4_deg", "phi_deg",
                 "theta_deg", "psi_deg", "phidot_deg_s", "thetadot_deg_s", "psidot_deg_s"]
 NONLINEAR_EXTRA = ["p_deg_s", "q_deg_s", "r_deg_s", "fin1_deg", "fin2_deg", "fin3_deg",

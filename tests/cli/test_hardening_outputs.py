@@ -23,7 +23,7 @@ from finrocket_sim.core.outputs import (
     safe_name,
 )
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 SCENARIO = REPO / "scenarios" / "paper_pitch_step.yaml"
 
 

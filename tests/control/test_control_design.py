@@ -15,7 +15,7 @@ from finrocket_sim.control.files import load_controller
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.params import load_preset
 
-ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ from finrocket_sim.nonlinear.simulator import RigSimulator
 from finrocket_sim.runs.scenario import load_scenario
 from finrocket_sim.runs.scenario.loader import scenario_from_dict
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location("scipy_rig", REPO / "benchmarks" / "scipy_rig.py")
 scipy_rig = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(scipy_rig)

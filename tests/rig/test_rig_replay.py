@@ -15,7 +15,7 @@ from finrocket_sim.rig.replay import replay
 from finrocket_sim.runs.runner import run_scenario
 from finrocket_sim.runs.scenario import load_scenario
 
-SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper_pitch_step.yaml"
+SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "paper_pitch_step.yaml"
 
 
 @pytest.fixture(scope="module")

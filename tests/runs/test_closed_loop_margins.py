@@ -22,7 +22,7 @@ from finrocket_sim.control.files import load_controller
 from finrocket_sim.params import load_preset
 from finrocket_sim.runs.loop_checks import ChannelPerturbation, check_margins
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 P = load_preset("paper")
 
 
