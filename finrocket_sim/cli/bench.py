@@ -6,9 +6,8 @@
 
 from __future__ import annotations
 
-import json
-
 from finrocket_sim.cli.common import in_range
+from finrocket_sim.core import jsonio
 from finrocket_sim.core.names import CONFIGS
 
 
@@ -35,7 +34,7 @@ def run(args) -> int:
     res = run_bench(load_preset(args.preset), args.config, nstep=args.nstep, nsim=args.nsim,
                     nthread=args.nthread)
     if args.json:
-        print(json.dumps(res))
+        print(jsonio.dumps(res))
     else:
         for k, v in res.items():
             print(f"  {k:<28} {v:.4g}" if isinstance(v, float) else f"  {k:<28} {v}")

@@ -15,10 +15,10 @@ first).
 
 from __future__ import annotations
 
-import json
 import sys
 
 from finrocket_sim.cli.common import CheckFailed, UserError, positive_int
+from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import NoDisplay
 
 __all__ = ["register", "run"]
@@ -103,5 +103,5 @@ def run(args) -> int:
             if not args.json:
                 print(f"video: {res.frames} frames at {res.fps:g} fps -> {res.path}")
     if args.json:
-        print(json.dumps(report))
+        print(jsonio.dumps(report))
     return code

@@ -11,11 +11,11 @@ unexpectedly; 2 for a bad option, preset or codec. The pty link is POSIX only.
 
 from __future__ import annotations
 
-import json
 import signal
 import sys
 
 from finrocket_sim.cli.common import SEED_MAX, check_range, in_range, writable_file
+from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import CheckFailed, UserError
 from finrocket_sim.core.names import CONFIGS
 from finrocket_sim.core.outputs import replace_file, staging_file
@@ -127,7 +127,7 @@ def run(args) -> int:
                 f"TELEMETRY at {options.rate_hz:g} Hz, watchdog {WATCHDOG_S:g} s")
 
         rec = emu.run(lambda: stop["flag"], on_ready=ready)
-        line = json.dumps(rec)
+        line = jsonio.dumps(rec)
         print(line, flush=True)
         if args.record:
             tmp = staging_file(args.record)  # never a half-written record under its name

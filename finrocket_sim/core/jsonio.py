@@ -9,11 +9,14 @@ import numpy as np
 
 
 def json_default(o):
-    """`json.dumps` default: numpy arrays to lists, numpy scalars to Python numbers."""
+    """`json.dumps` default: numpy arrays to lists, numpy scalars to Python numbers, paths to
+    text."""
     if isinstance(o, np.ndarray):
         return o.tolist()
     if isinstance(o, (np.floating, np.integer, np.bool_)):
         return o.item()
+    if isinstance(o, Path):
+        return str(o)
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 

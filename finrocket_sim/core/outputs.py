@@ -26,6 +26,7 @@ import threading
 import time
 from pathlib import Path
 
+from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.version import __version__
 
@@ -247,7 +248,7 @@ class OutputFolder:
         if reason:
             doc["reason"] = reason
         tmp = self.path / f".{MANIFEST}.tmp"
-        tmp.write_text(json.dumps(doc, indent=2, default=str) + "\n", encoding="utf-8")
+        tmp.write_text(jsonio.dumps(doc, indent=2) + "\n", encoding="utf-8")
         os.replace(tmp, self.path / MANIFEST)
 
     def commit(self) -> Path:

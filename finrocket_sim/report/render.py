@@ -43,6 +43,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from finrocket_sim.core import jsonio
+
 if TYPE_CHECKING:  # the render child runs this file as a script, without the package
     from finrocket_sim.core.trajectory import FrameRecord
 
@@ -161,7 +163,7 @@ def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str =
         job = Path(tmp)
         mujoco.mj_saveModel(model, str(job / "scene.mjb"), None)
         np.save(job / "qpos.npy", qpos)
-        (job / "job.json").write_text(json.dumps({
+        (job / "job.json").write_text(jsonio.dumps({
             "camera": camera, "width": width, "height": height, "shadows": shadows,
             "plugins": plugin_library_path()}))
         for gl in gl_candidates():

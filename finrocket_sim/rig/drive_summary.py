@@ -7,7 +7,6 @@ and on screen (:func:`format_summary`).
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from collections.abc import Mapping
@@ -17,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from finrocket_sim.core import jsonio
 from finrocket_sim.rig.host_link import HostLink
 from finrocket_sim.rig.limiter import CommandLimiter
 from finrocket_sim.rig.protocol import TelemetryStatus
@@ -177,7 +177,7 @@ def build_summary(
 def write_summary(path: Path, summary: Mapping[str, Any]) -> None:
     """Write the summary as JSON, atomically (a reader never sees half a file)."""
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    tmp.write_text(jsonio.dumps(summary, indent=2) + "\n", encoding="utf-8")
     os.replace(tmp, path)
 
 

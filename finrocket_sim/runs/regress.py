@@ -54,6 +54,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
 
 __all__ = [
@@ -336,6 +337,6 @@ def write_baselines(path: str | Path, metrics: dict, *, merge_into: dict | None 
     path.parent.mkdir(parents=True, exist_ok=True)
     # write beside and rename: an interrupted update never leaves a half-written file
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    tmp.write_text(jsonio.dumps(doc, indent=1) + "\n")
     os.replace(tmp, path)
     return path
