@@ -2,13 +2,22 @@
 entry against the analytic linear model, with margins, modes and a Bode overlay.
 
     finrocket-sim linearize [--preset paper] [--config ideal|rig] [--eps E] [--dt S]
+                            [--euler PHI,THETA,PSI] [--rates PHID,THETAD,PSID]
+                            [--command D1,D2,D3,D4 | --trim-roll-rate R]
                             [--out out/linearize/<preset>-<config>] [--json]
+
+The operating point is given in degrees and deg/s at this edge; ``--trim-roll-rate``
+solves for the common fin command that holds that roll rate (and sets it as the rate).
 """
 
 from __future__ import annotations
 
+import argparse
+import math
+
 from finrocket_sim.cli.common import in_range
 from finrocket_sim.core import jsonio
+from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CONFIGS
 from finrocket_sim.core.outputs import OutputFolder, default_out
 from finrocket_sim.params import paper
@@ -25,10 +34,54 @@ def register(subparsers):
     sp.add_argument("--dt", type=in_range(0, 10, lo_open=True, unit="s"), default=None,
                     help="also give the zero-order-hold discrete model for this sample time "
                          "[s] (> 0 and <= 10)")
+    sp.add_argument("--euler", type=_degrees(3, 180.0), default=None, metavar="PHI,THETA,PSI",
+                    help="operating point: gimbal angles [deg], each within +-180")
+    sp.add_argument("--rates", type=_degrees(3, 5000.0), default=None, metavar="PHID,THETAD,PSID",
+                    help="operating point: Euler rates [deg/s], each within +-5000")
+    sp.add_argument("--command", type=_degrees(4, 90.0), default=None, metavar="D1,D2,D3,D4",
+                    help="operating point: fin commands [deg], each within +-90")
+    sp.add_argument("--trim-roll-rate", type=in_range(-5000, 5000, unit="deg/s"),
+                    default=None, metavar="R",
+                    help="trim: the common fin command that holds roll rate R [deg/s] "
+                         "(replaces --command and the roll entry of --rates)")
     sp.add_argument("--out", default=None, help="folder for the Bode overlay (default "
                                                 "out/linearize/<preset name>-<config>)")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     return sp
+
+
+def _degrees(n: int, limit: float):
+    """argparse type: n comma-separated numbers within +-limit, returned in radians."""
+    def parse(text: str) -> tuple:
+        try:
+            vals = [float(v) for v in text.split(",")]
+        except ValueError:
+            vals = []
+        if len(vals) != n or not all(math.isfinite(v) and abs(v) <= limit for v in vals):
+            raise argparse.ArgumentTypeError(
+                f"must be {n} comma-separated numbers within +-{limit:g}, got {text!r}")
+        return tuple(math.radians(v) for v in vals)
+    return parse
+
+
+def _operating_point(args, params) -> dict:
+    """euler, euler_rates, command [rad, rad/s] of the options (trim solved here)."""
+    point = {"euler": args.euler or (0.0, 0.0, 0.0),
+             "euler_rates": args.rates or (0.0, 0.0, 0.0),
+             "command": args.command or (0.0, 0.0, 0.0, 0.0)}
+    if args.trim_roll_rate is not None:
+        if args.command is not None:
+            raise UserError("--trim-roll-rate solves for the fin command: give no --command "
+                            "with it")
+        from finrocket_sim.nonlinear.linearize import trim_roll_rate  # mujoco, scipy
+
+        r = math.radians(args.trim_roll_rate)
+        try:
+            point["command"] = tuple(trim_roll_rate(params, args.config, r))
+        except ValueError as exc:
+            raise UserError(f"--trim-roll-rate {args.trim_roll_rate:g}: {exc}") from None
+        point["euler_rates"] = (r, *point["euler_rates"][1:])
+    return point
 
 
 def run(args) -> int:
@@ -37,14 +90,15 @@ def run(args) -> int:
     from finrocket_sim.params import load_preset
 
     params = load_preset(args.preset)
+    point = _operating_point(args, params)
     if args.json:
-        print(jsonio.dumps(audit(params, args.config, eps=args.eps, dt=args.dt)))
+        print(jsonio.dumps(audit(params, args.config, eps=args.eps, dt=args.dt, **point)))
         return 0
     out = OutputFolder(args.out or default_out("linearize", f"{params.name}-{args.config}"),
                        "linearize", settings={"preset": args.preset, "config": args.config,
                                               "eps": args.eps, "dt": args.dt})
     with out:  # opened before the audit: a bad --out fails before any work
-        report = audit(params, args.config, eps=args.eps, dt=args.dt)
+        report = audit(params, args.config, eps=args.eps, dt=args.dt, **point)
         _print_report(report)
         # matplotlib: the plot is not part of --json
         from finrocket_sim.report.linearize_plots import bode_overlay
@@ -57,6 +111,9 @@ def run(args) -> int:
 def _print_report(report: dict) -> None:
     print(f"finite-difference vs analytic linear model: preset {report['preset']}, "
           f"config {report['config']}")
+    op = report["operating_point"]
+    print(f"  operating point: angles {op['euler_deg']} deg, rates {op['euler_rates_deg_s']} "
+          f"deg/s, fins {[round(c, 4) for c in op['command_deg']]} deg ({op['note']})")
     print(f"  B is taken with respect to the {report['input_meaning']}")
     if report["extra_states"]:
         print(f"  extra (servo) states: {', '.join(report['extra_states'])}")

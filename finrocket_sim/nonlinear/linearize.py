@@ -278,14 +278,18 @@ def max_rel_diff(x: np.ndarray, y: np.ndarray, *, floor: float = 1e-9) -> float:
 
 
 def audit(p: Params, config: str = "ideal", *, eps: float = 1e-6,
-          dt: float | None = None) -> dict:
+          dt: float | None = None, euler=(0.0, 0.0, 0.0), euler_rates=(0.0, 0.0, 0.0),
+          command=(0.0, 0.0, 0.0, 0.0)) -> dict:
     """Finite-difference vs analytic A, B; eigenvalues; margins; JSON-ready dict.
 
     The analytic model integrates the body with the plugin's own strips
     (n_strips = p.body.n_strips): its closed forms are the limit of infinitely many strips,
-    a gap of L_wb L_hb^3 / (12 N^2) in L2 reported separately as ``strip_gap``.
+    a gap of L_wb L_hb^3 / (12 N^2) in L2 reported separately as ``strip_gap``. The
+    finite differences are taken at the operating point (euler [rad], euler_rates [rad/s],
+    command [rad]); the analytic model is the paper's, at trim, whatever the point.
     """
-    fd = linearize(p, config, eps=eps)
+    fd = linearize(p, config, eps=eps, euler=euler, euler_rates=euler_rates,
+                   command=command)
     an = linear_model(p, n_strips=p.body.n_strips)
     closed = linear_model(p)
     inputs = ["delta1", "delta2", "delta3", "delta4"]
@@ -322,6 +326,13 @@ def audit(p: Params, config: str = "ideal", *, eps: float = 1e-6,
             "body strips: the analytic side uses the plugin's midpoint strips",
         ],
     }
+    spinning = abs(float(euler_rates[0])) > 0.0
+    report["operating_point"] = {
+        "euler_deg": np.degrees(euler).tolist(), "euler_rates_deg_s": np.degrees(
+            euler_rates).tolist(), "command_deg": np.degrees(command).tolist(),
+        "note": ("a spinning point: the system is periodic, B turns with the roll angle, so "
+                 "A, B and the margins hold for this roll angle only" if spinning else
+                 "the analytic model is the paper's, at trim")}
     if dt is not None:
         disc = fd.discrete(dt)
         report["discrete"] = {"dt_s": dt, "method": "zero-order hold",

@@ -190,3 +190,21 @@ def test_gyroscopic_coupling_at_a_trimmed_spin_is_j_xx_over_j_yy_times_the_rate(
     got = {(x["row"], x["col"]): x["change"] for x in gyro["entries"]}
     assert got[("psidot", "thetadot")] == pytest.approx(expect, rel=2e-3)
     assert got[("thetadot", "psidot")] == pytest.approx(-expect, rel=2e-3)
+
+
+def test_linearize_at_an_operating_point_from_the_command_line(capsys):
+    """--trim-roll-rate sets the rate and the fins that hold it (the same numbers as
+    trim_roll_rate); a spinning point says that B turns with the roll angle."""
+    from finrocket_sim.cli import main
+    from finrocket_sim.nonlinear.linearize import trim_roll_rate
+
+    assert main(["linearize", "--trim-roll-rate", "600", "--euler", "0,2,0", "--json"]) == 0
+    op = json.loads(capsys.readouterr().out)["operating_point"]
+    assert op["euler_rates_deg_s"][0] == pytest.approx(600.0, rel=1e-15)
+    assert op["euler_deg"][1] == pytest.approx(2.0, rel=1e-15)
+    want = np.degrees(trim_roll_rate(load_preset("paper"), "ideal", np.radians(600.0)))
+    np.testing.assert_allclose(op["command_deg"], want, rtol=1e-15)
+    assert "periodic" in op["note"]
+    for bad in (["--euler", "1,2"], ["--command", "1,1,1,1", "--trim-roll-rate", "100"],
+                ["--rates", "0,0,9999"]):
+        assert main(["linearize", *bad]) == 2
