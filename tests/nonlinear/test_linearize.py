@@ -205,6 +205,11 @@ def test_linearize_at_an_operating_point_from_the_command_line(capsys):
     want = np.degrees(trim_roll_rate(load_preset("paper"), "ideal", np.radians(600.0)))
     np.testing.assert_allclose(op["command_deg"], want, rtol=1e-15)
     assert "periodic" in op["note"]
+    # a usage error (argparse exits 2) or a user error (main returns 2)
     for bad in (["--euler", "1,2"], ["--command", "1,1,1,1", "--trim-roll-rate", "100"],
                 ["--rates", "0,0,9999"]):
-        assert main(["linearize", *bad]) == 2
+        try:
+            code = main(["linearize", *bad])
+        except SystemExit as exc:
+            code = exc.code
+        assert code == 2, bad
