@@ -5,7 +5,7 @@ The linear figures are python-control's margins of the finite-difference `rig` p
 (`finrocket_sim.control.design.analyse`); the nonlinear ones are measured by bisection on
 the MuJoCo rig with friction, servo slew, stall and IMU noise
 (`finrocket_sim.runs.loop_checks`). Measured (LQR, paper preset, pitch / yaw / roll):
-DM 220 / 225 / 147 ms against 210 / 214 / 149 ms; GM 18.8 / 19.0 / 16.1 dB against
+DM 220 / 225 / 149 ms against 210 / 214 / 149 ms; GM 19.0 / 19.1 / 16.3 dB against
 20.0 / 20.2 / 17.1 dB.
 """
 
