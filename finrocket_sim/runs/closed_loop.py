@@ -47,6 +47,7 @@ from finrocket_sim.core.trajectory import FrameRecord, Trajectory
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import linear_model
 from finrocket_sim.params.schema import Params
+from finrocket_sim.runs.runner import linear_notes
 from finrocket_sim.runs.scenario import InitialState, Scenario, frame_steps, reference_values
 
 __all__ = ["PLANTS", "UNITS", "run_closed_loop", "run_scenario"]
@@ -109,7 +110,7 @@ def run_scenario(scenario: Scenario, backend: str = "linear", *, fps: float | No
     except SimulationDiverged as exc:
         raise SimulationDiverged(f"scenario '{scenario.name}', {backend} backend "
                                  f"({plant}), closed loop: {exc}") from exc
-    notes = (_linear_notes(scenario) if plant == "linear"
+    notes = (linear_notes(scenario, scenario.mean_air_speed()) if plant == "linear"
              else _rig_notes(scenario, cols, meta))
     meta["mean_air_speed_m_s"] = scenario.mean_air_speed()
     traj = Trajectory(backend=backend, scenario=scenario.name, columns=cols,
@@ -320,23 +321,6 @@ def _columns(rec: dict) -> dict:
 
 
 # ---------------------------------------------------------------------------------------
-def _linear_notes(sc: Scenario) -> list[str]:
-    notes = []
-    w = sc.wind
-    if w.varies:
-        parts = [k for k, on in (("steps", w.steps), ("gusts", w.gusts),
-                                 ("turbulence", w.turbulence is not None)) if on]
-        notes.append(f"wind varies in time ({', '.join(parts)}): the linear model has no "
-                     f"wind input; it ran at the mean air speed {sc.mean_air_speed():.6g} m/s "
-                     "and ignored the variation")
-    if w.has_crossflow:
-        notes.append("lateral/vertical wind (v, w) ignored: the linear model has no wind input")
-    if any(f != 0.0 for f in sc.initial.fins):
-        notes.append("initial_state.fins ignored: the linear model takes the commanded "
-                     "deflection as the actual one")
-    return notes
-
-
 def _rig_notes(sc: Scenario, cols: dict, meta: dict) -> list[str]:
     if sc.config != "rig":
         return []

@@ -111,26 +111,31 @@ class LinearBackend:
             cols[f"{state}_deg"] = deg(xs[:, _S[state]])
         for state in ("phidot", "thetadot", "psidot"):
             cols[f"{state}_deg_s"] = deg(xs[:, _S[state]])
-        notes = []
-        w = scenario.wind
-        if w.varies:
-            parts = [k for k, on in (("steps", w.steps), ("gusts", w.gusts),
-                                     ("turbulence", w.turbulence is not None)) if on]
-            notes.append(f"wind varies in time ({', '.join(parts)}): the linear model has no "
-                         f"wind input; it ran at the mean air speed {model.speed:.6g} m/s "
-                         "and ignored the variation")
-        if w.has_crossflow:
-            notes.append("lateral/vertical wind (v, w) ignored: the linear model has no "
-                         "wind input")
-        if any(f != 0.0 for f in ini.fins):
-            notes.append("initial_state.fins ignored: the linear model takes the commanded "
-                         "deflection as the actual one")
+        notes = linear_notes(scenario, model.speed)
         meta = {"air_speed_m_s": model.speed,
                 "body_integrals": ("closed_form" if self.n_strips is None
                                    else f"{self.n_strips}_strips"),
                 "discretisation": f"zero-order hold at {period:g} s"}
         return Trajectory(backend=self.name, scenario=scenario.name, columns=cols,
                           notes=tuple(notes), meta=meta)
+
+
+def linear_notes(scenario: Scenario, speed: float) -> list[str]:
+    """What the linear model (run at air speed `speed` [m/s]) leaves out of a scenario."""
+    notes = []
+    w = scenario.wind
+    if w.varies:
+        parts = [k for k, on in (("steps", w.steps), ("gusts", w.gusts),
+                                 ("turbulence", w.turbulence is not None)) if on]
+        notes.append(f"wind varies in time ({', '.join(parts)}): the linear model has no "
+                     f"wind input; it ran at the mean air speed {speed:.6g} m/s "
+                     "and ignored the variation")
+    if w.has_crossflow:
+        notes.append("lateral/vertical wind (v, w) ignored: the linear model has no wind input")
+    if any(f != 0.0 for f in scenario.initial.fins):
+        notes.append("initial_state.fins ignored: the linear model takes the commanded "
+                     "deflection as the actual one")
+    return notes
 
 
 # ---------------------------------------------------------------------------------------
