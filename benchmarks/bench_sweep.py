@@ -12,6 +12,9 @@ each is kept, and the load average is printed with the figures):
   runs in one chunk) through `execute`, in simulated physics steps per second of wall
   time, everything included (sampling, model compiles, metrics, files);
 - ``closed``: the closed-loop sweeps/lqr_pitch_robustness.yaml the same way;
+- ``closed_chunked``: the same closed-loop sweep cut into one chunk per engine thread, as
+  `sweep` runs a file whose runs fill several chunks: the chunks step side by side on one
+  engine thread each instead of one batch whose threads meet at every sample;
 - ``envelope``: `run_envelope` on 9 amplitudes x 5 speeds x 2 channels x 2 configurations
   of ``--envelope-duration`` seconds (its linear runs included).
 
@@ -98,13 +101,15 @@ def bench(runs: int, repeats: int, nthread: int, env_duration: float, cluster: b
                                                nthread=nthread)["batch_steps_per_s"]},
             "open": _sweep_rate(SWEEPS / "paper_pitch_dispersion.yaml", runs, nthread),
             "closed": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread),
+            "closed_chunked": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread,
+                                          chunk=max(1, runs // nthread)),
             "envelope": _envelope_rate(env_duration, nthread),
         }
         for k, v in trial.items():
             if k not in best or v["steps_per_s"] > best[k]["steps_per_s"]:
                 best[k] = v
     base = best["bench"]["steps_per_s"]
-    for k in ("open", "closed", "envelope"):
+    for k in ("open", "closed", "closed_chunked", "envelope"):
         best[k]["over_bench"] = best[k]["steps_per_s"] / base
     out["rates"] = best
     if cluster:
@@ -141,6 +146,7 @@ def main() -> None:
     print(f"  bench batch rate (rig, 64 sims)  {rates['bench']['steps_per_s']:>9.0f} steps/s")
     for k, label in (("open", f"open-loop sweep ({r['runs']} runs)"),
                      ("closed", f"closed-loop sweep ({r['runs']} runs)"),
+                     ("closed_chunked", f"  ... in {r['threads']} chunks side by side"),
                      ("envelope", "envelope (180 runs)")):
         v = rates[k]
         print(f"  {label:<32} {v['steps_per_s']:>9.0f} steps/s  = {v['over_bench']:.2f} x "

@@ -21,6 +21,7 @@ import math
 import os
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -111,9 +112,7 @@ def execute(sweep: Sweep, scenario, out: Path, *, scheduler: str | None = None,
             progress(finished, total, time.perf_counter() - t0)
 
     if scheduler is None and workers is None:
-        for k in todo:
-            arrived(k, run_chunk(sweep, scenario, chunks[k], nthread=nthread))
-        where = f"local batch engine ({nthread or os.cpu_count()} threads)"
+        where = _run_local(sweep, scenario, chunks, todo, arrived, nthread or os.cpu_count() or 1)
     else:
         where = _run_dask(sweep, scenario, chunks, todo, arrived, scheduler, workers)
     wall = time.perf_counter() - t0
@@ -124,6 +123,27 @@ def execute(sweep: Sweep, scenario, out: Path, *, scheduler: str | None = None,
                    steps_per_s=steps / wall if wall > 0 else None)
     jsonio.write_json(out / "summary.json", summary)
     return summary
+
+
+def _run_local(sweep, scenario, chunks, todo, arrived, threads: int) -> str:
+    """Chunks on this machine: up to `threads` at once, each on its own engine thread (the
+    engine releases the GIL while it steps; a batch's threads wait for each other at every
+    sample, chunks side by side do not), written in the order they finish."""
+    lanes = max(1, min(threads, len(todo)))
+    per = max(1, threads // lanes)
+    if lanes == 1:
+        for k in todo:
+            arrived(k, run_chunk(sweep, scenario, chunks[k], nthread=per))
+    else:
+        pool = ThreadPoolExecutor(lanes)
+        try:
+            futures = {pool.submit(run_chunk, sweep, scenario, chunks[k], nthread=per): k
+                       for k in todo}
+            for fut in as_completed(futures):
+                arrived(futures[fut], fut.result())
+        finally:  # interrupted: started chunks finish unwritten, the others never start
+            pool.shutdown(wait=True, cancel_futures=True)
+    return f"local batch engine ({lanes} chunk(s) at a time, {per} thread(s) each)"
 
 
 def _run_dask(sweep, scenario, chunks, todo, arrived, scheduler, workers) -> str:
