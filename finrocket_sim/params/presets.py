@@ -13,6 +13,7 @@ allowed.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import fields
 from importlib import resources
@@ -22,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.core.units import dimension_of, parse_quantities, parse_quantity
-from finrocket_sim.core.yamlio import read_yaml
+from finrocket_sim.core.yamlio import MAX_BYTES, parse_yaml, read_yaml
 from finrocket_sim.params.mass import mass_properties
 from finrocket_sim.params.schema import (
     SOURCES,
@@ -70,8 +71,24 @@ def load_preset(name_or_path: str | Path) -> Params:
                 f"unknown preset '{s}': choose one of {', '.join(preset_names())} "
                 "or give the path of a .yaml preset file")
         path = preset_path(s)
-    raw = read_yaml(path, what="preset file", error=ParamError)
-    return params_from_dict(raw, source=str(path))
+    try:
+        data = path.read_bytes() if path.is_file() else None
+        text = None if data is None or len(data) > MAX_BYTES else data.decode("utf-8-sig")
+    except (OSError, UnicodeDecodeError):
+        text = None
+    if text is None:  # read_yaml says what is wrong with the file
+        return params_from_dict(read_yaml(path, what="preset file", error=ParamError),
+                                source=str(path))
+    return _parse_preset(str(path), text)
+
+
+@functools.lru_cache(maxsize=64)
+def _parse_preset(source: str, text: str) -> Params:
+    """A preset's text, parsed once: the YAML reader is pure Python (~50 ms for the paper
+    preset), and a sweep or an envelope loads the same preset for every run. Keyed by the
+    text itself, so an edited file is read anew; Params are frozen, so sharing is safe; a
+    text that fails is not cached."""
+    return params_from_dict(parse_yaml(text, source=source, error=ParamError), source=source)
 
 
 def params_from_dict(raw: Any, *, source: str = "<dict>", check: bool = True) -> Params:
