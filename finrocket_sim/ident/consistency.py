@@ -26,9 +26,10 @@ from scipy.optimize import brentq, least_squares
 
 from finrocket_sim.ident.logdata import LogData
 from finrocket_sim.ident.paper_targets import HOLDOUTS, OBSERVATIONS, PLAUSIBLE
-from finrocket_sim.ident.parameters import Case, with_value
+from finrocket_sim.ident.parameters import Case
 from finrocket_sim.ident.simulate import simulate_log
 from finrocket_sim.params import paper
+from finrocket_sim.params.keys import with_value
 from finrocket_sim.params.schema import Params
 
 __all__ = ["FREE_KEYS", "asymmetry", "sensitivity", "breakaway_deg", "half_turn_study", "holdouts",

@@ -32,11 +32,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from finrocket_sim.core.errors import UserError
-from finrocket_sim.params.presets import check_physics
-from finrocket_sim.params.schema import ParamError, Params
 
 # the sweep's key-path helpers: one implementation of "key path -> preset field"
-from finrocket_sim.runs.sweep import SCALE_KEYS, _field, _replace
+from finrocket_sim.params.keys import quantity_at, with_value
+from finrocket_sim.params.presets import check_physics
+from finrocket_sim.params.schema import ParamError, Params
+from finrocket_sim.runs.sweep import SCALE_KEYS
 
 __all__ = ["NOT_IDENTIFIABLE", "SCALE_KEYS", "FreeParameter", "Case", "cases_for",
            "resolve_parameters", "with_value"]
@@ -125,7 +126,7 @@ def resolve_parameters(keys: Sequence[str], params: Params,
             initial, unit = 1.0, "-"
         else:
             try:
-                initial, unit = _field(params, key)
+                initial, unit = quantity_at(params, key)
             except (KeyError, TypeError):
                 raise UserError(
                     f"unknown parameter '{key}': use a preset key path (fins.lift_slope, "
@@ -165,15 +166,6 @@ def _default_bounds(initial: float) -> tuple[float, float]:
         return 0.0, 1.0
     a, b = (initial * f for f in DEFAULT_FACTOR_BOUNDS)
     return min(a, b), max(a, b)
-
-
-def with_value(p: Params, key: str, value: float) -> Params:
-    """A copy of the preset with one quantity (SI) replaced (see the module docstring)."""
-    p = _replace(p, key.split("."), value)
-    if key == "fins.lift_slope" and p.fins.stall_alpha:
-        cl = (value * p.fins.stall_alpha[0], *p.fins.stall_cl[1:])
-        p = _replace(p, ["fins", "stall_cl"], cl)
-    return p
 
 
 def cases_for(free: Sequence[FreeParameter], base: Params, values: np.ndarray,

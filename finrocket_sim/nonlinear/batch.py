@@ -32,7 +32,7 @@ from finrocket_sim.core.names import FIN_NAMES, GIMBAL_JOINTS
 from finrocket_sim.nonlinear.imperfections import ImuDelay, ServoInput, gyro_bias
 from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
-from finrocket_sim.nonlinear.simulator import SimulationDiverged, quat_to_euler_zyx
+from finrocket_sim.nonlinear.simulator import SimulationDiverged, quat_mul, quat_to_euler_zyx
 from finrocket_sim.params.schema import Params
 
 
@@ -51,16 +51,6 @@ def slew_sequence(ref: np.ndarray, command: np.ndarray, dmax, nstep: int) -> np.
         r = r + np.clip((command[:, k] if per_step else command) - r, lo, dmax)
         out[:, k] = r
     return out
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a (4,) times b (4, n): the (4, n) quaternions (w, x, y, z)."""
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
 
 
 @dataclass(frozen=True)
@@ -320,7 +310,7 @@ class RigBatch:
         rates = sd[:, self._gyro].copy()
         if self.config == "rig" and self._imu_delay.active:  # the values of instant t - D
             sd = self._imu_delay.delayed(sd)
-        att = quat_to_euler_zyx(_quat_mul(self._tunnel_inv, sd[:, self._quat].T)).T
+        att = quat_to_euler_zyx(quat_mul(self._tunnel_inv, sd[:, self._quat].T)).T
         gyro = sd[:, self._gyro].copy()
         if self.config == "rig":
             # one draw of six per simulation: the same stream as the simulator's two of three

@@ -23,7 +23,6 @@ the base scenario is a file's path or the scenario mapping itself, inline.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import math
 from dataclasses import dataclass
@@ -36,6 +35,7 @@ from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import STEP_SIGNAL
 from finrocket_sim.core.units import dimension_of, to_si, units_of
 from finrocket_sim.core.yamlio import parse_yaml
+from finrocket_sim.params.keys import quantity_at, with_value
 from finrocket_sim.params.schema import Params
 from finrocket_sim.runs.sweep_loop import DELAY_KEY, ClosedLoop, parse_closed_loop
 
@@ -220,22 +220,6 @@ def _excited(scenario, axis: str) -> bool:
     return bool(np.any(np.abs(u @ CHANNELS[axis][0]) > 0))
 
 
-def _field(params: Params, key: str):
-    """(nominal SI value, SI unit, preset unit) of a preset key path; SweepError if none."""
-    node: Any = params
-    parts = key.split(".")
-    for i, part in enumerate(parts):
-        fields = {f.name: f for f in dataclasses.fields(node)} if dataclasses.is_dataclass(
-            node) else {}
-        if part not in fields:
-            raise KeyError(".".join(parts[: i + 1]))
-        f = fields[part]
-        node = getattr(node, part)
-    if f.metadata.get("kind") != "quantity":
-        raise KeyError(key)
-    return float(node), f.metadata["unit"]
-
-
 def _variation(key: str, spec: Any, params: Params, source: str) -> Variation:
     where = f"vary.{key}"
     if not isinstance(spec, dict) or spec.get("distribution") not in DISTRIBUTIONS:
@@ -258,7 +242,7 @@ def _variation(key: str, spec: Any, params: Params, source: str) -> Variation:
         factors, si_unit = {u: to_si(u) for u in units_of("time")}, "s"
     else:
         try:
-            _, si_unit = _field(params, key)
+            _, si_unit = quantity_at(params, key)
         except KeyError as exc:
             raise _err(source, where, f"is not a preset quantity ({exc.args[0]} is unknown); "
                                       "use a key path of the preset (e.g. fins.lift_slope), "
@@ -336,7 +320,7 @@ def sample(sweep: Sweep, params: Params) -> np.ndarray:
         k = 4 if v.per_fin else 1
         x = np.column_stack([_draw(v, sweep.runs, rng, idx) for _ in range(k)])
         if v.relative:
-            nominal, _ = _field(params, v.key)
+            nominal, _ = quantity_at(params, v.key)
             x = nominal * (1.0 + x)
         cols.append(x)
     return np.hstack(cols)
@@ -360,15 +344,8 @@ def run_spec(sweep: Sweep, base: Params, row: np.ndarray) -> RunSpec:
         elif v.key == DELAY_KEY:
             delay = float(vals[0])
         else:
-            p = _replace(p, v.key.split("."), float(vals[0]))
+            p = with_value(p, v.key, float(vals[0]))
     return RunSpec(params=p, scales=scales, bias=bias, delay=delay)
-
-
-def _replace(node: Any, path: list[str], value: float) -> Any:
-    if len(path) == 1:
-        return dataclasses.replace(node, **{path[0]: value})
-    return dataclasses.replace(node, **{path[0]: _replace(getattr(node, path[0]), path[1:],
-                                                          value)})
 
 
 def run_seed(sweep: Sweep, run: int) -> int:

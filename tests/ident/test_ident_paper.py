@@ -12,9 +12,10 @@ from scipy.optimize import brentq
 
 from finrocket_sim.ident import consistency as C
 from finrocket_sim.ident.logdata import LogData
-from finrocket_sim.ident.parameters import Case, with_value
+from finrocket_sim.ident.parameters import Case
 from finrocket_sim.ident.simulate import simulate_log
 from finrocket_sim.params import load_preset, paper
+from finrocket_sim.params.keys import with_value
 
 
 @pytest.fixture(scope="module")

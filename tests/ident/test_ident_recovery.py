@@ -16,8 +16,8 @@ import yaml
 
 from finrocket_sim.cli import main as cli_main
 from finrocket_sim.ident import identify, load_log, resolve_parameters
-from finrocket_sim.ident.parameters import with_value
 from finrocket_sim.params import load_preset
+from finrocket_sim.params.keys import with_value
 from tests.conftest import paper_doc, set_value
 
 LIFT_FACTOR = 0.85  # fin lift slope -15 %
