@@ -1,23 +1,11 @@
-# The LQR (controllers/lqr.yaml, designed once on the nominal `paper` preset) flying a
-# 10 deg pitch step on `rig`, under the uncertainty of paper_pitch_dispersion.yaml (the
-# values the preset had to assume) plus the servo's speed and damping and the computation
-# delay. The summary counts the rigs that meet the targets. Ranges: see sweeps/README.md.
+# The LQR (controllers/lqr.yaml, designed once on the nominal `paper` preset) flying the
+# 10 deg pitch step of scenarios/lqr_pitch_step.yaml on `rig`, under the uncertainty of
+# paper_pitch_dispersion.yaml (the values the preset had to assume) plus the servo's speed
+# and damping and the computation delay. The summary counts the rigs that meet the targets. Ranges: see sweeps/README.md.
 name: lqr_pitch_robustness
 description: Closed-loop LQR 10 deg pitch step on the rig, assumed parameters, servo and delay dispersed.
-scenario:
-  name: lqr_pitch_hold
-  description: 5 s on the rig at the paper's air speed, no open-loop input.
-  preset: paper
-  config: rig
-  duration: {value: 5, unit: s}
-  sample_rate: {value: 100, unit: Hz}
-  seed: 0
-controller: ../controllers/lqr.yaml
-reference:
-  axis: pitch
-  signal: step
-  amplitude: {value: 10, unit: deg}
-  start: {value: 0.5, unit: s}
+# the scenario `finrocket-sim run` flies: its controller and its one reference step
+scenario: ../scenarios/lqr_pitch_step.yaml
 targets:
   settling_time: {value: 2.0, unit: s}
   overshoot: {value: 15, unit: "%"}

@@ -17,8 +17,9 @@ What can vary:
 - ``controller.delay`` [time], in a closed-loop sweep: the run's computation delay
   (`finrocket_sim.runs.sweep_loop`).
 
-A sweep with a ``controller`` section is closed-loop (`finrocket_sim.runs.sweep_loop`);
-the base scenario is a file's path or the scenario mapping itself, inline.
+A sweep whose base scenario has a ``controller`` is closed-loop
+(`finrocket_sim.runs.sweep_loop`); the base scenario is a file's path or the scenario
+mapping itself, inline.
 """
 
 from __future__ import annotations
@@ -37,7 +38,12 @@ from finrocket_sim.core.units import dimension_of, to_si, units_of
 from finrocket_sim.core.yamlio import parse_yaml
 from finrocket_sim.params.keys import quantity_at, with_value
 from finrocket_sim.params.schema import Params
-from finrocket_sim.runs.sweep_loop import DELAY_KEY, ClosedLoop, parse_closed_loop
+from finrocket_sim.runs.sweep_loop import (
+    DELAY_KEY,
+    ClosedLoop,
+    parse_closed_loop,
+    reject_moved_keys,
+)
 
 SCALE_KEYS = ("scale.fin_lift", "scale.body_lift", "scale.drag")
 BIAS_KEY = "fin.bias"
@@ -52,7 +58,7 @@ DISTRIBUTIONS = {
 FIGURES = ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s",
            "settling_time_s")
 _TOP_KEYS = {"name", "description", "scenario", "runs", "seed", "chunk", "vary", "metrics",
-             "keep", "controller", "reference", "targets"}
+             "keep", "targets"}
 _ANGLE = {"deg": math.pi / 180.0, "rad": 1.0}
 
 
@@ -160,6 +166,7 @@ def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = 
                     digest: str = "", runs: int | None = None) -> Sweep:
     if not isinstance(raw, dict):
         raise SweepError(f"{source}: a sweep is a mapping of keys ({', '.join(sorted(_TOP_KEYS))})")
+    reject_moved_keys(raw, source=source, error=SweepError)
     unknown = sorted(set(raw) - _TOP_KEYS)
     if unknown:
         raise _err(source, unknown[0],
@@ -182,14 +189,13 @@ def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = 
 
     base = (scenario_from_dict(inline, source=f"{source} scenario", base_dir=base_dir)
             if inline is not None else load_scenario(scen_path))
-    loop = parse_closed_loop(raw, source=source, base_dir=Path(base_dir), scenario=base,
-                             error=SweepError)
+    loop = parse_closed_loop(raw, source=source, scenario=base, error=SweepError)
     vary = raw.get("vary", {})
     if not isinstance(vary, dict) or not vary:
         raise _err(source, "vary", "must map at least one key path to a distribution")
     if DELAY_KEY in vary and loop is None:
-        raise _err(source, f"vary.{DELAY_KEY}", "varies a controller's delay: the sweep needs "
-                                                 "a 'controller' (closed loop)")
+        raise _err(source, f"vary.{DELAY_KEY}", "varies a controller's delay: the base "
+                                                 "scenario needs a 'controller' (closed loop)")
     if any(k.split(".")[0] == "simulation" for k in vary):
         raise _err(source, "vary", "cannot vary 'simulation.*': the runs of a batch share "
                                    "the physics time step")

@@ -1,10 +1,11 @@
 """Closed-loop sweeps: one controller flying every rig of a batch, and its figures.
 
-A sweep file with a ``controller`` section is closed-loop: the controller file (designed
-once, on its own preset: the rigs are the uncertain ones) runs vectorised between engine
-calls, one batched `Controller.update` for all the runs of a chunk per controller sample,
-on the measurement `finrocket_sim.runs.closed_loop` gives it (IMU attitude, IMU gyro,
-measured fin angles) and one reference step.
+A sweep whose base scenario has a ``controller`` and one step reference (``references``)
+is closed-loop: that controller (designed once, on the scenario's nominal preset: the rigs
+are the uncertain ones) runs vectorised between engine calls, one batched
+`Controller.update` for all the runs of a chunk per controller sample, on the measurement
+`finrocket_sim.runs.closed_loop` gives it (IMU attitude, IMU gyro, measured fin angles)
+and the scenario's reference step.
 
 Timing. The controller period is a whole number m >= 1 of the scenario's sample periods;
 it updates at every m-th sample, at the instant of that sample, and its command goes to
@@ -29,7 +30,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -42,13 +42,12 @@ DELAY_KEY = "controller.delay"
 CL_FIGURES = ("final_error", "rms_error", "peak", "overshoot_pct", "rise_time_s",
               "settling_time_s")
 SATURATION = "saturation_time_s"
-#: the axis of a reference -> the signal the controller tracks (roll: by its roll mode)
-_AXIS_SIGNAL = {"pitch": "theta", "yaw": "psi"}
+#: the signal a reference tracks -> its axis
+_SIGNAL_AXIS = {"theta": "pitch", "psi": "yaw", "phi": "roll", "phidot": "roll"}
 #: targets: key -> (dimension, figure it bounds); steady_state_error bounds |final_error|
 TARGETS = {"settling_time": ("time", "settling_time_s"),
            "overshoot": ("ratio", "overshoot_pct"),
            "steady_state_error": (None, "final_error")}
-_REF_KEYS = {"axis", "signal", "amplitude", "start"}
 
 
 class _Err(UserError, ValueError):
@@ -57,9 +56,10 @@ class _Err(UserError, ValueError):
 
 @dataclass(frozen=True)
 class ClosedLoop:
-    """The validated closed-loop part of a sweep (SI units)."""
+    """The validated closed-loop part of a sweep (SI units): the base scenario's controller
+    and its one step reference, and the sweep's targets."""
 
-    controller_path: Path
+    controller_source: str  # the scenario's controller: a file's path, or "inline"
     axis: str  # pitch, yaw or roll
     signal: str  # the reference's name for the controller: theta, psi, phi or phidot
     amplitude: float  # [rad] or [rad/s]
@@ -88,63 +88,52 @@ class ClosedLoop:
         return ReferenceTerm(target=self.signal, signal="step", amplitude=self.amplitude,
                              start=self.start)
 
-    def controller(self):
-        """A fresh controller of the file (each chunk builds its own)."""
-        from finrocket_sim.control.files import load_controller  # python-control: only here
 
-        return load_controller(self.controller_path)
+def reject_moved_keys(raw: dict, *, source: str, error: type[UserError] = _Err) -> None:
+    """A sweep's own ``controller``/``reference`` keys: they belong to its base scenario."""
+    for key, moved in (("controller", "controller: ../controllers/lqr.yaml"),
+                       ("reference", "references: [{track: pitch, signal: step, ...}]")):
+        if key in raw:
+            raise error(f"{source}: '{key}' belongs in the base scenario ('{moved}' under "
+                        "'scenario:', or in the scenario file): a closed-loop sweep flies "
+                        "the scenario's own controller and reference")
 
 
-def parse_closed_loop(raw: dict, *, source: str, base_dir: Path, scenario,
+def parse_closed_loop(raw: dict, *, source: str, scenario,
                       error: type[UserError] = _Err) -> ClosedLoop | None:
-    """The ``controller``, ``reference`` and ``targets`` sections (None: open loop)."""
-    if "controller" not in raw:
-        for key in ("reference", "targets"):
-            if key in raw:
-                raise error(f"{source}: '{key}' needs a 'controller' (the path of a "
-                            "controller file, e.g. ../controllers/lqr.yaml)")
+    """The closed loop of a sweep whose base scenario has a ``controller`` (None: open
+    loop): that controller, the scenario's one step reference, and the sweep's
+    ``targets``."""
+    ctl = scenario.controller
+    if ctl is None:
+        if "targets" in raw:
+            raise error(f"{source}: 'targets' needs a closed-loop base scenario: give the "
+                        "scenario a 'controller' and one step reference in 'references'")
         return None
-    path = raw["controller"]
-    if not isinstance(path, str):
-        raise error(f"{source}: 'controller' must be the path of a controller file")
-    path = Path(path) if Path(path).is_absolute() else Path(base_dir) / path
-    from finrocket_sim.control.files import load_controller  # python-control: closed loop only
-
-    ctl = load_controller(path)
+    refs = scenario.references
+    if len(refs) != 1 or refs[0].signal != "step":
+        raise error(f"{source}: a closed-loop sweep's figures are those of one step: give "
+                    f"its scenario exactly one 'references' term with signal: step (it has "
+                    f"{len(refs)}{'' if len(refs) != 1 else ', a ' + refs[0].signal})")
+    ref = refs[0]
+    if ref.amplitude == 0:
+        raise error(f"{source}: the scenario's reference step has amplitude 0; a step "
+                    "needs an amplitude")
+    if ref.stop is not None:
+        raise error(f"{source}: the scenario's reference step has a 'stop'; a sweep's step "
+                    "figures need the step held to the end: remove it")
     ts = scenario.sample_period
     m = ctl.dt / ts
     if round(m) < 1 or abs(m - round(m)) > 1e-9 * m:
-        raise error(f"{source}: 'controller' {path} runs every {ctl.dt * 1e3:g} ms, not a "
-                    f"whole multiple of the scenario's sample period {ts * 1e3:g} ms; give the "
-                    "scenario a sample_rate whose period divides the controller's")
-    ref = raw.get("reference")
-    if not isinstance(ref, dict):
-        raise error(f"{source}: 'reference' must be a mapping {{axis: pitch|yaw|roll, signal: "
-                    "step, amplitude: {value, unit}, start: {value, unit}}")
-    bad = sorted(set(ref) - _REF_KEYS)
-    if bad:
-        raise error(f"{source}: unknown key 'reference.{bad[0]}'; allowed: "
-                    f"{', '.join(sorted(_REF_KEYS))}")
-    axis = ref.get("axis")
-    if axis not in ("pitch", "yaw", "roll"):
-        raise error(f"{source}: 'reference.axis' is {axis!r}; choose pitch, yaw or roll")
-    if ref.get("signal", "step") != "step":
-        raise error(f"{source}: 'reference.signal' is {ref.get('signal')!r}; a sweep's "
-                    "figures are step figures: use step")
-    signal = _AXIS_SIGNAL.get(axis) or ctl.law.reference_names[2]
-    dim = "rate" if signal == "phidot" else "angle"
-    kw = dict(source=source, error=error)
-    amp = parse_quantity(ref.get("amplitude"), dim, key="reference.amplitude", **kw)
-    if amp == 0:
-        raise error(f"{source}: 'reference.amplitude' is 0; a step needs an amplitude")
-    start = (parse_quantity(ref["start"], "time", key="reference.start", check="nonneg", **kw)
-             if "start" in ref else 0.0)
-    if start >= scenario.duration:
-        raise error(f"{source}: 'reference.start' is after the scenario's end "
-                    f"({scenario.duration:g} s)")
-    loop = ClosedLoop(controller_path=path, axis=axis, signal=signal, amplitude=amp,
-                      start=start, period=ctl.dt, samples_per_update=int(round(m)),
-                      design_delay=ctl.delay * ctl.dt, fin_limit=ctl.fin_limit, targets=())
+        raise error(f"{source}: the scenario's controller runs every {ctl.dt * 1e3:g} ms, "
+                    f"not a whole multiple of the scenario's sample period {ts * 1e3:g} ms; "
+                    "give the scenario a sample_rate whose period divides the controller's")
+    node = scenario.raw.get("controller")
+    loop = ClosedLoop(controller_source=node if isinstance(node, str) else "inline",
+                      axis=_SIGNAL_AXIS[ref.target], signal=ref.target,
+                      amplitude=ref.amplitude, start=ref.start, period=ctl.dt,
+                      samples_per_update=int(round(m)), design_delay=ctl.delay * ctl.dt,
+                      fin_limit=ctl.fin_limit, targets=())
     return _with_targets(loop, raw.get("targets"), source, error)
 
 
@@ -195,7 +184,7 @@ def fly(rb, loop: ClosedLoop, scenario, air_world: np.ndarray, offsets: np.ndarr
     limits: (nsim,) the fin limit of each run [rad]; rec: (nsim, n, 6) euler and Euler
     rates. Returns (nsim,) saturation time [s].
     """
-    ctl = loop.controller()
+    ctl = scenario.new_controller()
     nsim, n = rec.shape[0], rec.shape[1]
     # at least two rows: numpy's matrix product takes another route for a single row
     # (matrix-vector), whose rounding differs, and a run must not depend on its chunk

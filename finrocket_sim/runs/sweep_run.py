@@ -207,7 +207,7 @@ def assemble(sweep: Sweep, out: Path) -> dict:
     loop = sweep.closed_loop
     if loop is not None:
         summary["closed_loop"] = {
-            "controller": str(loop.controller_path.resolve()), "axis": loop.axis,
+            "controller": loop.controller_source, "axis": loop.axis,
             "reference": loop.signal, "amplitude": float(np.degrees(loop.amplitude)),
             "amplitude_unit": "deg/s" if loop.signal == "phidot" else "deg",
             "start_s": loop.start, "controller_period_s": loop.period,

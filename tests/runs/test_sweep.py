@@ -168,9 +168,10 @@ def _closed_files(tmp_path: Path, *, rate_hz: float = 50, runs: int = 4, chunk: 
           config: rig
           duration: {{value: {duration_s}, unit: s}}
           sample_rate: {{value: 100, unit: Hz}}
-        controller: {ctl}
-        reference: {{axis: pitch, signal: step, amplitude: {{value: {amplitude_deg}, unit: deg}},
-                    start: {{value: 0.1, unit: s}}}}
+          controller: {ctl}
+          references:
+            - {{track: pitch, signal: step, amplitude: {{value: {amplitude_deg}, unit: deg}},
+               start: {{value: 0.1, unit: s}}}}
         runs: {runs}
         seed: 3
         chunk: {chunk}
@@ -192,13 +193,12 @@ def _reference_closed_loop(sw, scen, run: int):
     steps per controller sample), the sensors made current (mj_forward) at each sample."""
     import mujoco
 
-    from finrocket_sim.control.files import load_controller
     from finrocket_sim.nonlinear.simulator import RigSimulator
     from finrocket_sim.runs.sweep import run_seed, run_spec
 
     spec = run_spec(sw, scen.params, sample(sw, scen.params)[run])
     loop = sw.closed_loop
-    ctl = load_controller(loop.controller_path)
+    ctl = scen.new_controller()
     ctl.reset(batch=2)
     dt = scen.timestep
     per, m = scen.steps_per_sample, loop.samples_per_update
@@ -233,7 +233,7 @@ def test_a_closed_loop_run_is_the_one_rig_loop_with_its_delay(tmp_path):
     between samples, servo rate limit and gain varied) is the slow one-rig loop, bit for
     bit in a chunk of its own and in a chunk with others."""
     # delays of 0, 13 and 7 physics steps beyond the controller's own (one sample: 10 steps)
-    sw = load_sweep(_closed_files(tmp_path, amplitude_deg=40,
+    sw = load_sweep(_closed_files(tmp_path, amplitude_deg=28,
                                   delay="distribution: list, values: [20, 33, 27]"))
     scen = sw.scenario()
     assert sw.closed_loop.samples_per_update == 2
@@ -248,7 +248,7 @@ def test_a_closed_loop_run_is_the_one_rig_loop_with_its_delay(tmp_path):
                                       ref)
         assert alone["metrics"][0, -1] == sat  # saturation time
     assert extras == [0, 13, 7]
-    assert together["metrics"][:, -1].max() > 0  # a 40 deg step saturates the fins
+    assert together["metrics"][:, -1].max() > 0  # a 28 deg step saturates the fins
 
 
 def test_closed_loop_figures_against_their_definitions(tmp_path):
@@ -313,7 +313,7 @@ def test_targets_fraction_is_counted_from_the_table(tmp_path):
 
 
 @pytest.mark.parametrize("kw, match", [
-    ({"rate_hz": 30}, "not a whole multiple of the scenario's sample period"),
+    ({"rate_hz": 40}, "not a whole multiple of the scenario.s sample period"),
     ({"delay": "distribution: uniform, low: 5, high: 30"}, "below the controller's own 20 ms"),
 ])
 def test_bad_closed_loop_sweeps_say_the_fix(tmp_path, kw, match):
@@ -513,7 +513,16 @@ def test_closed_loop_keys_need_a_closed_loop(tmp_path, extra, match):
         load_sweep(_files(tmp_path, VARY + extra))
 
 
-def test_a_reference_without_a_controller_is_refused(tmp_path):
-    path = _files(tmp_path, VARY, extra="reference: {axis: pitch}\n")
-    with pytest.raises(UserError, match="'reference' needs a 'controller'"):
+@pytest.mark.parametrize("extra", ["reference: {axis: pitch}\n",
+                                   "controller: ../controllers/lqr.yaml\n"])
+def test_a_sweeps_own_controller_or_reference_is_refused(tmp_path, extra):
+    """They are the base scenario's: the message says where they belong."""
+    path = _files(tmp_path, VARY, extra=extra)
+    with pytest.raises(UserError, match="belongs in the base scenario"):
+        load_sweep(path)
+
+
+def test_targets_need_a_closed_loop_scenario(tmp_path):
+    path = _files(tmp_path, VARY, extra="targets: {overshoot: {value: 15, unit: '%'}}\n")
+    with pytest.raises(UserError, match="'targets' needs a closed-loop base scenario"):
         load_sweep(path)
