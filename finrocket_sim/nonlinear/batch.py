@@ -12,9 +12,11 @@ advance (`slew_sequence`) and handed to the engine as the control sequence; the 
 runs the same `mj_step` calls in the same order (the batch is bit-identical to a serial loop
 at any thread count).
 
-Read-outs describe the instant they are read at: after each advance the position and
-velocity stages are recomputed (``mjSTAGE_VEL``), so sensors and body rates are those of
-the new state, not of the start of the last step.
+Read-outs describe the instant they are read at: the IMU's sensor values and the body
+rates are computed from the state the engine returned by the gimbal's kinematics
+(`finrocket_sim.nonlinear.sensors`, as `RigSimulator` reads them), not taken from the
+engine's sensors, which describe the start of the last step; so an advance is one engine
+call, with no second one to bring the sensors up to date.
 
 Shapes: ``(nsim, 3)`` gimbal angles (phi, theta, psi) [rad] and rates [rad/s]; ``(nsim, 4)``
 fin commands and angles [rad]; ``(nsim, 3)`` wind in the world frame [m/s].
@@ -32,6 +34,7 @@ from finrocket_sim.core.names import FIN_NAMES, GIMBAL_JOINTS
 from finrocket_sim.nonlinear.imperfections import ImuDelay, ServoInput, gyro_bias
 from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
+from finrocket_sim.nonlinear.sensors import ImuSensors
 from finrocket_sim.nonlinear.simulator import SimulationDiverged, quat_mul, quat_to_euler_zyx
 from finrocket_sim.params.schema import Params
 
@@ -105,15 +108,13 @@ class RigBatch:
         self._qvel = self.batch.bind("qvel")
         self._ctrl = self.batch.bind("ctrl")
         self._plugin_state = self.batch.bind("plugin_state")
-        self._sensordata = self.batch.bind("sensordata")
         self._hinge_qpos = np.array([m.joint(n).qposadr[0] for n in GIMBAL_JOINTS])
         self._hinge_dof = np.array([m.joint(n).dofadr[0] for n in GIMBAL_JOINTS])
         self._act = np.array([m.actuator(n).id for n in FIN_NAMES])
         self._fin_qpos = (np.array([m.joint(n).qposadr[0] for n in FIN_NAMES])
                           if config == "rig" else None)
-        gyro, quat = m.sensor("imu_gyro").adr[0], m.sensor("imu_quat").adr[0]
-        self._gyro = slice(gyro, gyro + 3)
-        self._quat = slice(quat, quat + 4)
+        self._sensors = ImuSensors(m)
+        self._gyro, self._quat = self._sensors.gyro, self._sensors.quat
         self._aero = aero_state_slice(m, "aero")
         inv = np.zeros(4)
         mujoco.mju_negQuat(inv, m.body("tunnel").quat)
@@ -158,11 +159,11 @@ class RigBatch:
         self._ctrl[:, self._act] = fins
         self._command = fins.copy()
         self._servo_input.reset(fins)
-        self._imu_delay.reset()
         self.rngs = [np.random.default_rng(int(s)) for s in self.seeds]
         self.steps = 0
         self.diverged = np.zeros(self.nsim, dtype=bool)
         self.batch.forward()
+        self._imu_delay.reset(self._sensors.read(self._qpos, self._qvel)[0])
 
     @property
     def time(self) -> float:
@@ -193,10 +194,8 @@ class RigBatch:
         fins = np.array(np.broadcast_to(np.asarray(fins, dtype=float), (self.nsim, 4)))
         self._command = self._clip(fins)
 
-    def advance(self, nstep: int, *, strict: bool = True, commands=None, record: bool = False,
-                current: bool = True):
-        """Advance every simulation nstep physics steps, in one engine call; then make the
-        read-outs current.
+    def advance(self, nstep: int, *, strict: bool = True, commands=None, record: bool = False):
+        """Advance every simulation nstep physics steps, in one engine call.
 
         The fins hold the last `command`, or follow ``commands``: (nsim, nstep, 4) fin
         commands [rad], one per physics step (a command that changes between samples, e.g.
@@ -204,9 +203,7 @@ class RigBatch:
         run: one call for many samples); the last one is held after.
 
         record: return the gimbal state after every step, (euler, euler_rates), each
-        (nsim, nstep, 3). current=False skips making the sensors and body rates current (a
-        second engine call) for a caller that reads only the gimbal (`gimbal`,
-        `fin_angles`, the records): `outputs` is then stale until the next current call.
+        (nsim, nstep, 3).
 
         A simulation whose state goes non-finite or that raises a MuJoCo warning is marked in
         `diverged` (the engine stops stepping it); strict raises SimulationDiverged naming
@@ -230,17 +227,18 @@ class RigBatch:
         else:
             ctrl[:, :, self._act] = held if commands is not None else held[:, None, :]
         clock = mujoco.mjtState.mjSTATE_TIME
-        items = [clock, "qpos", "qvel"] if record else [clock]
         delay = self._imu_delay.active and self.config == "rig"
-        if delay:  # each step's sensors (of its starting instant), for the delayed IMU
-            items.append("sensordata")
+        # each instant's state: asked for, or for the delayed IMU
+        items = [clock, "qpos", "qvel"] if record or delay else [clock]
         rec = self.batch.rollout(nstep, control=ctrl,
                                  control_spec=mujoco.mjtState.mjSTATE_CTRL, record=items)
         if delay:
-            self._imu_delay.record_sequence(rec["sensordata"])
+            last = min(nstep, self._imu_delay.lookback)
+            qpos, qvel = rec["qpos"][:, -last:], rec["qvel"][:, -last:]
+            sd = self._sensors.read(qpos.reshape(-1, qpos.shape[-1]),
+                                    qvel.reshape(-1, qvel.shape[-1]))[0]
+            self._imu_delay.record_sequence(sd.reshape(self.nsim, last, -1))
         self.steps += nstep
-        if current:
-            self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
         # the engine stops a simulation whose warning counters rise: its clock falls behind
         stopped = rec[clock][:, -1, 0] < self.time - 0.5 * float(self.model.opt.timestep)
         finite = (np.all(np.isfinite(self._qpos), axis=1)
@@ -279,14 +277,12 @@ class RigBatch:
                 j += 1
             self.set_wind(wind[:, i])
             euler, rates = self.advance((j - i) * per, strict=strict, record=True,
-                                        current=False,
                                         commands=np.repeat(commands[:, i:j], per, axis=1))
             out[:, i + 1:j + 1, :3] = euler[:, per - 1::per]
             out[:, i + 1:j + 1, 3:] = rates[:, per - 1::per]
             i = j
         self.set_wind(wind[:, -1])
         self.command(commands[:, -1])
-        self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
         return out
 
     # --- read-outs -------------------------------------------------------------------
@@ -306,10 +302,9 @@ class RigBatch:
 
     def outputs(self) -> BatchOutputs:
         """The named outputs now (draws IMU noise in ``rig``: call once per sample)."""
-        sd = self._sensordata
-        rates = sd[:, self._gyro].copy()
+        sd, rates = self._sensors.read(self._qpos, self._qvel)
         if self.config == "rig" and self._imu_delay.active:  # the values of instant t - D
-            sd = self._imu_delay.delayed(sd)
+            sd = self._imu_delay.delayed()
         att = quat_to_euler_zyx(quat_mul(self._tunnel_inv, sd[:, self._quat].T)).T
         gyro = sd[:, self._gyro].copy()
         if self.config == "rig":

@@ -116,30 +116,34 @@ def gyro_bias(params: Params) -> np.ndarray:
 
 
 class ImuDelay:
-    """The sensor values of the last D physics-step instants (D = `delay_steps`).
+    """The sensor values of the last D + 1 instants the simulation reached (D =
+    `delay_steps`), so that a read-out at t reports the values of instant t - D.
 
-    Record after every physics step the sensor vector the engine left (that of the step's
-    starting instant: mj_step evaluates sensors before it integrates); `delayed` then gives
-    the value of instant t - D for a read-out at t. ``active`` is False for D = 0.
+    `reset` records the starting instant's values, `record_sequence` those of the
+    instants each physics step reaches; until D steps have passed, `delayed` gives the
+    starting instant's. ``active`` is False for D = 0.
     """
 
     def __init__(self, params: Params):
         self.steps = delay_steps(params)
         self.active = self.steps > 0
-        self._history: deque = deque(maxlen=max(self.steps, 1))
+        self._history: deque = deque(maxlen=self.steps + 1)
 
-    def reset(self) -> None:
+    def reset(self, values: np.ndarray) -> None:
+        """Start again from the values of the starting instant (a copy is kept)."""
         self._history.clear()
+        self._history.append(np.array(values, dtype=float))
 
-    def record(self, sensors: np.ndarray) -> None:
-        """Add the sensor values of one more instant (a copy is kept)."""
-        self._history.append(np.array(sensors, dtype=float))
+    def record_sequence(self, values: np.ndarray) -> None:
+        """Add ``(..., nstep, n)`` values of nstep instants reached, oldest first."""
+        for k in range(max(0, values.shape[-2] - self.steps - 1), values.shape[-2]):
+            self._history.append(np.array(values[..., k, :], dtype=float))
 
-    def record_sequence(self, sensors: np.ndarray) -> None:
-        """Add ``(..., nstep, n)`` sensor values of nstep instants, oldest first."""
-        for k in range(max(0, sensors.shape[-2] - self.steps), sensors.shape[-2]):
-            self.record(sensors[..., k, :])
+    @property
+    def lookback(self) -> int:
+        """How many of the latest instants `record_sequence` needs: D + 1."""
+        return self.steps + 1
 
-    def delayed(self, now: np.ndarray) -> np.ndarray:
-        """The sensor values of instant t - D; `now` (instant t) before the first step."""
-        return self._history[0] if self._history else now
+    def delayed(self) -> np.ndarray:
+        """The sensor values of instant t - D (the starting instant's before t = D)."""
+        return self._history[0]

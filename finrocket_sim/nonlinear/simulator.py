@@ -5,9 +5,10 @@ Names keep the three kinds of rate apart: ``euler_rates`` are the gimbal joint r
 ``imu_gyro`` what the IMU reports (body rates, saturated per axis and noisy in ``rig``).
 
 Read-outs describe the instant they are read at. After `mj_step` MuJoCo's derived fields
-(sensors, body velocities) are those of the start of the last step, one step late; so
-before reading, the position and velocity stages are recomputed at the current state
-(`refresh`), which leaves the state, and so the next step, untouched.
+(sensors, body velocities) are those of the start of the last step, one step late; so the
+IMU's sensor values and the body rates are computed from the current state by the
+gimbal's kinematics (`finrocket_sim.nonlinear.sensors`, equal to MuJoCo's sensors at that
+state to round-off), which leaves the state, and so the next step, untouched.
 
 Stepping takes one engine call per `step`, however many physics steps it holds: the
 ``rig`` servo's slew limiter depends only on the command and its own previous output, so
@@ -28,6 +29,7 @@ from mujoco import rollout as mj_rollout
 from finrocket_sim.nonlinear.imperfections import ImuDelay, ServoInput, gyro_bias
 from finrocket_sim.nonlinear.model import FIN_NAMES, GIMBAL_JOINTS, build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
+from finrocket_sim.nonlinear.sensors import ImuSensors
 from finrocket_sim.params.schema import Params
 
 PAPER_STATE = ("x", "y", "z", "xdot", "ydot", "zdot",
@@ -85,14 +87,6 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
 
 
-def body_rates_of(cvel: np.ndarray, xmat: np.ndarray) -> np.ndarray:
-    """(n, 3) angular velocity in body axes from a body's (n, 6) `cvel` and (n, 9) `xmat`:
-    R^T omega_world, summed in the order of `mujoco.mj_objectVelocity`."""
-    w = cvel[:, :3]
-    r = xmat.reshape(-1, 3, 3)
-    return r[:, 0] * w[:, :1] + r[:, 1] * w[:, 1:2] + r[:, 2] * w[:, 2:3]
-
-
 def imu_readings(params: Params, config: str, gyro: np.ndarray, quat: np.ndarray,
                  tunnel_inv: np.ndarray, rng: np.random.Generator | None,
                  bias: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -143,8 +137,8 @@ class RigSimulator:
         self._rocket = m.body("rocket").id
         self._tunnel_inv = np.zeros(4)
         mujoco.mju_negQuat(self._tunnel_inv, m.body("tunnel").quat)
-        self._gyro = slice(m.sensor("imu_gyro").adr[0], m.sensor("imu_gyro").adr[0] + 3)
-        self._quat = slice(m.sensor("imu_quat").adr[0], m.sensor("imu_quat").adr[0] + 4)
+        self._sensors = ImuSensors(m)
+        self._gyro, self._quat = self._sensors.gyro, self._sensors.quat
         self._aero_state = aero_state_slice(m, "aero") if aero else None
         self._dmax = params.servo.rate_limit * m.opt.timestep
         self._slew = None
@@ -174,10 +168,10 @@ class RigSimulator:
         self.data.ctrl[self._act] = fins
         self._command = fins.copy()
         self._servo_input.reset(fins)
-        self._imu_delay.reset()
         self._steps = 0
         self.rng = np.random.default_rng(self.seed)
         mujoco.mj_forward(self.model, self.data)
+        self._imu_delay.reset(self._readings()[0])
 
     @property
     def time(self) -> float:
@@ -271,17 +265,17 @@ class RigSimulator:
         if nstep == 0:
             return
         mujoco.mj_getState(m, d, self._state, STATE_SPEC)
-        delay = self._imu_delay.active and self.config == "rig"
-        # each step's sensors (those of its starting instant), for the delayed IMU
-        sensors = np.empty((1, nstep, m.nsensordata)) if delay else None
+        delay = self.imu_delayed
+        if delay and states is None:  # each instant's state, for the delayed IMU
+            states = np.empty((nstep, self._state.size))
         self._engine.rollout([m], [d], self._state[None], ctrl[None],
                              control_spec=_CTRL_SPEC, nstep=nstep, skip_checks=True,
                              initial_warmstart=d.qacc_warmstart[None].copy(),
-                             state=None if states is None else states[None],
-                             sensordata=sensors)
+                             state=None if states is None else states[None])
         self._steps += nstep
         if delay:
-            self._imu_delay.record_sequence(sensors[0])
+            qpos, qvel = state_fields(m, states[-self._imu_delay.lookback:])
+            self._imu_delay.record_sequence(self._sensors.read(qpos, qvel)[0])
         self._check()
 
     def _check(self) -> None:
@@ -295,22 +289,14 @@ class RigSimulator:
                 f"MuJoCo warning(s) {', '.join(bad)} by t = {d.time:.4f} s")
 
     # --- read-outs -------------------------------------------------------------------
-    def refresh(self) -> None:
-        """Recompute the position and velocity stages (sensors, body velocities) at the
-        current state, as mj_forward does but without the acceleration stage, whose
-        solver warm start the next step reads: stepping after a refresh gives the same bits.
-        """
-        m, d = self.model, self.data
-        mujoco.mj_fwdPosition(m, d)
-        mujoco.mj_sensorPos(m, d)
-        mujoco.mj_fwdVelocity(m, d)
-        mujoco.mj_sensorVel(m, d)
+    def _readings(self) -> tuple[np.ndarray, np.ndarray]:
+        """(sensor values (nsensordata,), body rates (3,)) at the current state."""
+        sd, rates = self._sensors.read(self.data.qpos[None], self.data.qvel[None])
+        return sd[0], rates[0]
 
     def body_rates(self) -> np.ndarray:
         """(p, q, r) [rad/s]: rocket angular velocity in body axes, now."""
-        self.refresh()
-        b = self._rocket
-        return body_rates_of(self.data.cvel[b][None], self.data.xmat[b][None])[0]
+        return self._readings()[1]
 
     def fin_angles(self) -> np.ndarray:
         if self._fin_qpos is None:
@@ -319,10 +305,8 @@ class RigSimulator:
 
     def imu(self) -> tuple[np.ndarray, np.ndarray]:
         """(gyro (3,) [rad/s], attitude (phi, theta, psi) [rad]) as the IMU reports them now."""
-        self.refresh()
-        sd = self.data.sensordata
-        if self.config == "rig" and self._imu_delay.active:  # the values of instant t - D
-            sd = self._imu_delay.delayed(sd)
+        # the values of instant t - D with a delayed IMU
+        sd = self._imu_delay.delayed() if self.imu_delayed else self._readings()[0]
         gyro, att = imu_readings(self.params, self.config, sd[self._gyro][None],
                                  sd[self._quat][None], self._tunnel_inv, self.rng,
                                  self._gyro_bias)
@@ -343,7 +327,7 @@ class RigSimulator:
         then need the steps in between (`imu`), not only the states (`outputs_of`)."""
         return self.config == "rig" and self._imu_delay.active
 
-    def outputs_of(self, states: np.ndarray, chunk: int = 512, *,
+    def outputs_of(self, states: np.ndarray, *,
                    imu: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         """The read-outs of many engine states at once (n, `STATE_SPEC` size), as `outputs`
         gives them one state at a time: ``euler``, ``euler_rates``, ``body_rates``,
@@ -352,26 +336,11 @@ class RigSimulator:
         (gyro, attitude) (n, 3) each, read by `imu` as the states were reached, instead
         (a delayed IMU).
 
-        The stages are recomputed for up to `chunk` states per engine call
-        (`mujoco.batch`, the same functions as `refresh`: the same bits).
+        The sensor values come from the gimbal's kinematics, as `outputs` reads them.
         """
-        from mujoco import batch as mj_batch  # a bulk read-out only: not every user needs it
-
         m = self.model
-        n = states.shape[0]
         qpos, qvel = state_fields(m, states)
-        b = mj_batch.Batch(m, nsim=max(1, min(n, chunk)), nthread=1)
-        fields = {k: b.bind(k) for k in ("qpos", "qvel", "sensordata", "cvel", "xmat")}
-        sd = np.empty((n, m.nsensordata))
-        cvel, xmat = np.empty((n, 6)), np.empty((n, 9))
-        for lo in range(0, n, b.nsim):
-            k = min(b.nsim, n - lo)
-            fields["qpos"][:k] = qpos[lo:lo + k]
-            fields["qvel"][:k] = qvel[lo:lo + k]
-            b.forward(ids=np.arange(k), stage=mujoco.mjtStage.mjSTAGE_VEL)
-            sd[lo:lo + k] = fields["sensordata"][:k]
-            cvel[lo:lo + k] = fields["cvel"][:k, self._rocket]
-            xmat[lo:lo + k] = fields["xmat"][:k, self._rocket]
+        sd, rates = self._sensors.read(qpos, qvel)
         if imu is not None:
             gyro, att = imu
         elif self.imu_delayed:
@@ -382,7 +351,7 @@ class RigSimulator:
                                      sd[:, self._quat], self._tunnel_inv, self.rng,
                                      self._gyro_bias)
         return {"euler": qpos[:, self._hinge_qpos], "euler_rates": qvel[:, self._hinge_dof],
-                "body_rates": body_rates_of(cvel, xmat), "imu_gyro": gyro, "imu_euler": att}
+                "body_rates": rates, "imu_gyro": gyro, "imu_euler": att}
 
     def fin_angles_of(self, states: np.ndarray, ctrl: np.ndarray) -> np.ndarray:
         """(n, 4) fin angles [rad] of engine states reached by steps whose last ctrl rows

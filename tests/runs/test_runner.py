@@ -415,7 +415,9 @@ def test_simulator_outputs_describe_the_current_instant():
     d = mujoco.MjData(sim.model)
     d.qpos[:], d.qvel[:], d.ctrl[:] = sim.data.qpos, sim.data.qvel, sim.data.ctrl
     mujoco.mj_forward(sim.model, d)
-    np.testing.assert_array_equal(o.imu_gyro, d.sensordata[sim._gyro])
+    # the gyro is the gimbal's kinematics, MuJoCo's sensor another route to the same
+    # vector: a few round-offs of the 20 rad/s roll rate (1e-13 is 30 ulps of it)
+    np.testing.assert_allclose(o.imu_gyro, d.sensordata[sim._gyro], rtol=0, atol=1e-13)
     res = np.zeros(6)
     mujoco.mj_objectVelocity(sim.model, d, mujoco.mjtObj.mjOBJ_XBODY, sim._rocket, res, 1)
     np.testing.assert_allclose(o.body_rates, res[:3], rtol=0, atol=1e-12)  # two routes

@@ -1,0 +1,44 @@
+"""The IMU's sensor values from the gimbal's kinematics equal MuJoCo's own sensors."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from finrocket_sim.nonlinear.model import build_model
+from finrocket_sim.nonlinear.sensors import ImuSensors
+from finrocket_sim.params import load_preset
+
+
+@pytest.mark.parametrize("config", ["ideal", "rig"])
+@pytest.mark.parametrize("order", ["zyx", "xyz", "zxy", "yxz"])
+def test_kinematic_sensors_are_mujocos_sensors(config, order):
+    """At random states (angles over +-3 rad, rates up to 30 rad/s, so the rig's gyro
+    cutoff clips some), the closed forms give MuJoCo's gyro and framequat sensors after
+    mj_forward, and the rocket's body rates of mj_objectVelocity, in every Euler order."""
+    p = load_preset("paper")
+    p = dataclasses.replace(p, gimbal=dataclasses.replace(p.gimbal, euler_order=order))
+    m = build_model(p, config)
+    d = mujoco.MjData(m)
+    sensors = ImuSensors(m)
+    rng = np.random.default_rng(4)
+    n = 50
+    qpos = rng.uniform(-3.0, 3.0, (n, m.nq))
+    qvel = rng.uniform(-30.0, 30.0, (n, m.nv))
+    values, rates = sensors.read(qpos, qvel)
+    clipped = 0
+    for k in range(n):
+        d.qpos[:], d.qvel[:] = qpos[k], qvel[k]
+        mujoco.mj_forward(m, d)
+        # two routes to one vector: MuJoCo goes through the spatial velocity at the CoM
+        # frame, these sum hinge axes; 1e-13 is a few dozen round-offs of a 30 rad/s rate
+        np.testing.assert_allclose(values[k], d.sensordata, rtol=0, atol=1e-13)
+        res = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, m.body("rocket").id, res, 1)
+        np.testing.assert_allclose(rates[k], res[:3], rtol=0, atol=1e-13)
+        clipped += np.any(np.abs(rates[k]) > np.abs(values[k, sensors.gyro]) + 1e-9)
+    # the rig's gyro saturates at its range (the sensor's cutoff); ideal has none
+    assert (clipped > 0) == (config == "rig" and m.sensor_cutoff[m.sensor("imu_gyro").id] > 0)
