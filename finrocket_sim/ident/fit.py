@@ -12,7 +12,16 @@ that batch and keeps the Jacobian for the optimiser's next request at the same p
 (the trust-region method asks for it at each accepted point; only rejected trial points
 pay for columns that go unused).
 
-The uncertainty is `statistics.uncertainty` at the optimum.
+A log that starts moving (a wind-off swing: `LogData.moving_axes`) adds the initial angle
+and rate of each moving axis to the unknowns, as nuisance parameters of that log only: its
+batch grows by their steps, the other logs' rows of their Jacobian columns are zero. The
+start of a coast cannot be read off its first rows well enough (0.01 deg/s of initial rate
+moves a 13 s coast's end by 0.13 deg, 2.6 noise deviations), and fixing it there would
+put that error into the model's parameters with intervals that do not know it.
+
+The uncertainty is `statistics.uncertainty` at the optimum, over all unknowns: the
+intervals and correlations of the model's parameters include the nuisance parameters'
+share.
 """
 
 from __future__ import annotations
@@ -36,6 +45,9 @@ __all__ = ["DIFF_STEP", "Estimate", "IdentResult", "LogFit", "identify"]
 #: outputs are smooth in the parameters to about 1e-10), small enough that the forward
 #: difference's own error (of order the step) stays below the intervals' width
 DIFF_STEP = 1e-3
+#: value of z = 1 of a nuisance initial angle [rad] and rate [rad/s]: with `DIFF_STEP` a
+#: difference step of 1e-5 rad (rad/s), far below the noise and far above round-off
+NUISANCE_SCALE = 0.01
 
 
 @dataclass(frozen=True)
@@ -67,6 +79,10 @@ class LogFit:
     fit_after: dict
     cost_before: float
     cost_after: float
+    #: (2, 3) gimbal angles [rad] and rates [rad/s] the fitted simulation started from
+    initial: np.ndarray | None = None
+    #: (2, 3) their 95 % half-widths where estimated (a moving axis), else NaN
+    initial_ci95: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -116,6 +132,8 @@ class IdentResult:
             "cost_after": self.cost_after,
             "cost_per_log": {lf.log.name: {"before": lf.cost_before, "after": lf.cost_after}
                              for lf in self.logs},
+            "initial_state": {lf.log.name: _initial_dict(lf) for lf in self.logs
+                              if lf.log.moving_axes},
             "s2": self.s2,
             "dof": self.dof,
             "nfev": self.nfev,
@@ -125,19 +143,60 @@ class IdentResult:
         }
 
 
+def _initial_dict(lf: LogFit) -> dict:
+    """A moving log's estimated initial state (SI; half-widths NaN where not estimated)."""
+    axes = ("roll", "pitch", "yaw")
+    return {"moving_axes": [axes[a] for a in lf.log.moving_axes],
+            "euler_rad": lf.initial[0].tolist(), "euler_rates_rad_s": lf.initial[1].tolist(),
+            "ci95_euler_rad": lf.initial_ci95[0].tolist(),
+            "ci95_euler_rates_rad_s": lf.initial_ci95[1].tolist()}
+
+
 class _Evaluator:
-    """Residual and forward-difference Jacobian of all logs at a point z, cached."""
+    """Residual and forward-difference Jacobian of all logs at a point z, cached.
+
+    z holds the free parameters (scaled), then each moving log's nuisance initial state:
+    per moving axis its angle and its rate (scaled by `NUISANCE_SCALE`)."""
 
     def __init__(self, free, base, logs, config, weights, diff_step, imu_lag_steps,
                  nthread):
         self.free, self.base, self.logs, self.config = free, base, logs, config
-        self.scale = np.array([fp.scale for fp in free])
-        self.upper = np.array([fp.upper for fp in free]) / self.scale
+        self.ng = len(free)
+        self.offsets, start = [], self.ng
+        for log in logs:
+            self.offsets.append(start)
+            start += 2 * len(log.moving_axes)
+        self.n = start
+        self.scale = np.concatenate([[fp.scale for fp in free],
+                                     np.full(self.n - self.ng, NUISANCE_SCALE)])
+        self.lower = np.concatenate([[fp.lower for fp in free],
+                                     np.full(self.n - self.ng, -np.inf)]) / self.scale
+        self.upper = np.concatenate([[fp.upper for fp in free],
+                                     np.full(self.n - self.ng, np.inf)]) / self.scale
         self.w = [channel_weights(log, base, weights) for log in logs]
         self.h = diff_step
         self.lag, self.nthread = imu_lag_steps, nthread
         self._cache: dict[bytes, tuple] = {}
         self.nfev = 0
+
+    def z0(self) -> np.ndarray:
+        """The starting point: the parameters' initial values, the logs' initial states."""
+        z = np.array([fp.initial for fp in self.free] + [0.0] * (self.n - self.ng))
+        for log, off in zip(self.logs, self.offsets, strict=True):
+            for k, a in enumerate(log.moving_axes):
+                z[off + 2 * k] = log.euler0[a]
+                z[off + 2 * k + 1] = log.euler_rates0[a]
+        return z / self.scale
+
+    def initial_state(self, log: LogData, off: int, zn: np.ndarray) -> np.ndarray:
+        """(ncase, 2, 3) initial angles and rates of a moving log's cases from their
+        nuisance rows zn (ncase, 2 * moving axes), scaled."""
+        init = np.empty((zn.shape[0], 2, 3))
+        init[:, 0], init[:, 1] = log.euler0, log.euler_rates0
+        vals = zn * self.scale[off:off + zn.shape[1]]
+        for k, a in enumerate(log.moving_axes):
+            init[:, 0, a], init[:, 1, a] = vals[:, 2 * k], vals[:, 2 * k + 1]
+        return init
 
     def steps(self, z: np.ndarray) -> np.ndarray:
         """Signed steps: forward, backward where the forward step would leave the bounds."""
@@ -150,21 +209,27 @@ class _Evaluator:
         if hit is not None and (hit[1] is not None or not jacobian):
             return hit
         self.nfev += 1
-        h = self.steps(z) if jacobian else np.zeros(0)
-        points = np.vstack([z, z + np.diag(h)]) if jacobian else z[None, :]
-        values = points * self.scale
+        h = self.steps(z) if jacobian else np.zeros(self.n)
         res, jac, sims = [], [], []
-        for log, w in zip(self.logs, self.w, strict=True):
-            cases = cases_for(self.free, self.base, values, base_speed=log.air_speed)
+        for log, w, off in zip(self.logs, self.w, self.offsets, strict=True):
+            k = 2 * len(log.moving_axes)
+            # this log's unknowns: the free parameters and its own nuisance values
+            idx = np.r_[0:self.ng, off:off + k]
+            zl, hl = z[idx], h[idx]
+            points = np.vstack([zl, zl + np.diag(hl)]) if jacobian else zl[None, :]
+            cases = cases_for(self.free, self.base, points[:, :self.ng] * self.scale[:self.ng],
+                              base_speed=log.air_speed)
+            init = self.initial_state(log, off, points[:, self.ng:]) if k else None
             out = simulate_log(log, cases, self.base, self.config, imu_lag_steps=self.lag,
-                               nthread=self.nthread)
+                               nthread=self.nthread, initial=init)
             r0 = weighted_error(out[0], log, w)
             res.append(r0)
             sims.append(out[0])
             if jacobian:
-                cols = [(weighted_error(out[1 + j], log, w) - r0) / h[j]
-                        for j in range(len(self.free))]
-                jac.append(np.column_stack(cols))
+                block = np.zeros((r0.size, self.n))
+                for j, col in enumerate(idx):
+                    block[:, col] = (weighted_error(out[1 + j], log, w) - r0) / hl[j]
+                jac.append(block)
         entry = (np.concatenate(res), np.vstack(jac) if jacobian else None, sims)
         if len(self._cache) > 4:
             self._cache.clear()
@@ -179,12 +244,11 @@ def identify(logs: Sequence[LogData], free: Sequence[FreeParameter], base: Param
     """Identify the free parameters from the logs (see the module docstring)."""
     ev = _Evaluator(free, base, list(logs), config, weights, diff_step, imu_lag_steps,
                     nthread)
-    z0 = np.array([fp.initial for fp in free]) / ev.scale
-    lower = np.array([fp.lower for fp in free]) / ev.scale
+    z0 = ev.z0()
     r0, _, sims0 = ev.evaluate(z0)
 
     sol = least_squares(lambda z: ev.evaluate(z)[0], z0, jac=lambda z: ev.evaluate(z)[1],
-                        bounds=(lower, ev.upper), method="trf", x_scale=1.0, xtol=1e-8,
+                        bounds=(ev.lower, ev.upper), method="trf", x_scale=1.0, xtol=1e-8,
                         ftol=1e-8, gtol=1e-8, max_nfev=max_nfev)
     z = sol.x
     r1, j1, sims1 = ev.evaluate(z)
@@ -192,25 +256,33 @@ def identify(logs: Sequence[LogData], free: Sequence[FreeParameter], base: Param
     estimates = tuple(Estimate(key=fp.key, unit=fp.unit, initial=fp.initial,
                                value=float(z[i] * ev.scale[i]), ci95=float(unc.ci95[i]),
                                lower=fp.lower, upper=fp.upper) for i, fp in enumerate(free))
+    ng = len(free)
+    correlation = unc.correlation[:ng, :ng]
     fits, start = [], 0
-    for log, s0, s1 in zip(ev.logs, sims0, sims1, strict=True):
+    for log, s0, s1, off in zip(ev.logs, sims0, sims1, ev.offsets, strict=True):
+        k = 2 * len(log.moving_axes)
+        init = ev.initial_state(log, off, z[None, off:off + k])[0]
+        init_ci = np.full((2, 3), np.nan)
+        for i, a in enumerate(log.moving_axes):
+            init_ci[:, a] = unc.ci95[off + 2 * i:off + 2 * i + 2]
         n = len(log) * 6
         c0 = 0.5 * float(r0[start:start + n] @ r0[start:start + n])
         c1 = 0.5 * float(r1[start:start + n] @ r1[start:start + n])
         start += n
         fits.append(LogFit(log=log, before=s0, after=s1, fit_before=axis_fits(s0, log, base),
                            fit_after=axis_fits(s1, log, base), cost_before=c0,
-                           cost_after=c1))
-    warnings = correlation_warnings([fp.key for fp in free], unc.correlation)
+                           cost_after=c1, initial=init, initial_ci95=init_ci))
+    warnings = correlation_warnings([fp.key for fp in free], correlation)
     warnings += [f"{e.key} ended at a bound ({e.value:.6g} {e.unit}): its interval is not "
                  "valid; widen the bounds" for e in estimates if e.at_bound]
-    if unc.rank < len(free):
-        warnings.append(f"the Jacobian has rank {unc.rank} < {len(free)}: some combination "
-                        "of the parameters does not change the outputs at all")
+    if unc.rank < ev.n:
+        warnings.append(f"the Jacobian has rank {unc.rank} < {ev.n}: some combination "
+                        "of the parameters (or of a moving log's initial state) does not "
+                        "change the outputs at all")
     if not sol.success:
         warnings.append(f"the optimiser stopped: {sol.message}")
     return IdentResult(config=config, weights=weights, estimates=estimates,
-                       correlation=unc.correlation, cost_before=0.5 * float(r0 @ r0),
+                       correlation=correlation, cost_before=0.5 * float(r0 @ r0),
                        cost_after=0.5 * float(r1 @ r1), s2=unc.s2, dof=unc.dof,
                        nfev=ev.nfev, success=bool(sol.success), message=str(sol.message),
                        logs=tuple(fits), warnings=tuple(warnings))

@@ -12,6 +12,22 @@ more than the gyro's own noise. So the simulation starts from the mean of the ro
 the first command change (at most `REST_WINDOW_S`): the rig is taken to be at rest in its
 initial state there, and averaging N rows divides the noise by sqrt(N). A log whose command
 changes at its first row starts from that row alone.
+
+A log that starts MOVING (a swing test: the operator pushed the rocket and logging began
+during the coast) must not be averaged: the mean of a coast at 7 deg/s over 0.5 s sits
+1.8 deg from its first row. Motion is told from the attitude itself, not from the gyro
+(whose uncalibrated bias would look like motion): an axis moves when the slope of a
+straight line through its first rows differs from zero by more than `MOVING_T` standard
+errors of that slope, the errors taken from the line's own residual scatter (so the test
+needs no noise figure from a preset; at rest the statistic follows Student's t with 18
+degrees of freedom over 20 rows, which passes 5 on one axis of three in about one log in
+3600, and then merely frees two nuisance values more than needed). Such a log starts from that line at its
+first row (the angle; the rates: the gyro's mean over those rows).
+That is only the starting guess: the coast's start is not known better than the first rows
+let it be, and a rate error of 0.01 deg/s shifts a 13 s coast by 0.13 deg. So the fit
+frees the initial angle and rate of every moving axis as nuisance parameters
+(`finrocket_sim.ident.fit`), estimated with the model's parameters from the whole log, and
+the intervals of the model's parameters include what that costs.
 """
 
 from __future__ import annotations
@@ -41,6 +57,12 @@ OUTPUT_COLUMNS = (*ATTITUDE_COLUMNS, *RATE_COLUMNS)
 #: longest stretch of rows averaged into the initial state [s]: long enough to average
 #: the noise of tens of rows, short against the pitch period (about 2.2 s)
 REST_WINDOW_S = 0.5
+#: slope t-statistic above which an axis counts as moving at the log's start (see above)
+MOVING_T = 5.0
+#: rows a moving start is judged and started from: 0.2 s, long enough for a slope from
+#: 20 rows (at 100 Hz), short enough that a coast's deceleration (0.6 deg/s^2 at most in a
+#: pitch swing) bends the line by only 0.01 deg
+MOVING_WINDOW_S = 0.2
 
 
 @dataclass(frozen=True)
@@ -70,18 +92,49 @@ class LogData:
         return max(1, min(first, int(np.searchsorted(self.t, REST_WINDOW_S, side="right"))))
 
     @property
-    def initial_outputs(self) -> np.ndarray:
-        """(6,) attitude [rad] and body rates [rad/s] the simulation starts from."""
-        return self.outputs[:self.rest_rows].mean(axis=0)
+    def start_rows(self) -> int:
+        """Rows the start is judged from: the rest rows, at most `MOVING_WINDOW_S`."""
+        window = int(np.searchsorted(self.t, MOVING_WINDOW_S, side="right"))
+        return max(1, min(self.rest_rows, window))
+
+    def _start_lines(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Straight lines through the first rows' angles: (3,) values at t = 0 [rad],
+        (3,) slopes [rad/s] and (3,) slope t-statistics (0 where there are too few rows)."""
+        n = self.start_rows
+        if n < 4:
+            return self.outputs[0, :3].copy(), np.zeros(3), np.zeros(3)
+        t = self.t[:n]
+        a = np.column_stack([np.ones(n), t])
+        coef, *_ = np.linalg.lstsq(a, self.outputs[:n, :3], rcond=None)
+        resid = self.outputs[:n, :3] - a @ coef
+        sxx = float(np.sum((t - t.mean()) ** 2))
+        se = np.sqrt(np.sum(resid ** 2, axis=0) / (n - 2) / sxx)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tstat = np.where(se > 0, np.abs(coef[1]) / se, np.where(coef[1] != 0, np.inf, 0))
+        return coef[0], coef[1], tstat
+
+    @property
+    def moving_axes(self) -> tuple[int, ...]:
+        """Gimbal axes (0 roll, 1 pitch, 2 yaw) moving at the log's start (see above)."""
+        return tuple(int(i) for i in np.flatnonzero(self._start_lines()[2] > MOVING_T))
 
     @property
     def euler0(self) -> np.ndarray:
-        return self.initial_outputs[:3]
+        """(3,) gimbal angles [rad] the simulation starts from (a starting guess where the
+        log starts moving: the fit refines the moving axes)."""
+        if not self.moving_axes:
+            return self.outputs[:self.rest_rows, :3].mean(axis=0)
+        value, _, _ = self._start_lines()
+        still = [i for i in range(3) if i not in self.moving_axes]
+        value[still] = self.outputs[:self.start_rows, still].mean(axis=0)
+        return value
 
     @property
     def euler_rates0(self) -> np.ndarray:
-        y0 = self.initial_outputs
-        return euler_rates_from_body(y0[:3], y0[3:])
+        """(3,) gimbal rates [rad/s] the simulation starts from: the gyro's mean over the
+        rest rows, or over the first rows where the log starts moving (as `euler0`)."""
+        rows = self.start_rows if self.moving_axes else self.rest_rows
+        return euler_rates_from_body(self.euler0, self.outputs[:rows, 3:].mean(axis=0))
 
 
 def euler_rates_from_body(euler: np.ndarray, body: np.ndarray) -> np.ndarray:

@@ -2,7 +2,8 @@
 
 Each case of a batch is one simulation of `RigBatch` (its own compiled model where a
 model parameter differs, its own aero scales and air speed). All of them start from the
-log's first row (attitude, rates, fin angles), advance to each row's time in whole physics
+log's initial state (attitude, rates, fin angles: `LogData.euler0`; or each its own,
+where the fit estimates the initial state of a log that starts moving), advance to each row's time in whole physics
 steps (``round(t_k / timestep)``, as the rig's model bank does), are read, and then get
 that row's command, held until the next row.
 
@@ -47,9 +48,13 @@ IMU_LAG_STEPS = 0
 
 
 def simulate_log(log: LogData, cases: Sequence[Case], base: Params, config: str = "rig",
-                 *, imu_lag_steps: int = IMU_LAG_STEPS, nthread: int = 0) -> np.ndarray:
+                 *, imu_lag_steps: int = IMU_LAG_STEPS, nthread: int = 0,
+                 initial: np.ndarray | None = None) -> np.ndarray:
     """(ncase, n, 6) noise-free outputs of every case over the log (SI, `OUTPUT_NAMES`
-    order); NaN from the sample a simulation diverged at."""
+    order); NaN from the sample a simulation diverged at.
+
+    initial: optional (ncase, 2, 3) gimbal angles [rad] and rates [rad/s] each case starts
+    from (default: the log's `euler0`, `euler_rates0` for all)."""
     if base.gimbal.euler_order != "zyx":
         raise UserError(f"{base.source}: identification compares the log's 3-2-1 attitude "
                         "with the gimbal angles, which needs gimbal.euler_order zyx")
@@ -58,7 +63,11 @@ def simulate_log(log: LogData, cases: Sequence[Case], base: Params, config: str 
     if any(c.params is not base for c in cases):
         models = [build_model(c.params, config) for c in cases]
     rb = RigBatch(base, config, nsim=n, nthread=nthread, models=models)
-    rb.reset(euler=log.euler0, euler_rates=log.euler_rates0, fins=log.fins0)
+    if initial is None:
+        rb.reset(euler=log.euler0, euler_rates=log.euler_rates0, fins=log.fins0)
+    else:
+        initial = np.asarray(initial, dtype=float)
+        rb.reset(euler=initial[:, 0], euler_rates=initial[:, 1], fins=log.fins0)
     rb.set_scales(**{k: np.array([c.scales[k] for c in cases]) for k in cases[0].scales})
     rb.set_wind(tunnel_wind(rb.model, np.array([c.speed for c in cases])))
     ts = float(base.simulation.timestep)

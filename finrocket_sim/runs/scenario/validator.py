@@ -247,7 +247,7 @@ class Validator:
         d = self.mapping(raw, path)
         self.reject_unknown(d, ("speed", "constant", "steps", "gusts", "turbulence", "note"),
                             path)
-        speed = self.quantity(d, "speed", path, "speed", check="positive",
+        speed = self.quantity(d, "speed", path, "speed", check="nonneg",
                               default=preset_speed)
         const = self.quantity(d, "constant", path, "speed", size=3,
                               default=(0.0, 0.0, 0.0))
