@@ -21,9 +21,9 @@ straight line through its first rows differs from zero by more than `MOVING_T` s
 errors of that slope, the errors taken from the line's own residual scatter (so the test
 needs no noise figure from a preset; at rest the statistic follows Student's t with 18
 degrees of freedom over 20 rows, which passes 5 on one axis of three in about one log in
-3600, and then merely frees two nuisance values more than needed). Such a log starts from that line at its
-first row (the angle; the rates: the gyro's mean over those rows).
-That is only the starting guess: the coast's start is not known better than the first rows
+3600, and then merely frees two nuisance values more than needed). Such a log starts from
+that line at its first row (the angle; the rates: the gyro's mean over those rows). That
+is only the starting guess: the coast's start is not known better than the first rows
 let it be, and a rate error of 0.01 deg/s shifts a 13 s coast by 0.13 deg. So the fit
 frees the initial angle and rate of every moving axis as nuisance parameters
 (`finrocket_sim.ident.fit`), estimated with the model's parameters from the whole log, and

@@ -3,9 +3,9 @@
 Each case of a batch is one simulation of `RigBatch` (its own compiled model where a
 model parameter differs, its own aero scales and air speed). All of them start from the
 log's initial state (attitude, rates, fin angles: `LogData.euler0`; or each its own,
-where the fit estimates the initial state of a log that starts moving), advance to each row's time in whole physics
-steps (``round(t_k / timestep)``, as the rig's model bank does), are read, and then get
-that row's command, held until the next row.
+where the fit estimates the initial state of a log that starts moving), advance to each
+row's time in whole physics steps (``round(t_k / timestep)``, as the rig's model bank
+does), are read, and then get that row's command, held until the next row.
 
 What is compared with the log is what the IMU would report without its noise: the
 attitude (the gimbal's 3-2-1 angles, roll unwrapped) and the body rates clipped to the

@@ -38,12 +38,29 @@ def _perturbed_doc() -> dict:
     return doc
 
 
-def _scenario(path, preset, name, duration_s, inputs, seed):
+def _scenario(path, preset, name, duration_s, inputs, seed, **extra):
     path.write_text(yaml.safe_dump({
         "name": name, "description": "identification test", "preset": str(preset),
         "config": "rig", "duration": {"value": duration_s, "unit": "s"},
-        "sample_rate": {"value": 100, "unit": "Hz"}, "seed": seed, "inputs": inputs}))
+        "sample_rate": {"value": 100, "unit": "Hz"}, "seed": seed, "inputs": inputs,
+        **extra}))
     return path
+
+
+#: wind-off swings: (start pitch [deg], pitch rate at the start [deg/s], duration [s]).
+#: 7.45 deg/s (0.13 rad/s) coasts to rest inside the +-30 deg travel (the bearing's ~0.004
+#: N m stops it in 12 s and 44 deg), once each way; the faster ones cross the travel above
+#: the Stribeck velocity (0.5 rad/s), where the sliding friction acts, and the log ends
+#: (the operator catches the rocket) before the stop: 17, 29 and 46 deg/s
+SWINGS = {
+    "swing_slow_up": (-28.0, 7.45, 13.0),
+    "swing_slow_down": (28.0, -7.45, 13.0),
+    "swing_17": (-28.0, 17.2, 3.0),
+    "swing_29_up": (-28.0, 28.6, 1.8),
+    "swing_29_down": (28.0, -28.6, 1.8),
+    "swing_46_up": (-28.0, 45.8, 1.1),
+    "swing_46_down": (28.0, -45.8, 1.1),
+}
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +90,25 @@ def truth_logs(tmp_path_factory):
         assert cli_main(["synth-log", str(scen), "--out", str(out)]) == 0
         logs[name] = load_log(out)
     return load_preset(preset), logs
+
+
+@pytest.fixture(scope="module")
+def swing_logs(truth_logs, tmp_path_factory):
+    """Wind-off swing logs of the same perturbed rig (air speed 0, no fin command)."""
+    d = tmp_path_factory.mktemp("swing")
+    preset = d / "truth.yaml"
+    preset.write_text(yaml.safe_dump(_perturbed_doc(), sort_keys=False))
+    logs = {}
+    for seed, (name, (theta0, rate0, dur)) in enumerate(SWINGS.items(), start=31):
+        scen = _scenario(d / f"{name}.yaml", preset, name, dur, [], seed,
+                         wind={"speed": {"value": 0.0, "unit": "m/s"}},
+                         initial_state={"euler": {"value": [0.0, theta0, 0.0], "unit": "deg"},
+                                        "euler_rates": {"value": [0.0, rate0, 0.0],
+                                                        "unit": "deg/s"}})
+        out = d / f"{name}.csv"
+        assert cli_main(["synth-log", str(scen), "--out", str(out)]) == 0
+        logs[name] = load_log(out)
+    return logs
 
 
 def _check_recovered(est, truth, *, rel):
@@ -136,3 +172,48 @@ def test_correlated_friction_is_flagged(truth_logs):
     # an anti-correlated pair is tied along one line: each interval is wide on its own
     # 10 %: twice the 5 % the lift slope and friction are recovered to on their own
     assert np.all([e.ci95 > 0.1 * abs(e.value) for e in res.estimates])
+
+
+def test_pitch_bearing_from_wind_off_swings(truth_logs, swing_logs):
+    """Wind off, the pitch gimbal is held by its bearing alone: pushed swings at several
+    rates see its viscous damping and its sliding friction apart (a wind-on doublet cannot:
+    `test_correlated_friction_is_flagged`).
+
+    The damping is still not recovered to 5 %: the bearing's 3e-4 N m s/rad takes a
+    rocket of J_yy 0.364 kg m^2 1200 s to slow by 1/e, its impulse over the whole +-30 deg
+    travel changes the pitch rate by only 0.05 deg/s, and the deceleration's slope against
+    the rate is dominated by the Stribeck drop below 0.5 rad/s and by the fins' still-air
+    drag above (docs/identification.md). These 35 s of swings give about +-22 %; a 95 %
+    interval of +-5 % needs about 20 times as much swinging."""
+    truth, wind_on = truth_logs
+    base = load_preset("paper")
+    keys = ["gimbal.pitch.damping", "gimbal.pitch.coulomb"]
+    free = resolve_parameters(keys, base)
+    logs = list(swing_logs.values())
+    for log in logs:
+        assert log.air_speed == 0.0
+        assert log.moving_axes == (1,)  # pitch moves, roll and yaw are still
+        # off the stops (30 deg): the swings are the bearing's, not the stop's
+        assert np.degrees(np.abs(log.outputs[:, 1])).max() < 29.0
+    assert all(log.moving_axes == () for log in wind_on.values())  # those start at rest
+    res = identify(logs, free, base)
+    est = {e.key: e for e in res.estimates}
+    # nothing but the noise is left over: s^2 = 1 within the chi-square spread of ~4600
+    # samples (+-4 %) and the difference steps
+    assert res.s2 == pytest.approx(1.0, abs=0.1)
+    damping, coulomb = est["gimbal.pitch.damping"], est["gimbal.pitch.coulomb"]
+    _check_recovered(coulomb, truth.gimbal.pitch.coulomb, rel=0.05)
+    assert abs(damping.value - truth.gimbal.pitch.damping) <= damping.ci95
+    # the interval: less than a third of the truth (it is about 22 %), where the wind-on
+    # logs leave about 40 % (`test_joint_recovery_from_three_logs`)
+    assert damping.ci95 < 0.3 * truth.gimbal.pitch.damping
+    # told apart: the correlation stays above the warning's -0.95 (about -0.88 here),
+    # where the doublet gives below -0.95
+    assert res.correlation[0, 1] > -0.95
+    assert not any("cannot tell them apart" in w for w in res.warnings)
+    # each swing's start, estimated with the bearing, lies near the scenario's initial
+    # state (an independent truth): within three standard deviations (ci95 * 3 / 1.96),
+    # since 14 values are checked and 95 % intervals would miss one of them half the time
+    for lf, (theta0, rate0, _) in zip(res.logs, SWINGS.values(), strict=True):
+        assert abs(lf.initial[0, 1] - math.radians(theta0)) <= 3 / 1.96 * lf.initial_ci95[0, 1]
+        assert abs(lf.initial[1, 1] - math.radians(rate0)) <= 3 / 1.96 * lf.initial_ci95[1, 1]
