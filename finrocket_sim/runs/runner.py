@@ -36,6 +36,7 @@ import numpy as np
 from finrocket_sim.compare import metrics
 from finrocket_sim.compare.resample import to_common_grid
 from finrocket_sim.compare.stepinfo import step_info
+from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import AXES, STATE_NAMES, STEP_SIGNAL
 from finrocket_sim.core.trajectory import FrameRecord, Trajectory
 from finrocket_sim.linear.discrete import zoh
@@ -78,9 +79,14 @@ class LinearBackend:
     name: str = "linear"
 
     def model(self, scenario: Scenario) -> LinearModel:
-        """The linear model at the scenario's mean air speed."""
-        return linear_model(scenario.params, speed=scenario.mean_air_speed(),
-                            n_strips=self.n_strips)
+        """The linear model at the scenario's mean air speed (UserError at 0: the paper's
+        model linearises about flight, a wind-off scenario is for the nonlinear backend)."""
+        speed = scenario.mean_air_speed()
+        if speed <= 0:
+            raise UserError(f"{scenario.source}: 'wind' gives a mean air speed of {speed:g} "
+                            "m/s; the linear model needs air speed > 0: run a wind-off "
+                            "scenario on the nonlinear backend")
+        return linear_model(scenario.params, speed=speed, n_strips=self.n_strips)
 
     def run(self, scenario: Scenario, *, progress: ProgressFn | None = None) -> Trajectory:
         if scenario.closed_loop:

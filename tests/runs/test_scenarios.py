@@ -396,6 +396,19 @@ def test_wind_steps_gusts_and_mean_speed():
     assert s.wind.varies and s.wind.has_crossflow
 
 
+def test_wind_off_scenario_is_still_air_and_not_for_the_linear_model():
+    """Speed 0 (tunnel off, a swing test) is a valid scenario: the air is still; the paper's
+    linear model, linearised about flight, refuses it with one line."""
+    from finrocket_sim.core.errors import UserError
+    from finrocket_sim.runs.runner import LinearBackend
+
+    s = build(doc(wind={"speed": {"value": 0, "unit": "m/s"}}))
+    np.testing.assert_array_equal(s.air_velocity(np.array([0.0, 1.0])), 0.0)
+    assert s.mean_air_speed() == 0.0
+    with pytest.raises(UserError, match="nonlinear backend"):
+        LinearBackend().model(s)
+
+
 def test_turbulence_statistics_and_seed():
     d = doc(duration={"value": 600, "unit": "s"}, seed=3, wind={
         "speed": {"value": 10, "unit": "m/s"},
