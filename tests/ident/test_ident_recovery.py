@@ -136,7 +136,8 @@ def test_lift_slope_from_a_pitch_step(truth_logs):
 def test_joint_recovery_from_three_logs(truth_logs):
     """Lift slope and roll friction within their intervals and 5 %; the pitch damping
     within its interval, which is wide: the bearing's 3e-4 N m s/rad is 0.15 % of the pitch
-    damping, almost all of it aerodynamic."""
+    damping, almost all of it aerodynamic (the wind-off swings do better:
+    `test_pitch_bearing_from_wind_off_swings`)."""
     truth, logs = truth_logs
     base = load_preset("paper")
     keys = ["fins.lift_slope", "gimbal.roll.coulomb", "gimbal.pitch.damping"]
