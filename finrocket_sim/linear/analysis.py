@@ -14,30 +14,40 @@ The paper's convention, read from Sec. IV:
   Phase crossovers are searched on the whole axis including w = 0 (and, for a discrete
   system, the Nyquist frequency pi/dt). Roll as it is never reaches -180 deg: no GM.
 
-How they are computed: python-control's `stability_margins` (polynomial method: the
-crossovers are roots of polynomials in w, no frequency grid) finds the crossover
-frequencies of G once, a Newton step on the transfer function polishes them, and the
-convention above is applied to the response there. A discrete system is evaluated on the
-unit circle with its own dt, its crossovers below the Nyquist frequency, DM = PM/w_c in
-seconds. The DC value is the zero-frequency limit of the transfer function (poles and
-zeros at s = 0, or z = 1, cancelled), so it does not depend on the realization.
+How they are computed, without python-control: importing it costs 1.2-1.4 s (it loads
+scipy.signal and matplotlib), three times the rest of ``finrocket-sim analyze --json``
+(docs/performance.md, section 5), so the margins, poles and step information run on
+plain numpy (finrocket_sim/linear/rational.py) and python-control stays the independent
+reference of the tests and the tool of the plots. The crossover frequencies of G are
+the real roots of polynomials in w, as python-control's ``stability_margins`` finds them
+(no frequency grid); a Newton step on the pole/zero form polishes them, and the convention
+above is applied to the response there. A discrete system is taken to the w-plane
+v = (z - 1)/(z + 1), where the unit circle is the imaginary axis (polynomials in z lose a
+sampled loop's crossovers to round-off, python-control then falls back to a grid): it is
+evaluated on the unit circle with its own dt, its crossovers below the Nyquist frequency,
+DM = PM/w_c in seconds. The DC value is the zero-frequency limit of the transfer function
+(poles and zeros at s = 0, or z = 1, cancelled), so it does not depend on the realization.
+
+Step information is python-control's ``step_info`` written out (`step_characteristics`)
+on the exact zero-order-hold response of a 1 ms grid (`step_samples`).
+tests/linear/test_margins.py and test_analysis.py hold every figure to python-control's
+``stability_margins``, ``step_response`` and ``step_info`` on the same systems.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
-from finrocket_sim.linear.model import CHANNELS, LinearModel
+from finrocket_sim.linear.discrete import zoh
+from finrocket_sim.linear.model import CHANNELS, LinearModel, SisoChannel
+from finrocket_sim.linear.rational import crossover_estimates, limit, polish, rational, response
 
-# eigenvalues within this many round-offs (times |A|) of s = 0 (z = 1, z = -1) are exactly
-# there: an integrator's computed eigenvalue is a few eps |A| off, a slow genuine pole
-# (1e-4 rad/s beside 100 rad/s in python-control's example21) is orders of magnitude above
-_SNAP_EPS = 1e3 * np.finfo(float).eps
+if TYPE_CHECKING:
+    import control
 
 
 @dataclass(frozen=True)
@@ -56,134 +66,22 @@ class Margins:
         return asdict(self)
 
 
-@dataclass(frozen=True)
-class _Rational:
-    """G as num/den in s (dt None) or z (dt in s), with its poles and zeros."""
-
-    num: np.ndarray
-    den: np.ndarray
-    dt: float | None
-    zeros: np.ndarray
-    poles: np.ndarray
-    gain: float  # num[0] / den[0]
-
-
-def _snap(roots: np.ndarray, points: tuple, tol: float) -> np.ndarray:
-    """Roots within tol of one of points (0, or +-1 for z) moved exactly onto it."""
-    out = np.array(roots, dtype=complex)
-    for p in points:
-        out[np.abs(out - p) <= tol] = p
-    return out
-
-
-def _rational(g) -> _Rational:
-    """The transfer function of a SISO system, cleaned of the conversion's round-off.
-
-    python-control's ss -> tf (scipy's ss2tf without slycot) computes the numerator as a
-    difference of characteristic polynomials and leaves round-off coefficients, e.g.
-    1.1e-16 s - 7.29 for pitch: a spurious zero at 7e16 rad/s. Those are zeroed here, and
-    integrator poles are put exactly at s = 0 (z = 1) so that the DC limit sees them.
-    """
-    dt = None if g.isctime() else float(g.dt)
-    points = (0.0,) if dt is None else (1.0, -1.0)
-    if isinstance(g, control.TransferFunction):
-        num = np.trim_zeros(np.asarray(g.num[0][0], dtype=float), "f")
-        den = np.trim_zeros(np.asarray(g.den[0][0], dtype=float), "f")
-        poles = np.roots(den)
-        scale = max(1.0, float(np.max(np.abs(poles), initial=0.0)))
-        poles = _snap(poles, points, _SNAP_EPS * scale)
-    else:
-        a, b, c, d = (np.asarray(m, dtype=float) for m in (g.A, g.B, g.C, g.D))
-        scale = max(1.0, float(np.linalg.norm(a, 1)))
-        poles = _snap(np.linalg.eigvals(a), points, _SNAP_EPS * scale)
-        den = np.real(np.poly(poles)) if a.size else np.ones(1)
-        char_a = np.poly(a) if a.size else np.ones(1)
-        char_abc = np.poly(a - b @ c) if a.size else np.ones(1)
-        num = char_abc + (d[0, 0] - 1.0) * char_a  # scipy's ss2tf, SISO
-        roundoff = 64 * np.finfo(float).eps * (np.abs(char_abc) + abs(d[0, 0] - 1.0)
-                                                * np.abs(char_a))
-        num[np.abs(num) <= roundoff] = 0.0
-        num = np.trim_zeros(num, "f")
-    if num.size == 0:  # G = 0
-        num = np.zeros(1)
-    zeros = _snap(np.roots(num), points, _SNAP_EPS * scale) if np.any(num) else np.zeros(0)
-    return _Rational(num=num, den=den, dt=dt, zeros=zeros, poles=poles,
-                     gain=float(num[0] / den[0]))
-
-
-def _limit(r: _Rational, x0: float) -> float:
-    """lim G(x) for x -> x0 (real x0: 0 in s; 1 or -1 in z): +-inf at a pole there."""
-    if not np.any(r.num):
-        return 0.0
-    at_p, at_z = r.poles == x0, r.zeros == x0
-    excess = int(at_p.sum()) - int(at_z.sum())
-    rest = r.gain * np.prod(x0 - r.zeros[~at_z]) / np.prod(x0 - r.poles[~at_p])
-    if excess < 0:
-        return 0.0
-    if excess > 0:
-        return math.copysign(math.inf, rest.real)
-    return float(rest.real)
-
-
-def _response(r: _Rational, w: float) -> tuple[complex, complex]:
-    """G and dG/dw at frequency w [rad/s]: s = j w, or z = exp(j w dt).
-
-    Evaluated from poles and zeros: the coefficient form cancels near z = 1 (a sampled
-    loop's poles crowd there) and leaves log|G| with 1e-11 of noise.
-    """
-    x = 1j * w if r.dt is None else np.exp(1j * w * r.dt)
-    dx_dw = 1j if r.dt is None else 1j * r.dt * x
-    g = r.gain * np.prod(x - r.zeros) / np.prod(x - r.poles)
-    dlog = np.sum(1.0 / (x - r.zeros)) - np.sum(1.0 / (x - r.poles))
-    return complex(g), complex(g * dlog * dx_dw)
-
-
-def _polish(r: _Rational, w: float, *, gain: bool) -> float | None:
-    """Newton steps on log|G| (gain crossover) or Im G (phase crossover) from w; None
-    when they do not converge near w (a spurious root of an ill-conditioned polynomial)."""
-    w0 = w
-    for _ in range(8):
-        g, dg = _response(r, w)
-        f, df = (math.log(abs(g)), (dg / g).real) if gain else (g.imag, dg.imag)
-        step = f / df if df != 0.0 else math.nan
-        if not math.isfinite(step):
-            return None
-        w -= step
-        if abs(step) <= 1e-14 * abs(w):
-            break
-    # converged (to round-off: 1e-12 relative covers a sampled loop's pole cluster), and
-    # near the start: python-control's grid estimate is within ~1e-3 of the root, its
-    # polynomial roots within round-off, so a root farther away is another one
-    if abs(step) <= 1e-12 * abs(w) and abs(w - w0) <= 1e-2 * abs(w0):
-        return float(w)
-    return None
-
-
-def margins(g: control.StateSpace | control.TransferFunction) -> Margins:
+def margins(g: SisoChannel | control.StateSpace | control.TransferFunction) -> Margins:
     """Margins of a SISO channel G with the paper's convention (module docstring).
 
-    Continuous or discrete (dt from g); the crossovers come from one call of
-    python-control's stability_margins on G.
+    Continuous or discrete (dt from g): our SisoChannel or a python-control system.
     """
-    r = _rational(g)
-    sys = control.tf(r.num, r.den, 0 if r.dt is None else r.dt)
-    # epsw: python-control would evaluate num(0)/den(0) at w = 0 (inf or nan with an
-    # integrator); the DC phase crossover is the zero-frequency limit, taken below.
-    # A discrete loop whose polynomials are ill-conditioned makes it fall back, with a
-    # warning, to a grid (its polynomial roots there are wrong, e.g. PM 14.3 instead of
-    # 32.4 deg for gh-465 of its tests): those estimates are polished to exact roots below.
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", "stability_margins: Falling back", UserWarning)
-        _, _, _, w180, wgc, _ = control.stability_margins(sys, returnall=True, epsw=1e-300)
+    r = rational(g)
+    wgc, w180 = crossover_estimates(r)
     nyquist = math.inf if r.dt is None else math.pi / r.dt
 
     # gain crossovers |G| = 1, the same for -G; phase margin of -G there
-    polished = (_polish(r, float(w), gain=True) for w in np.atleast_1d(wgc) if 0 < w < nyquist)
+    polished = (polish(r, float(w), gain=True) for w in wgc if 0 < w < nyquist)
     cross = []
     for w in sorted(w for w in polished if w is not None):
         if not cross or w > cross[-1] * (1 + 1e-9):  # a double root found twice
             cross.append(w)
-    pms = [float(np.angle(-_response(r, w)[0], deg=True)) % 360.0 - 180.0 for w in cross]
+    pms = [float(np.angle(-response(r, w)[0], deg=True)) % 360.0 - 180.0 for w in cross]
     if pms:
         # the smallest (signed) margin, as MATLAB's margin; python-control takes min |PM|
         k = int(np.argmin(pms))
@@ -194,19 +92,20 @@ def margins(g: control.StateSpace | control.TransferFunction) -> Margins:
 
     # phase crossovers of G as it is: Im G = 0 with Re G < 0
     gms = []
-    # DC and, discrete, Nyquist: python-control skips w = 0 (epsw) and angle(z) = pi
+    # DC and, discrete, Nyquist: the zero-frequency limit (an integrator makes G(0)
+    # infinite) and G(-1), outside the open interval the estimates cover
     ends = [(0.0, 0.0 if r.dt is None else 1.0)] + ([] if r.dt is None else [(nyquist, -1.0)])
     for w_end, x0 in ends:
-        g_end = _limit(r, x0)
+        g_end = limit(r, x0)
         if math.isfinite(g_end) and g_end < 0:
             gms.append((w_end, -20 * math.log10(-g_end)))
-    for w in np.atleast_1d(w180):
+    for w in w180:
         if not 0 < w < nyquist:
             continue
-        wp = _polish(r, float(w), gain=False)
+        wp = polish(r, float(w), gain=False)
         if wp is None:
             continue
-        val = _response(r, wp)[0]
+        val = response(r, wp)[0]
         if val.real < 0:  # |G| = 0 (a zero on the axis) has no phase: not a crossover
             gms.append((wp, -20 * math.log10(abs(val))))
     if gms:
@@ -220,18 +119,22 @@ def margins(g: control.StateSpace | control.TransferFunction) -> Margins:
 def _dc_gain(sys) -> float:
     """G(0) (continuous) or G(1) (discrete): the zero-frequency limit, +-inf with an
     integrator, independent of the realization."""
-    r = _rational(sys)
-    return _limit(r, 0.0 if r.dt is None else 1.0)
+    r = rational(sys)
+    return limit(r, 0.0 if r.dt is None else 1.0)
 
 
 def _freqresp(sys, w: np.ndarray) -> np.ndarray:
     """Complex response of a SISO system at w [rad/s] (on the unit circle if discrete)."""
+    import control  # plots only: the margins and step information do without it
+
+    if isinstance(sys, SisoChannel):
+        sys = sys.ss()
     return np.asarray(control.frequency_response(sys, w).complex).ravel()
 
 
 def channel_margins(model: LinearModel) -> dict[str, Margins]:
     """Margins of the pitch, yaw and roll channels (angle outputs)."""
-    return {axis: margins(model.channel(axis)) for axis in CHANNELS}
+    return {axis: margins(model.siso_channel(axis)) for axis in CHANNELS}
 
 
 @dataclass(frozen=True)
@@ -248,25 +151,60 @@ class StepInformation:
     settling_time_s: float  # 2 % band, python-control's definition
 
 
+def step_samples(ch: SisoChannel, t: np.ndarray) -> np.ndarray:
+    """Unit step response from rest of a continuous channel on an even grid t [s] (t[0] = 0):
+    exact for the held input, x_{k+1} = Ad x_k + Bd with the zero-order hold over the step.
+
+    The recursion is run by doubling, x_{k+L} = Ad^L x_k + x_L (x from rest is the sum of
+    Ad^i Bd): 16 array passes for 45 000 samples instead of a Python loop over them.
+    """
+    n = len(t)
+    step = (t[-1] - t[0]) / (n - 1)  # python-control's step for the same grid
+    ad, bd = zoh(np.asarray(ch.A, dtype=float), np.asarray(ch.B, dtype=float), step)
+    bd = bd[:, 0]
+    x = np.zeros((1, ad.shape[0]))
+    power = ad  # Ad^L, L = len(x)
+    while len(x) < n:
+        x_l = ad @ x[-1] + bd
+        x = np.vstack([x, x @ power.T + x_l])
+        power = power @ power
+    return x[:n] @ np.asarray(ch.C, dtype=float)[0] + float(np.asarray(ch.D)[0, 0])
+
+
+def step_characteristics(t: np.ndarray, y: np.ndarray, *, settling_band: float = 0.02,
+                         rise_limits: tuple = (0.1, 0.9)) -> dict:
+    """python-control's step_info definitions on a sampled response, y[-1] the final value:
+    peak |y| and its time, overshoot [%] of the final value, rise time from 10 % to 90 % of
+    it (first samples at or beyond each), settling time: the sample after the last one
+    outside the band |y / y_final - 1| < settling_band."""
+    final = y[-1]
+    sign = np.sign(final)
+    lower = np.nonzero(sign * (y - rise_limits[0] * final) >= 0)[0][0]
+    upper = np.nonzero(sign * (y - rise_limits[1] * final) >= 0)[0][0]
+    outside = np.nonzero(np.abs(y / final - 1) >= settling_band)[0]
+    settled = 0 if outside.size == 0 else outside[-1] + 1
+    excess = abs((sign * y).max()) - abs(final)
+    peak = int(np.abs(y).argmax())
+    return {"peak": float(abs(y[peak])), "peak_time_s": float(t[peak]),
+            "overshoot_pct": float(abs(100.0 * excess / final)) if excess > 0 else 0.0,
+            "rise_time_s": float(t[upper] - t[lower]),
+            "settling_time_s": float(t[settled]) if settled < len(t) else math.nan}
+
+
 def step_information(model: LinearModel) -> dict[str, StepInformation]:
     """Step information: pitch and yaw angles; roll *rate* (the roll angle diverges)."""
     out = {}
     for axis in CHANNELS:
         output = "rate" if axis == "roll" else "angle"
-        sys = model.channel(axis, output=output)
+        ch = model.siso_channel(axis, output=output)
         # a 1 ms grid over 8 slowest time constants: python-control's own grid (~0.09 s
         # here) puts the peak 0.25 % low and the rise time 0.05 s off
-        t_end = 8.0 / min(abs(np.linalg.eigvals(np.asarray(sys.A)).real))
+        t_end = 8.0 / min(abs(np.linalg.eigvals(ch.A).real))
         t = np.arange(0.0, t_end, 1e-3)
-        info = control.step_info(control.step_response(sys, T=t).outputs.ravel(), T=t,
-                                 SettlingTimeThreshold=0.02)
-        dc = _dc_gain(sys)
-        out[axis] = StepInformation(
-            axis=axis, output=output, dc_gain=dc,
-            peak=float(info["Peak"]) * (1 if dc >= 0 else -1),  # signed, like the response
-            peak_time_s=float(info["PeakTime"]),
-            overshoot_pct=float(info["Overshoot"]), rise_time_s=float(info["RiseTime"]),
-            settling_time_s=float(info["SettlingTime"]))
+        info = step_characteristics(t, step_samples(ch, t))
+        dc = _dc_gain(ch)
+        info["peak"] *= 1 if dc >= 0 else -1  # signed, like the response
+        out[axis] = StepInformation(axis=axis, output=output, dc_gain=dc, **info)
     return out
 
 
@@ -274,18 +212,18 @@ def step_response(model: LinearModel, axis: str, *, t_end: float = 20.0, n: int 
                   output: str = "angle") -> tuple[np.ndarray, np.ndarray]:
     """Unit step response (t [s], y [rad or rad/s per rad of input]) of a channel."""
     t = np.linspace(0.0, t_end, n)
-    res = control.step_response(model.channel(axis, output=output), T=t)
-    return np.asarray(res.time), np.asarray(res.outputs).ravel()
+    return t, step_samples(model.siso_channel(axis, output=output), t)
 
 
-def bode_data(g: control.StateSpace, w: np.ndarray | None = None, *, invert: bool = False):
-    """(w [rad/s], magnitude [dB], phase [deg], unwrapped) of G, or of -G with invert."""
+def bode_data(g, w: np.ndarray | None = None, *, invert: bool = False):
+    """(w [rad/s], magnitude [dB], phase [deg], unwrapped) of G, or of -G with invert.
+    g: a SisoChannel or a python-control system."""
     w = np.logspace(-2, 2, 800) if w is None else np.asarray(w)
     resp = _freqresp(g, w) * (-1 if invert else 1)
     return w, 20 * np.log10(np.abs(resp)), np.degrees(np.unwrap(np.angle(resp)))
 
 
-def nyquist_data(g: control.StateSpace, w: np.ndarray | None = None, *, invert: bool = False):
+def nyquist_data(g, w: np.ndarray | None = None, *, invert: bool = False):
     """(w [rad/s], Re, Im) of G(j w) (or -G) for w > 0; mirror it for w < 0."""
     w = np.logspace(-2, 2, 800) if w is None else np.asarray(w)
     resp = _freqresp(g, w) * (-1 if invert else 1)
@@ -294,4 +232,4 @@ def nyquist_data(g: control.StateSpace, w: np.ndarray | None = None, *, invert: 
 
 def poles(model: LinearModel) -> dict[str, np.ndarray]:
     """Poles of each reduced channel [1/s]."""
-    return {axis: np.linalg.eigvals(np.asarray(model.channel(axis).A)) for axis in CHANNELS}
+    return {axis: np.linalg.eigvals(model.siso_channel(axis).A) for axis in CHANNELS}

@@ -20,15 +20,19 @@ States are addressed by name, never by the paper's indices (its Eq. 46 contradic
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from finrocket_sim.core.names import CHANNELS, INPUT_NAMES, STATE_NAMES, STATE_UNITS
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.params.schema import Params
 
-__all__ = ["CHANNELS", "INPUT_NAMES", "STATE_NAMES", "STATE_UNITS", "LinearModel", "linear_model"]
+if TYPE_CHECKING:
+    import control
+
+__all__ = ["CHANNELS", "INPUT_NAMES", "STATE_NAMES", "STATE_UNITS", "LinearModel",
+           "SisoChannel", "linear_model"]
 
 
 S_ = {n: i for i, n in enumerate(STATE_NAMES)}
@@ -54,6 +58,32 @@ def body_area_moments(p: Params, n_strips: int | None = None) -> tuple[float, fl
     return float(aj * n_strips), float(np.sum(xj) * aj), float(np.sum(xj**2) * aj)
 
 
+@dataclass(frozen=True, eq=False)  # arrays: equality would be ambiguous
+class SisoChannel:
+    """One input, one output: x' = A x + B u, y = C x + D u (dt None), or the same as a
+    difference equation with sample time dt [s]. Plain numpy, so that margins, poles and
+    step information need not import python-control (1.2 s of start-up, docs/performance.md).
+    """
+
+    A: np.ndarray  # (n, n)
+    B: np.ndarray  # (n, 1)
+    C: np.ndarray  # (1, n)
+    D: np.ndarray  # (1, 1)
+    dt: float | None = None
+    input_name: str = "u"
+    output_name: str = "y"
+    state_names: tuple = ()
+    name: str = "channel"
+
+    def ss(self) -> control.StateSpace:
+        """The same channel as a python-control StateSpace."""
+        import control  # heavy (scipy.signal, matplotlib): only callers that want it pay
+
+        return control.ss(self.A, self.B, self.C, self.D, 0 if self.dt is None else self.dt,
+                          inputs=[self.input_name], outputs=[self.output_name],
+                          states=list(self.state_names) or None, name=self.name)
+
+
 @dataclass(frozen=True)
 class LinearModel:
     """A continuous-time linear model in the paper's 12-state order.
@@ -69,12 +99,14 @@ class LinearModel:
 
     def ss(self) -> control.StateSpace:
         """The full model as a python-control StateSpace with named states and inputs."""
+        import control  # heavy (scipy.signal, matplotlib): the analysis does without it
+
         return control.ss(self.A, self.B, np.eye(len(self.state_names)),
                           np.zeros((len(self.state_names), self.B.shape[1])),
                           states=list(self.state_names), inputs=list(self.input_names),
                           outputs=list(self.state_names), name="finrocket_linear")
 
-    def channel(self, axis: str, *, output: str = "angle") -> control.StateSpace:
+    def siso_channel(self, axis: str, *, output: str = "angle") -> SisoChannel:
         """SISO channel of the paper's analysis: input u with delta = U_axis u, output the angle.
 
         The channel is reduced to the states the input reaches (the axis's angle and rate):
@@ -94,11 +126,18 @@ class LinearModel:
         a = self.A[np.ix_(keep, keep)]
         b = (self.B @ pattern)[keep].reshape(-1, 1)
         _check_reduction(self.A, keep)
-        return control.ss(a, b, c, np.zeros((1, 1)), inputs=[f"U_{axis}"], outputs=[name_out],
-                          states=[STATE_NAMES[k] for k in keep], name=f"{axis}_{output}")
+        return SisoChannel(A=a, B=b, C=c, D=np.zeros((1, 1)), input_name=f"U_{axis}",
+                           output_name=name_out, state_names=tuple(STATE_NAMES[k] for k in keep),
+                           name=f"{axis}_{output}")
+
+    def channel(self, axis: str, *, output: str = "angle") -> control.StateSpace:
+        """`siso_channel` as a python-control StateSpace named ``<axis>_<output>``."""
+        return self.siso_channel(axis, output=output).ss()
 
     def discrete(self, dt: float) -> control.StateSpace:
         """Zero-order-hold discretisation with sample time dt [s]."""
+        import control  # heavy (scipy.signal, matplotlib): the analysis does without it
+
         sys = self.ss()
         ad, bd = zoh(self.A, self.B, dt)
         return control.ss(ad, bd, sys.C, sys.D, dt, states=sys.state_labels,

@@ -23,17 +23,20 @@ to the fin angle, which equals the command.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import control
 import mujoco
 import numpy as np
 
 from finrocket_sim.linear.analysis import margins
 from finrocket_sim.linear.discrete import zoh
-from finrocket_sim.linear.model import CHANNELS, STATE_NAMES, linear_model
+from finrocket_sim.linear.model import CHANNELS, STATE_NAMES, SisoChannel, linear_model
 from finrocket_sim.nonlinear.model import FIN_NAMES, TRANSLATION_JOINTS, build_model
 from finrocket_sim.nonlinear.plugins import AERO_STATE, aero_state_slice
 from finrocket_sim.params.schema import Params
+
+if TYPE_CHECKING:
+    import control
 
 # MuJoCo joint behind each paper state (positions; rates are their velocities)
 _PAPER_JOINTS = (*TRANSLATION_JOINTS, "roll", "pitch", "yaw")
@@ -64,6 +67,8 @@ class FDLinearization:
         return self.B[:12]
 
     def ss(self) -> control.StateSpace:
+        import control  # heavy (scipy.signal, matplotlib): the audit does without it
+
         n = len(self.state_names)
         return control.ss(self.A, self.B, np.eye(n), np.zeros((n, 4)),
                           states=list(self.state_names),
@@ -72,12 +77,18 @@ class FDLinearization:
 
     def discrete(self, dt: float) -> control.StateSpace:
         """Zero-order-hold discretisation with sample time dt [s]."""
+        import control  # heavy (scipy.signal, matplotlib): the audit does without it
+
         sys = self.ss()
         ad, bd = zoh(self.A, self.B, dt)
         return control.ss(ad, bd, sys.C, sys.D, dt, states=sys.state_labels,
                           inputs=sys.input_labels, outputs=sys.output_labels)
 
     def channel(self, axis: str, *, tol: float = 1e-9) -> control.StateSpace:
+        """`siso_channel` as a python-control StateSpace."""
+        return self.siso_channel(axis, tol=tol).ss()
+
+    def siso_channel(self, axis: str, *, tol: float = 1e-9) -> SisoChannel:
         """SISO channel (U_axis in, angle out) reduced to the states that connect input and
         output (entries below tol x max|A| count as zero: FD round-off of structural zeros).
         """
@@ -102,8 +113,10 @@ class FDLinearization:
         a = self.A[np.ix_(keep, keep)]
         c = np.zeros((1, len(keep)))
         c[0, keep.index(out)] = 1.0
-        return control.ss(a, b[keep].reshape(-1, 1), c, np.zeros((1, 1)),
-                          states=[self.state_names[k] for k in keep])
+        return SisoChannel(A=a, B=b[keep].reshape(-1, 1), C=c, D=np.zeros((1, 1)),
+                           input_name=f"U_{axis}", output_name=angle,
+                           state_names=tuple(self.state_names[k] for k in keep),
+                           name=f"{axis}_{self.config}")
 
 
 def fd_jacobians(model: mujoco.MjModel, data: mujoco.MjData, *, eps: float = 1e-6):
@@ -334,14 +347,13 @@ def audit(p: Params, config: str = "ideal", *, eps: float = 1e-6,
                  "A, B and the margins hold for this roll angle only" if spinning else
                  "the analytic model is the paper's, at trim")}
     if dt is not None:
-        disc = fd.discrete(dt)
+        ad, bd = zoh(fd.A, fd.B, dt)  # what fd.discrete(dt) holds, without python-control
         report["discrete"] = {"dt_s": dt, "method": "zero-order hold",
-                              "Ad_fd": np.asarray(disc.A).tolist(),
-                              "Bd_fd": np.asarray(disc.B).tolist(),
+                              "Ad_fd": ad.tolist(), "Bd_fd": bd.tolist(),
                               "state_names": list(fd.state_names)}
     for axis in CHANNELS:
-        m_fd = margins(fd.channel(axis))
-        m_an = margins(an.channel(axis))
+        m_fd = margins(fd.siso_channel(axis))
+        m_an = margins(an.siso_channel(axis))
         report["margins"][axis] = {"fd": m_fd.as_dict(), "analytic": m_an.as_dict()}
     if config == "rig":
         report["effects"] = rig_effects(p, eps=eps)
@@ -452,7 +464,8 @@ def rig_effects(p: Params, *, eps: float = 1e-6) -> list[dict]:
     no_servo = fin_angle_input(base)
     servo_margins = {}
     for axis in CHANNELS:
-        with_s, without_s = margins(base.channel(axis)), margins(no_servo.channel(axis))
+        with_s = margins(base.siso_channel(axis))
+        without_s = margins(no_servo.siso_channel(axis))
         servo_margins[axis] = {"pm_deg_with_servo": with_s.pm_deg,
                                "pm_deg_fin_angle_input": without_s.pm_deg,
                                "dm_ms_with_servo": with_s.dm_ms,
