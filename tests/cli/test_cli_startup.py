@@ -31,13 +31,23 @@ sys.exit(code)
 HEAVY = ("mujoco", "control", "matplotlib", "scipy", "dm_control")
 
 
-def loaded_modules(*args: str) -> set[str]:
+# what the JSON reports of the linear analysis and the linearization must not pay for:
+# python-control imports scipy.signal and matplotlib, 1.2-1.4 s of a 1.6-2.0 s command
+NOT_FOR_ANALYSIS = ("control", "scipy.signal", "matplotlib")
+
+
+def all_loaded_modules(*args: str) -> set[str]:
     r = subprocess.run([sys.executable, "-c", WRAPPER, *args], capture_output=True,
                        text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     line = r.stdout.strip().splitlines()[-1]
     assert line.startswith("MODULES "), r.stdout
-    return {m.split(".")[0] for m in json.loads(line.removeprefix("MODULES "))}
+    return set(json.loads(line.removeprefix("MODULES ")))
+
+
+def loaded_modules(*args: str) -> set[str]:
+    """The top-level packages a command line loaded."""
+    return {m.split(".")[0] for m in all_loaded_modules(*args)}
 
 
 @pytest.mark.parametrize("args", [("--help",), ("params", "--preset", "paper")])
@@ -47,9 +57,19 @@ def test_start_up_loads_no_heavy_dependency(args):
     assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
 
 
-def test_the_wrapper_sees_heavy_modules_when_they_are_loaded():
-    # the check above can fail: a command that needs python-control shows it
-    assert "control" in loaded_modules("analyze", "--json")
+@pytest.mark.parametrize("args", [("analyze", "--json"),
+                                  ("linearize", "--config", "rig", "--json")])
+def test_json_reports_load_no_python_control(args):
+    loaded = all_loaded_modules(*args)
+    assert "finrocket_sim.linear.analysis" in loaded  # it did the analysis
+    heavy = {m for m in loaded for h in NOT_FOR_ANALYSIS if m == h or m.startswith(h + ".")}
+    assert not heavy, sorted(heavy)
+
+
+def test_the_wrapper_sees_heavy_modules_when_they_are_loaded(tmp_path):
+    # the checks above can fail: the plots need python-control and matplotlib, and show it
+    loaded = all_loaded_modules("analyze", "--out", str(tmp_path / "plots"))
+    assert {"control", "scipy.signal", "matplotlib"} <= loaded
 
 
 def _sub_commands():

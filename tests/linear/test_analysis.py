@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from finrocket_sim.linear import analysis
-from finrocket_sim.linear.model import CHANNELS, LinearModel, linear_model
+from finrocket_sim.linear.model import CHANNELS, LinearModel, SisoChannel, linear_model
 from finrocket_sim.params import load_preset, paper
 from tests.conftest import params_with
 
@@ -87,3 +87,87 @@ def test_margins_move_with_air_speed_as_physics_says():
     assert fast["roll"].dc_gain / slow["roll"].dc_gain == pytest.approx(2.0, rel=1e-12)
     p = params_with({"air.speed": 20.0})
     assert analysis.margins(linear_model(p).channel("pitch")).wc_rad_s > 3.87
+
+
+# ---- step information against python-control's step_response and step_info ------------
+# analysis computes them itself (no python-control import); these hold it to python-control
+
+s = control.tf("s")
+STEP_SYSTEMS = [  # (name, system): signs of DC gain, overshoot, undershoot, D != 0
+    ("underdamped", 4 / (s**2 + 0.8 * s + 4)),
+    ("overdamped, negative", -3 / ((s + 1) * (s + 4))),
+    ("non-minimum phase", (1 - s) / ((s + 1) * (s + 2))),
+    ("direct feed-through", (s + 3) / (s + 1)),
+]
+
+
+def _siso(sys) -> SisoChannel:
+    ss = control.ss(sys)
+    return SisoChannel(A=ss.A, B=ss.B, C=ss.C, D=ss.D)
+
+
+def _channels(model):
+    for axis in CHANNELS:
+        for output in ("angle", "rate"):
+            yield f"{axis} {output}", model.siso_channel(axis, output=output)
+
+
+def test_step_samples_are_python_controls_step_response(model):
+    t = np.arange(0.0, 30.0, 1e-3)
+    for name, ch in [*_channels(model), *((n, _siso(g)) for n, g in STEP_SYSTEMS)]:
+        ours = analysis.step_samples(ch, t)
+        ref = control.step_response(ch.ss(), T=t).outputs.ravel()
+        # both the exact hold of a constant input; the doubling recursion and python-control's
+        # loop round differently: 1e-13 of the largest value over 30 000 samples
+        assert np.max(np.abs(ours - ref)) <= 1e-12 * np.max(np.abs(ref)), name
+
+
+def test_step_characteristics_are_python_controls_step_info(model):
+    t = np.arange(0.0, 30.0, 1e-3)
+    for name, ch in [*_channels(model), *((n, _siso(g)) for n, g in STEP_SYSTEMS)]:
+        # (the roll angle ramps: its "final value" is the last sample, as python-control's)
+        y = control.step_response(ch.ss(), T=t).outputs.ravel()
+        ours = analysis.step_characteristics(t, y)
+        ref = control.step_info(y, T=t, SettlingTimeThreshold=0.02)
+        # the same definitions on the same samples: times are the same samples, values the
+        # same arithmetic
+        assert ours == {"peak": ref["Peak"], "peak_time_s": ref["PeakTime"],
+                        "overshoot_pct": ref["Overshoot"], "rise_time_s": ref["RiseTime"],
+                        "settling_time_s": ref["SettlingTime"]}, name
+
+
+def test_step_information_is_python_controls(model):
+    info = analysis.step_information(model)
+    for axis in CHANNELS:
+        output = "rate" if axis == "roll" else "angle"
+        sys = model.channel(axis, output=output)
+        t = np.arange(0.0, 8.0 / min(abs(np.linalg.eigvals(sys.A).real)), 1e-3)
+        ref = control.step_info(control.step_response(sys, T=t).outputs.ravel(), T=t,
+                                SettlingTimeThreshold=0.02)
+        ours = info[axis]
+        # values: the two responses' round-off (above); times: the same samples
+        assert abs(ours.peak) == pytest.approx(ref["Peak"], rel=1e-12)
+        assert ours.overshoot_pct == pytest.approx(ref["Overshoot"], rel=1e-12)
+        assert (ours.peak_time_s, ours.rise_time_s, ours.settling_time_s) == (
+            ref["PeakTime"], ref["RiseTime"], ref["SettlingTime"])
+        assert ours.dc_gain == pytest.approx(float(control.dcgain(sys)), rel=1e-12)
+
+
+def test_plotted_step_response_is_python_controls(model):
+    t, y = analysis.step_response(model, "pitch")
+    ref = control.step_response(model.channel("pitch"), T=t)
+    np.testing.assert_array_equal(t, ref.time)
+    # the hold is exact for the step: round-off apart
+    np.testing.assert_allclose(y, ref.outputs.ravel(), rtol=0, atol=1e-12)
+
+
+def test_numpy_channel_is_the_python_control_channel(model):
+    for axis in CHANNELS:
+        for output in ("angle", "rate"):
+            ch, sys = model.siso_channel(axis, output=output), model.channel(axis, output=output)
+            for ours, theirs in zip((ch.A, ch.B, ch.C, ch.D), (sys.A, sys.B, sys.C, sys.D),
+                                    strict=True):
+                np.testing.assert_array_equal(ours, theirs)
+            assert sys.isctime() and ch.dt is None
+            np.testing.assert_array_equal(np.sort_complex(analysis.poles(model)[axis]),
+                                          np.sort_complex(control.poles(model.channel(axis))))

@@ -11,6 +11,7 @@ margins(-L) and the gain margin and its phase crossover those of margins(L).
 from __future__ import annotations
 
 import math
+import warnings
 
 import control
 import numpy as np
@@ -18,6 +19,7 @@ import pytest
 
 from finrocket_sim.linear import analysis
 from finrocket_sim.linear.model import linear_model
+from finrocket_sim.linear.rational import crossover_estimates, polish, rational, response
 from finrocket_sim.params import load_preset, paper
 
 s = control.tf("s")
@@ -230,3 +232,80 @@ def test_paper_channels_agree_with_python_control(model):
         # same roots, ours polished by Newton: round-off apart
         np.testing.assert_allclose(m.crossovers_rad_s, np.sort(wgcs), rtol=1e-12)
         np.testing.assert_allclose(m.pms_deg, np.asarray(pms)[np.argsort(wgcs)], atol=1e-10)
+
+
+# ---- every crossover against python-control's stability_margins ------------------------
+# margins() finds its crossovers itself (finrocket_sim/linear/rational.py) so that the
+# analysis need not import python-control; python-control is the truth for all of them.
+
+CONTINUOUS = ([(c[0], c[1]) for c in TSYS] + [(c[0], c[2] * c[1]) for c in ZMORE]
+              + [(f"phase crossover {k}", c[0]) for k, c in enumerate(PHASE_CROSS)
+                 if c[0].isctime()])
+
+
+def _python_control_margins(loop):
+    """(every gain crossover, every PM [deg], every phase crossover with L < 0 and finite
+    GM, chosen (w_pc, GM [dB]) with the DC limit included) of python-control's
+    stability_margins (polynomial method; epsw: only w > 0, the DC value is dcgain)."""
+    gm, pm, _, w180, wc, _ = control.stability_margins(loop, returnall=True, epsw=1e-300)
+    order = np.argsort(wc)
+    finite = np.isfinite(gm)
+    gms = [(float(w), _db(float(g))) for w, g in zip(w180[finite], gm[finite], strict=True)]
+    dc = float(np.real(control.dcgain(loop)))
+    if math.isfinite(dc) and dc < 0:
+        gms.append((0.0, -_db(-dc)))
+    chosen = min(gms, key=lambda t: abs(t[1])) if gms else (None, None)
+    return np.asarray(wc)[order], np.asarray(pm)[order], np.sort(w180[finite]), chosen
+
+
+@pytest.mark.parametrize("name,loop", CONTINUOUS, ids=[c[0] for c in CONTINUOUS])
+def test_every_crossover_is_python_controls(name, loop):
+    wc, pm, w180, (wpc, gm_db) = _python_control_margins(loop)
+    phase = analysis.margins(-loop)
+    # the same polynomial roots, ours polished by Newton on the pole/zero form: they agree
+    # to 5e-15 here; 1e-12 is round-off of python-control's unpolished roots
+    np.testing.assert_allclose(phase.crossovers_rad_s, wc, rtol=1e-12)
+    np.testing.assert_allclose(phase.pms_deg, pm, atol=1e-9)  # deg: the same round-off
+    r = rational(loop)
+    ours_180 = [w for w in (polish(r, float(x), gain=False) for x in crossover_estimates(r)[1])
+                if w is not None and response(r, w)[0].real < 0]
+    np.testing.assert_allclose(np.sort(ours_180), w180, rtol=1e-12)
+    gain = analysis.margins(loop)
+    if wpc is None:
+        assert gain.gm_db is None and gain.wpc_rad_s is None
+    else:
+        assert gain.wpc_rad_s == pytest.approx(wpc, rel=1e-12, abs=1e-300)
+        assert gain.gm_db == pytest.approx(gm_db, rel=1e-12, abs=1e-12)  # dB: round-off
+
+
+@pytest.mark.parametrize("axis", ["pitch", "yaw", "roll"])
+@pytest.mark.parametrize("output", ["angle", "rate"])
+def test_paper_channels_crossovers_are_python_controls(model, axis, output):
+    ours = model.siso_channel(axis, output=output)
+    test_every_crossover_is_python_controls(axis, model.channel(axis, output=output))
+    # our numpy channel and python-control's StateSpace of it give the same numbers
+    assert analysis.margins(ours) == analysis.margins(model.channel(axis, output=output))
+
+
+@pytest.mark.parametrize("name,tfargs,dt,ref,rtol", DISCRETE, ids=[c[0] for c in DISCRETE])
+def test_discrete_crossovers_are_python_controls(name, tfargs, dt, ref, rtol):
+    loop = control.tf(*tfargs).sample(dt)
+    # python-control's frequency-grid method (its own fallback on three of these four):
+    # brentq on a smooth interpolation of its grid, ~1e-8 relative of the roots
+    gm, pm, _, w180, wc, _ = control.stability_margins(loop, returnall=True, method="frd")
+    phase, gain = analysis.margins(-loop), analysis.margins(loop)
+    np.testing.assert_allclose(phase.crossovers_rad_s, np.sort(wc), rtol=1e-6)
+    np.testing.assert_allclose(phase.pms_deg, np.asarray(pm)[np.argsort(wc)], atol=1e-5)
+    k = int(np.argmin(np.abs(np.log(gm))))
+    assert gain.wpc_rad_s == pytest.approx(w180[k], rel=1e-6)
+    assert gain.gm_db == pytest.approx(_db(gm[k]), rel=1e-6)
+    # where python-control trusts its polynomials in z (no fallback warning), to round-off
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            gm, pm, _, w180, wc, _ = control.stability_margins(loop, returnall=True,
+                                                               method="best")
+        except UserWarning:
+            return
+    np.testing.assert_allclose(phase.crossovers_rad_s, np.sort(wc), rtol=1e-9)
+    assert gain.wpc_rad_s == pytest.approx(w180[int(np.argmin(np.abs(np.log(gm))))], rel=1e-9)
