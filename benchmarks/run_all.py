@@ -14,8 +14,10 @@ Sections (each with the load average, os.getloadavg, before and after it):
   (benchmarks/bench_rig_loop.py; 20 s each, 5 s with --quick);
 - ``video``: renderer limit (1 and 2 processes) and render_video frames/s at 640x480
   (benchmarks/bench_video.py);
-- ``startup``: wall time of ``python -m finrocket_sim --help`` and ``... params`` next to
-  ``python -c pass`` and ``python -c "import numpy"`` (best of 3, fresh processes).
+- ``startup``: wall time of ``python -m finrocket_sim --help``, ``... params``,
+  ``... analyze --json`` and ``... linearize --config rig --json`` next to ``python -c
+  pass``, ``import numpy`` and ``import control`` (median of 3 fresh processes,
+  benchmarks/bench_startup.py).
 
 --previous REF also measures that commit's drive loop and render_video.
 """
@@ -25,42 +27,17 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_rig_loop  # noqa: E402
 import bench_sim  # noqa: E402
+import bench_startup  # noqa: E402
 import bench_video  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
-
-
-def _wall(cmd: list[str], repeats: int = 3) -> float:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(REPO)
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, check=True, timeout=300)
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
-def startup() -> dict:
-    py = sys.executable
-    res = {"loadavg_before": os.getloadavg()[0]}
-    res["wall_s"] = {
-        "python -c pass": _wall([py, "-c", "pass"]),
-        "python -c 'import numpy'": _wall([py, "-c", "import numpy"]),
-        "finrocket_sim --help": _wall([py, "-m", "finrocket_sim", "--help"]),
-        "finrocket_sim params": _wall([py, "-m", "finrocket_sim", "params"]),
-    }
-    res["loadavg_after"] = os.getloadavg()[0]
-    return res
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -79,10 +56,8 @@ def main(argv: list[str] | None = None) -> dict:
         for r in out["simulation"].values():
             print("\n".join(bench_sim.report(r)), flush=True)
     if "startup" not in skip:
-        out["startup"] = startup()
-        base = out["startup"]["wall_s"]["python -c pass"]
-        for k, v in out["startup"]["wall_s"].items():
-            print(f"startup {k:28s} {v * 1e3:7.0f} ms  ({v / base:.1f}x python -c pass)")
+        out["startup"] = bench_startup.run(3)
+        print("\n".join(bench_startup.report(out["startup"])), flush=True)
     if "loop" not in skip:
         out["rig_loop"] = bench_rig_loop.run(5.0 if a.quick else 20.0, [200.0, 500.0, 1000.0],
                                              a.previous)
