@@ -225,8 +225,6 @@ def trim_roll_rate(p: Params, config: str, roll_rate: float, *,
     balance the aerodynamic roll damping and the viscous bearing friction. ValueError if
     no deflection within the servo range holds that rate.
     """
-    from scipy.optimize import brentq  # only for a trim
-
     m = linearization_model(p, config) if model is None else model
     d = mujoco.MjData(m)
     roll = m.joint("roll")
@@ -246,8 +244,32 @@ def trim_roll_rate(p: Params, config: str, roll_rate: float, *,
     if lo * hi > 0:
         raise ValueError(f"no common fin deflection within +-{np.degrees(lim):g} deg holds a "
                          f"roll rate of {np.degrees(roll_rate):g} deg/s")
-    delta = brentq(roll_accel, -lim, lim, xtol=1e-12, rtol=1e-12)
-    return np.full(4, delta)
+    return np.full(4, _bracketed_root(roll_accel, -lim, lim, lo, hi, tol=1e-12))
+
+
+def _bracketed_root(f, a: float, b: float, fa: float, fb: float, *, tol: float) -> float:
+    """x in [a, b] with f(x) = 0 to tol (absolute and relative), fa = f(a), fb = f(b) of
+    opposite signs: regula falsi, an end kept twice has its value halved (Illinois); as fast
+    as brentq on a rig trim (7 calls, 8; roots 2e-13 apart) without scipy.optimize (0.2 s)."""
+    side = 0
+    for _ in range(200):
+        c = (fa * b - fb * a) / (fa - fb)
+        fc = f(c)
+        if fc == 0.0:
+            return c
+        if (fc > 0) == (fb > 0):
+            b, fb = c, fc
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        else:
+            a, fa = c, fc
+            if side == 1:
+                fb *= 0.5
+            side = 1
+        if abs(b - a) <= tol * (1.0 + abs(c)):
+            return c
+    raise RuntimeError(f"no convergence in [{a}, {b}]")  # a bug: f must be continuous
 
 
 # ---------------------------------------------------------------------------------------
