@@ -29,7 +29,7 @@ def _finite_or_none(x):
 
 def analyze_report(preset: str) -> dict:
     """Margins, step information and poles of the paper preset, as a JSON-ready dict."""
-    # python-control: the analysis needs it, building the parser does not
+    # numpy and scipy.linalg: the analysis needs them, building the parser does not
     from finrocket_sim.linear import analysis
     from finrocket_sim.linear.model import linear_model
     from finrocket_sim.params import load_preset

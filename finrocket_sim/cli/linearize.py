@@ -85,7 +85,7 @@ def _operating_point(args, params) -> dict:
 
 
 def run(args) -> int:
-    # mujoco and python-control: the audit needs both, building the parser neither
+    # mujoco: the audit needs it, building the parser does not
     from finrocket_sim.nonlinear.linearize import audit
     from finrocket_sim.params import load_preset
 

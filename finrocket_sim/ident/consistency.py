@@ -294,7 +294,7 @@ def half_turn_study(rig: Params) -> dict:
 
 
 def _roll_pm(p: Params) -> float:
-    from finrocket_sim.linear.analysis import channel_margins  # python-control: this only
+    from finrocket_sim.linear.analysis import channel_margins  # the linear layer: this only
     from finrocket_sim.linear.model import linear_model
 
     return float(channel_margins(linear_model(p))["roll"].pm_deg)

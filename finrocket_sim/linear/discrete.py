@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 
 def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """(Ad, Bd) of x' = A x + B u with u held over dt [s]: the exponential of [[A, B], [0, 0]]."""
+    import scipy.linalg  # 0.17 s: linearize --json imports the linear model, never holds it
+
     n, m = b.shape
     big = np.zeros((n + m, n + m))
     big[:n, :n] = a

@@ -78,7 +78,7 @@ class ModelBank:
         self._zoh: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._linear = None
         if linear:
-            # python-control (about a second to import): only a run with the linear model
+            # the linear model and its zero-order hold (scipy): only a run with the linear model
             from finrocket_sim.linear.model import linear_model
 
             self._linear = linear_model(params, speed=air_speed_m_s)

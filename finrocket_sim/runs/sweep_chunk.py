@@ -102,7 +102,7 @@ def run_chunk(sweep: Sweep, scenario, runs: np.ndarray, *, nthread: int = 0) -> 
 
 
 def _open_loop_figures(sweep, scenario, times, deg) -> np.ndarray:
-    from finrocket_sim.runs.runner import axis_summary  # python-control comes with it
+    from finrocket_sim.runs.runner import axis_summary  # the runner and its models: open loop only
 
     met = np.full((deg.shape[0], len(metric_columns(sweep))), np.nan)
     for r in range(deg.shape[0]):
