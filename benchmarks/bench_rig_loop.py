@@ -135,7 +135,7 @@ def _bare(rate: float, seconds: float) -> dict:
             "cycles": r["cycles"]}
 
 
-def _export(ref: str) -> Path:
+def export_commit(ref: str) -> Path:
     """The tree of a commit in a temporary folder, with this tree's compiled plugins."""
     dest = Path(tempfile.mkdtemp(prefix="finrocket-prev-"))
     archive = subprocess.run(["git", "archive", ref], cwd=REPO, capture_output=True, check=True)
@@ -146,7 +146,7 @@ def _export(ref: str) -> Path:
 
 
 def run(seconds: float, rates: list[float], previous: str | None) -> dict:
-    prev = _export(previous) if previous else None
+    prev = export_commit(previous) if previous else None
     out = {"seconds": seconds, "cpu_count": os.cpu_count(), "previous": previous, "runs": []}
     try:
         for load in ("quiet", "loaded"):

@@ -27,6 +27,8 @@ import tempfile
 import textwrap
 from pathlib import Path
 
+from bench_rig_loop import export_commit  # the benchmarks' folder: this script's own
+
 REPO = Path(__file__).resolve().parent.parent
 
 _RENDER_ONLY = textwrap.dedent("""
@@ -103,15 +105,6 @@ def video(tree: Path, seconds: float, fps: float, width: int, height: int,
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _export(ref: str) -> Path:
-    dest = Path(tempfile.mkdtemp(prefix="finrocket-prev-"))
-    archive = subprocess.run(["git", "archive", ref], cwd=REPO, capture_output=True, check=True)
-    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive.stdout, check=True)
-    for so in (REPO / "finrocket_sim").glob("_plugins*.so"):
-        shutil.copy2(so, dest / "finrocket_sim" / so.name)
-    return dest
-
-
 def run(seconds: float, fps: float, width: int, height: int, previous: str | None) -> dict:
     res: dict = {"width": width, "height": height, "fps": fps, "frames": int(seconds * fps) + 1,
                  "cpu_count": os.cpu_count(), "loadavg_before": os.getloadavg()[0]}
@@ -120,7 +113,7 @@ def run(seconds: float, fps: float, width: int, height: int, previous: str | Non
     res["render_video_fps"] = {str(k): video(REPO, seconds, fps, width, height, str(k))
                                for k in (1, 2)}
     if previous:
-        prev = _export(previous)
+        prev = export_commit(previous)
         try:
             res["previous"] = video(prev, seconds, fps, width, height, "-")
         finally:
