@@ -251,6 +251,8 @@ def _bracketed_root(f, a: float, b: float, fa: float, fb: float, *, tol: float) 
     """x in [a, b] with f(x) = 0 to tol (absolute and relative), fa = f(a), fb = f(b) of
     opposite signs: regula falsi, an end kept twice has its value halved (Illinois); as fast
     as brentq on a rig trim (7 calls, 8; roots 2e-13 apart) without scipy.optimize (0.2 s)."""
+    if fa == 0.0 or fb == 0.0:
+        return a if fa == 0.0 else b
     side = 0
     for _ in range(200):
         c = (fa * b - fb * a) / (fa - fb)

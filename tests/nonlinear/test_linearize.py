@@ -168,6 +168,20 @@ def test_roll_trim_matches_the_linear_balance_at_low_rate():
     assert 50 < gaps[1] / gaps[0] < 200  # 10x the rate, ~100x the gap
 
 
+def test_trim_root_finder_against_closed_forms():
+    from finrocket_sim.nonlinear.linearize import _bracketed_root
+
+    def solve(f, a, b):
+        return _bracketed_root(f, a, b, f(a), f(b), tol=1e-12)
+
+    # cubic x^3 - 2 (root 2^(1/3)), falling tanh, a root on an end, a kink (|x| - 0.3);
+    # 1e-12: the tolerance asked for, the bracket around the root ends narrower than that
+    assert solve(lambda x: x**3 - 2.0, 0.0, 3.0) == pytest.approx(2 ** (1 / 3), rel=1e-12)
+    assert solve(lambda x: -np.tanh(5 * (x - 0.1)), -1.0, 1.0) == pytest.approx(0.1, abs=1e-12)
+    assert solve(lambda x: x - 1.0, 1.0, 2.0) == 1.0
+    assert solve(lambda x: abs(x) - 0.3, 0.0, 1.5) == pytest.approx(0.3, abs=1e-12)
+
+
 def test_trim_out_of_range_is_refused():
     from finrocket_sim.nonlinear.linearize import trim_roll_rate
 
