@@ -38,6 +38,9 @@ from finrocket_sim.nonlinear.sensors import ImuSensors
 from finrocket_sim.nonlinear.simulator import SimulationDiverged, quat_mul, quat_to_euler_zyx
 from finrocket_sim.params.schema import Params
 
+#: samples of IMU noise drawn per run at once (one Python call per run per block)
+NOISE_BLOCK = 256
+
 
 def slew_sequence(ref: np.ndarray, command: np.ndarray, dmax, nstep: int) -> np.ndarray:
     """Servo references of the next nstep physics steps, ``(nsim, nstep, 4)`` [rad].
@@ -160,6 +163,8 @@ class RigBatch:
         self._command = fins.copy()
         self._servo_input.reset(fins)
         self.rngs = [np.random.default_rng(int(s)) for s in self.seeds]
+        self._noise = np.empty((self.nsim, 0, 6))  # drawn IMU noise rows not yet used
+        self._noise_row = 0
         self.steps = 0
         self.diverged = np.zeros(self.nsim, dtype=bool)
         self.batch.forward()
@@ -300,6 +305,16 @@ class RigBatch:
             return self._ctrl[:, self._act].copy()
         return self._qpos[:, self._fin_qpos].copy()
 
+    def _noise_draw(self) -> np.ndarray:
+        """(nsim, 6) standard normal IMU noise of this sample, each run from its own
+        generator. Drawn `NOISE_BLOCK` samples at a time: a generator gives the same
+        numbers in one call of (k, 6) as in k calls of 6, the simulator's stream."""
+        if self._noise_row == self._noise.shape[1]:
+            self._noise = np.stack([r.standard_normal((NOISE_BLOCK, 6)) for r in self.rngs])
+            self._noise_row = 0
+        self._noise_row += 1
+        return self._noise[:, self._noise_row - 1]
+
     def outputs(self) -> BatchOutputs:
         """The named outputs now (draws IMU noise in ``rig``: call once per sample)."""
         sd, rates = self._sensors.read(self._qpos, self._qvel)
@@ -308,8 +323,7 @@ class RigBatch:
         att = quat_to_euler_zyx(quat_mul(self._tunnel_inv, sd[:, self._quat].T)).T
         gyro = sd[:, self._gyro].copy()
         if self.config == "rig":
-            # one draw of six per simulation: the same stream as the simulator's two of three
-            noise = np.array([r.standard_normal(6) for r in self.rngs]).reshape(-1, 2, 3)
+            noise = self._noise_draw().reshape(-1, 2, 3)
             gyro = np.clip(gyro + self._gyro_bias + self._gyro_noise * noise[:, 0],
                            -self._gyro_range, self._gyro_range)
             att = att + self._attitude_noise * noise[:, 1]

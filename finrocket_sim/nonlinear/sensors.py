@@ -20,27 +20,34 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+# Quaternions (w, x, y, z) and vectors are tuples of components, each a scalar or an
+# (n,) array: a batch's few dozen states cost a handful of array operations per term.
 
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of (..., 4) quaternions (w, x, y, z), broadcast."""
-    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=-1)
-
-
-def _conj(q: np.ndarray) -> np.ndarray:
-    """The inverse of (..., 4) unit quaternions."""
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
+def _qmul(a: tuple, b: tuple) -> tuple:
+    """Hamilton product a b."""
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return (w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2)
 
 
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(..., 3) vectors v turned by unit quaternions q (..., 4): q v q*."""
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+def _unit(q: tuple) -> tuple:
+    n = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return tuple(c / n for c in q)
+
+
+def _cross(a: tuple, b: tuple) -> tuple:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _rotate(q: tuple, v: tuple, *, inverse: bool = False) -> tuple:
+    """v turned by the unit quaternion q (q v q*), or by its inverse."""
+    u = (-q[1], -q[2], -q[3]) if inverse else q[1:]
+    t = tuple(2.0 * c for c in _cross(u, v))
+    ut = _cross(u, t)
+    return tuple(v[k] + q[0] * t[k] + ut[k] for k in range(3))
 
 
 class ImuSensors:
@@ -88,24 +95,24 @@ class ImuSensors:
         qpos = np.atleast_2d(qpos)
         qvel = np.atleast_2d(qvel)
         n = qpos.shape[0]
-        q = np.broadcast_to(self._tunnel_quat, (n, 4))
-        omega = np.zeros((n, 3))  # angular velocity in the world [rad/s]
+        q = tuple(self._tunnel_quat)
+        omega = (0.0, 0.0, 0.0)  # angular velocity in the world [rad/s]
         for body_quat, axis, qadr, dadr, qpos0 in self._links:
             if axis is None:
-                q = _qmul(q, body_quat)
+                q = _qmul(q, tuple(body_quat))
                 continue
             half = 0.5 * (qpos[:, qadr] - qpos0)
-            hinge = np.column_stack([np.cos(half), np.sin(half)[:, None] * axis])
-            q = _qmul(q, hinge)
-            q = q / np.linalg.norm(q, axis=1, keepdims=True)  # as the engine keeps them unit
-            omega += _rotate(q, np.broadcast_to(axis, (n, 3))) * qvel[:, dadr, None]
-        body_rates = _rotate(_conj(q), omega)
-        site = _qmul(q, self._site_quat)
-        site = site / np.linalg.norm(site, axis=1, keepdims=True)
-        gyro = _rotate(_conj(site), omega)
+            sin = np.sin(half)
+            q = _unit(_qmul(q, (np.cos(half), sin * axis[0], sin * axis[1], sin * axis[2])))
+            world = _rotate(q, tuple(axis))  # the hinge axis in the world
+            rate = qvel[:, dadr]
+            omega = tuple(omega[k] + world[k] * rate for k in range(3))
+        body_rates = np.column_stack(_rotate(q, omega, inverse=True))
+        site = _unit(_qmul(q, tuple(self._site_quat)))
+        gyro = np.column_stack(_rotate(site, omega, inverse=True))
         if self._cutoff > 0:
             gyro = np.clip(gyro, -self._cutoff, self._cutoff)
         out = np.zeros((n, self.nsensordata))
         out[:, self.gyro] = gyro
-        out[:, self.quat] = site
+        out[:, self.quat] = np.column_stack(np.broadcast_arrays(*site))
         return out, body_rates
