@@ -1,6 +1,6 @@
 """Sweep and envelope throughput against the batch engine's own rate, in one run.
 
-    python benchmarks/bench_sweep.py [--runs 64] [--repeats 2] [--threads 2]
+    python benchmarks/bench_sweep.py [--runs 128] [--repeats 2] [--threads 2]
                                      [--envelope-duration 4] [--no-cluster] [--json]
 
 Measured in this process, interleaved repeat by repeat (the machine is shared: the best of
@@ -15,6 +15,9 @@ each is kept, and the load average is printed with the figures):
 - ``closed_chunked``: the same closed-loop sweep cut into one chunk per engine thread, as
   `sweep` runs a file whose runs fill several chunks: the chunks step side by side on one
   engine thread each instead of one batch whose threads meet at every sample;
+- ``closed_shared``: that chunked closed loop with only the variations that leave the
+  model alone (aerodynamic scales, fin bias, computation delay): every run on one model,
+  as in ``bench``, where the file's other variations give each run a model of its own;
 - ``envelope``: `run_envelope` on 9 amplitudes x 5 speeds x 2 channels x 2 configurations
   of ``--envelope-duration`` seconds (its linear runs included).
 
@@ -82,6 +85,19 @@ def _sweep_rate(path: Path, runs: int, nthread: int, **kw) -> dict:
             "engine_share": clock.seconds / s["wall_s"], "where": s["where"]}
 
 
+def _shared_model_sweep(tmp: Path) -> Path:
+    """The closed-loop sweep file with only the variations that leave the model alone."""
+    import yaml
+
+    raw = yaml.safe_load((SWEEPS / "lqr_pitch_robustness.yaml").read_text())
+    raw["scenario"] = str((SWEEPS / raw["scenario"]).resolve())
+    raw["vary"] = {k: v for k, v in raw["vary"].items()
+                   if k.split(".")[0] in ("scale", "fin", "controller")}
+    path = tmp / "lqr_shared_model.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    return path
+
+
 def _envelope_rate(duration: float, nthread: int) -> dict:
     with EngineClock() as clock:
         env = E.run_envelope(duration_s=duration, jobs=nthread)
@@ -94,6 +110,7 @@ def bench(runs: int, repeats: int, nthread: int, env_duration: float, cluster: b
     out: dict = {"load_before": os.getloadavg(), "cpu_count": os.cpu_count(),
                  "threads": nthread, "runs": runs, "repeats": repeats}
     best: dict = {}
+    shared = _shared_model_sweep(Path(tempfile.mkdtemp()))
     for _ in range(repeats):
         trial = {
             "bench": {"steps_per_s": run_bench(p, "rig", nstep=2000, nsim=64,
@@ -103,13 +120,14 @@ def bench(runs: int, repeats: int, nthread: int, env_duration: float, cluster: b
             "closed": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread),
             "closed_chunked": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread,
                                           chunk=max(1, runs // nthread)),
+            "closed_shared": _sweep_rate(shared, runs, nthread, chunk=max(1, runs // nthread)),
             "envelope": _envelope_rate(env_duration, nthread),
         }
         for k, v in trial.items():
             if k not in best or v["steps_per_s"] > best[k]["steps_per_s"]:
                 best[k] = v
     base = best["bench"]["steps_per_s"]
-    for k in ("open", "closed", "closed_chunked", "envelope"):
+    for k in ("open", "closed", "closed_chunked", "closed_shared", "envelope"):
         best[k]["over_bench"] = best[k]["steps_per_s"] / base
     out["rates"] = best
     if cluster:
@@ -128,7 +146,7 @@ def bench(runs: int, repeats: int, nthread: int, env_duration: float, cluster: b
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=64)
+    ap.add_argument("--runs", type=int, default=128)
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--envelope-duration", type=float, default=4.0)
@@ -147,6 +165,7 @@ def main() -> None:
     for k, label in (("open", f"open-loop sweep ({r['runs']} runs)"),
                      ("closed", f"closed-loop sweep ({r['runs']} runs)"),
                      ("closed_chunked", f"  ... in {r['threads']} chunks side by side"),
+                     ("closed_shared", "  ... and one model for all runs"),
                      ("envelope", "envelope (180 runs)")):
         v = rates[k]
         print(f"  {label:<32} {v['steps_per_s']:>9.0f} steps/s  = {v['over_bench']:.2f} x "

@@ -86,8 +86,9 @@ class RigBatch:
             change the model, e.g. inertia or friction), see `Batch.set_models`.
         run_params: optional (nsim,) presets of one structure, one per simulation: each
             simulation gets its own servo slew limit and deflection range and its own IMU
-            noise and range from its preset, and (unless `models` is given) its own model
-            compiled from it. The physics time step must be the preset's.
+            noise and range from its preset, and (unless `models` is given) the model
+            compiled from it, one per distinct preset object (runs given ``params`` itself
+            run on the batch's model). The physics time step must be the preset's.
     """
 
     def __init__(self, params: Params, config: str = "ideal", nsim: int = 1, *,
@@ -103,8 +104,12 @@ class RigBatch:
             raise ValueError(f"run_params must hold {self.nsim} presets, got {len(runp)}")
         if any(q.simulation.timestep != params.simulation.timestep for q in runp):
             raise ValueError("every simulation of a batch steps at the preset's time step")
-        if models is None and run_params is not None:
-            models = [build_model(q, config) for q in runp]
+        if models is None and any(q is not params for q in runp):
+            # one model per distinct preset: runs that share one share its model (a batch
+            # whose simulations switch models every call pays for it in cache misses)
+            compiled = {id(params): self.model}
+            models = [compiled.get(id(q)) or compiled.setdefault(id(q), build_model(q, config))
+                      for q in runp]
         if models is not None:
             self.batch.set_models(models)
         self._qpos = self.batch.bind("qpos")
