@@ -99,8 +99,8 @@ def _busy(on: bool):
 
 
 def _emulator(tree: Path, rate: float, seconds: float):
-    cmd = [sys.executable, "-m", "finrocket_sim.rig.emulator", "--duration", str(seconds + 60),
-           "--quiet", "--config", "rig", "--rate", str(rate)]
+    cmd = [sys.executable, "-m", "finrocket_sim", "rig", "emulate", "--duration",
+           str(seconds + 60), "--quiet", "--config", "rig", "--rate", str(rate)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                             cwd=tree, env=_env(tree))
     device = proc.stdout.readline().strip()

@@ -1,4 +1,5 @@
-"""Build the MuJoCo rig from a preset: models/rocket_gimbal.xml edited through MjSpec.
+"""Build the MuJoCo rig from a preset: models/rocket_gimbal.xml (package data beside
+this module) edited through MjSpec.
 
 Two configurations (see models/README.md):
 
@@ -36,7 +37,7 @@ from finrocket_sim.nonlinear.plugins import AERO_PLUGIN, STRIBECK_PLUGIN, load_p
 from finrocket_sim.params.mass import FIN_SPAN_AXES, combine_parts, rocket_parts
 from finrocket_sim.params.schema import Params
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+MODELS_DIR = Path(__file__).resolve().parent / "models"  # package data
 _AXIS_JOINT = {"x": "roll", "y": "pitch", "z": "yaw"}
 _AXIS_VEC = {"x": [1.0, 0, 0], "y": [0, 1.0, 0], "z": [0, 0, 1.0]}
 FIN_THICKNESS = 0.003  # m, visual only: assumed (3 mm plate)

@@ -17,11 +17,16 @@ MuJoCo's own sensors in every Euler order), from the state the engine returned.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
-# Quaternions (w, x, y, z) and vectors are tuples of components, each a scalar or an
-# (n,) array: a batch's few dozen states cost a handful of array operations per term.
+# Quaternions (w, x, y, z) and vectors are tuples of components: Python floats for one
+# state (a simulator's read-out: ~20x faster than operations on (1,) arrays), (n,) arrays
+# for a batch's. Only +, -, *, / and square roots (exactly rounded either way) act on
+# them, and sines and cosines come from `math` element by element in both cases, so one
+# state gives the same bits alone as in a batch.
 
 def _qmul(a: tuple, b: tuple) -> tuple:
     """Hamilton product a b."""
@@ -34,8 +39,17 @@ def _qmul(a: tuple, b: tuple) -> tuple:
 
 
 def _unit(q: tuple) -> tuple:
-    n = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]
+    n = math.sqrt(n2) if isinstance(n2, float) else np.sqrt(n2)
     return tuple(c / n for c in q)
+
+
+def _cos_sin(x):
+    """(cos x, sin x) from `math`, of a float or element by element of an array."""
+    if isinstance(x, float):
+        return math.cos(x), math.sin(x)
+    return (np.fromiter(map(math.cos, x), float, x.size),
+            np.fromiter(map(math.sin, x), float, x.size))
 
 
 def _cross(a: tuple, b: tuple) -> tuple:
@@ -74,14 +88,14 @@ class ImuSensors:
         # links in the engine's order: a body's fixed turn, then each of its hinges
         self._links = []
         for b in reversed(chain):
-            self._links.append((m.body_quat[b].copy(), None, 0, 0, 0.0))
+            self._links.append((tuple(map(float, m.body_quat[b])), None, 0, 0, 0.0))
             for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
                 if int(m.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_HINGE):
                     raise ValueError(f"joint {m.joint(j).name!r} is not a hinge")
-                self._links.append((None, m.jnt_axis[j].copy(), int(m.jnt_qposadr[j]),
+                self._links.append((None, tuple(map(float, m.jnt_axis[j])), int(m.jnt_qposadr[j]),
                                     int(m.jnt_dofadr[j]), float(m.qpos0[m.jnt_qposadr[j]])))
-        self._site_quat = m.site_quat[site.id].copy()
-        self._tunnel_quat = m.body_quat[tunnel].copy()
+        self._site_quat = tuple(map(float, m.site_quat[site.id]))
+        self._tunnel_quat = tuple(map(float, m.body_quat[tunnel]))
         gyro, quat = m.sensor("imu_gyro"), m.sensor("imu_quat")
         self.gyro = slice(int(gyro.adr[0]), int(gyro.adr[0]) + 3)
         self.quat = slice(int(quat.adr[0]), int(quat.adr[0]) + 4)
@@ -95,24 +109,41 @@ class ImuSensors:
         qpos = np.atleast_2d(qpos)
         qvel = np.atleast_2d(qvel)
         n = qpos.shape[0]
-        q = tuple(self._tunnel_quat)
-        omega = (0.0, 0.0, 0.0)  # angular velocity in the world [rad/s]
+        if n == 1:
+            pos, vel = qpos[0].tolist(), qvel[0].tolist()
+            q, omega = self._chain(lambda a: pos[a], lambda a: vel[a])
+        else:
+            q, omega = self._chain(lambda a: qpos[:, a], lambda a: qvel[:, a])
+        site = _unit(_qmul(q, self._site_quat))
+        rates = _rotate(q, omega, inverse=True)
+        gyro = _rotate(site, omega, inverse=True)
+        out = np.zeros((n, self.nsensordata))
+        if n == 1:
+            c = self._cutoff
+            if c > 0:
+                gyro = [min(max(g, -c), c) for g in gyro]
+            out[0, self.gyro] = gyro
+            out[0, self.quat] = site
+            return out, np.array([rates])
+        out[:, self.gyro] = np.column_stack(gyro)
+        if self._cutoff > 0:
+            np.clip(out[:, self.gyro], -self._cutoff, self._cutoff, out=out[:, self.gyro])
+        out[:, self.quat] = np.column_stack(np.broadcast_arrays(*site))
+        return out, np.column_stack(rates)
+
+    def _chain(self, angle_at, rate_at) -> tuple[tuple, tuple]:
+        """The last link's orientation (quaternion components) and the angular velocity in
+        the world [rad/s], from each hinge's angle and rate (by qpos and dof address)."""
+        q = self._tunnel_quat
+        omega = (0.0, 0.0, 0.0)
         for body_quat, axis, qadr, dadr, qpos0 in self._links:
             if axis is None:
-                q = _qmul(q, tuple(body_quat))
+                q = _qmul(q, body_quat)
                 continue
-            half = 0.5 * (qpos[:, qadr] - qpos0)
-            sin = np.sin(half)
-            q = _unit(_qmul(q, (np.cos(half), sin * axis[0], sin * axis[1], sin * axis[2])))
-            world = _rotate(q, tuple(axis))  # the hinge axis in the world
-            rate = qvel[:, dadr]
-            omega = tuple(omega[k] + world[k] * rate for k in range(3))
-        body_rates = np.column_stack(_rotate(q, omega, inverse=True))
-        site = _unit(_qmul(q, tuple(self._site_quat)))
-        gyro = np.column_stack(_rotate(site, omega, inverse=True))
-        if self._cutoff > 0:
-            gyro = np.clip(gyro, -self._cutoff, self._cutoff)
-        out = np.zeros((n, self.nsensordata))
-        out[:, self.gyro] = gyro
-        out[:, self.quat] = np.column_stack(np.broadcast_arrays(*site))
-        return out, body_rates
+            cos, sin = _cos_sin(0.5 * (angle_at(qadr) - qpos0))
+            q = _unit(_qmul(q, (cos, sin * axis[0], sin * axis[1], sin * axis[2])))
+            world = _rotate(q, axis)  # the hinge axis in the world
+            rate = rate_at(dadr)
+            omega = (omega[0] + world[0] * rate, omega[1] + world[1] * rate,
+                     omega[2] + world[2] * rate)
+        return q, omega

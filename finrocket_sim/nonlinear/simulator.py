@@ -303,10 +303,13 @@ class RigSimulator:
             return self.data.ctrl[self._act].copy()
         return self.data.qpos[self._fin_qpos].copy()
 
-    def imu(self) -> tuple[np.ndarray, np.ndarray]:
-        """(gyro (3,) [rad/s], attitude (phi, theta, psi) [rad]) as the IMU reports them now."""
-        # the values of instant t - D with a delayed IMU
-        sd = self._imu_delay.delayed() if self.imu_delayed else self._readings()[0]
+    def imu(self, sensors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(gyro (3,) [rad/s], attitude (phi, theta, psi) [rad]) as the IMU reports them now
+        (sensors: this instant's sensor values, when the caller has them)."""
+        if self.imu_delayed:  # the values of instant t - D
+            sd = self._imu_delay.delayed()
+        else:
+            sd = self._readings()[0] if sensors is None else sensors
         gyro, att = imu_readings(self.params, self.config, sd[self._gyro][None],
                                  sd[self._quat][None], self._tunnel_inv, self.rng,
                                  self._gyro_bias)
@@ -314,11 +317,12 @@ class RigSimulator:
 
     def outputs(self) -> Outputs:
         """The named outputs now (draws IMU noise in ``rig``: call once per sample)."""
-        gyro, att = self.imu()
+        sensors, rates = self._readings()
+        gyro, att = self.imu(sensors)
         d = self.data
         return Outputs(time=self.time, euler=d.qpos[self._hinge_qpos].copy(),
                        euler_rates=d.qvel[self._hinge_dof].copy(),
-                       body_rates=self.body_rates(), fin_commands=self._command.copy(),
+                       body_rates=rates, fin_commands=self._command.copy(),
                        fin_angles=self.fin_angles(), imu_gyro=gyro, imu_euler=att)
 
     @property
