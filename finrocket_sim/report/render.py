@@ -121,10 +121,10 @@ def check_video_options(path: str | Path, *, width: int, height: int, fps: float
 
 
 def default_workers() -> int:
-    """Render workers by default. On 2 CPUs one worker was faster than two (llvmpipe
-    already draws on both, and the encoder needs a core: docs/performance.md); with more
-    CPUs, two."""
-    return 1 if (os.cpu_count() or 1) <= 2 else 2
+    """Render workers by default: two where there are two CPUs (on 2 CPUs with Mesa's
+    llvmpipe two gave 45-48 frames/s at 640x480 against 36-38 for one, the encoder on
+    x264's fast preset: docs/performance.md), one on a single CPU."""
+    return min(2, os.cpu_count() or 1)
 
 
 def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str = "oblique",
@@ -291,9 +291,12 @@ def _encoder(out: Path, width: int, height: int, fps: float):
             output_params=["-loop", "0", "-vf", "split[a][b];[a]palettegen=stats_mode=full"
                            "[p];[b][p]paletteuse=dither=bayer"])
     else:
+        # x264's "veryfast" preset: the encoder shares the cores with the render workers,
+        # and its default ("medium") took a third of them (docs/performance.md)
         gen = imageio_ffmpeg.write_frames(
             str(out), (width, height), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
-            quality=7, macro_block_size=1, ffmpeg_log_level="error")
+            quality=7, macro_block_size=1, ffmpeg_log_level="error",
+            output_params=["-preset", "veryfast"])
     gen.send(None)
     return gen
 
