@@ -170,6 +170,9 @@ class RigEmulator:
         self._neutral = False
         self._saturated = False
         self._last_cmd_seq: int | None = None
+        # the newest COMMAND of this host session (UDP: older ones are stale); a HELLO
+        # starts a new session, whose sequence counter starts again
+        self._session_seq: int | None = None
         self._rx_error = False
         self._rx_bad_prev = 0
         self._out: deque[tuple[float, bytes]] = deque()
@@ -302,6 +305,7 @@ class RigEmulator:
             self.counts["acks_sent"] += 1
             if ok:
                 self._streaming = True
+                self._session_seq = None
         elif frame.msg_type == MsgType.COMMAND:
             assert isinstance(msg, Command)
             self._command(frame.seq, msg, t)
@@ -316,7 +320,7 @@ class RigEmulator:
             self.counts["commands_corrupted"] += 1
             self._rx_error = True
             return
-        last = self._last_cmd_seq
+        last = self._session_seq
         if self.datagrams and last is not None and not seq_is_newer(last, seq):
             self.counts["commands_stale"] += 1
             return
@@ -329,7 +333,7 @@ class RigEmulator:
         self._neutral = neutral
         self._watchdog = False
         self._last_valid_cmd = t
-        self._last_cmd_seq = seq
+        self._last_cmd_seq = self._session_seq = seq
         if self._session_start is None:
             self._session_start = t
         self.counts["commands_applied"] += 1

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import abc
 import errno
+import math
 import os
 import select
 import socket
@@ -57,6 +58,9 @@ __all__ = [
 ]
 
 _READ_CHUNK = 4096
+#: a rig-side UDP peer silent this long [s] gives way to another address (a new host
+#: session); a running drive sends every cycle (HELLO retries every 0.2 s before that)
+PEER_QUIET_S = 0.5
 
 
 def check_device(device: str) -> None:
@@ -337,11 +341,15 @@ class UdpTransport(Transport):
         remote: (host, port) to send to and accept from (resolved once, here;
             datagrams from any other address are ignored).  If None, the first
             datagram received fixes the peer (rig/emulator side); writes before
-            that are dropped and counted in ``datagrams_dropped``.
+            that are dropped and counted in ``datagrams_dropped``.  Such a peer is
+            replaced by another address that sends once it has been silent for
+            :data:`PEER_QUIET_S` (a new host session: a host process binds a new
+            port); while it talks, other addresses are ignored.
 
     Attributes:
         datagrams_dropped: Writes dropped for lack of a peer.
         datagrams_ignored: Received datagrams from an address other than the peer.
+        peers: How many peers the rig side has served (0 or 1 on the host side).
     """
 
     def __init__(
@@ -358,6 +366,9 @@ class UdpTransport(Transport):
                 raise LinkDown(f"cannot resolve UDP peer {remote}: {exc}") from exc
         self.datagrams_dropped = 0
         self.datagrams_ignored = 0
+        self.peers = 0
+        self._learns_peer = remote is None
+        self._peer_heard = -math.inf  # monotonic time of the peer's last datagram
         self._closed = False
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -408,11 +419,14 @@ class UdpTransport(Transport):
                     break
                 except ConnectionRefusedError:
                     continue  # ICMP port unreachable from an earlier send; harmless
-                if self.remote is None:
-                    self.remote = (addr[0], addr[1])
-                elif (addr[0], addr[1]) != self.remote:
-                    self.datagrams_ignored += 1
-                    continue
+                now = time.monotonic()
+                if (addr[0], addr[1]) != self.remote:
+                    if not self._learns_peer or now - self._peer_heard < PEER_QUIET_S:
+                        self.datagrams_ignored += 1
+                        continue
+                    self.remote = (addr[0], addr[1])  # the first peer, or a new session
+                    self.peers += 1
+                self._peer_heard = now
                 chunks.append(data)
         except OSError as exc:
             if exc.errno == errno.EBADF or self._closed:

@@ -435,6 +435,27 @@ def test_drive_over_udp(tmp_path, params) -> None:
     assert summary["telemetry"]["frames"] > 0
 
 
+def test_a_second_udp_session_is_not_taken_for_stale_commands(tmp_path, params) -> None:
+    """Two drives, one after the other, against one UDP rig: the second host's counter
+    starts at 0 again, below the first session's last COMMAND; its HELLO starts a new
+    session, so none of its COMMANDs is dropped as stale and its step is flown."""
+    emu = EmulatorThread(params, EmulatorOptions(config="ideal"), link="udp")
+    try:
+        for k in range(2):
+            result = drive(paper_step_schedule("yaw", hold_s=1.0), emu.device,
+                           tmp_path / f"udp_{k}.csv", params=params,
+                           options=DriveOptions(nonlinear_config=None, **ROBUST),
+                           out=lambda s: None)
+            assert result.outcome == "completed"
+    finally:
+        rec = emu.stop()
+    assert rec["counts"]["hellos"] >= 2
+    assert rec["counts"]["commands_stale"] == 0  # no latency or jitter: nothing reorders
+    data, _, _ = _check_log(tmp_path / "udp_1.csv", nonlinear=False)
+    assert data["linear_psi_deg"][data["t_s"] > 0.5].mean() < -1.0
+    assert rec["last_command"]["neutral"] is True
+
+
 @posix_only
 def test_ctrl_c_commands_neutral_and_closes_the_log(tmp_path, params) -> None:
     step = paper_step_schedule("pitch", hold_s=10.0)
