@@ -1,7 +1,7 @@
 """A hand-written scipy model of the nonlinear ``ideal`` rig, for the benchmarks: what a user
 would write instead of the MuJoCo model to simulate the same physics.
 
-The ``ideal`` configuration (finrocket_sim/nonlinear/models/README.md, finrocket_sim/nonlinear/model.py) is one rigid
+The ``ideal`` configuration (finrocket_sim/nonlinear/models/README.md and model.py) is one rigid
 body, the rocket with its fins, turning about the gimbal's pivot through three hinges yaw (z),
 pitch (y), roll (x) in that order: the body-to-tunnel rotation is R = Rz(psi) Ry(theta)
 Rx(phi). Its centre of mass is on the pivot and the rings are static, so there is no ring
