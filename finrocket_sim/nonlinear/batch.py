@@ -31,7 +31,12 @@ import numpy as np
 from mujoco import batch as mj_batch
 
 from finrocket_sim.core.names import FIN_NAMES, GIMBAL_JOINTS
-from finrocket_sim.nonlinear.imperfections import ImuDelay, ServoInput, gyro_bias
+from finrocket_sim.nonlinear.imperfections import (
+    ImuDelay,
+    ServoInput,
+    gyro_bias,
+    slew_sequence,
+)
 from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
 from finrocket_sim.nonlinear.sensors import ImuSensors
@@ -40,23 +45,6 @@ from finrocket_sim.params.schema import Params
 
 #: samples of IMU noise drawn per run at once (one Python call per run per block)
 NOISE_BLOCK = 256
-
-
-def slew_sequence(ref: np.ndarray, command: np.ndarray, dmax, nstep: int) -> np.ndarray:
-    """Servo references of the next nstep physics steps, ``(nsim, nstep, 4)`` [rad].
-
-    Each step moves the reference towards the command by at most dmax [rad] (a scalar or
-    (nsim, 1)), the servo controller's own slew limiter (as `RigSimulator.step` applies it
-    before every step). command: (nsim, 4) held, or (nsim, nstep, 4) one per step.
-    """
-    out = np.empty((ref.shape[0], nstep, ref.shape[1]))
-    per_step = command.ndim == 3
-    lo = -dmax
-    r = ref.copy()
-    for k in range(nstep):
-        r = r + np.clip((command[:, k] if per_step else command) - r, lo, dmax)
-        out[:, k] = r
-    return out
 
 
 @dataclass(frozen=True)

@@ -147,3 +147,20 @@ class ImuDelay:
     def delayed(self) -> np.ndarray:
         """The sensor values of instant t - D (the starting instant's before t = D)."""
         return self._history[0]
+
+
+def slew_sequence(ref: np.ndarray, command: np.ndarray, dmax, nstep: int) -> np.ndarray:
+    """Servo references of the next nstep physics steps, ``(nsim, nstep, 4)`` [rad].
+
+    Each step moves the reference towards the command by at most dmax [rad] (a scalar or
+    (nsim, 1)), the servo controller's own slew limiter (as `RigSimulator.step` applies it
+    before every step). command: (nsim, 4) held, or (nsim, nstep, 4) one per step.
+    """
+    out = np.empty((ref.shape[0], nstep, ref.shape[1]))
+    per_step = command.ndim == 3
+    lo = -dmax
+    r = ref.copy()
+    for k in range(nstep):
+        r = r + np.clip((command[:, k] if per_step else command) - r, lo, dmax)
+        out[:, k] = r
+    return out

@@ -13,7 +13,7 @@ state to round-off), which leaves the state, and so the next step, untouched.
 Stepping takes one engine call per `step`, however many physics steps it holds: the
 ``rig`` servo's slew limiter depends only on the command and its own previous output, so
 its reference for every step is computed in advance (`servo_inputs`, the same recurrence
-as `finrocket_sim.nonlinear.batch.slew_sequence`) and handed to the engine as a control
+as `finrocket_sim.nonlinear.imperfections.slew_sequence`) and handed to the engine as a control
 sequence (`mujoco.rollout`): the same `mj_step` calls in the same order as stepping one
 at a time, bit for bit.
 """
@@ -26,7 +26,12 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from finrocket_sim.nonlinear.imperfections import ImuDelay, ServoInput, gyro_bias
+from finrocket_sim.nonlinear.imperfections import (
+    ImuDelay,
+    ServoInput,
+    gyro_bias,
+    slew_sequence,
+)
 from finrocket_sim.nonlinear.model import FIN_NAMES, GIMBAL_JOINTS, build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
 from finrocket_sim.nonlinear.sensors import ImuSensors
@@ -143,8 +148,6 @@ class RigSimulator:
         self._dmax = params.servo.rate_limit * m.opt.timestep
         self._slew = None
         if config == "rig":
-            from finrocket_sim.nonlinear.batch import slew_sequence  # batch imports this module
-
             self._slew = slew_sequence
         # rig imperfections, by the rules RigBatch applies too (nonlinear/imperfections.py)
         self._servo_input = ServoInput(params, m.opt.timestep)

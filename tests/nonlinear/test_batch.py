@@ -8,7 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from finrocket_sim.nonlinear.batch import RigBatch, slew_sequence
+from finrocket_sim.nonlinear.batch import RigBatch
+from finrocket_sim.nonlinear.imperfections import slew_sequence
 from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
 from finrocket_sim.params import load_preset
 
