@@ -21,6 +21,11 @@ each is kept, and the load average is printed with the figures):
 - ``envelope``: `run_envelope` on 9 amplitudes x 5 speeds x 2 channels x 2 configurations
   of ``--envelope-duration`` seconds (its linear runs included).
 
+And the engine alone, one thread, 64 simulations advanced 10 physics steps a call as a
+closed loop does: on one model, on 64 models of their own with the batch's shared data,
+and with one data per simulation (``persistent``: `RigBatch` does not use it, this says
+whether it should).
+
 Each rate is reported over ``bench``'s (target >= 0.8), with the share of the wall time
 spent inside the engine calls (`mujoco.batch.Batch.rollout` and ``forward``): the rest is
 the per-sample Python of the sweep. Then the same open-loop sweep cut into 4 chunks on
@@ -38,6 +43,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 from mujoco import batch as mj_batch
 
 from finrocket_sim.nonlinear.bench import run_bench
@@ -98,6 +104,37 @@ def _shared_model_sweep(tmp: Path) -> Path:
     return path
 
 
+def _engine_models(repeats: int) -> dict:
+    """Engine-only steps/s of 64 simulations, 10 steps a call, one thread: one model,
+    64 models (shared data), 64 models (persistent data); best of repeats."""
+    import mujoco
+
+    from finrocket_sim.nonlinear.model import build_model
+
+    p = load_preset("paper")
+    m = build_model(p, "rig")
+    models = [build_model(p, "rig") for _ in range(64)]
+
+    def rate(own_models: bool, persistent: bool) -> float:
+        b = mj_batch.Batch(m, nsim=64, nthread=1, persistent=persistent)
+        if own_models:
+            b.set_models(models)
+        ctrl = np.zeros((64, 10, m.nu))
+        t0 = time.perf_counter()
+        for _ in range(300):
+            b.rollout(10, control=ctrl, control_spec=mujoco.mjtState.mjSTATE_CTRL,
+                      record=[mujoco.mjtState.mjSTATE_TIME])
+        return 64 * 3000 / (time.perf_counter() - t0)
+
+    cases = {"one_model": (False, False), "own_models_shared_data": (True, False),
+             "own_models_persistent": (True, True)}
+    out = {k: 0.0 for k in cases}
+    for _ in range(repeats):
+        for k, args in cases.items():
+            out[k] = max(out[k], rate(*args))
+    return out
+
+
 def _envelope_rate(duration: float, nthread: int) -> dict:
     with EngineClock() as clock:
         env = E.run_envelope(duration_s=duration, jobs=nthread)
@@ -130,6 +167,7 @@ def bench(runs: int, repeats: int, nthread: int, env_duration: float, cluster: b
     for k in ("open", "closed", "closed_chunked", "closed_shared", "envelope"):
         best[k]["over_bench"] = best[k]["steps_per_s"] / base
     out["rates"] = best
+    out["engine_alone"] = _engine_models(repeats)
     if cluster:
         path = SWEEPS / "paper_pitch_dispersion.yaml"
         chunk = max(1, runs // 4)
@@ -170,6 +208,10 @@ def main() -> None:
         v = rates[k]
         print(f"  {label:<32} {v['steps_per_s']:>9.0f} steps/s  = {v['over_bench']:.2f} x "
               f"bench (target >= 0.8); in the engine {100 * v['engine_share']:.0f} %")
+    e = r["engine_alone"]
+    print(f"  engine alone, 64 sims, 10 steps a call, 1 thread: one model "
+          f"{e['one_model']:.0f}, 64 models {e['own_models_shared_data']:.0f} (shared data), "
+          f"{e['own_models_persistent']:.0f} (persistent) steps/s")
     if "local_vs_cluster" in r:
         c = r["local_vs_cluster"]
         print(f"  {r['runs']} runs in chunks of {c['chunk']}: local batch engine "

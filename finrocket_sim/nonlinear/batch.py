@@ -86,18 +86,20 @@ class RigBatch:
         self.nsim = int(nsim)
         self.model = build_model(params, config)
         m = self.model
-        self.batch = mj_batch.Batch(m, nsim=self.nsim, nthread=nthread)
         runp = [params] * self.nsim if run_params is None else list(run_params)
         if len(runp) != self.nsim:
             raise ValueError(f"run_params must hold {self.nsim} presets, got {len(runp)}")
         if any(q.simulation.timestep != params.simulation.timestep for q in runp):
             raise ValueError("every simulation of a batch steps at the preset's time step")
         if models is None and any(q is not params for q in runp):
-            # one model per distinct preset: runs that share one share its model (a batch
-            # whose simulations switch models every call pays for it in cache misses)
+            # one model per distinct preset: runs that share one share its model
             compiled = {id(params): self.model}
             models = [compiled.get(id(q)) or compiled.setdefault(id(q), build_model(q, config))
                       for q in runp]
+        # not persistent: one MjData per simulation measured from 7 % slower to 24 % faster
+        # than the shared data on per-run models (benchmarks/bench_sweep.py, "engine
+        # alone"), within this machine's noise, for nsim times the memory
+        self.batch = mj_batch.Batch(m, nsim=self.nsim, nthread=nthread)
         if models is not None:
             self.batch.set_models(models)
         self._qpos = self.batch.bind("qpos")
