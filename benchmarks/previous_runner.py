@@ -36,7 +36,8 @@ class PreviousRigSimulator(RigSimulator):
         """(19,) euler, euler rates, body rates, fin angles, gyro, attitude, as read then."""
         d = self.data
         res = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_XBODY, self._rocket, res, 1)
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_XBODY,
+                                 self.model.body("rocket").id, res, 1)
         gyro = d.sensordata[self._gyro].copy()
         quat = np.zeros(4)
         mujoco.mju_mulQuat(quat, self._tunnel_inv, d.sensordata[self._quat])

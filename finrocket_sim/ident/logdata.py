@@ -19,9 +19,10 @@ during the coast) must not be averaged: the mean of a coast at 7 deg/s over 0.5 
 (whose uncalibrated bias would look like motion): an axis moves when the slope of a
 straight line through its first rows differs from zero by more than `MOVING_T` standard
 errors of that slope, the errors taken from the line's own residual scatter (so the test
-needs no noise figure from a preset; at rest the statistic follows Student's t with 18
-degrees of freedom over 20 rows, which passes 5 on one axis of three in about one log in
-3600, and then merely frees two nuisance values more than needed). Such a log starts from
+needs no noise figure from a preset; at rest the statistic follows Student's t with 19
+degrees of freedom over the 21 rows of 0.2 s at 100 Hz, which passes 5 on one axis of
+three in about one log in 4200, and then merely frees two nuisance values more than
+needed). Such a log starts from
 that line at its first row (the angle; the rates: the gyro's mean over those rows). That
 is only the starting guess: the coast's start is not known better than the first rows
 let it be, and a rate error of 0.01 deg/s shifts a 13 s coast by 0.13 deg. So the fit

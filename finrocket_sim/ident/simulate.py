@@ -27,7 +27,6 @@ from finrocket_sim.core.errors import UserError
 from finrocket_sim.ident.logdata import LogData
 from finrocket_sim.ident.parameters import Case
 from finrocket_sim.nonlinear.batch import RigBatch
-from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.params.schema import Params
 
 __all__ = ["simulate_log", "tunnel_wind"]
@@ -59,10 +58,8 @@ def simulate_log(log: LogData, cases: Sequence[Case], base: Params, config: str 
         raise UserError(f"{base.source}: identification compares the log's 3-2-1 attitude "
                         "with the gimbal angles, which needs gimbal.euler_order zyx")
     n = len(cases)
-    models = None
-    if any(c.params is not base for c in cases):
-        models = [build_model(c.params, config) for c in cases]
-    rb = RigBatch(base, config, nsim=n, nthread=nthread, models=models)
+    # each case its own preset: its model, and its servo's slew limit and range too
+    rb = RigBatch(base, config, nsim=n, nthread=nthread, run_params=[c.params for c in cases])
     if initial is None:
         rb.reset(euler=log.euler0, euler_rates=log.euler_rates0, fins=log.fins0)
     else:

@@ -25,7 +25,7 @@ above is applied to the response there. A discrete system is taken to the w-plan
 v = (z - 1)/(z + 1), where the unit circle is the imaginary axis (polynomials in z lose a
 sampled loop's crossovers to round-off, python-control then falls back to a grid): it is
 evaluated on the unit circle with its own dt, its crossovers below the Nyquist frequency,
-DM = PM/w_c in seconds. The DC value is the zero-frequency limit of the transfer function
+DM = PM/w_c (reported in ms). The DC value is the zero-frequency limit of the transfer function
 (poles and zeros at s = 0, or z = 1, cancelled), so it does not depend on the realization.
 
 Step information is python-control's ``step_info`` written out (`step_characteristics`)

@@ -139,7 +139,6 @@ class RigSimulator:
         self._act = np.array([m.actuator(n).id for n in FIN_NAMES])
         self._fin_qpos = (np.array([m.joint(n).qposadr[0] for n in FIN_NAMES])
                           if config == "rig" else None)
-        self._rocket = m.body("rocket").id
         self._tunnel_inv = np.zeros(4)
         mujoco.mju_negQuat(self._tunnel_inv, m.body("tunnel").quat)
         self._sensors = ImuSensors(m)

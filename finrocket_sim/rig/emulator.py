@@ -170,9 +170,11 @@ class RigEmulator:
         self._neutral = False
         self._saturated = False
         self._last_cmd_seq: int | None = None
-        # the newest COMMAND of this host session (UDP: older ones are stale); a HELLO
-        # starts a new session, whose sequence counter starts again
+        # the newest COMMAND of this host session (UDP: older ones are stale); a HELLO from
+        # a new peer address starts a new session, whose sequence counter starts again (a
+        # late copy of the same host's HELLO must not: it would let a stale COMMAND in)
         self._session_seq: int | None = None
+        self._session_peer = getattr(transport, "peers", 0)
         self._rx_error = False
         self._rx_bad_prev = 0
         self._out: deque[tuple[float, bytes]] = deque()
@@ -305,7 +307,9 @@ class RigEmulator:
             self.counts["acks_sent"] += 1
             if ok:
                 self._streaming = True
-                self._session_seq = None
+                peer = getattr(self.transport, "peers", 0)
+                if peer != self._session_peer:
+                    self._session_peer, self._session_seq = peer, None
         elif frame.msg_type == MsgType.COMMAND:
             assert isinstance(msg, Command)
             self._command(frame.seq, msg, t)

@@ -349,7 +349,7 @@ class UdpTransport(Transport):
     Attributes:
         datagrams_dropped: Writes dropped for lack of a peer.
         datagrams_ignored: Received datagrams from an address other than the peer.
-        peers: How many peers the rig side has served (0 or 1 on the host side).
+        peers: How many peers the rig side has served (always 0 on the host side).
     """
 
     def __init__(

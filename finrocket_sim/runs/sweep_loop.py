@@ -119,6 +119,10 @@ def parse_closed_loop(raw: dict, *, source: str, scenario,
     if ref.amplitude == 0:
         raise error(f"{source}: the scenario's reference step has amplitude 0; a step "
                     "needs an amplitude")
+    if ref.start >= scenario.duration:
+        raise error(f"{source}: the scenario's reference step starts at {ref.start:g} s, not "
+                    f"before its end ({scenario.duration:g} s): its step figures would be "
+                    "empty; start the step earlier or run the scenario longer")
     if ref.stop is not None:
         raise error(f"{source}: the scenario's reference step has a 'stop'; a sweep's step "
                     "figures need the step held to the end: remove it")

@@ -118,7 +118,7 @@ def test_step_samples_are_python_controls_step_response(model):
         ours = analysis.step_samples(ch, t)
         ref = control.step_response(ch.ss(), T=t).outputs.ravel()
         # both the exact hold of a constant input; the doubling recursion and python-control's
-        # loop round differently: 1e-13 of the largest value over 30 000 samples
+        # loop round differently: 1e-12 of the largest value over 30 000 samples
         assert np.max(np.abs(ours - ref)) <= 1e-12 * np.max(np.abs(ref)), name
 
 

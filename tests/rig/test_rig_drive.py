@@ -456,6 +456,46 @@ def test_a_second_udp_session_is_not_taken_for_stale_commands(tmp_path, params) 
     assert rec["last_command"]["neutral"] is True
 
 
+class _SilentUdp:
+    """A datagram link that carries nothing, with the rig side's count of host peers."""
+
+    peers = 1
+
+    def write(self, data: bytes) -> None:
+        pass
+
+    def read(self, timeout_s: float) -> bytes:
+        return b""
+
+    def close(self) -> None:
+        pass
+
+
+def test_only_a_new_udp_host_resets_the_stale_command_reference(params) -> None:
+    """A late copy of the serving host's HELLO leaves the ordering alone (an older COMMAND
+    after it is still stale); a HELLO from a new host address starts its counter anew."""
+    codec, link = FinrocketCodecV1(), _SilentUdp()
+    emu = RigEmulator(params, link, EmulatorOptions(config="ideal"), datagrams=True,
+                      log=lambda s: None)
+    emu._boot = 0.0  # booted at t = 0; frames are handed in below instead of by run()
+
+    def arrives(frame: bytes, t: float) -> None:
+        emu._receive(frame, t)
+        emu._apply_due(t)
+
+    arrives(codec.encode_hello(0), 0.00)
+    arrives(codec.encode_command(5, [1.0, 0.0, -1.0, 0.0]), 0.01)
+    arrives(codec.encode_hello(1), 0.02)  # the host's retried HELLO, delivered late
+    arrives(codec.encode_command(4, [2.0, 0.0, -2.0, 0.0]), 0.03)  # older than 5
+    assert emu.counts["commands_stale"] == 1
+    link.peers = 2  # another host process, on another port
+    arrives(codec.encode_hello(0), 0.04)
+    arrives(codec.encode_command(0, [3.0, 0.0, -3.0, 0.0]), 0.05)
+    assert emu.counts["commands_stale"] == 1
+    assert emu.counts["commands_applied"] == 2
+    assert emu.last_command["fins_deg"] == [3.0, 0.0, -3.0, 0.0]
+
+
 @posix_only
 def test_ctrl_c_commands_neutral_and_closes_the_log(tmp_path, params) -> None:
     step = paper_step_schedule("pitch", hold_s=10.0)

@@ -419,7 +419,8 @@ def test_simulator_outputs_describe_the_current_instant():
     # vector: a few round-offs of the 20 rad/s roll rate (1e-13 is 30 ulps of it)
     np.testing.assert_allclose(o.imu_gyro, d.sensordata[sim._gyro], rtol=0, atol=1e-13)
     res = np.zeros(6)
-    mujoco.mj_objectVelocity(sim.model, d, mujoco.mjtObj.mjOBJ_XBODY, sim._rocket, res, 1)
+    mujoco.mj_objectVelocity(sim.model, d, mujoco.mjtObj.mjOBJ_XBODY,
+                            sim.model.body("rocket").id, res, 1)
     np.testing.assert_allclose(o.body_rates, res[:3], rtol=0, atol=1e-12)  # two routes
     np.testing.assert_allclose(o.imu_euler[0], o.euler[0], rtol=0, atol=1e-12)
 

@@ -313,7 +313,8 @@ def test_targets_fraction_is_counted_from_the_table(tmp_path):
 
 
 @pytest.mark.parametrize("kw, match", [
-    ({"rate_hz": 40}, "not a whole multiple of the scenario.s sample period"),
+    ({"rate_hz": 40}, "not a whole multiple of the scenario's sample period"),
+    ({"duration_s": 0.1}, "starts at 0.1 s, not before its end"),
     ({"delay": "distribution: uniform, low: 5, high: 30"}, "below the controller's own 20 ms"),
 ])
 def test_bad_closed_loop_sweeps_say_the_fix(tmp_path, kw, match):
