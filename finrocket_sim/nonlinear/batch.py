@@ -40,7 +40,7 @@ from finrocket_sim.nonlinear.imperfections import (
 from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
 from finrocket_sim.nonlinear.sensors import ImuSensors
-from finrocket_sim.nonlinear.simulator import SimulationDiverged, quat_mul, quat_to_euler_zyx
+from finrocket_sim.nonlinear.simulator import SimulationDiverged, imu_readings
 from finrocket_sim.params.schema import Params
 
 #: samples of IMU noise drawn per run at once (one Python call per run per block)
@@ -315,14 +315,14 @@ class RigBatch:
         sd, rates = self._sensors.read(self._qpos, self._qvel)
         if self.config == "rig" and self._imu_delay.active:  # the values of instant t - D
             sd = self._imu_delay.delayed()
-        att = quat_to_euler_zyx(quat_mul(self._tunnel_inv, sd[:, self._quat].T)).T
-        gyro = sd[:, self._gyro].copy()
         if self.config == "rig":
-            noise = self._noise_draw().reshape(-1, 2, 3)
-            gyro = np.clip(gyro + self._gyro_bias + self._gyro_noise * noise[:, 0],
-                           -self._gyro_range, self._gyro_range)
-            att = att + self._attitude_noise * noise[:, 1]
-            att[:, 0] = (att[:, 0] + np.pi) % (2 * np.pi) - np.pi
+            gyro, att = imu_readings(sd[:, self._gyro], sd[:, self._quat], self._tunnel_inv,
+                                     self._noise_draw().reshape(-1, 2, 3),
+                                     gyro_noise=self._gyro_noise,
+                                     attitude_noise=self._attitude_noise,
+                                     gyro_range=self._gyro_range, bias=self._gyro_bias)
+        else:
+            gyro, att = imu_readings(sd[:, self._gyro], sd[:, self._quat], self._tunnel_inv)
         return BatchOutputs(time=self.time, euler=self._qpos[:, self._hinge_qpos].copy(),
                             euler_rates=self._qvel[:, self._hinge_dof].copy(),
                             body_rates=rates, fin_commands=self._command.copy(),

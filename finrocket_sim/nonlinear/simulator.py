@@ -92,26 +92,23 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
 
 
-def imu_readings(params: Params, config: str, gyro: np.ndarray, quat: np.ndarray,
-                 tunnel_inv: np.ndarray, rng: np.random.Generator | None,
-                 bias: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def imu_readings(gyro: np.ndarray, quat: np.ndarray, tunnel_inv: np.ndarray,
+                 noise: np.ndarray | None = None, *, gyro_noise=0.0, attitude_noise=0.0,
+                 gyro_range=np.inf, bias=0.0) -> tuple[np.ndarray, np.ndarray]:
     """What the IMU reports from its sensors' values: (n, 3) gyro [rad/s] and attitude
     (phi, theta, psi) [rad] from (n, 3) `imu_gyro` and (n, 4) `imu_quat` sensor values.
 
-    The attitude is relative to the tunnel (tunnel_inv: the inverse of its quaternion). In
-    ``rig`` each row draws gyro noise (3) then attitude noise (3) from rng, in row order
-    (the same stream as one row at a time), adds the gyro bias (3,) [rad/s], saturates the
-    gyro and wraps roll to +-pi.
+    The attitude is relative to the tunnel (tunnel_inv: the inverse of its quaternion).
+    With noise ((n, 2, 3) standard normal draws: gyro, then attitude; ``rig``) the gyro
+    gets its bias [rad/s] and gyro_noise times the first draws and saturates at
+    gyro_range, the attitude attitude_noise times the second, and roll is wrapped to
+    +-pi. The figures are scalars or (n, 1), one per row (a batch's runs).
     """
     att = quat_to_euler_zyx(quat_mul(tunnel_inv, quat.T)).T
     gyro = gyro.copy()
-    if config == "rig":
-        imu = params.imu
-        noise = rng.standard_normal((gyro.shape[0], 2, 3))
-        bias = np.zeros(3) if bias is None else bias
-        gyro = np.clip(gyro + bias + imu.gyro_noise * noise[:, 0], -imu.gyro_range,
-                       imu.gyro_range)
-        att = att + imu.attitude_noise * noise[:, 1]
+    if noise is not None:
+        gyro = np.clip(gyro + bias + gyro_noise * noise[:, 0], -gyro_range, gyro_range)
+        att = att + attitude_noise * noise[:, 1]
         att[:, 0] = (att[:, 0] + np.pi) % (2 * np.pi) - np.pi  # noise must not leave +-pi
     return gyro, att
 
@@ -312,10 +309,19 @@ class RigSimulator:
             sd = self._imu_delay.delayed()
         else:
             sd = self._readings()[0] if sensors is None else sensors
-        gyro, att = imu_readings(self.params, self.config, sd[self._gyro][None],
-                                 sd[self._quat][None], self._tunnel_inv, self.rng,
-                                 self._gyro_bias)
+        gyro, att = self._imu_report(sd[None, self._gyro], sd[None, self._quat])
         return gyro[0], att[0]
+
+    def _imu_report(self, gyro: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`imu_readings` of n sensor rows; in ``rig`` each row draws its noise from this
+        simulator's generator, in row order (the same stream as one row at a time)."""
+        if self.config != "rig":
+            return imu_readings(gyro, quat, self._tunnel_inv)
+        imu = self.params.imu
+        return imu_readings(gyro, quat, self._tunnel_inv,
+                            self.rng.standard_normal((gyro.shape[0], 2, 3)),
+                            gyro_noise=imu.gyro_noise, attitude_noise=imu.attitude_noise,
+                            gyro_range=imu.gyro_range, bias=self._gyro_bias)
 
     def outputs(self) -> Outputs:
         """The named outputs now (draws IMU noise in ``rig``: call once per sample)."""
@@ -353,9 +359,7 @@ class RigSimulator:
             raise ValueError("outputs_of reads each state at its own instant; an IMU delay "
                              "(imu.filter_delay) needs the read-outs taken along the way (imu=)")
         else:
-            gyro, att = imu_readings(self.params, self.config, sd[:, self._gyro],
-                                     sd[:, self._quat], self._tunnel_inv, self.rng,
-                                     self._gyro_bias)
+            gyro, att = self._imu_report(sd[:, self._gyro], sd[:, self._quat])
         return {"euler": qpos[:, self._hinge_qpos], "euler_rates": qvel[:, self._hinge_dof],
                 "body_rates": rates, "imu_gyro": gyro, "imu_euler": att}
 
