@@ -12,7 +12,7 @@ adapter over a real serial device.  It behaves like the firmware:
 * it applies each valid COMMAND as soon as it has received it (the physics is
   first brought up to that instant), clips it to the preset's deflection range
   (``SATURATED``) and honours ``NEUTRAL``; over UDP it ignores commands whose
-  sequence number is not newer than the last one applied;
+  sequence number is not newer than the last one this host sent;
 * it implements the rig-side watchdog of ``PROTOCOL.md`` section 5: without a
   valid COMMAND for ``WATCHDOG_S`` = 0.25 s (and from boot) the fins are
   commanded to 0 deg and every TELEMETRY frame carries ``WATCHDOG``.
@@ -23,9 +23,8 @@ to start up): latency and jitter (one way, both directions, order preserved),
 dropped and corrupted outgoing frames, corrupted incoming commands, garbage
 instead of frames, a disconnect (the pty master is closed: the host's reads
 fail; over UDP the socket is closed: the host sees silence) and an IMU stall
-(no more TELEMETRY, commands still applied).
-
-The pty link is POSIX only (``os.openpty``); the UDP link is portable.
+(no more TELEMETRY, commands still applied). The pty link is POSIX only
+(``os.openpty``); the UDP link is portable.
 """
 
 from __future__ import annotations
@@ -170,11 +169,9 @@ class RigEmulator:
         self._neutral = False
         self._saturated = False
         self._last_cmd_seq: int | None = None
-        # the newest COMMAND of this host session (UDP: older ones are stale); a HELLO from
-        # a new peer address starts a new session, whose sequence counter starts again (a
-        # late copy of the same host's HELLO must not: it would let a stale COMMAND in)
-        self._session_seq: int | None = None
-        self._session_peer = getattr(transport, "peers", 0)
+        # newest COMMAND of this host (UDP: older ones are stale), reset by a HELLO from a
+        # new peer address only (a late copy of this host's HELLO would let stale ones in)
+        self._session_seq, self._session_peer = None, getattr(transport, "peers", 0)
         self._rx_error = False
         self._rx_bad_prev = 0
         self._out: deque[tuple[float, bytes]] = deque()
@@ -307,9 +304,8 @@ class RigEmulator:
             self.counts["acks_sent"] += 1
             if ok:
                 self._streaming = True
-                peer = getattr(self.transport, "peers", 0)
-                if peer != self._session_peer:
-                    self._session_peer, self._session_seq = peer, None
+                if getattr(self.transport, "peers", 0) != self._session_peer:  # a new host
+                    self._session_peer, self._session_seq = self.transport.peers, None
         elif frame.msg_type == MsgType.COMMAND:
             assert isinstance(msg, Command)
             self._command(frame.seq, msg, t)
