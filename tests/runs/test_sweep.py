@@ -190,7 +190,8 @@ def _reference_closed_loop(sw, scen, run: int):
     """Run `run` of a closed-loop sweep the slow obvious way: one RigSimulator stepped one
     physics step at a time, the servo command at step s being the controller output of
     sample floor((s - e) / P) (e: the run's delay beyond the controller's own, P: physics
-    steps per controller sample), the sensors made current (mj_forward) at each sample."""
+    steps per controller sample), read by `RigSimulator.outputs` at each sample (its sensor
+    values are held to MuJoCo's own in tests/nonlinear/test_sensors.py)."""
     import mujoco
 
     from finrocket_sim.nonlinear.simulator import RigSimulator
@@ -213,7 +214,6 @@ def _reference_closed_loop(sw, scen, run: int):
     lim = min(ctl.fin_limit, spec.params.servo.deflection_range)
     for k in range(t.size):
         sim.set_wind(air)
-        mujoco.mj_forward(sim.model, sim.data)
         o = sim.outputs()
         theta.append(o.euler[1])
         if k % m == 0:
