@@ -147,22 +147,23 @@ def bench(runs: int, repeats: int, nthread: int, env_duration: float, cluster: b
     out: dict = {"load_before": os.getloadavg(), "cpu_count": os.cpu_count(),
                  "threads": nthread, "runs": runs, "repeats": repeats}
     best: dict = {}
-    shared = _shared_model_sweep(Path(tempfile.mkdtemp()))
-    for _ in range(repeats):
-        trial = {
-            "bench": {"steps_per_s": run_bench(p, "rig", nstep=2000, nsim=64,
-                                               batch_nstep=1000,
-                                               nthread=nthread)["batch_steps_per_s"]},
-            "open": _sweep_rate(SWEEPS / "paper_pitch_dispersion.yaml", runs, nthread),
-            "closed": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread),
-            "closed_chunked": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread,
-                                          chunk=max(1, runs // nthread)),
-            "closed_shared": _sweep_rate(shared, runs, nthread, chunk=max(1, runs // nthread)),
-            "envelope": _envelope_rate(env_duration, nthread),
-        }
-        for k, v in trial.items():
-            if k not in best or v["steps_per_s"] > best[k]["steps_per_s"]:
-                best[k] = v
+    with tempfile.TemporaryDirectory() as tmp:  # the model-free variant of the file
+        shared = _shared_model_sweep(Path(tmp))
+        for _ in range(repeats):
+            trial = {
+                "bench": {"steps_per_s": run_bench(p, "rig", nstep=2000, nsim=64,
+                                                   batch_nstep=1000,
+                                                   nthread=nthread)["batch_steps_per_s"]},
+                "open": _sweep_rate(SWEEPS / "paper_pitch_dispersion.yaml", runs, nthread),
+                "closed": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread),
+                "closed_chunked": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread,
+                                              chunk=max(1, runs // nthread)),
+                "closed_shared": _sweep_rate(shared, runs, nthread, chunk=max(1, runs // nthread)),
+                "envelope": _envelope_rate(env_duration, nthread),
+            }
+            for k, v in trial.items():
+                if k not in best or v["steps_per_s"] > best[k]["steps_per_s"]:
+                    best[k] = v
     base = best["bench"]["steps_per_s"]
     for k in ("open", "closed", "closed_chunked", "closed_shared", "envelope"):
         best[k]["over_bench"] = best[k]["steps_per_s"] / base

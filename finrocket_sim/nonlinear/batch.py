@@ -135,6 +135,7 @@ class RigBatch:
                              "and imu.filter_delay; vary them across batches")
         self._servo_input = ServoInput(runp[0], m.opt.timestep)
         self._imu_delay = ImuDelay(runp[0])
+        self._imu_delayed = config == "rig" and self._imu_delay.active
         self._gyro_bias = np.array([gyro_bias(q) for q in runp])
         self.seeds = np.arange(self.nsim) if seeds is None else np.asarray(seeds)
         if self.seeds.shape != (self.nsim,):
@@ -227,7 +228,7 @@ class RigBatch:
         else:
             ctrl[:, :, self._act] = held if commands is not None else held[:, None, :]
         clock = mujoco.mjtState.mjSTATE_TIME
-        delay = self._imu_delay.active and self.config == "rig"
+        delay = self._imu_delayed
         # each instant's state: asked for, or for the delayed IMU
         items = [clock, "qpos", "qvel"] if record or delay else [clock]
         rec = self.batch.rollout(nstep, control=ctrl,
@@ -313,7 +314,7 @@ class RigBatch:
     def outputs(self) -> BatchOutputs:
         """The named outputs now (draws IMU noise in ``rig``: call once per sample)."""
         sd, rates = self._sensors.read(self._qpos, self._qvel)
-        if self.config == "rig" and self._imu_delay.active:  # the values of instant t - D
+        if self._imu_delayed:  # the values of instant t - D
             sd = self._imu_delay.delayed()
         if self.config == "rig":
             gyro, att = imu_readings(sd[:, self._gyro], sd[:, self._quat], self._tunnel_inv,
