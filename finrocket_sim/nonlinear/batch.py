@@ -61,6 +61,14 @@ class BatchOutputs:
     imu_euler: np.ndarray  # (nsim, 3) IMU attitude (3-2-1) [rad], roll wrapped to +-pi
 
 
+def _engine_model(params: Params, config: str) -> mujoco.MjModel:
+    """The model a batch steps: the engine's sensors are off, since the read-outs come from
+    the returned state (`ImuSensors`); they do not act on the physics."""
+    m = build_model(params, config)
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    return m
+
+
 class RigBatch:
     """nsim rigs of one preset in one configuration on `mujoco.batch.Batch`.
 
@@ -70,36 +78,37 @@ class RigBatch:
         nsim: number of simulations.
         nthread: engine threads (0: all CPUs); results do not depend on it.
         seeds: (nsim,) seeds of each simulation's IMU noise (``rig``); default 0..nsim-1.
-        models: optional per-simulation models compiled from the same spec (parameters that
-            change the model, e.g. inertia or friction), see `Batch.set_models`.
         run_params: optional (nsim,) presets of one structure, one per simulation: each
             simulation gets its own servo slew limit and deflection range and its own IMU
-            noise and range from its preset, and (unless `models` is given) the model
-            compiled from it, one per distinct preset object (runs given ``params`` itself
-            run on the batch's model). The physics time step must be the preset's.
+            noise and range from its preset, and the model compiled from it, one per
+            distinct preset object (runs given ``params`` itself run on the batch's model;
+            see `Batch.set_models`). The physics time step must be the preset's.
     """
 
     def __init__(self, params: Params, config: str = "ideal", nsim: int = 1, *,
-                 nthread: int = 0, seeds=None, models=None, run_params=None):
+                 nthread: int = 0, seeds=None, run_params=None):
         self.params = params
         self.config = config
         self.nsim = int(nsim)
-        self.model = build_model(params, config)
+        self.model = _engine_model(params, config)
         m = self.model
         runp = [params] * self.nsim if run_params is None else list(run_params)
         if len(runp) != self.nsim:
             raise ValueError(f"run_params must hold {self.nsim} presets, got {len(runp)}")
         if any(q.simulation.timestep != params.simulation.timestep for q in runp):
             raise ValueError("every simulation of a batch steps at the preset's time step")
-        if models is None and any(q is not params for q in runp):
+        models = None
+        if any(q is not params for q in runp):
             # one model per distinct preset: runs that share one share its model
             compiled = {id(params): self.model}
-            models = [compiled.get(id(q)) or compiled.setdefault(id(q), build_model(q, config))
+            models = [compiled.get(id(q)) or compiled.setdefault(id(q), _engine_model(q, config))
                       for q in runp]
-        # not persistent: one MjData per simulation measured from 7 % slower to 24 % faster
-        # than the shared data on per-run models (benchmarks/bench_sweep.py, "engine
-        # alone"), within this machine's noise, for nsim times the memory
-        self.batch = mj_batch.Batch(m, nsim=self.nsim, nthread=nthread)
+        # per-run models: one MjData per simulation (persistent). The plugins keep their
+        # parsed configuration in the MjData, so a data shared across models parses it
+        # again at every switch between runs; persistent data costs ~0.2 MB a run and
+        # measured 4-6 % faster in a closed-loop sweep (benchmarks/bench_sweep.py)
+        self.batch = mj_batch.Batch(m, nsim=self.nsim, nthread=nthread,
+                                    persistent=models is not None)
         if models is not None:
             self.batch.set_models(models)
         self._qpos = self.batch.bind("qpos")
@@ -137,6 +146,7 @@ class RigBatch:
         self._imu_delay = ImuDelay(runp[0])
         self._imu_delayed = config == "rig" and self._imu_delay.active
         self._gyro_bias = np.array([gyro_bias(q) for q in runp])
+        self._dt = float(m.opt.timestep)  # [s]
         self.seeds = np.arange(self.nsim) if seeds is None else np.asarray(seeds)
         if self.seeds.shape != (self.nsim,):
             raise ValueError(f"seeds must have shape ({self.nsim},), got {self.seeds.shape}")
@@ -168,7 +178,7 @@ class RigBatch:
 
     @property
     def time(self) -> float:
-        return self.steps * float(self.model.opt.timestep)
+        return self.steps * self._dt
 
     def set_wind(self, wind_world) -> None:
         """Air velocity in the world frame [m/s], (3,) or (nsim, 3); the tunnel's is (-v, 0, 0)."""
@@ -187,7 +197,7 @@ class RigBatch:
         if self.config != "rig":
             return fins
         lim = self._deflection if fins.ndim == 2 else self._deflection[:, :, None]
-        return np.clip(fins, -lim, lim)
+        return np.minimum(np.maximum(fins, -lim), lim)  # np.clip, cheaper per call
 
     def command(self, fins) -> None:
         """Set every simulation's fin command [rad] ((4,) or (nsim, 4)); clipped to the
@@ -241,9 +251,9 @@ class RigBatch:
             self._imu_delay.record_sequence(sd.reshape(self.nsim, last, -1))
         self.steps += nstep
         # the engine stops a simulation whose warning counters rise: its clock falls behind
-        stopped = rec[clock][:, -1, 0] < self.time - 0.5 * float(self.model.opt.timestep)
-        finite = (np.all(np.isfinite(self._qpos), axis=1)
-                  & np.all(np.isfinite(self._qvel), axis=1))
+        stopped = rec[clock][:, -1, 0] < self.time - 0.5 * self._dt
+        # a row sum is finite iff every entry is (short of overflow, which is divergence too)
+        finite = np.isfinite(self._qpos.sum(axis=1) + self._qvel.sum(axis=1))
         self.diverged |= stopped | ~finite
         if strict and np.any(self.diverged):
             ids = np.flatnonzero(self.diverged)

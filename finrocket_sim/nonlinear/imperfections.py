@@ -160,7 +160,7 @@ def slew_sequence(ref: np.ndarray, command: np.ndarray, dmax, nstep: int) -> np.
     per_step = command.ndim == 3
     lo = -dmax
     r = ref.copy()
-    for k in range(nstep):
-        r = r + np.clip((command[:, k] if per_step else command) - r, lo, dmax)
+    for k in range(nstep):  # np.minimum(np.maximum()) is np.clip, without its wrappers' cost
+        r = r + np.minimum(np.maximum((command[:, k] if per_step else command) - r, lo), dmax)
         out[:, k] = r
     return out

@@ -210,7 +210,8 @@ def fly(rb, loop: ClosedLoop, scenario, air_world: np.ndarray, offsets: np.ndarr
         rec[:, i, 3:] = o.euler_rates
         if i % m == 0:
             meas = np.hstack([o.imu_euler, o.imu_gyro, o.fin_angles])
-            meas = np.vstack([meas, meas[-1:].repeat(pad, axis=0)])
+            if pad:
+                meas = np.vstack([meas, meas[-1:].repeat(pad, axis=0)])
             fins = ctl.update(meas, {loop.signal: r[i]})[:nsim]
             fins = np.where(rb.diverged[:, None] | ~np.isfinite(fins), 0.0, fins)
             hist[:, i // m + 1] = fins

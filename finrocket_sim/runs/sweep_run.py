@@ -18,7 +18,10 @@ a chunk lost with a worker is retried by the scheduler and gives the same bytes.
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
 import os
+import signal
+import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -126,24 +129,48 @@ def execute(sweep: Sweep, scenario, out: Path, *, scheduler: str | None = None,
 
 
 def _run_local(sweep, scenario, chunks, todo, arrived, threads: int) -> str:
-    """Chunks on this machine: up to `threads` at once, each on its own engine thread (the
-    engine releases the GIL while it steps; a batch's threads wait for each other at every
-    sample, chunks side by side do not), written in the order they finish."""
+    """Chunks on this machine: up to `threads` at once, written in the order they finish.
+    Chunks side by side do not wait for each other at every sample, as one batch's threads
+    do. On Linux each runs in a forked worker process: threads of one process would take
+    turns at the interpreter lock for the per-sample Python of a closed loop (processes
+    measured faster, benchmarks/bench_sweep.py); elsewhere in a thread."""
     lanes = max(1, min(threads, len(todo)))
-    per = max(1, threads // lanes)
+    per = max(1, threads // lanes)  # engine threads of each chunk
     if lanes == 1:
         for k in todo:
-            arrived(k, run_chunk(sweep, scenario, chunks[k], nthread=per))
-    else:
-        pool = ThreadPoolExecutor(lanes)
+            arrived(k, run_chunk(sweep, scenario, chunks[k], nthread=threads))
+        return f"local batch engine (1 chunk at a time, {threads} thread(s))"
+    jobs = [(sweep, scenario, chunks[k], k, per) for k in todo]
+    if sys.platform.startswith("linux"):  # fork: no start-up; not safe on macOS
+        pool = mp.get_context("fork").Pool(lanes, initializer=_worker_signals)
         try:
-            futures = {pool.submit(run_chunk, sweep, scenario, chunks[k], nthread=per): k
-                       for k in todo}
-            for fut in as_completed(futures):
-                arrived(futures[fut], fut.result())
-        finally:  # interrupted: started chunks finish unwritten, the others never start
-            pool.shutdown(wait=True, cancel_futures=True)
-    return f"local batch engine ({lanes} chunk(s) at a time, {per} thread(s) each)"
+            for k, res in pool.imap_unordered(_chunk_job, jobs):
+                arrived(k, res)
+            pool.close()
+        finally:  # interrupted or failed: the started chunks are dropped unwritten
+            pool.terminate()
+            pool.join()
+        return f"local batch engine ({lanes} worker processes, {per} thread(s) each)"
+    pool = ThreadPoolExecutor(lanes)
+    try:
+        futures = [pool.submit(_chunk_job, job) for job in jobs]
+        for fut in as_completed(futures):
+            arrived(*fut.result())
+    finally:  # interrupted: started chunks finish unwritten, the others never start
+        pool.shutdown(wait=True, cancel_futures=True)
+    return f"local batch engine ({lanes} chunks at a time, {per} thread(s) each)"
+
+
+def _chunk_job(job) -> tuple[int, dict]:
+    sweep, scenario, runs, k, nthread = job
+    return k, run_chunk(sweep, scenario, runs, nthread=nthread)
+
+
+def _worker_signals() -> None:
+    """A worker process leaves Ctrl-C to the sweep (which ends the workers) and ends
+    quietly on SIGTERM, instead of inheriting the command's handlers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _run_dask(sweep, scenario, chunks, todo, arrived, scheduler, workers) -> str:

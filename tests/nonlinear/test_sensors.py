@@ -42,3 +42,22 @@ def test_kinematic_sensors_are_mujocos_sensors(config, order):
         clipped += np.any(np.abs(rates[k]) > np.abs(values[k, sensors.gyro]) + 1e-9)
     # the rig's gyro saturates at its range (the sensor's cutoff); ideal has none
     assert (clipped > 0) == (config == "rig" and m.sensor_cutoff[m.sensor("imu_gyro").id] > 0)
+
+
+@pytest.mark.parametrize("config", ["ideal", "rig"])
+def test_a_batch_reads_each_state_as_it_reads_it_alone(config):
+    """The batch form gives every state the bits the one-state form gives it (a batch run
+    must equal the simulator's run of the same rig), in every Euler order."""
+    p = load_preset("paper")
+    rng = np.random.default_rng(7)
+    for order in ("zyx", "xyz", "zxy", "yxz"):
+        q = dataclasses.replace(p, gimbal=dataclasses.replace(p.gimbal, euler_order=order))
+        m = build_model(q, config)
+        sensors = ImuSensors(m)
+        qpos = rng.uniform(-3.0, 3.0, (40, m.nq))
+        qvel = rng.uniform(-30.0, 30.0, (40, m.nv))
+        values, rates = sensors.read(qpos, qvel)
+        for k in range(qpos.shape[0]):
+            one_values, one_rates = sensors.read(qpos[k:k + 1], qvel[k:k + 1])
+            np.testing.assert_array_equal(values[k], one_values[0])
+            np.testing.assert_array_equal(rates[k], one_rates[0])

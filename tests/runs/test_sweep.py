@@ -527,3 +527,61 @@ def test_targets_need_a_closed_loop_scenario(tmp_path):
     path = _files(tmp_path, VARY, extra="targets: {overshoot: {value: 15, unit: '%'}}\n")
     with pytest.raises(UserError, match="'targets' needs a closed-loop base scenario"):
         load_sweep(path)
+
+
+def _workers_of(pid: int) -> set[int]:
+    """The child processes of pid now (Linux /proc)."""
+    out = set()
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out |= {int(c) for c in (task / "children").read_text().split()}
+        except OSError:  # the thread ended meanwhile
+            pass
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="worker processes: Linux")
+def test_sigterm_ends_the_worker_processes_and_resume_finishes(tmp_path):
+    """SIGTERM to a sweep running its chunks in worker processes: exit 143 with one line,
+    no worker left behind, the finished chunks kept; --resume then runs only the others
+    and gives the table of an uninterrupted sweep."""
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from finrocket_sim.cli import main
+
+    sweep = _files(tmp_path, VARY, runs=10, chunk=1)
+    # 15 s runs: a chunk lasts long enough to be caught running
+    (tmp_path / "short.yaml").write_text(SCENARIO.replace("{value: 1, unit: s}",
+                                                          "{value: 15, unit: s}"))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "finrocket_sim", "sweep", str(sweep), "--out", str(out),
+           "--threads", "2", "--no-plots"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    workers: set[int] = set()
+    deadline = time.monotonic() + 120
+    while len(list((out / "chunks").glob("chunk_*.npz"))) < 2:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        workers |= _workers_of(proc.pid)
+        time.sleep(0.02)
+    workers |= _workers_of(proc.pid)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143
+    assert "Traceback" not in err
+    assert len(workers) == 2  # the two chunks ran in worker processes
+    for pid in workers:  # ended and reaped, not orphaned
+        assert not Path(f"/proc/{pid}").exists()
+    done = len(list((out / "chunks").glob("chunk_*.npz")))
+    assert 2 <= done < 10
+    assert main(["sweep", str(sweep), "--out", str(out), "--resume", "--no-plots",
+                 "--json"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["chunks_resumed"] == done and summary["chunks_run"] == 10 - done
+    whole = tmp_path / "whole"
+    assert main(["sweep", str(sweep), "--out", str(whole), "--threads", "1",
+                 "--no-plots"]) == 0
+    assert (out / "results.csv").read_bytes() == (whole / "results.csv").read_bytes()
