@@ -9,28 +9,30 @@ each is kept, and the load average is printed with the figures):
 - ``bench``: `finrocket_sim.nonlinear.bench.run_bench`'s batch rate on the ``rig`` model
   (64 simulations, 1000 steps per engine call, nothing else): the baseline;
 - ``open``: the open-loop dispersion sweeps/paper_pitch_dispersion.yaml (``--runs``
-  runs in one chunk) through `execute`, in simulated physics steps per second of wall
-  time, everything included (sampling, model compiles, metrics, files);
-- ``closed``: the closed-loop sweeps/lqr_pitch_robustness.yaml the same way;
-- ``closed_chunked``: the same closed-loop sweep cut into one chunk per engine thread, as
-  `sweep` runs a file whose runs fill several chunks: the chunks step side by side on one
-  engine thread each instead of one batch whose threads meet at every sample;
-- ``closed_shared``: that chunked closed loop with only the variations that leave the
-  model alone (aerodynamic scales, fin bias, computation delay): every run on one model,
-  as in ``bench``, where the file's other variations give each run a model of its own;
+  runs, the file's chunks) through `execute` as ``finrocket-sim sweep`` runs it, in
+  simulated physics steps per second of wall time, everything included (sampling, model
+  compiles, metrics, files);
+- ``closed``: the closed-loop sweeps/lqr_pitch_robustness.yaml the same way: its chunks
+  side by side in worker processes, one engine thread each;
+- ``closed_threads``: the same with the chunks side by side in threads of this process
+  (where the platform cannot fork), which take turns at the interpreter lock;
+- ``closed_one_batch``: every run in one chunk, one batch on all engine threads, whose
+  threads meet at every controller sample;
+- ``closed_shared``: ``closed`` with only the variations that leave the model alone
+  (aerodynamic scales, fin bias, computation delay): every run on one model, as in
+  ``bench``, where the file's other variations give each run a model of its own;
 - ``envelope``: `run_envelope` on 9 amplitudes x 5 speeds x 2 channels x 2 configurations
   of ``--envelope-duration`` seconds (its linear runs included).
 
 And the engine alone, one thread, 64 simulations advanced 10 physics steps a call as a
 closed loop does: on one model, on 64 models of their own with the batch's shared data,
-and with one data per simulation (``persistent``: `RigBatch` does not use it, this says
-whether it should).
+and with one data per simulation (``persistent``, what `RigBatch` uses for per-run models).
 
-Each rate is reported over ``bench``'s (target >= 0.8), with the share of the wall time
-spent inside the engine calls (`mujoco.batch.Batch.rollout` and ``forward``): the rest is
-the per-sample Python of the sweep. Then the same open-loop sweep cut into 4 chunks on
-the local batch engine and on an embedded Dask LocalCluster of 2 workers (start-up
-included): which is faster decides the default of ``finrocket-sim sweep``.
+Each rate is reported over ``bench``'s (target >= 0.8); for the in-process cases with the
+share of the wall time spent inside the engine calls (`mujoco.batch.Batch.rollout` and
+``forward``): the rest is the per-sample Python of the sweep. Then the same open-loop sweep
+cut into 4 chunks on the local batch engine and on an embedded Dask LocalCluster of 2
+workers (start-up included): which is faster decides the default of ``finrocket-sim sweep``.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ from mujoco import batch as mj_batch
 from finrocket_sim.nonlinear.bench import run_bench
 from finrocket_sim.params import load_preset
 from finrocket_sim.runs import envelope as E
+from finrocket_sim.runs import sweep_run
 from finrocket_sim.runs.sweep import load_sweep
 from finrocket_sim.runs.sweep_run import execute
 
@@ -82,13 +85,21 @@ class EngineClock:
             setattr(mj_batch.Batch, name, f)
 
 
-def _sweep_rate(path: Path, runs: int, nthread: int, **kw) -> dict:
+def _sweep_rate(path: Path, runs: int, nthread: int, *, chunk: int | None = None,
+                processes: bool = sweep_run.WORKER_PROCESSES, **kw) -> dict:
+    """A sweep file through `execute` (chunk: the file's unless given); the engine share
+    only where the chunks run in this process."""
     sw = load_sweep(path, runs=runs)
-    sw = dataclasses.replace(sw, chunk=kw.pop("chunk", runs))
-    with tempfile.TemporaryDirectory() as tmp, EngineClock() as clock:
-        s = execute(sw, sw.scenario(), Path(tmp), nthread=nthread, **kw)
-    return {"steps_per_s": s["steps_per_s"], "wall_s": s["wall_s"],
-            "engine_share": clock.seconds / s["wall_s"], "where": s["where"]}
+    sw = dataclasses.replace(sw, chunk=chunk or sw.chunk)
+    saved, sweep_run.WORKER_PROCESSES = sweep_run.WORKER_PROCESSES, processes
+    try:
+        with tempfile.TemporaryDirectory() as tmp, EngineClock() as clock:
+            s = execute(sw, sw.scenario(), Path(tmp), nthread=nthread, **kw)
+    finally:
+        sweep_run.WORKER_PROCESSES = saved
+    in_process = "worker processes" not in s["where"] and "Dask" not in s["where"]
+    return {"steps_per_s": s["steps_per_s"], "wall_s": s["wall_s"], "where": s["where"],
+            "engine_share": clock.seconds / s["wall_s"] if in_process else None}
 
 
 def _shared_model_sweep(tmp: Path) -> Path:
@@ -149,23 +160,25 @@ def bench(runs: int, repeats: int, nthread: int, env_duration: float, cluster: b
     best: dict = {}
     with tempfile.TemporaryDirectory() as tmp:  # the model-free variant of the file
         shared = _shared_model_sweep(Path(tmp))
+        closed = SWEEPS / "lqr_pitch_robustness.yaml"
         for _ in range(repeats):
             trial = {
                 "bench": {"steps_per_s": run_bench(p, "rig", nstep=2000, nsim=64,
                                                    batch_nstep=1000,
                                                    nthread=nthread)["batch_steps_per_s"]},
                 "open": _sweep_rate(SWEEPS / "paper_pitch_dispersion.yaml", runs, nthread),
-                "closed": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread),
-                "closed_chunked": _sweep_rate(SWEEPS / "lqr_pitch_robustness.yaml", runs, nthread,
-                                              chunk=max(1, runs // nthread)),
-                "closed_shared": _sweep_rate(shared, runs, nthread, chunk=max(1, runs // nthread)),
+                "closed": _sweep_rate(closed, runs, nthread),
+                "closed_threads": _sweep_rate(closed, runs, nthread, processes=False),
+                "closed_one_batch": _sweep_rate(closed, runs, nthread, chunk=runs),
+                "closed_shared": _sweep_rate(shared, runs, nthread),
                 "envelope": _envelope_rate(env_duration, nthread),
             }
             for k, v in trial.items():
                 if k not in best or v["steps_per_s"] > best[k]["steps_per_s"]:
                     best[k] = v
     base = best["bench"]["steps_per_s"]
-    for k in ("open", "closed", "closed_chunked", "closed_shared", "envelope"):
+    for k in ("open", "closed", "closed_threads", "closed_one_batch", "closed_shared",
+              "envelope"):
         best[k]["over_bench"] = best[k]["steps_per_s"] / base
     out["rates"] = best
     out["engine_alone"] = _engine_models(repeats)
@@ -203,12 +216,15 @@ def main() -> None:
     print(f"  bench batch rate (rig, 64 sims)  {rates['bench']['steps_per_s']:>9.0f} steps/s")
     for k, label in (("open", f"open-loop sweep ({r['runs']} runs)"),
                      ("closed", f"closed-loop sweep ({r['runs']} runs)"),
-                     ("closed_chunked", f"  ... in {r['threads']} chunks side by side"),
-                     ("closed_shared", "  ... and one model for all runs"),
+                     ("closed_threads", "  ... chunks in threads"),
+                     ("closed_one_batch", "  ... one batch, all threads"),
+                     ("closed_shared", "  ... one model for all runs"),
                      ("envelope", "envelope (180 runs)")):
         v = rates[k]
+        share = ("" if v["engine_share"] is None
+                 else f"; in the engine {100 * v['engine_share']:.0f} %")
         print(f"  {label:<32} {v['steps_per_s']:>9.0f} steps/s  = {v['over_bench']:.2f} x "
-              f"bench (target >= 0.8); in the engine {100 * v['engine_share']:.0f} %")
+              f"bench (target >= 0.8){share}  [{v.get('where', 'local batch engine')}]")
     e = r["engine_alone"]
     print(f"  engine alone, 64 sims, 10 steps a call, 1 thread: one model "
           f"{e['one_model']:.0f}, 64 models {e['own_models_shared_data']:.0f} (shared data), "

@@ -36,6 +36,9 @@ from finrocket_sim.runs.sweep_chunk import metric_columns, run_chunk
 from finrocket_sim.runs.sweep_loop import targets_summary
 
 ProgressFn = Callable[[int, int, float], None]  # (runs done, runs total, seconds elapsed)
+#: local chunks side by side run in forked worker processes (else threads); fork is not safe
+#: on macOS. benchmarks/bench_sweep.py turns it off to time threads beside processes.
+WORKER_PROCESSES = sys.platform.startswith("linux")
 _MANIFEST_KEYS = ("digest", "runs", "chunk", "seed")
 
 
@@ -141,7 +144,7 @@ def _run_local(sweep, scenario, chunks, todo, arrived, threads: int) -> str:
             arrived(k, run_chunk(sweep, scenario, chunks[k], nthread=threads))
         return f"local batch engine (1 chunk at a time, {threads} thread(s))"
     jobs = [(sweep, scenario, chunks[k], k, per) for k in todo]
-    if sys.platform.startswith("linux"):  # fork: no start-up; not safe on macOS
+    if WORKER_PROCESSES:  # forked: no start-up
         pool = mp.get_context("fork").Pool(lanes, initializer=_worker_signals)
         try:
             for k, res in pool.imap_unordered(_chunk_job, jobs):
