@@ -2,7 +2,8 @@
 
 Project metadata lives in pyproject.toml; this file only adds the C plugin library
 ``finrocket_sim/_plugins*.so``. It is built like an extension module but never imported: it is
-loaded with ``mujoco.mj_loadPluginLibrary`` (see ``finrocket_sim.nonlinear.plugins.load_plugins``).
+loaded with ``mujoco.mj_loadPluginLibrary`` (see ``finrocket_sim.nonlinear.plugins.load_plugins``),
+and its IMU read-out is called through ctypes (``finrocket_sim.nonlinear.sensors``).
 
 It is compiled against the headers of the installed mujoco wheel (pinned in
 ``[build-system] requires``) and linked to that wheel's versioned ``libmujoco.so.<version>``.
@@ -74,7 +75,9 @@ setup(
                 "-Wall",
                 "-Wextra",
                 "-ffp-contract=off",
-                "-fvisibility=hidden",  # the library exports nothing: it registers on load
+                # it registers its plugins on load; it exports only the IMU read-out
+                # (imu_kinematics.c, marked visible), which nonlinear/sensors.py calls
+                "-fvisibility=hidden",
             ],
             libraries=["m"],
         )

@@ -2,8 +2,9 @@
 
     python docs/make_sweep_figures.py [--runs N] [--out DIR]
 
-Runs the two shipped sweeps on the local batch engine with N runs each (default 128:
-about a minute each on 2 cores) and writes, next to this file:
+Runs the two shipped sweeps on the local batch engine with N runs each (default: each
+file's own, 256: about a minute for the open loop and 15 s for the closed loop on 2 cores)
+and writes, next to this file:
 
 - ``sweep_paper_pitch_dispersion_hist.png``, ``sweep_paper_pitch_dispersion_envelope.png``:
   the open-loop pitch step of the paper under the assumed parameters' uncertainty;
@@ -27,12 +28,12 @@ ROOT = DOCS.parent
 SWEEPS = ("paper_pitch_dispersion", "lqr_pitch_robustness")
 
 
-def make(out: Path = DOCS, *, runs: int = 128) -> None:
+def make(out: Path = DOCS, *, runs: int | None = None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         for name in SWEEPS:
-            argv = ["sweep", str(ROOT / "sweeps" / f"{name}.yaml"), "--runs", str(runs),
-                    "--out", str(Path(tmp) / name)]
+            argv = ["sweep", str(ROOT / "sweeps" / f"{name}.yaml"),
+                    *(["--runs", str(runs)] if runs else []), "--out", str(Path(tmp) / name)]
             print("$ finrocket-sim " + " ".join(argv), flush=True)
             if main(argv) != 0:
                 sys.exit(f"finrocket-sim sweep {name} failed")
@@ -49,7 +50,8 @@ def make(out: Path = DOCS, *, runs: int = 128) -> None:
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=128, help="runs of each sweep")
+    ap.add_argument("--runs", type=int, default=None, help="runs of each sweep (default: "
+                    "the file's)")
     ap.add_argument("--out", default=str(DOCS), help="output folder (default docs/)")
     a = ap.parse_args()
     make(Path(a.out), runs=a.runs)

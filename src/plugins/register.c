@@ -5,7 +5,8 @@
 // in d->plugin_data, allocated in init, freed in destroy, duplicated in copy (config.h). compute
 // never allocates and never looks up names, unless it is called with a model other than the one
 // the configuration was parsed from: then the configuration is parsed again from that model,
-// once per switch.
+// once per switch (so a batch whose simulations have models of their own gives each its own
+// MjData, finrocket_sim/nonlinear/batch.py).
 
 #include <mujoco/mujoco.h>
 

@@ -585,3 +585,17 @@ def test_sigterm_ends_the_worker_processes_and_resume_finishes(tmp_path):
     assert main(["sweep", str(sweep), "--out", str(whole), "--threads", "1",
                  "--no-plots"]) == 0
     assert (out / "results.csv").read_bytes() == (whole / "results.csv").read_bytes()
+
+
+def test_a_bad_draw_in_a_worker_process_is_the_commands_one_line(tmp_path, capsys):
+    """A chunk that fails in a worker process fails the command with its one line (exit 2),
+    as it does in this process."""
+    from finrocket_sim.cli import main
+
+    sweep = _files(tmp_path, "gimbal.pitch.coulomb: {distribution: list, values: [0.001, 1.0], "
+                             "unit: N m}\n", runs=4, chunk=1)
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--threads", "2",
+                 "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not physical" in err[0], err
+    assert any(f"run {r} " in err[0] for r in (1, 3))  # the odd runs draw 1 N m
