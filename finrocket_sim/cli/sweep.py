@@ -36,7 +36,8 @@ def register(subparsers):
                     help="start an embedded Dask LocalCluster of N worker processes "
                          "(default: no cluster; this process's batch engine on all cores)")
     sp.add_argument("--threads", type=positive_int, default=None,
-                    help="engine threads of the local batch (default: all CPUs)")
+                    help="CPUs of the local batch engine: chunks side by side (in worker "
+                         "processes on Linux), one engine thread each (default: all CPUs)")
     sp.add_argument("--out", default=None, help="output folder (default: out/sweep/<name>)")
     sp.add_argument("--resume", action="store_true",
                     help="finish an interrupted sweep in --out, keeping its finished chunks")
