@@ -86,12 +86,14 @@ class EngineClock:
 
 
 def _sweep_rate(path: Path, runs: int, nthread: int, *, chunk: int | None = None,
-                processes: bool = sweep_run.WORKER_PROCESSES, **kw) -> dict:
-    """A sweep file through `execute` (chunk: the file's unless given); the engine share
-    only where the chunks run in this process."""
+                processes: bool | None = None, **kw) -> dict:
+    """A sweep file through `execute` (chunk: the file's unless given; processes: worker
+    processes or threads, default the platform's); the engine share only where the
+    chunks run in this process."""
     sw = load_sweep(path, runs=runs)
     sw = dataclasses.replace(sw, chunk=chunk or sw.chunk)
-    saved, sweep_run.WORKER_PROCESSES = sweep_run.WORKER_PROCESSES, processes
+    saved = sweep_run.WORKER_PROCESSES
+    sweep_run.WORKER_PROCESSES = saved if processes is None else processes
     try:
         with tempfile.TemporaryDirectory() as tmp, EngineClock() as clock:
             s = execute(sw, sw.scenario(), Path(tmp), nthread=nthread, **kw)

@@ -16,8 +16,8 @@ MuJoCo's own sensors in every Euler order), from the state the engine returned.
 
 They are compiled (src/plugins/imu_kinematics.c, in the plugin library, called through
 ctypes): a state at a time, so a state gives the same bits alone as in a batch, in about
-12 us for one state and 17 us for 64 (the same closed forms in numpy: 18 us and 300 us;
-most of the 12 us is the call itself).
+9-12 us for one state and 17-19 us for 64 (the same closed forms in numpy: 18 us and
+300 us; most of a one-state read is the call itself).
 """
 
 from __future__ import annotations
@@ -85,18 +85,28 @@ class ImuSensors:
                 links.append(((1.0, 0.0, 0.0, 0.0), m.jnt_axis[j], qadr, m.jnt_dofadr[j],
                               m.qpos0[qadr]))
         quats, axes, qadrs, dadrs, qpos0s = zip(*links, strict=True)
-        # kept alive here: the read-out is given their addresses
         self._link_arrays = (np.array(quats, dtype=float), np.array(axes, dtype=float),
                              np.array(qadrs, dtype=np.intc), np.array(dadrs, dtype=np.intc),
                              np.array(qpos0s, dtype=float), np.array(m.body_quat[tunnel]),
                              np.array(m.site_quat[site.id]))
-        self._links = (len(links), *map(_address, self._link_arrays))
+        self._bind()
         self.nq, self.nv = int(m.nq), int(m.nv)
         gyro, quat = m.sensor("imu_gyro"), m.sensor("imu_quat")
         self.gyro = slice(int(gyro.adr[0]), int(gyro.adr[0]) + 3)
         self.quat = slice(int(quat.adr[0]), int(quat.adr[0]) + 4)
         self._cutoff = float(m.sensor_cutoff[gyro.id])
         self.nsensordata = int(m.nsensordata)
+
+    def _bind(self) -> None:
+        """The read-out's arguments that do not change: the link arrays' addresses."""
+        self._links = (len(self._link_arrays[2]), *map(_address, self._link_arrays))
+
+    def __getstate__(self) -> dict:  # a copy's arrays have addresses of their own
+        return {k: v for k, v in self.__dict__.items() if k != "_links"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bind()
 
     def read(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Of n states ((n, nq) qpos, (n, nv) qvel): the (n, nsensordata) sensor values,
@@ -105,7 +115,7 @@ class ImuSensors:
         qpos = np.ascontiguousarray(np.atleast_2d(qpos), dtype=float)
         qvel = np.ascontiguousarray(np.atleast_2d(qvel), dtype=float)
         n = qpos.shape[0]
-        if qpos.shape[1] != self.nq or qvel.shape != (n, self.nv):
+        if qpos.shape != (n, self.nq) or qvel.shape != (n, self.nv):
             raise ValueError(f"qpos and qvel must be (n, {self.nq}) and (n, {self.nv}), got "
                              f"{qpos.shape} and {qvel.shape}")
         out = np.zeros((n, self.nsensordata))

@@ -9,19 +9,24 @@ Layout of a sweep's output folder::
     manifest.json                 the sweep's identity (file hash, runs, chunk size)
 
 Scheduling is Dask's (`distributed.Client`): with an address, a running cluster; with
-``workers`` an embedded `LocalCluster`; with neither, this process's batch engine on all
-cores (no cluster start-up: on one machine the engine's threads are the faster path, see
-benchmarks/bench_sweep.py). Chunks are pure functions of (sweep, scenario, run indices):
-a chunk lost with a worker is retried by the scheduler and gives the same bytes.
+``workers`` an embedded `LocalCluster`; with neither, the local batch engine on all cores
+(no cluster start-up: on one machine it is the faster path, see benchmarks/bench_sweep.py),
+its chunks side by side in forked worker processes. Chunks are pure functions of (sweep,
+scenario, run indices): a chunk lost with a worker is retried by the scheduler and gives
+the same bytes.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 import multiprocessing as mp
+import multiprocessing.connection
 import os
+import pickle
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -30,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from finrocket_sim.core import jsonio
-from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.errors import CheckFailed, UserError
 from finrocket_sim.runs.sweep import Sweep
 from finrocket_sim.runs.sweep_chunk import metric_columns, run_chunk
 from finrocket_sim.runs.sweep_loop import targets_summary
@@ -40,6 +45,14 @@ ProgressFn = Callable[[int, int, float], None]  # (runs done, runs total, second
 #: on macOS. benchmarks/bench_sweep.py turns it off to time threads beside processes.
 WORKER_PROCESSES = sys.platform.startswith("linux")
 _MANIFEST_KEYS = ("digest", "runs", "chunk", "seed")
+
+
+def _cpus() -> int:
+    """The CPUs this process may run on (its affinity, where the platform tells)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
 
 
 def chunk_ranges(sweep: Sweep) -> list[np.ndarray]:
@@ -118,7 +131,7 @@ def execute(sweep: Sweep, scenario, out: Path, *, scheduler: str | None = None,
             progress(finished, total, time.perf_counter() - t0)
 
     if scheduler is None and workers is None:
-        where = _run_local(sweep, scenario, chunks, todo, arrived, nthread or os.cpu_count() or 1)
+        where = _run_local(sweep, scenario, chunks, todo, arrived, nthread or _cpus())
     else:
         where = _run_dask(sweep, scenario, chunks, todo, arrived, scheduler, workers)
     wall = time.perf_counter() - t0
@@ -134,9 +147,10 @@ def execute(sweep: Sweep, scenario, out: Path, *, scheduler: str | None = None,
 def _run_local(sweep, scenario, chunks, todo, arrived, threads: int) -> str:
     """Chunks on this machine: up to `threads` at once, written in the order they finish.
     Chunks side by side do not wait for each other at every sample, as one batch's threads
-    do. On Linux each runs in a forked worker process: threads of one process would take
-    turns at the interpreter lock for the per-sample Python of a closed loop (processes
-    measured faster, benchmarks/bench_sweep.py); elsewhere in a thread."""
+    do. Each runs in a forked worker process where that is safe (Linux, and no other thread
+    in this process that could hold a lock across the fork): threads of one process would
+    take turns at the interpreter lock for the per-sample Python of a closed loop
+    (processes measured faster, benchmarks/bench_sweep.py); otherwise in a thread."""
     lanes = max(1, min(threads, len(todo)))
     per = max(1, threads // lanes)  # engine threads of each chunk
     if lanes == 1:
@@ -144,15 +158,8 @@ def _run_local(sweep, scenario, chunks, todo, arrived, threads: int) -> str:
             arrived(k, run_chunk(sweep, scenario, chunks[k], nthread=threads))
         return f"local batch engine (1 chunk at a time, {threads} thread(s))"
     jobs = [(sweep, scenario, chunks[k], k, per) for k in todo]
-    if WORKER_PROCESSES:  # forked: no start-up
-        pool = mp.get_context("fork").Pool(lanes, initializer=_worker_signals)
-        try:
-            for k, res in pool.imap_unordered(_chunk_job, jobs):
-                arrived(k, res)
-            pool.close()
-        finally:  # interrupted or failed: the started chunks are dropped unwritten
-            pool.terminate()
-            pool.join()
+    if WORKER_PROCESSES and threading.active_count() == 1:
+        _run_forked(jobs, lanes, arrived)
         return f"local batch engine ({lanes} worker processes, {per} thread(s) each)"
     pool = ThreadPoolExecutor(lanes)
     try:
@@ -169,11 +176,83 @@ def _chunk_job(job) -> tuple[int, dict]:
     return k, run_chunk(sweep, scenario, runs, nthread=nthread)
 
 
-def _worker_signals() -> None:
-    """A worker process leaves Ctrl-C to the sweep (which ends the workers) and ends
-    quietly on SIGTERM, instead of inheriting the command's handlers."""
+_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+def _run_forked(jobs: list, lanes: int, arrived) -> None:
+    """The jobs in up to `lanes` forked processes at once, one process a chunk, each result
+    back through a pipe. A process that ends without its result (killed, crashed) fails
+    the sweep with a line naming its chunk; on any exit from here, interrupts included,
+    the running processes are ended and reaped."""
+    ctx = mp.get_context("fork")
+    todo = list(jobs)
+    running: dict = {}  # result pipe -> (process, chunk)
+    try:
+        while todo or running:
+            while todo and len(running) < lanes:
+                job = todo.pop(0)
+                recv, send = ctx.Pipe(duplex=False)
+                # signals wait until the child has its own handlers (_chunk_to_pipe)
+                signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+                try:
+                    proc = ctx.Process(target=_chunk_to_pipe, args=(job, send, os.getpid()),
+                                       daemon=True)
+                    proc.start()
+                finally:
+                    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+                send.close()  # the child's end: EOF here once the child is gone
+                running[recv] = (proc, job[3])
+            for conn in mp.connection.wait(list(running)):
+                proc, k = running.pop(conn)
+                try:
+                    ok, value = conn.recv()
+                except EOFError:
+                    proc.join()
+                    raise CheckFailed(
+                        f"the worker process of chunk {k} ended (exit code {proc.exitcode}) "
+                        "without its result (killed, or out of memory?); the finished "
+                        "chunks are kept: run the sweep again with --resume") from None
+                finally:
+                    conn.close()
+                proc.join()
+                if not ok:
+                    raise value
+                arrived(k, value)
+    finally:
+        for proc, _ in running.values():
+            proc.terminate()
+        for proc, _ in running.values():
+            proc.join()
+
+
+def _chunk_to_pipe(job, send, parent: int) -> None:
+    """A worker process: one chunk, its result (or its error) sent back. It leaves Ctrl-C
+    to the sweep, which ends it, ends quietly on SIGTERM, and ends with the sweep."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+    _end_with_parent(parent)
+    try:
+        result = (True, _chunk_job(job)[1])
+    except Exception as exc:
+        try:  # the error as it is where it survives the pipe, else its text
+            pickle.loads(pickle.dumps(exc))
+            result = (False, exc)
+        except Exception:
+            result = (False, RuntimeError(f"chunk {job[3]}: {type(exc).__name__}: {exc}"))
+    send.send(result)
+    send.close()
+
+
+def _end_with_parent(parent: int) -> None:
+    """SIGTERM this process when the sweep's process ends, even by SIGKILL (Linux)."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent ended before the request took hold
+        os._exit(1)
 
 
 def _run_dask(sweep, scenario, chunks, todo, arrived, scheduler, workers) -> str:

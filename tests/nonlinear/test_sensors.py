@@ -61,3 +61,26 @@ def test_a_batch_reads_each_state_as_it_reads_it_alone(config):
             one_values, one_rates = sensors.read(qpos[k:k + 1], qvel[k:k + 1])
             np.testing.assert_array_equal(values[k], one_values[0])
             np.testing.assert_array_equal(rates[k], one_rates[0])
+
+
+def test_a_copied_or_pickled_reader_reads_from_its_own_arrays():
+    """The compiled read-out is given the addresses of the reader's link arrays: a copy
+    (or an unpickled reader, e.g. in a worker process) must use its own, not the
+    original's, which may be gone."""
+    import copy
+    import gc
+    import pickle
+
+    m = build_model(load_preset("paper"), "rig")
+    rng = np.random.default_rng(3)
+    qpos, qvel = rng.uniform(-1, 1, (8, m.nq)), rng.uniform(-5, 5, (8, m.nv))
+    original = ImuSensors(m)
+    expected = original.read(qpos, qvel)
+    copies = [copy.deepcopy(original), pickle.loads(pickle.dumps(original))]
+    del original
+    gc.collect()
+    _ = [np.full(64, np.nan) for _ in range(1000)]  # reuse the freed memory
+    for reader in copies:
+        got = reader.read(qpos, qvel)
+        np.testing.assert_array_equal(got[0], expected[0])
+        np.testing.assert_array_equal(got[1], expected[1])

@@ -3,6 +3,7 @@ with the one-run simulator."""
 
 from __future__ import annotations
 
+import os
 import textwrap
 from pathlib import Path
 
@@ -529,6 +530,10 @@ def test_targets_need_a_closed_loop_scenario(tmp_path):
         load_sweep(path)
 
 
+def _finished_chunks(out: Path) -> int:
+    return sum(not p.name.endswith(".tmp.npz") for p in (out / "chunks").glob("chunk_*.npz"))
+
+
 def _workers_of(pid: int) -> set[int]:
     """The child processes of pid now (Linux /proc)."""
     out = set()
@@ -540,42 +545,72 @@ def _workers_of(pid: int) -> set[int]:
     return out
 
 
-@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="worker processes: Linux")
-def test_sigterm_ends_the_worker_processes_and_resume_finishes(tmp_path):
-    """SIGTERM to a sweep running its chunks in worker processes: exit 143 with one line,
-    no worker left behind, the finished chunks kept; --resume then runs only the others
-    and gives the table of an uninterrupted sweep."""
-    import json
-    import signal
+_PROC_CHILDREN = Path(f"/proc/self/task/{os.getpid()}/children").is_file()
+
+
+def _start_sweep(tmp_path: Path, duration_s: float = 15):
+    """`finrocket-sim sweep` of 10 one-run chunks in a child process, once two chunks are
+    written: (process, sweep file, out folder, its worker processes seen)."""
     import subprocess
     import sys
     import time
 
-    from finrocket_sim.cli import main
-
     sweep = _files(tmp_path, VARY, runs=10, chunk=1)
-    # 15 s runs: a chunk lasts long enough to be caught running
-    (tmp_path / "short.yaml").write_text(SCENARIO.replace("{value: 1, unit: s}",
-                                                          "{value: 15, unit: s}"))
+    # long runs: a chunk lasts long enough to be caught running
+    (tmp_path / "short.yaml").write_text(SCENARIO.replace(
+        "{value: 1, unit: s}", f"{{value: {duration_s:g}, unit: s}}"))
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "finrocket_sim", "sweep", str(sweep), "--out", str(out),
            "--threads", "2", "--no-plots"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     workers: set[int] = set()
     deadline = time.monotonic() + 120
-    while len(list((out / "chunks").glob("chunk_*.npz"))) < 2:
+    while (out / "chunks").is_dir() is False or _finished_chunks(out) < 2:
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
         workers |= _workers_of(proc.pid)
         time.sleep(0.02)
-    workers |= _workers_of(proc.pid)
+    return proc, sweep, out, workers | _workers_of(proc.pid)
+
+
+@pytest.mark.skipif(not _PROC_CHILDREN, reason="needs Linux /proc/<pid>/task/<tid>/children")
+def test_a_killed_worker_fails_the_sweep_with_its_chunk(tmp_path):
+    """A worker process killed mid-chunk (the OOM killer, a crash) fails the sweep with one
+    line naming the chunk (exit 1), instead of leaving it waiting for a result."""
+    import signal
+    import time
+
+    proc, _, out, _ = _start_sweep(tmp_path, duration_s=60)  # chunks of about 1 s
+    running = _workers_of(proc.pid)
+    while not running:  # between two chunks
+        time.sleep(0.005)
+        running = _workers_of(proc.pid)
+    os.kill(max(running), signal.SIGKILL)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    lines = err.strip().splitlines()
+    assert "ended (exit code -9) without its result" in lines[-1] and "--resume" in lines[-1]
+    assert "Traceback" not in err
+
+
+@pytest.mark.skipif(not _PROC_CHILDREN, reason="needs Linux /proc/<pid>/task/<tid>/children")
+def test_sigterm_ends_the_worker_processes_and_resume_finishes(tmp_path):
+    """SIGTERM to a sweep running its chunks in worker processes: exit 143 with one line,
+    no worker left behind, the finished chunks kept; --resume then runs only the others
+    and gives the table of an uninterrupted sweep."""
+    import json
+    import signal
+
+    from finrocket_sim.cli import main
+
+    proc, sweep, out, workers = _start_sweep(tmp_path)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143
     assert "Traceback" not in err
-    assert len(workers) == 2  # the two chunks ran in worker processes
+    assert len(workers) >= 2  # the chunks ran in worker processes, one a chunk
     for pid in workers:  # ended and reaped, not orphaned
         assert not Path(f"/proc/{pid}").exists()
-    done = len(list((out / "chunks").glob("chunk_*.npz")))
+    done = _finished_chunks(out)
     assert 2 <= done < 10
     assert main(["sweep", str(sweep), "--out", str(out), "--resume", "--no-plots",
                  "--json"]) == 0
