@@ -1,6 +1,6 @@
 """Sweep and envelope throughput against the batch engine's own rate, in one run.
 
-    python benchmarks/bench_sweep.py [--runs 128] [--repeats 2] [--threads 2]
+    python benchmarks/bench_sweep.py [--runs 128] [--repeats 3] [--threads 2]
                                      [--envelope-duration 4] [--no-cluster] [--json]
 
 Measured in this process, interleaved repeat by repeat (the machine is shared: the best of
@@ -201,7 +201,7 @@ def bench(runs: int, repeats: int, nthread: int, env_duration: float, cluster: b
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=128)
-    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--envelope-duration", type=float, default=4.0)
     ap.add_argument("--no-cluster", action="store_true")

@@ -111,6 +111,11 @@ def build_spec(p: Params, config: str = "ideal", *, aero: bool = True,
     for key in list(spec.keys):  # sized for the rig; re-added below for this config
         spec.delete(key)
     spec.option.timestep = p.simulation.timestep
+    # Nothing can touch (every geom has contype and conaffinity 0) and the few constraints
+    # (bearing friction, joint limits) meet in one chain of bodies: collision detection
+    # and constraint islands are skipped, 19 % of a step, the same bits (tests/nonlinear).
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(
+        mujoco.mjtDisableBit.mjDSBL_ISLAND)
     spec.option.integrator = {
         "RK4": mujoco.mjtIntegrator.mjINT_RK4,
         "Euler": mujoco.mjtIntegrator.mjINT_EULER,

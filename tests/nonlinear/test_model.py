@@ -83,6 +83,35 @@ def test_pitch_and_yaw_limits_hold():
     assert max(np.abs(pitch)) > lim - math.radians(3.0)  # it really drove into the stop
 
 
+@pytest.mark.parametrize("config", ["ideal", "rig"])
+def test_skipping_collisions_and_islands_changes_no_bit(config):
+    """The models skip collision detection and constraint islands (a fifth of a step):
+    nothing can touch (every geom has contype and conaffinity 0, the scene's too), and a
+    run that drives the rig into its pitch and yaw stops, with its fins moving and the
+    bearings' friction sticking and slipping, gives the same bits with both back on."""
+    skipped = int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    for scene in (False, True):
+        m = build_model(P, config, scene=scene)
+        assert m.opt.disableflags & skipped == skipped
+        assert not np.any(m.geom_contype) and not np.any(m.geom_conaffinity)
+    runs = []
+    for flags in (None, 0):
+        m = build_model(P, config)
+        if flags is not None:
+            m.opt.disableflags = flags
+        d = mujoco.MjData(m)
+        mujoco.mj_resetDataKeyframe(m, d, 0)
+        out = []
+        for k in range(3000):
+            d.ctrl[:] = 0.5 * math.sin(0.004 * k) * np.array([1.0, 1.0, -1.0, -1.0])
+            mujoco.mj_step(m, d)
+            out.append(np.concatenate([d.qpos, d.qvel]))
+        runs.append(np.array(out))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    pitch = runs[0][:, m.joint("pitch").qposadr[0]]
+    assert np.max(np.abs(pitch)) > P.gimbal.pitch_limit - math.radians(3.0)  # at the stop
+
+
 def test_roll_sticks_below_the_friction_threshold_and_spins_above():
     def roll_rate_after(avg_deg, seconds=3.0):
         sim = RigSimulator(P, "rig")
