@@ -279,15 +279,13 @@ class Controller:
         # anti-windup: clamp integrators that would push a saturated output further
         x_new = x @ law.A.T + v @ law.B.T
         frozen = np.zeros((n, len(law.integrators)), dtype=bool)
-        if law.integrators:
-            ch_excess = np.sign(u - u_ch)
-            fin_excess = np.sign(fins_raw - fins)
-            for k, j in enumerate(law.integrators):
-                du = (x_new[:, j] - x[:, j])[:, None] * law.C[:, j][None, :]
-                dfin = mixing.mix(mixing.resolve(du, phi))
-                frozen[:, k] = (np.any(du * ch_excess > 0, axis=1)
-                                | np.any(dfin * fin_excess > 0, axis=1))
-                x_new[frozen[:, k], j] = x[frozen[:, k], j]
+        if law.integrators:  # all integrators at once: (N, integrator, channel or fin)
+            ints = list(law.integrators)
+            du = (x_new[:, ints] - x[:, ints])[:, :, None] * law.C[:, ints].T[None]
+            dfin = mixing.mix(mixing.resolve(du, phi[:, None]))
+            frozen = (np.any(du * np.sign(u - u_ch)[:, None, :] > 0, axis=2)
+                      | np.any(dfin * np.sign(fins_raw - fins)[:, None, :] > 0, axis=2))
+            x_new[:, ints] = np.where(frozen, x[:, ints], x_new[:, ints])
         self._x = x_new
 
         # delay line
