@@ -184,6 +184,11 @@ def _run_forked(jobs: list, lanes: int, arrived) -> None:
     back through a pipe. A process that ends without its result (killed, crashed) fails
     the sweep with a line naming its chunk; on any exit from here, interrupts included,
     the running processes are ended and reaped."""
+    # the engine, imported once here: each worker would import it again (0.15 s), and
+    # mujoco's import starts a GLFW probe process that an interrupt leaves printing a
+    # traceback
+    import mujoco  # noqa: F401
+
     ctx = mp.get_context("fork")
     todo = list(jobs)
     running: dict = {}  # result pipe -> (process, chunk)

@@ -87,7 +87,7 @@ def test_pitch_and_yaw_limits_hold():
 def test_skipping_collisions_and_islands_changes_no_bit(config):
     """The models skip collision detection and constraint islands (a fifth of a step):
     nothing can touch (every geom has contype and conaffinity 0, the scene's too), and a
-    run that drives the rig into its pitch and yaw stops, with its fins moving and the
+    run that drives the rig into its pitch stop, with its fins moving and the
     bearings' friction sticking and slipping, gives the same bits with both back on."""
     skipped = int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     for scene in (False, True):

@@ -565,7 +565,7 @@ def _start_sweep(tmp_path: Path, duration_s: float = 15):
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     workers: set[int] = set()
     deadline = time.monotonic() + 120
-    while (out / "chunks").is_dir() is False or _finished_chunks(out) < 2:
+    while _finished_chunks(out) < 2:
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
         workers |= _workers_of(proc.pid)
         time.sleep(0.02)
@@ -622,15 +622,19 @@ def test_sigterm_ends_the_worker_processes_and_resume_finishes(tmp_path):
     assert (out / "results.csv").read_bytes() == (whole / "results.csv").read_bytes()
 
 
-def test_a_bad_draw_in_a_worker_process_is_the_commands_one_line(tmp_path, capsys):
+def test_a_bad_draw_in_a_worker_process_is_the_commands_one_line(tmp_path):
     """A chunk that fails in a worker process fails the command with its one line (exit 2),
-    as it does in this process."""
-    from finrocket_sim.cli import main
+    as it does in this process. In a process of its own: here, threads that earlier tests
+    left (Dask's) make the sweep run its chunks in threads."""
+    import subprocess
+    import sys
 
     sweep = _files(tmp_path, "gimbal.pitch.coulomb: {distribution: list, values: [0.001, 1.0], "
                              "unit: N m}\n", runs=4, chunk=1)
-    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--threads", "2",
-                 "--no-plots"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
+    done = subprocess.run([sys.executable, "-m", "finrocket_sim", "sweep", str(sweep), "--out",
+                           str(tmp_path / "out"), "--threads", "2", "--no-plots"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    err = done.stderr.strip().splitlines()
     assert len(err) == 1 and "not physical" in err[0], err
     assert any(f"run {r} " in err[0] for r in (1, 3))  # the odd runs draw 1 N m
