@@ -17,6 +17,7 @@ from finrocket_sim.core.names import STEP_SIGNAL
 from finrocket_sim.core.trajectory import Trajectory
 from finrocket_sim.params.presets import check_physics
 from finrocket_sim.params.schema import ParamError
+from finrocket_sim.runs import loop as sampled_loop
 from finrocket_sim.runs import sweep_loop
 from finrocket_sim.runs.sweep import Sweep, SweepError, run_seed, run_spec, sample
 
@@ -90,7 +91,7 @@ def run_chunk(sweep: Sweep, scenario, runs: np.ndarray, *, nthread: int = 0) -> 
     else:
         limits = np.array([min(loop.fin_limit, s.params.servo.deflection_range)
                            if scenario.config == "rig" else loop.fin_limit for s in specs])
-        saturation = sweep_loop.fly(rb, loop, scenario, air, cmds[None] + bias[:, None],
+        saturation = sampled_loop.fly(rb, loop, scenario, air, cmds[None] + bias[:, None],
                                     extra, limits, rec)
     deg = np.degrees(rec)
     deg[rb.diverged] = np.nan
