@@ -38,12 +38,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import control
 import numpy as np
 
 from finrocket_sim.control import mixing
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.linalg import rows_times
 
 #: columns of a measurement row (extra columns after these are allowed)
 MEASUREMENT_NAMES = ("phi", "theta", "psi", "p", "q", "r")
@@ -126,6 +128,11 @@ class LinearLaw:
     @property
     def nx(self) -> int:
         return self.A.shape[0]
+
+    @cached_property
+    def step_matrix(self) -> np.ndarray:
+        """(3 + nx, nx + nv) [[C, D], [A, B]]: (U, x[k+1]) = step_matrix (x[k], v[k])."""
+        return np.block([[self.C, self.D], [self.A, self.B]])
 
     @property
     def reference_names(self) -> tuple:
@@ -267,7 +274,9 @@ class Controller:
         r = self._references(references, n)
         v = np.hstack([y, r, self._pending.reshape(n, -1)])
         x = self._x
-        u = x @ law.C.T + v @ law.D.T
+        # the law's outputs and next states in one product, the same bits at any batch size
+        out = rows_times(np.hstack([x, v]), law.step_matrix)
+        u, x_next = out[:, :3], out[:, 3:]
 
         # saturation: channels, roll resolution, fins
         u_ch = np.clip(u, -self.channel_limits, self.channel_limits)
@@ -277,7 +286,7 @@ class Controller:
         u_sat = mixing.resolve(mixing.unmix(fins), -phi)
 
         # anti-windup: clamp integrators that would push a saturated output further
-        x_new = x @ law.A.T + v @ law.B.T
+        x_new = x_next
         frozen = np.zeros((n, len(law.integrators)), dtype=bool)
         if law.integrators:  # all integrators at once: (N, integrator, channel or fin)
             ints = list(law.integrators)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from finrocket_sim.core.linalg import rows_times
 from finrocket_sim.core.names import CHANNELS
 
 #: order of the channel commands everywhere in the control layer
@@ -37,12 +38,12 @@ UNMIX = np.diag(1.0 / np.sum(MIX**2, axis=0)) @ MIX.T
 
 def mix(u: np.ndarray) -> np.ndarray:
     """Fin deflections (..., 4) [rad] from channel commands (..., 3) [rad]."""
-    return np.asarray(u, dtype=float) @ MIX.T
+    return rows_times(u, MIX)
 
 
 def unmix(fins: np.ndarray) -> np.ndarray:
     """Channel commands (..., 3) [rad] of fin deflections (..., 4): the least-squares ones."""
-    return np.asarray(fins, dtype=float) @ UNMIX.T
+    return rows_times(fins, UNMIX)
 
 
 def resolve(u: np.ndarray, phi: np.ndarray) -> np.ndarray:

@@ -169,7 +169,7 @@ class RigPhysics(dm_mujoco.Physics):
 
     def set_air_velocity(self, air_tunnel) -> None:
         """Air velocity (3,) in tunnel axes (x upstream, y right, z down) [m/s]."""
-        self._sim.set_wind(self._tunnel_rot @ np.asarray(air_tunnel, dtype=float))
+        self._sim.set_air(np.asarray(air_tunnel, dtype=float))
 
     def air_velocity(self) -> np.ndarray:
         """(3,) air velocity in tunnel axes [m/s]; (-V, 0, 0) in still tunnel air."""

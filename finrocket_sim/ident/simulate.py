@@ -20,7 +20,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import mujoco
 import numpy as np
 
 from finrocket_sim.core.errors import UserError
@@ -29,17 +28,7 @@ from finrocket_sim.ident.parameters import Case
 from finrocket_sim.nonlinear.batch import RigBatch
 from finrocket_sim.params.schema import Params
 
-__all__ = ["simulate_log", "tunnel_wind"]
-
-
-def tunnel_wind(model: mujoco.MjModel, speeds: np.ndarray) -> np.ndarray:
-    """(n, 3) world-frame air velocity [m/s] of tunnel speeds (n,) [m/s]: (-v, 0, 0) in
-    the tunnel frame, turned into the world frame."""
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, model.body("tunnel").quat)
-    air = np.zeros((np.size(speeds), 3))
-    air[:, 0] = -np.asarray(speeds, dtype=float)
-    return air @ rot.reshape(3, 3).T
+__all__ = ["simulate_log"]
 
 
 #: physics steps the simulated IMU reports behind its row (see the module docstring)
@@ -66,7 +55,9 @@ def simulate_log(log: LogData, cases: Sequence[Case], base: Params, config: str 
         initial = np.asarray(initial, dtype=float)
         rb.reset(euler=initial[:, 0], euler_rates=initial[:, 1], fins=log.fins0)
     rb.set_scales(**{k: np.array([c.scales[k] for c in cases]) for k in cases[0].scales})
-    rb.set_wind(tunnel_wind(rb.model, np.array([c.speed for c in cases])))
+    air = np.zeros((n, 3))
+    air[:, 0] = -np.array([c.speed for c in cases])  # the free stream, (-v, 0, 0)
+    rb.set_air(air)
     ts = float(base.simulation.timestep)
     targets = np.rint(log.t / ts).astype(np.int64)
     gyro_range = base.imu.gyro_range if config == "rig" else np.inf

@@ -40,7 +40,7 @@ from finrocket_sim.nonlinear.imperfections import (
 from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.nonlinear.plugins import aero_state_slice
 from finrocket_sim.nonlinear.sensors import ImuSensors
-from finrocket_sim.nonlinear.simulator import SimulationDiverged, imu_readings
+from finrocket_sim.nonlinear.simulator import SimulationDiverged, imu_readings, world_air
 from finrocket_sim.params.schema import Params
 
 #: samples of IMU noise drawn per run at once (one Python call per run per block)
@@ -185,6 +185,13 @@ class RigBatch:
         self._plugin_state[:, self._aero.start:self._aero.start + 3] = np.broadcast_to(
             wind_world, (self.nsim, 3))
 
+    def set_air(self, air_tunnel) -> None:
+        """Air velocity in the tunnel's axes [m/s], (3,) or (nsim, 3): (-v, 0, 0) is the
+        tunnel's free stream, (0, w_y, w_z) a cross wind. The one place the tunnel frame is
+        turned into the world's, the same bits for a run alone or in a batch."""
+        air = np.broadcast_to(np.asarray(air_tunnel, dtype=float), (self.nsim, 3))
+        self.set_wind(world_air(self.model, air))
+
     def set_scales(self, *, fin_lift=1.0, body_lift=1.0, drag=1.0) -> None:
         """Per-simulation coefficient scales of the aerodynamics (scalars or (nsim,))."""
         s = self._aero.start
@@ -213,8 +220,8 @@ class RigBatch:
         after a computation delay of a few physics steps, or a whole stretch of an open-loop
         run: one call for many samples); the last one is held after.
 
-        record: return the gimbal state after every step, (euler, euler_rates), each
-        (nsim, nstep, 3).
+        record: return the engine state after every step, (qpos (nsim, nstep, nq), qvel
+        (nsim, nstep, nv)); `gimbal_of` reads the gimbal's part.
 
         A simulation whose state goes non-finite or that raises a MuJoCo warning is marked in
         `diverged` (the engine stops stepping it); strict raises SimulationDiverged naming
@@ -262,37 +269,38 @@ class RigBatch:
                 f"{' ...' if ids.size > 10 else ''} diverged (non-finite state or a MuJoCo "
                 f"warning) by t = {self.time:.4f} s")
         if record:
-            return rec["qpos"][:, :, self._hinge_qpos], rec["qvel"][:, :, self._hinge_dof]
+            return rec["qpos"], rec["qvel"]
         return None
 
-    def play(self, commands, wind, per: int, *, strict: bool = True,
+    def play(self, commands, air, per: int, *, strict: bool = True,
              block_steps: int = 2000) -> np.ndarray:
         """Play an open-loop run sampled at n instants and return the gimbal state at every
         sample, (nsim, n, 6): euler [rad] then Euler rates [rad/s].
 
-        commands (nsim, n, 4) [rad] and wind (nsim, n, 3) [m/s, world frame]: sample i's,
-        held for per physics steps from sample i. The same physics steps as `set_wind`,
+        commands (nsim, n, 4) [rad] and air (nsim, n, 3) [m/s, tunnel axes]: sample i's,
+        held for per physics steps from sample i. The same physics steps as `set_air`,
         `command` and `advance(per)` sample by sample, but one engine call for a stretch of
-        samples over which the wind does not change (at most block_steps steps a call).
+        samples over which the air does not change (at most block_steps steps a call).
         """
         commands = np.asarray(commands, dtype=float)
-        wind = np.asarray(wind, dtype=float)
+        air = np.asarray(air, dtype=float)
         n = commands.shape[1]
         out = np.empty((self.nsim, n, 6))
         out[:, 0, :3], out[:, 0, 3:] = self.gimbal()
         longest = max(1, block_steps // per)
         i = 0
         while i < n - 1:
-            j = i + 1  # intervals i .. j-1 share sample i's wind
-            while j < n - 1 and j - i < longest and np.array_equal(wind[:, j], wind[:, i]):
+            j = i + 1  # intervals i .. j-1 share sample i's air
+            while j < n - 1 and j - i < longest and np.array_equal(air[:, j], air[:, i]):
                 j += 1
-            self.set_wind(wind[:, i])
-            euler, rates = self.advance((j - i) * per, strict=strict, record=True,
-                                        commands=np.repeat(commands[:, i:j], per, axis=1))
+            self.set_air(air[:, i])
+            qpos, qvel = self.advance((j - i) * per, strict=strict, record=True,
+                                      commands=np.repeat(commands[:, i:j], per, axis=1))
+            euler, rates = self.gimbal_of(qpos, qvel)
             out[:, i + 1:j + 1, :3] = euler[:, per - 1::per]
             out[:, i + 1:j + 1, 3:] = rates[:, per - 1::per]
             i = j
-        self.set_wind(wind[:, -1])
+        self.set_air(air[:, -1])
         self.command(commands[:, -1])
         return out
 
@@ -301,6 +309,14 @@ class RigBatch:
         """(euler, euler_rates), each (nsim, 3) [rad, rad/s], now: the true gimbal state,
         without the IMU (no noise drawn)."""
         return self._qpos[:, self._hinge_qpos].copy(), self._qvel[:, self._hinge_dof].copy()
+
+    def qpos(self) -> np.ndarray:
+        """(nsim, nq) the engine's positions now (a copy)."""
+        return self._qpos.copy()
+
+    def gimbal_of(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(euler, euler_rates) [rad, rad/s] of recorded states (..., nq) and (..., nv)."""
+        return qpos[..., self._hinge_qpos], qvel[..., self._hinge_dof]
 
     def held_command(self) -> np.ndarray:
         """(nsim, 4) the fin commands the servos hold now [rad] (clipped in ``rig``)."""

@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
+from finrocket_sim.core.linalg import rows_times
 from finrocket_sim.nonlinear.imperfections import (
     ImuDelay,
     ServoInput,
@@ -113,6 +114,14 @@ def imu_readings(gyro: np.ndarray, quat: np.ndarray, tunnel_inv: np.ndarray,
     return gyro, att
 
 
+def world_air(model: mujoco.MjModel, air_tunnel: np.ndarray) -> np.ndarray:
+    """Air velocities (..., 3) in the tunnel's axes [m/s] turned into the world frame, the
+    tunnel body's orientation in `model` (the same bits for one row or many)."""
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, model.body("tunnel").quat)
+    return rows_times(air_tunnel, rot.reshape(3, 3))
+
+
 class RigSimulator:
     """The MuJoCo rig of a preset in one configuration, stepped with fin commands.
 
@@ -179,6 +188,10 @@ class RigSimulator:
     def set_wind(self, wind_world: np.ndarray) -> None:
         """Air velocity in the world frame [m/s]; the tunnel's is (-v, 0, 0)."""
         self.data.plugin_state[self._aero_state][:3] = wind_world
+
+    def set_air(self, air_tunnel: np.ndarray) -> None:
+        """Air velocity in the tunnel's axes [m/s]: (-v, 0, 0) is the free stream."""
+        self.set_wind(world_air(self.model, air_tunnel))
 
     def wind(self) -> np.ndarray:
         return self.data.plugin_state[self._aero_state][:3].copy()

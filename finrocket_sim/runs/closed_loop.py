@@ -36,17 +36,22 @@ closed-loop scenario (``controller:`` and ``references:``) on the ``linear`` or 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 
-from finrocket_sim.control.interface import Controller, body_rates_from_euler
+from finrocket_sim.control.interface import Controller
 from finrocket_sim.control.mixing import COMMAND_NAMES
-from finrocket_sim.core.names import STATE_NAMES
 from finrocket_sim.core.trajectory import FrameRecord, Trajectory
-from finrocket_sim.linear.discrete import zoh
-from finrocket_sim.linear.model import linear_model
 from finrocket_sim.params.schema import Params
+from finrocket_sim.runs.loop import (
+    Actuator,
+    LinearPlant,
+    RigPlant,
+    RigRun,
+    Timing,
+    fly,
+    transport_steps,
+)
 from finrocket_sim.runs.runner import linear_notes
 from finrocket_sim.runs.scenario import InitialState, Scenario, frame_steps, reference_values
 
@@ -55,12 +60,6 @@ __all__ = ["PLANTS", "UNITS", "run_closed_loop", "run_scenario"]
 PLANTS = ("linear", "ideal", "rig")
 #: the unit suffix of each tracked signal's columns
 UNITS = {"theta": "deg", "psi": "deg", "phi": "deg", "phidot": "deg_s"}
-_S = {n: i for i, n in enumerate(STATE_NAMES)}
-_ANG = [_S["phi"], _S["theta"], _S["psi"]]
-_RATES = [_S["phidot"], _S["thetadot"], _S["psidot"]]
-#: an actuator between the controller and the plant, called once per physics step with
-#: the controller's fin command [rad] (a loop-breaking test: delay or gain on a channel)
-Actuator = Callable[[np.ndarray], np.ndarray]
 
 
 def run_closed_loop(controller: Controller, params: Params, plant: str = "linear",
@@ -104,9 +103,10 @@ def run_scenario(scenario: Scenario, backend: str = "linear", *, fps: float | No
         cols, meta, frames = _fly(
             scenario.new_controller(), scenario.params, plant, duration=scenario.duration,
             sample_period=scenario.sample_period, references=scenario.references,
-            disturbance=scenario.fin_commands(times), air=air, seed=imu_seed,
+            disturbance=scenario.fin_commands(times) + np.asarray(scenario.fin_bias),
+            air=air, seed=imu_seed,
             initial=scenario.initial, speed=scenario.mean_air_speed(), fps=fps,
-            progress=progress)
+            progress=progress, scenario=scenario)
     except SimulationDiverged as exc:
         raise SimulationDiverged(f"scenario '{scenario.name}', {backend} backend "
                                  f"({plant}), closed loop: {exc}") from exc
@@ -122,49 +122,46 @@ def run_scenario(scenario: Scenario, backend: str = "linear", *, fps: float | No
 def _fly(controller: Controller, params: Params, plant: str, *, duration: float,
          sample_period: float, references=(), disturbance=None, air=None, seed: int = 0,
          initial: InitialState | None = None, speed: float | None = None,
-         actuator: Actuator | None = None, fps: float | None = None, progress=None):
-    """The loop of every closed-loop run (module docstring): (columns, meta, frames)."""
+         actuator: Actuator | None = None, fps: float | None = None, progress=None,
+         scenario: Scenario | None = None):
+    """One closed-loop run through the one loop (`finrocket_sim.runs.loop`): (columns,
+    meta, frames). scenario, when given, supplies the rig run (its draws: scales, fin bias,
+    computation delay, IMU seed)."""
     initial = InitialState() if initial is None else initial
     ts = params.simulation.timestep
-    cs = controller.steps_per_sample(ts)
-    ss = int(round(sample_period / ts))
-    n = int(round(duration / sample_period)) + 1
-    total = (n - 1) * ss
-    h = 1 if actuator is not None else math.gcd(cs, ss)
+    timing = Timing(timestep=ts, controller_steps=controller.steps_per_sample(ts),
+                    sample_steps=int(round(sample_period / ts)),
+                    samples=int(round(duration / sample_period)) + 1)
     tracked = controller.law.reference_names
-    t_out = np.arange(n) * ss * ts
-    ref_ctl = reference_values(references, tracked, np.arange(total // cs + 1) * cs * ts)
+    refs = reference_values(references, tracked, timing.controller_times())
+    n = timing.samples
     dist = np.zeros((n, 4)) if disturbance is None else np.asarray(disturbance, dtype=float)
-    plant_ = (_LinearPlant(params, h * ts, initial, speed) if plant == "linear"
-              else _RigPlant(params, plant, seed, initial, air, duration, fps))
-    every = max(1, n // 200)
-    rec: dict = {}
-    u_ctl = np.zeros(4)
-    meas = None
-    for step in range(0, total + 1, h):
-        out_sample = step % ss == 0
-        if out_sample:
-            plant_.sample(step // ss)  # the sample's wind, held from now
-        if step % cs == 0:
-            meas = plant_.measure()
-            k = step // cs
-            u_ctl = controller.update(meas.row, {name: float(v[k]) for name, v in
-                                                 ref_ctl.items()})
-        applied = (actuator(u_ctl) if actuator is not None else u_ctl) + dist[step // ss]
-        if out_sample:
-            i = step // ss
-            m = meas if step % cs == 0 else plant_.measure()
-            _record(rec, fins=applied, U=controller.last["U_applied"][0], **m.log)
-            if progress is not None and i % every == 0:
-                progress(i / max(n - 1, 1))
-        if step == total:
-            break
-        plant_.advance(applied, h)
-    if progress is not None:
-        progress(1.0)
-    cols = {"t_s": t_out, **_columns(rec)}
-    refs = reference_values(references, tracked, t_out)
-    for name, r in refs.items():
+    delays = [None if scenario is None else scenario.computation_delay]
+    extra = transport_steps(controller, delays, ts)
+    if extra[0] < 0:
+        raise ValueError(f"a computation delay of {delays[0] * 1e3:g} ms is below the "
+                         f"controller's own {controller.delay * controller.dt * 1e3:g} ms")
+    frames = None
+    if plant == "linear":
+        block = 1 if actuator is not None else math.gcd(timing.controller_steps,
+                                                        timing.sample_steps, int(extra[0]))
+        plant_ = LinearPlant(params, block=block, euler=initial.euler,
+                             euler_rates=initial.euler_rates, speed=speed)
+    else:
+        run = (RigRun.of(scenario) if scenario is not None
+               else RigRun(params=params, imu_seed=seed, initial=initial))
+        if fps is not None:
+            if fps * ts > 1.0:
+                raise ValueError(f"fps {fps:g} exceeds the physics rate {1 / ts:g} Hz")
+            fidx, fsteps = frame_steps(duration, fps, ts)
+        plant_ = RigPlant([run], config=plant, air=None if air is None else air[None],
+                          nthread=1, frame_steps=None if fps is None else fsteps)
+    rec = fly(plant_, controller, timing, references=refs, disturbance=dist[None],
+              transport_steps=extra, actuator=actuator, progress=progress)
+    log = {k: v[0] for k, v in rec.log.items()}
+    t_out = timing.sample_times()
+    cols = {"t_s": t_out, **_columns(log, None if air is None else np.asarray(air))}
+    for name, r in reference_values(references, tracked, t_out).items():
         col = f"{name}_{UNITS[name]}"
         cols[f"ref_{col}"] = np.degrees(r)
         cols[f"err_{col}"] = np.degrees(r) - cols[col]
@@ -172,151 +169,39 @@ def _fly(controller: Controller, params: Params, plant: str, *, duration: float,
                             "controller_rate_hz": 1.0 / controller.dt,
                             "delay_samples": controller.delay, "tracked": list(tracked),
                             "roll_mode": controller.law.roll_mode},
-            "timestep_s": ts, "steps_per_sample": ss, "steps_per_controller_sample": cs,
-            **plant_.meta}
-    return cols, meta, plant_.frames()
+            "timestep_s": ts, "steps_per_sample": timing.sample_steps,
+            "steps_per_controller_sample": timing.controller_steps, **plant_.meta}
+    if plant != "linear" and fps is not None:
+        m = plant_.batch.model
+        frames = FrameRecord(fps=float(fps), timestep=ts, frame_index=fidx, steps=fsteps,
+                             times=fsteps * ts, qpos=plant_.frames_qpos[0],
+                             joints=tuple(m.joint(j).name for j in range(m.njnt)),
+                             config=plant)
+    return cols, meta, frames
 
 
-class _Measured:
-    """One measurement: the controller's row and what the trajectory records."""
-
-    def __init__(self, row: np.ndarray, log: dict):
-        self.row, self.log = row, log
-
-
-class _LinearPlant:
-    """The linear model as a sampled-data plant, advanced in blocks of `dt` [s]."""
-
-    def __init__(self, params: Params, dt: float, initial: InitialState, speed):
-        self.model = linear_model(params, speed=speed)
-        self.ad, self.bd = zoh(self.model.A, self.model.B, dt)
-        self.dt = dt
-        self.x = np.zeros(len(STATE_NAMES))
-        self.x[_ANG] = initial.euler
-        self.x[_RATES] = initial.euler_rates
-        self.meta = {"air_speed_m_s": self.model.speed,
-                     "discretisation": f"zero-order hold at {dt:g} s"}
-
-    def measure(self) -> _Measured:
-        e, er = self.x[_ANG].copy(), self.x[_RATES].copy()
-        return _Measured(np.concatenate([e, body_rates_from_euler(e, er)]),
-                         {"euler": e, "euler_rates": er})
-
-    def sample(self, i: int) -> None:
-        pass
-
-    def advance(self, fins: np.ndarray, n: int) -> None:
-        """One block (n physics steps, the block the ZOH was built for)."""
-        self.x = self.ad @ self.x + self.bd @ fins
-
-    def frames(self):
-        return None
-
-
-class _RigPlant:
-    """The MuJoCo rig; the wind (tunnel axes, one row per output sample) set at each
-    output sample; poses recorded at frame times when fps is given."""
-
-    def __init__(self, params: Params, config: str, seed: int, initial: InitialState,
-                 air, duration: float, fps):
-        # heavy (MuJoCo): only for the rig plants
-        import mujoco
-
-        from finrocket_sim.nonlinear.simulator import RigSimulator
-
-        self.sim = RigSimulator(params, config, seed=seed)
-        self.sim.reset(euler=initial.euler, euler_rates=initial.euler_rates, fins=initial.fins)
-        self.params, self.config = params, config
-        self.air = None
-        if air is not None:
-            rot = np.zeros(9)
-            mujoco.mju_quat2Mat(rot, self.sim.model.body("tunnel").quat)
-            self.air = np.asarray(air, dtype=float)
-            self.wind_world = self.air @ rot.reshape(3, 3).T
-        self.step = self.i = 0
-        self.fps = fps
-        ts = params.simulation.timestep
-        if fps is not None:
-            if fps * ts > 1.0:
-                raise ValueError(f"fps {fps:g} exceeds the physics rate {1 / ts:g} Hz")
-            self.fidx, self.fsteps = frame_steps(duration, fps, ts)
-        else:
-            self.fidx = self.fsteps = np.zeros(0, dtype=np.int64)
-        self.qpos = np.empty((self.fsteps.size, self.sim.model.nq))
-        self.fi = 0
-        self._grab()
-        self.meta = {"config": config, "integrator": params.simulation.integrator}
-
-    def _grab(self) -> None:
-        while self.fi < self.fsteps.size and self.fsteps[self.fi] == self.step:
-            self.qpos[self.fi] = self.sim.data.qpos
-            self.fi += 1
-
-    def measure(self) -> _Measured:
-        o = self.sim.outputs()
-        log = {"euler": o.euler, "euler_rates": o.euler_rates, "fin_angles": o.fin_angles,
-               "body_rates": o.body_rates, "imu_gyro": o.imu_gyro, "imu_euler": o.imu_euler}
-        if self.air is not None:
-            log["air"] = self.air[self.i]
-        return _Measured(np.concatenate([o.imu_euler, o.imu_gyro, o.fin_angles]), log)
-
-    def sample(self, i: int) -> None:
-        self.i = i
-        if self.air is not None:
-            self.sim.set_wind(self.wind_world[i])
-
-    def advance(self, fins: np.ndarray, n: int) -> None:
-        self.sim.command(fins)
-        target = self.step + n
-        while self.step < target:
-            nxt = target
-            if self.fi < self.fsteps.size:
-                nxt = min(target, int(self.fsteps[self.fi]))
-            self.sim.step(None, nxt - self.step)
-            self.step = nxt
-            self._grab()
-
-    def frames(self) -> FrameRecord | None:
-        if self.fps is None:
-            return None
-        m, ts = self.sim.model, self.params.simulation.timestep
-        return FrameRecord(fps=float(self.fps), timestep=ts, frame_index=self.fidx,
-                           steps=self.fsteps, times=self.fsteps * ts, qpos=self.qpos,
-                           joints=tuple(m.joint(j).name for j in range(m.njnt)),
-                           config=self.config)
-
-
-def _record(rec: dict, **values) -> None:
-    for key, v in values.items():
-        rec.setdefault(key, []).append(np.asarray(v, dtype=float).copy())
-
-
-def _columns(rec: dict) -> dict:
+def _columns(log: dict, air: np.ndarray | None) -> dict:
+    """Trajectory columns of one run's record (module docstring), in degrees."""
     deg = np.degrees
-    e, er = np.array(rec["euler"]), np.array(rec["euler_rates"])
-    fins, u = np.array(rec["fins"]), np.array(rec["U"])
-    cols = {f"delta{i + 1}_deg": deg(fins[:, i]) for i in range(4)}
+    cols = {f"delta{i + 1}_deg": deg(log["fins"][:, i]) for i in range(4)}
     for i, s in enumerate(("phi", "theta", "psi")):
-        cols[f"{s}_deg"] = deg(e[:, i])
+        cols[f"{s}_deg"] = deg(log["euler"][:, i])
     for i, s in enumerate(("phi", "theta", "psi")):
-        cols[f"{s}dot_deg_s"] = deg(er[:, i])
-    if "body_rates" in rec:
-        br, fa = np.array(rec["body_rates"]), np.array(rec["fin_angles"])
-        gy, att = np.array(rec["imu_gyro"]), np.array(rec["imu_euler"])
+        cols[f"{s}dot_deg_s"] = deg(log["euler_rates"][:, i])
+    if "body_rates" in log:
         for i, s in enumerate("pqr"):
-            cols[f"{s}_deg_s"] = deg(br[:, i])
+            cols[f"{s}_deg_s"] = deg(log["body_rates"][:, i])
         for i in range(4):
-            cols[f"fin{i + 1}_deg"] = deg(fa[:, i])
+            cols[f"fin{i + 1}_deg"] = deg(log["fin_angles"][:, i])
         for i, s in enumerate("pqr"):
-            cols[f"imu_{s}_deg_s"] = deg(gy[:, i])
+            cols[f"imu_{s}_deg_s"] = deg(log["imu_gyro"][:, i])
         for i, s in enumerate(("phi", "theta", "psi")):
-            cols[f"imu_{s}_deg"] = deg(att[:, i])
-        if "air" in rec:
-            air = np.array(rec["air"])
+            cols[f"imu_{s}_deg"] = deg(log["imu_euler"][:, i])
+        if air is not None:
             cols["air_speed_m_s"] = -air[:, 0]
             cols["wind_v_m_s"], cols["wind_w_m_s"] = air[:, 1], air[:, 2]
     for i, name in enumerate(COMMAND_NAMES):
-        cols[f"{name}_deg"] = deg(u[:, i])
+        cols[f"{name}_deg"] = deg(log["U"][:, i])
     return cols
 
 

@@ -167,7 +167,6 @@ def _nonlinear_batch(scenarios: list, signals: list[str], nthread: int):
     (`RigBatch.play`). Returns (per scenario its signal in deg or deg/s, or the divergence message;
     the physics steps taken).
     """
-    import mujoco  # the engine: only where the runs run
 
     from finrocket_sim.nonlinear.batch import RigBatch
 
@@ -176,12 +175,10 @@ def _nonlinear_batch(scenarios: list, signals: list[str], nthread: int):
                   seeds=[sc.rngs()[1] for sc in scenarios])
     ini = first.initial
     rb.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, rb.model.body("tunnel").quat)
-    wind = np.stack([sc.air_velocity() @ rot.reshape(3, 3).T for sc in scenarios])
+    air = np.stack([sc.air_velocity() for sc in scenarios])
     cmds = np.stack([sc.fin_commands() for sc in scenarios])
     n, per = first.n_samples, first.steps_per_sample
-    rec = rb.play(cmds, wind, per, strict=False)
+    rec = rb.play(cmds, air, per, strict=False)
     cols = ("phi_deg", "theta_deg", "psi_deg", "phidot_deg_s", "thetadot_deg_s",
             "psidot_deg_s")
     out = []

@@ -1,51 +1,312 @@
-"""The sampled-data loop of every closed-loop run (being unified)."""
+"""The sampled-data loop: one controller flying a batch of plants, the one timing rule.
+
+Every closed loop the project flies goes through `fly`: a closed-loop `run` (a batch of
+one), the runs of a closed-loop sweep chunk, the margin bisection's perturbed runs. A plant
+is anything with the `Plant` methods: `LinearPlant` (the paper's model, zero-order hold)
+and `RigPlant` (the MuJoCo rig, `finrocket_sim.nonlinear.batch.RigBatch`).
+
+The timing rule (`Timing`), in physics steps of the preset's time step:
+
+- the controller samples at every multiple of ``controller_steps`` (its period, a whole
+  number of physics steps); its own computation delay is its delay line (``delay``
+  samples, inside `finrocket_sim.control.interface.Controller`);
+- outputs are sampled at every multiple of ``sample_steps``; the scenario's open-loop
+  inputs (disturbances) and its wind are sampled there and held;
+- the plant is measured once at each instant that is a controller or an output sample
+  (one IMU noise draw an instant);
+- a run's transport delay of e physics steps (a computation delay that is not a whole
+  number of controller periods): the servo command over physics step s is the output of
+  controller sample floor((s - e) / controller_steps), the one held before the first
+  sample while s < e; the disturbance of output sample floor(s / sample_steps) adds to it.
+
+Saturation and anti-windup are the controller's (one place, `Controller.update`); a run
+that diverged (non-strict plants) gets zero fin commands from then on.
+
+Every product in a batch is computed a row at a time in one fixed order
+(`finrocket_sim.core.linalg.rows_times`), so a run gives the same bits alone or in a batch
+of any size, at any thread count and with any BLAS.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
 import numpy as np
 
+from finrocket_sim.control.interface import Controller, body_rates_from_euler
+from finrocket_sim.core.linalg import rows_times
+from finrocket_sim.core.names import STATE_NAMES
+from finrocket_sim.linear.discrete import zoh
+from finrocket_sim.linear.model import linear_model
+from finrocket_sim.params.schema import Params
+from finrocket_sim.runs.scenario import InitialState, Scenario
 
-def fly(rb, loop,  scenario, air_world: np.ndarray, offsets: np.ndarray,
-        extra: np.ndarray, limits: np.ndarray, rec: np.ndarray) -> np.ndarray:
-    """Fly the controller on the batch through the scenario, recording into rec.
+__all__ = ["LinearPlant", "LoopRecord", "Plant", "RigPlant", "RigRun", "Timing", "fly",
+           "transport_steps"]
 
-    air_world: (nsim, n, 3) wind per run and sample; offsets: (nsim, n, 4) fin commands
-    added at the servo (scenario inputs, bias); extra: (nsim,) transport delays [steps];
-    limits: (nsim,) the fin limit of each run [rad]; rec: (nsim, n, 6) euler and Euler
-    rates. Returns (nsim,) saturation time [s].
+_S = {n: i for i, n in enumerate(STATE_NAMES)}
+_ANG = [_S["phi"], _S["theta"], _S["psi"]]
+_RATES = [_S["phidot"], _S["thetadot"], _S["psidot"]]
+#: an actuator between the controller and the plant, called once per physics step with
+#: the (nsim, 4) fin commands [rad] (a loop-breaking test: delay or gain on a channel)
+Actuator = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Timing:
+    """The loop's clock, in physics steps (module docstring)."""
+
+    timestep: float  # physics step [s]
+    controller_steps: int  # physics steps per controller sample
+    sample_steps: int  # physics steps per output sample
+    samples: int  # output samples i = 0 ... samples - 1
+
+    def __post_init__(self):
+        if self.controller_steps < 1 or self.sample_steps < 1 or self.samples < 1:
+            raise ValueError(f"a loop needs whole positive periods and samples, got {self}")
+
+    @property
+    def total_steps(self) -> int:
+        return (self.samples - 1) * self.sample_steps
+
+    @property
+    def updates(self) -> int:
+        """Controller samples from t = 0 to the end."""
+        return self.total_steps // self.controller_steps + 1
+
+    def sample_times(self) -> np.ndarray:
+        return np.arange(self.samples) * self.sample_steps * self.timestep
+
+    def controller_times(self) -> np.ndarray:
+        return np.arange(self.updates) * self.controller_steps * self.timestep
+
+    def instants(self) -> list[int]:
+        """The physics steps at which the plant is measured: controller or output samples."""
+        total = self.total_steps
+        return sorted(set(range(0, total + 1, self.controller_steps))
+                      | set(range(0, total + 1, self.sample_steps)))
+
+
+class Measured:
+    """One measurement of a batch: the controller's rows and what the record keeps."""
+
+    def __init__(self, rows: np.ndarray, log: dict):
+        self.rows, self.log = rows, log
+
+
+class Plant(Protocol):
+    """What `fly` needs of a plant of ``nsim`` runs."""
+
+    nsim: int
+    diverged: np.ndarray  # (nsim,) bool
+
+    def held_command(self) -> np.ndarray:
+        """(nsim, 4) the fin commands held before the first controller sample [rad]."""
+
+    def hold_sample(self, i: int) -> None:
+        """Output sample i begins: take up its wind (or whatever else is held from it)."""
+
+    def measure(self) -> Measured:
+        """The measurement now: rows (nsim, nmeas) for the controller, and the log."""
+
+    def advance(self, commands: np.ndarray) -> None:
+        """Step (nsim, nstep, 4) fin commands [rad], one per physics step."""
+
+
+@dataclass
+class LoopRecord:
+    """What a loop recorded, SI units, every array with a leading batch axis (nsim, ...).
+
+    log: at every output sample, the plant's log entries (``euler``, ``euler_rates`` and,
+    on the rig, ``body_rates``, ``fin_angles``, ``imu_gyro``, ``imu_euler``), each
+    (nsim, samples, k); ``fins`` the servo commands over the step from each sample
+    (controller, transport delay and disturbance), ``U`` the channel commands being
+    applied. controller_fins: (nsim, updates, 4) what each controller sample returned.
     """
-    ctl = scenario.new_controller()
-    nsim, n = rec.shape[0], rec.shape[1]
-    # at least two rows: numpy's matrix product takes another route for a single row
-    # (matrix-vector), whose rounding differs, and a run must not depend on its chunk
-    pad = max(0, 2 - nsim)
-    ctl.reset(batch=nsim + pad)
-    m, per = loop.samples_per_update, scenario.steps_per_sample
-    period_steps = m * per
-    r = loop.reference().values(scenario.times())
-    nupd = (n - 1) // m + 1
-    hist = np.empty((nsim, nupd + 1, 4))  # controller outputs; [0]: before the first
-    hist[:, 0] = rb.held_command()
+
+    log: dict
+    controller_fins: np.ndarray
+    diverged: np.ndarray
+
+
+def fly(plant: Plant, controller: Controller, timing: Timing, *, references: dict,
+        disturbance: np.ndarray | None = None, transport_steps=None,
+        actuator: Actuator | None = None, progress=None) -> LoopRecord:
+    """Fly `controller` on `plant` by the timing rule (module docstring).
+
+    references: name -> (updates,) reference at each controller sample [rad or rad/s];
+    disturbance: (nsim or 1, samples, 4) fin commands added at the servo [rad];
+    transport_steps: (nsim,) transport delays [physics steps] (None: none);
+    progress: called with the fraction done.
+    """
+    nsim, cs, ss = plant.nsim, timing.controller_steps, timing.sample_steps
+    total, n = timing.total_steps, timing.samples
+    extra = (np.zeros(nsim, dtype=np.int64) if transport_steps is None
+             else np.asarray(transport_steps, dtype=np.int64))
+    if extra.shape != (nsim,) or np.any(extra < 0):
+        raise ValueError(f"transport delays must be (nsim,) whole steps >= 0, got {extra}")
+    dist = (np.zeros((1, n, 4)) if disturbance is None
+            else np.asarray(disturbance, dtype=float).reshape(-1, n, 4))
+    controller.reset(batch=nsim)
+    hist = np.empty((nsim, timing.updates + 1, 4))  # controller outputs; [0]: before the first
+    hist[:, 0] = plant.held_command()
     rows = np.arange(nsim)[:, None]
-    at_limit = np.zeros(nsim)
-    lim = (limits * (1.0 - 1e-12))[:, None]
-    for i in range(n):
-        rb.set_wind(air_world[:, i])
-        o = rb.outputs()
-        rec[:, i, :3] = o.euler
-        rec[:, i, 3:] = o.euler_rates
-        if i % m == 0:
-            meas = np.hstack([o.imu_euler, o.imu_gyro, o.fin_angles])
-            if pad:
-                meas = np.vstack([meas, meas[-1:].repeat(pad, axis=0)])
-            fins = ctl.update(meas, {loop.signal: r[i]})[:nsim]
-            fins = np.where(rb.diverged[:, None] | ~np.isfinite(fins), 0.0, fins)
-            hist[:, i // m + 1] = fins
-            at_limit += np.any(np.abs(fins) >= lim, axis=1)
-        if i < n - 1:
-            steps = i * per + np.arange(per)
-            j = (steps[None, :] - extra[:, None]) // period_steps  # output on the servo
-            rb.advance(per, strict=False, commands=hist[rows, j + 1] + offsets[:, i, None, :])
-    return at_limit * loop.period
+    log: dict = {}
+    every = max(1, n // 200)
+    instants = timing.instants()
+    for idx, step in enumerate(instants):
+        i, at_sample = divmod(step, ss)
+        at_sample = at_sample == 0
+        if at_sample:
+            plant.hold_sample(i)
+        meas = plant.measure()
+        if step % cs == 0:
+            k = step // cs
+            fins = controller.update(meas.rows, {name: v[k] for name, v in references.items()})
+            # a run that diverged (or a law that did) commands nothing more
+            hist[:, k + 1] = np.where(plant.diverged[:, None] | ~np.isfinite(fins), 0.0, fins)
+        until = instants[idx + 1] if step < total else step + 1
+        steps = np.arange(step, until)
+        commands = hist[rows, (steps[None, :] - extra[:, None]) // cs + 1]
+        if actuator is not None:
+            commands = np.stack([actuator(commands[:, j]) for j in range(steps.size)], axis=1)
+        commands = commands + dist[:, steps // ss]
+        if at_sample:
+            _append(log, fins=commands[:, 0], U=controller.last["U_applied"], **meas.log)
+            if progress is not None and i % every == 0:
+                progress(i / max(n - 1, 1))
+        if step < total:
+            plant.advance(commands)
+    if progress is not None:
+        progress(1.0)
+    return LoopRecord(log={k: np.stack(v, axis=1) for k, v in log.items()},
+                      controller_fins=hist[:, 1:].copy(), diverged=plant.diverged.copy())
 
 
+def transport_steps(controller: Controller, delays, timestep: float) -> np.ndarray:
+    """Each run's transport delay [physics steps]: its computation delay [s] (None: the
+    controller's own) beyond the controller's delay line (``delay`` periods), rounded."""
+    own = controller.delay * controller.dt
+    d = np.array([own if x is None else x for x in delays], dtype=float)
+    return np.rint((d - own) / timestep).astype(np.int64)
+
+
+def _append(log: dict, **values) -> None:
+    for key, v in values.items():
+        log.setdefault(key, []).append(np.array(v, dtype=float))
+
+
+# ---------------------------------------------------------------------------------------
+class LinearPlant:
+    """The paper's linear model as a sampled-data plant of nsim runs, advanced in blocks of
+    ``block`` physics steps over which every command is held (the zero-order hold of the
+    block is exact). The controller is given the Euler angles and the body rates the 3-2-1
+    kinematics make of the Euler rates (it turns them back exactly)."""
+
+    def __init__(self, params: Params, *, block: int, nsim: int = 1, euler=(0.0, 0.0, 0.0),
+                 euler_rates=(0.0, 0.0, 0.0), speed: float | None = None):
+        self.model = linear_model(params, speed=speed)
+        dt = block * params.simulation.timestep
+        ad, bd = zoh(self.model.A, self.model.B, dt)
+        self._step = np.hstack([ad, bd])  # x[k+1] = [Ad Bd] (x[k], u[k])
+        self.block, self.nsim = block, nsim
+        self.x = np.zeros((nsim, len(STATE_NAMES)))
+        self.x[:, _ANG] = euler
+        self.x[:, _RATES] = euler_rates
+        self.diverged = np.zeros(nsim, dtype=bool)
+        self.meta = {"air_speed_m_s": self.model.speed,
+                     "discretisation": f"zero-order hold at {dt:g} s"}
+
+    def held_command(self) -> np.ndarray:
+        return np.zeros((self.nsim, 4))
+
+    def hold_sample(self, i: int) -> None:
+        pass
+
+    def measure(self) -> Measured:
+        e, er = self.x[:, _ANG].copy(), self.x[:, _RATES].copy()
+        return Measured(np.concatenate([e, body_rates_from_euler(e, er)], axis=1),
+                        {"euler": e, "euler_rates": er})
+
+    def advance(self, commands: np.ndarray) -> None:
+        nstep = commands.shape[1]
+        if nstep % self.block:
+            raise ValueError(f"the linear plant steps in blocks of {self.block}, got {nstep}")
+        for j in range(0, nstep, self.block):
+            self.x = rows_times(np.hstack([self.x, commands[:, j]]), self._step)
+
+
+@dataclass(frozen=True)
+class RigRun:
+    """One run of a rig plant: its preset, IMU noise seed, initial state and aerodynamic
+    coefficient scales (fin lift, body lift, drag)."""
+
+    params: Params
+    imu_seed: int
+    initial: InitialState = InitialState()
+    aero_scales: tuple = (1.0, 1.0, 1.0)
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> RigRun:
+        return cls(params=scenario.params, imu_seed=scenario.rngs()[1],
+                   initial=scenario.initial, aero_scales=tuple(scenario.aero_scales))
+
+
+class RigPlant:
+    """The MuJoCo rig as a plant: one `RigBatch` simulation per run, each with its own
+    preset, aerodynamic scales, initial state, IMU seed and tunnel air (samples, 3); the
+    controller reads the IMU (attitude, gyro) and the measured fin angles.
+
+    frame_steps: physics steps whose full state (qpos) is kept for a video (`frames`).
+    """
+
+    def __init__(self, runs: list[RigRun], *, config: str, air: np.ndarray | None,
+                 nthread: int = 0, strict: bool = True, frame_steps=None):
+        # heavy (MuJoCo): only for the rig plants
+        from finrocket_sim.nonlinear.batch import RigBatch
+
+        first = runs[0]
+        self.nsim = len(runs)
+        self.batch = RigBatch(first.params, config, nsim=self.nsim, nthread=nthread,
+                              seeds=[r.imu_seed for r in runs],
+                              run_params=[r.params for r in runs])
+        self.batch.reset(euler=np.array([r.initial.euler for r in runs]),
+                         euler_rates=np.array([r.initial.euler_rates for r in runs]),
+                         fins=np.array([r.initial.fins for r in runs]))
+        scales = np.array([r.aero_scales for r in runs], dtype=float)
+        self.batch.set_scales(fin_lift=scales[:, 0], body_lift=scales[:, 1],
+                              drag=scales[:, 2])
+        self.air = None if air is None else np.asarray(air, dtype=float)
+        self.strict = strict
+        self.frame_steps = (np.zeros(0, dtype=np.int64) if frame_steps is None
+                            else np.asarray(frame_steps, dtype=np.int64))
+        self.frames_qpos = np.empty((self.nsim, self.frame_steps.size, self.batch.model.nq))
+        self.frames_qpos[:, self.frame_steps == 0] = self.batch.qpos()[:, None]
+        self.meta = {"config": config, "integrator": first.params.simulation.integrator}
+
+    @property
+    def diverged(self) -> np.ndarray:
+        return self.batch.diverged
+
+    def held_command(self) -> np.ndarray:
+        return self.batch.held_command()
+
+    def hold_sample(self, i: int) -> None:
+        if self.air is not None:  # otherwise the preset's free stream, as built
+            self.batch.set_air(self.air[:, i])
+
+    def measure(self) -> Measured:
+        o = self.batch.outputs()
+        log = {"euler": o.euler, "euler_rates": o.euler_rates, "body_rates": o.body_rates,
+               "fin_angles": o.fin_angles, "imu_gyro": o.imu_gyro, "imu_euler": o.imu_euler}
+        return Measured(np.hstack([o.imu_euler, o.imu_gyro, o.fin_angles]), log)
+
+    def advance(self, commands: np.ndarray) -> None:
+        start, nstep = self.batch.steps, commands.shape[1]
+        here = (self.frame_steps > start) & (self.frame_steps <= start + nstep)
+        rec = self.batch.advance(nstep, strict=self.strict, commands=commands,
+                                 record=bool(here.any()))
+        if rec is not None:
+            self.frames_qpos[:, here] = rec[0][:, self.frame_steps[here] - start - 1]

@@ -70,11 +70,12 @@ class ChannelPerturbation:
         self._line = deque([0.0] * self.delay_steps)
 
     def __call__(self, fins: np.ndarray) -> np.ndarray:
+        """Fin commands (..., 4) [rad] of one physics step, perturbed."""
         u = mixing.unmix(fins)
         if self.delay_steps:
-            self._line.append(u[self.ch])
-            u[self.ch] = self._line.popleft()
-        u[self.ch] *= self.gain
+            self._line.append(u[..., self.ch].copy())
+            u[..., self.ch] = self._line.popleft()
+        u[..., self.ch] *= self.gain
         return mixing.mix(u)
 
 

@@ -169,7 +169,6 @@ class NonlinearBackend:
         """
         if scenario.closed_loop:
             return _closed_loop(scenario, "nonlinear", fps=fps, progress=progress)
-        import mujoco
 
         from finrocket_sim.nonlinear.simulator import (
             RigSimulator,
@@ -182,11 +181,10 @@ class NonlinearBackend:
         sim = RigSimulator(p, scenario.config, seed=imu_seed)
         ini = scenario.initial
         sim.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
-        cmds = scenario.fin_commands()
+        sim.set_scales(**dict(zip(("fin_lift", "body_lift", "drag"), scenario.aero_scales,
+                                  strict=True)))
+        cmds = scenario.fin_commands() + np.asarray(scenario.fin_bias)
         air = scenario.air_velocity()
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, sim.model.body("tunnel").quat)
-        wind_world = air @ rot.reshape(3, 3).T
         n, per = cmds.shape[0], scenario.steps_per_sample
 
         if fps is not None:
@@ -207,8 +205,8 @@ class NonlinearBackend:
         imu = [sim.imu()] if delayed else None
         longest = 1 if delayed else _samples_per_call(n, per)
         try:
-            for i0, i1 in _intervals(wind_world[:-1], longest):
-                sim.set_wind(wind_world[i0])
+            for i0, i1 in _intervals(air[:-1], longest):
+                sim.set_air(air[i0])
                 ctrl = sim.servo_inputs(cmds[i0:i1], per)
                 stepped = np.empty((ctrl.shape[0], states.shape[1]))
                 sim.advance(ctrl, stepped)

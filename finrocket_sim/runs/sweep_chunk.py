@@ -4,7 +4,8 @@ run indices), so a chunk retried anywhere gives the same bytes.
 Every run of the chunk is one simulation of a `RigBatch` (its own model, servo limits,
 IMU noise and seed, aerodynamic scales and wind), advanced one engine call per scenario
 sample: open loop, the scenario's fin commands plus the run's fin bias; closed loop, the
-controller's commands (`finrocket_sim.runs.sweep_loop`).
+controller's commands, through the one loop (`finrocket_sim.runs.loop`). Run i is
+`dispersed_scenario` i flown alone: a run gives the same bits in any chunk.
 """
 
 from __future__ import annotations
@@ -17,9 +18,10 @@ from finrocket_sim.core.names import STEP_SIGNAL
 from finrocket_sim.core.trajectory import Trajectory
 from finrocket_sim.params.presets import check_physics
 from finrocket_sim.params.schema import ParamError
-from finrocket_sim.runs import loop as sampled_loop
 from finrocket_sim.runs import sweep_loop
-from finrocket_sim.runs.sweep import Sweep, SweepError, run_seed, run_spec, sample
+from finrocket_sim.runs.loop import RigPlant, RigRun, Timing, fly, transport_steps
+from finrocket_sim.runs.scenario import Scenario
+from finrocket_sim.runs.sweep import RunSpec, Sweep, SweepError, run_seed, run_spec, sample
 
 #: step figures of each collected axis (open loop), in results-table order
 FIGURES = ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s",
@@ -43,16 +45,28 @@ def metric_columns(sweep: Sweep) -> list[str]:
     return cols
 
 
-def run_chunk(sweep: Sweep, scenario, runs: np.ndarray, *, nthread: int = 0) -> dict:
+def dispersed_scenario(sweep: Sweep, scenario: Scenario, run: int,
+                       spec: RunSpec | None = None) -> Scenario:
+    """Run i of the sweep as a scenario of its own: the base scenario with the run's
+    preset, aerodynamic scales, fin bias, computation delay and IMU seed (and its air
+    speed, where the sweep varies it). `run` of it gives run i's trajectory, bit for bit."""
+    if spec is None:
+        spec = run_spec(sweep, scenario.params, sample(sweep, scenario.params)[run])
+    wind = scenario.wind
+    if any(v.key == "air.speed" for v in sweep.variations):
+        wind = dataclasses.replace(wind, speed=spec.params.air.speed)
+    scales = tuple(float(spec.scales[k]) for k in ("fin_lift", "body_lift", "drag"))
+    return dataclasses.replace(scenario, params=spec.params, wind=wind, aero_scales=scales,
+                               fin_bias=tuple(float(b) for b in spec.bias),
+                               computation_delay=spec.delay, imu_seed=run_seed(sweep, run))
+
+
+def run_chunk(sweep: Sweep, scenario: Scenario, runs: np.ndarray, *, nthread: int = 0) -> dict:
     """Simulate the runs (indices) of one chunk together; pure in (sweep, scenario, runs).
 
     Returns {"runs", "samples" (n, ncol), "metrics" (n, nmetric), "diverged" (n,),
     "trajectories" (n, nt, 6) or None, "steps"}.
     """
-    import mujoco  # the engine: only where runs run
-
-    from finrocket_sim.nonlinear.batch import RigBatch
-
     runs = np.asarray(runs, dtype=np.int64)
     table = sample(sweep, scenario.params)[runs]
     specs = [run_spec(sweep, scenario.params, row) for row in table]
@@ -65,41 +79,47 @@ def run_chunk(sweep: Sweep, scenario, runs: np.ndarray, *, nthread: int = 0) -> 
     loop = sweep.closed_loop
     if loop is not None:
         delays = [loop.design_delay if s.delay is None else s.delay for s in specs]
-        extra = sweep_loop.extra_delay_steps(loop, delays, scenario.timestep, runs,
-                                             sweep.source, SweepError)
-    rb = RigBatch(scenario.params, scenario.config, nsim=runs.size, nthread=nthread,
-                  seeds=[run_seed(sweep, int(r)) for r in runs],
-                  run_params=[s.params for s in specs])
-    ini = scenario.initial
-    rb.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
-    rb.set_scales(**{k: np.array([s.scales[k] for s in specs]) for k in specs[0].scales})
+        sweep_loop.extra_delay_steps(loop, delays, scenario.timestep, runs, sweep.source,
+                                     SweepError)  # a delay below the controller's: one line
+    each = [dispersed_scenario(sweep, scenario, int(r), s)
+            for r, s in zip(runs, specs, strict=True)]
     times = scenario.times()
-    cmds = scenario.fin_commands()
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, rb.model.body("tunnel").quat)
-    # each run's tunnel air: the scenario's wind (seeded turbulence), at the run's air.speed
-    # where the sweep varies it, turned into the world frame as the runner does
-    varies_speed = any(v.key == "air.speed" for v in sweep.variations)
-    air = np.stack([dataclasses.replace(
-        scenario.wind, speed=s.params.air.speed if varies_speed else scenario.wind.speed
-    ).air_velocity(times, scenario.rngs()[0]) @ rot.reshape(3, 3).T for s in specs])
-    bias = np.stack([s.bias for s in specs])
     n, per = times.size, scenario.steps_per_sample
-    rec = np.empty((runs.size, n, 6))
+    plant = RigPlant([RigRun.of(sc) for sc in each], config=scenario.config,
+                     air=np.stack([sc.air_velocity(times) for sc in each]), nthread=nthread,
+                     strict=False)
+    disturbance = np.stack([sc.fin_commands(times) + np.asarray(sc.fin_bias) for sc in each])
     if loop is None:
-        rec[:] = rb.play(cmds[None] + bias[:, None], air, per, strict=False)
+        rec = plant.batch.play(disturbance, plant.air, per, strict=False)
     else:
-        limits = np.array([min(loop.fin_limit, s.params.servo.deflection_range)
-                           if scenario.config == "rig" else loop.fin_limit for s in specs])
-        saturation = sampled_loop.fly(rb, loop, scenario, air, cmds[None] + bias[:, None],
-                                    extra, limits, rec)
+        rec, saturation = _fly_closed_loop(loop, scenario, each, plant, disturbance)
     deg = np.degrees(rec)
-    deg[rb.diverged] = np.nan
+    deg[plant.diverged] = np.nan
     met = (_open_loop_figures(sweep, scenario, times, deg) if loop is None else
-           _closed_loop_figures(loop, times, deg, saturation, rb.diverged))
+           _closed_loop_figures(loop, times, deg, saturation, plant.diverged))
     keep = deg[:, ::sweep.downsample] if sweep.keep == "trajectories" else None
-    return {"runs": runs, "samples": table, "metrics": met, "diverged": rb.diverged.copy(),
-            "trajectories": keep, "steps": runs.size * (n - 1) * per}
+    return {"runs": runs, "samples": table, "metrics": met,
+            "diverged": plant.diverged.copy(), "trajectories": keep,
+            "steps": runs.size * (n - 1) * per}
+
+
+def _fly_closed_loop(loop, scenario: Scenario, each: list, plant, disturbance):
+    """The runs through the one loop: ((nsim, n, 6) euler and Euler rates, (nsim,)
+    saturation time [s]: how long a fin command stands at its limit)."""
+    ctl = scenario.new_controller()
+    ts = scenario.timestep
+    timing = Timing(timestep=ts, controller_steps=ctl.steps_per_sample(ts),
+                    sample_steps=scenario.steps_per_sample, samples=scenario.n_samples)
+    record = fly(plant, ctl, timing, references=scenario.reference_values(
+                     timing.controller_times()), disturbance=disturbance,
+                 transport_steps=transport_steps(ctl, [sc.computation_delay for sc in each],
+                                                 ts))
+    limits = np.array([min(loop.fin_limit, sc.params.servo.deflection_range)
+                       if scenario.config == "rig" else loop.fin_limit for sc in each])
+    at_limit = np.abs(record.controller_fins) >= (limits * (1.0 - 1e-12))[:, None, None]
+    saturation = np.any(at_limit, axis=2).sum(axis=1) * loop.period
+    rec = np.concatenate([record.log["euler"], record.log["euler_rates"]], axis=2)
+    return rec, saturation
 
 
 def _open_loop_figures(sweep, scenario, times, deg) -> np.ndarray:

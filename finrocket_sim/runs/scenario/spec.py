@@ -59,6 +59,11 @@ class Scenario:
     controller: Any = field(default=None, repr=False, compare=False)
     references: tuple = ()
     raw: dict = field(repr=False, compare=False, default_factory=dict)
+    # one uncertain rig's draws (a sweep's run; a scenario file leaves them at the preset's):
+    aero_scales: tuple = (1.0, 1.0, 1.0)  # fin lift, body lift, drag coefficient scales [-]
+    fin_bias: tuple = (0.0, 0.0, 0.0, 0.0)  # servo zero error of each fin [rad]
+    computation_delay: float | None = None  # measurement to servo [s]; None: the controller's
+    imu_seed: int | None = None  # the IMU noise's seed; None: `seed`
 
     @property
     def closed_loop(self) -> bool:
@@ -124,7 +129,7 @@ class Scenario:
     def rngs(self) -> tuple[np.random.Generator, int]:
         """(turbulence generator, IMU noise seed) derived from `seed` (independent streams)."""
         child = np.random.SeedSequence(self.seed).spawn(1)[0]
-        return np.random.default_rng(child), self.seed
+        return np.random.default_rng(child), self.seed if self.imu_seed is None else self.imu_seed
 
     def air_velocity(self, t: np.ndarray | None = None) -> np.ndarray:
         """(n, 3) air velocity in tunnel axes [m/s] at the samples (seeded turbulence)."""
