@@ -252,6 +252,73 @@ def test_a_closed_loop_run_is_the_one_rig_loop_with_its_delay(tmp_path):
     assert together["metrics"][:, -1].max() > 0  # a 28 deg step saturates the fins
 
 
+def sweep_runs_against_run(tmp_path: Path, *, runs: int, chunks=(1, 3, 64),
+                           workers=(1, 2)) -> dict:
+    """Execute a closed-loop sweep (delays between samples, servo and lift varied, fin bias)
+    at each chunk size and worker count, and fly every run's dispersed scenario through
+    `run` (the product's single-run path). Returns {"tables": results.csv bytes per
+    setting, "mismatches": (setting, run) whose kept trajectory differs from run's by a
+    single bit, "trajectories": the first setting's}."""
+    from finrocket_sim.runs.runner import NonlinearBackend
+    from finrocket_sim.runs.sweep_chunk import RECORDED, dispersed_scenario
+
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    tables, kept = {}, {}
+    for chunk in chunks:
+        for nthread in workers:
+            sw = load_sweep(_closed_files(tmp_path, runs=runs, chunk=chunk, duration_s=0.4))
+            out = tmp_path / f"out_{chunk}_{nthread}"
+            execute(sw, sw.scenario(), out, nthread=nthread)
+            tables[(chunk, nthread)] = (out / "results.csv").read_bytes()
+            kept[(chunk, nthread)] = np.load(out / "trajectories.npy")
+    scen = sw.scenario()
+    mismatches = []
+    for i in range(runs):
+        traj = NonlinearBackend().run(dispersed_scenario(sw, scen, i))
+        alone = np.column_stack([traj[c] for c in RECORDED])
+        for setting, k in kept.items():
+            if k[i].tobytes() != alone.tobytes():
+                mismatches.append((setting, i))
+    return {"tables": tables, "mismatches": mismatches,
+            "trajectories": kept[(chunks[0], workers[0])]}
+
+
+def test_a_sweep_run_is_run_of_its_dispersed_scenario(tmp_path):
+    """Run i of a closed-loop sweep is `run` of run i's scenario, bit for bit, whatever the
+    chunk size and worker count."""
+    got = sweep_runs_against_run(tmp_path, runs=8, chunks=(1, 3, 8))
+    assert got["mismatches"] == []
+    assert len(set(got["tables"].values())) == 1
+    assert np.isfinite(got["trajectories"]).all()
+
+
+@pytest.mark.slow
+def test_a_sweep_run_is_run_of_its_dispersed_scenario_at_any_blas_threads(tmp_path):
+    """The same at chunk sizes 1, 3 and 64 of 64 runs, with 1 and 2 workers, here and in a
+    process whose BLAS runs on one thread (OPENBLAS_NUM_THREADS=1 must be set before numpy
+    loads): the same trajectories and tables in both."""
+    import subprocess
+    import sys
+
+    here = sweep_runs_against_run(tmp_path / "here", runs=64)
+    assert here["mismatches"] == []
+    assert len(set(here["tables"].values())) == 1
+    script = ("import pickle, sys; from pathlib import Path; "
+              "from tests.runs.test_sweep import sweep_runs_against_run; "
+              "got = sweep_runs_against_run(Path(sys.argv[1]), runs=64); "
+              "pickle.dump(got, open(sys.argv[2], 'wb'))")
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    root = Path(__file__).resolve().parents[2]
+    subprocess.run([sys.executable, "-c", script, str(tmp_path / "one"),
+                    str(tmp_path / "one.pkl")], check=True, env=env, cwd=root)
+    import pickle
+
+    one = pickle.loads((tmp_path / "one.pkl").read_bytes())
+    assert one["mismatches"] == []
+    assert set(one["tables"].values()) == set(here["tables"].values())
+    assert one["trajectories"].tobytes() == here["trajectories"].tobytes()
+
+
 def test_closed_loop_figures_against_their_definitions(tmp_path):
     from finrocket_sim.compare.stepinfo import step_info
 
