@@ -9,8 +9,9 @@ against the true state. docs/env.md lists the observations, actions and rewards.
 Actions. ``action="fins"``: the four fin commands (delta1..delta4) [rad], bounded by the
 servo's deflection range. ``action="channels"``: the paper's channel commands
 (U_theta, U_psi, U_phi) [rad], each bounded by the deflection range, mixed into fin
-commands by the channel patterns of `finrocket_sim.core.names.CHANNELS`; mixed commands
-beyond the range are clipped. Out-of-bounds actions are clipped to the bounds and counted
+commands by `finrocket_sim.control.mixing.mix` (the channel patterns of
+`finrocket_sim.core.names.CHANNELS`); mixed commands beyond the range are clipped.
+Out-of-bounds actions are clipped to the bounds and counted
 (observation ``action_clipped``, `RigTask.episode_clips`), or with
 ``out_of_bounds="raise"`` refused; a non-finite action or a wrong shape is always refused
 (`ActionError`).
@@ -26,7 +27,7 @@ import numpy as np
 from dm_control.suite import base
 from dm_env import specs
 
-from finrocket_sim.core.names import CHANNELS
+from finrocket_sim.control import mixing
 from finrocket_sim.envs.config import Range, TaskFile
 from finrocket_sim.envs.physics import RigPhysics
 from finrocket_sim.envs.randomise import RigVariant, draw_variant, nominal_variant
@@ -36,8 +37,6 @@ __all__ = ["ACTIONS", "OUT_OF_BOUNDS", "ActionError", "AttitudeHold", "PitchTrac
 
 ACTIONS = ("fins", "channels")
 OUT_OF_BOUNDS = ("clip", "raise")
-#: fin commands (4,) = MIX (4, 3) @ (U_theta, U_psi, U_phi)
-MIX = np.column_stack([CHANNELS[c][0] for c in ("pitch", "yaw", "roll")])
 _F64 = np.float64
 
 
@@ -178,7 +177,7 @@ class RigTask(base.Task):
             np.abs(a, out=mag)
         fins = a
         if self.action == "channels":
-            mixed = MIX @ a
+            mixed = mixing.mix(a) + 0.0  # a zero fin command is +0, whatever zeros' signs
             fins = np.clip(mixed, -lim, lim)
             clipped += int(np.count_nonzero(fins != mixed))
         if self._wind_varies:

@@ -11,6 +11,7 @@ import pytest
 from dm_control.utils import rewards
 
 from finrocket_sim import envs
+from finrocket_sim.control import mixing
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.envs.config import task_file_path
 from finrocket_sim.nonlinear.plugins import aero_state_slice
@@ -191,6 +192,22 @@ def test_channel_mixing_past_the_range_is_clipped_and_counted():
     ts = env.step(np.array([LIM, 0.0, LIM]))  # fin1 = U_theta + U_phi = 2 LIM
     assert ts.observation["action_clipped"][0] == 1
     np.testing.assert_allclose(ts.observation["fin_angles"], [LIM, LIM, 0.0, LIM], atol=1e-15)
+
+
+def test_channel_actions_are_mixed_by_the_control_layer(monkeypatch):
+    env = envs.load("pitch_track", "ideal", seed=0, action="channels", randomise=False)
+    env.reset()
+    sent = []
+    command = env.physics.command
+    monkeypatch.setattr(env.physics, "command",
+                        lambda fins: (sent.append(np.array(fins)), command(fins)))
+    actions = np.random.default_rng(2).uniform(-LIM / 2, LIM / 2, (20, 3))
+    actions[1::3] = [0.0, -0.0, -0.0]  # zeros of either sign: a zero fin command is +0
+    for a in actions:
+        env.step(a)
+    sent = np.array(sent)
+    np.testing.assert_array_equal(sent, mixing.mix(actions))  # exact: the patterns are 0, +-1
+    assert np.count_nonzero(sent == 0) >= 4 * 7 and not np.any(np.signbit(sent[sent == 0]))
 
 
 @pytest.mark.parametrize("bad, match", [
