@@ -8,6 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from finrocket_sim.cli.common import SEED_MAX, in_range, writable_file
+from finrocket_sim.core.columns import LOG_SEQ, SIMULATED_RIG_LOG
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CONFIGS
 
@@ -52,19 +53,13 @@ def run(args) -> int:
                       f"scenario {sc.name} on the nonlinear simulator (config {sc.config}).\n"
                       "Attitude and rates are what the simulated IMU reports (noise, "
                       "saturation); delta*_meas_deg the simulated servo angles.")}
-    src = {"phi_deg": "imu_phi_deg", "theta_deg": "imu_theta_deg", "psi_deg": "imu_psi_deg",
-           "p_deg_s": "imu_p_deg_s", "q_deg_s": "imu_q_deg_s", "r_deg_s": "imu_r_deg_s"}
-    for i in range(1, 5):
-        src[f"delta{i}_cmd_deg"] = f"delta{i}_deg"
-        src[f"delta{i}_meas_deg"] = f"fin{i}_deg"
+    data = {c: traj[SIMULATED_RIG_LOG[c]] for c in cols if c != LOG_SEQ}
     try:
         # atomic: the log appears under its name only complete; Ctrl-C leaves no trace
         with RigLogWriter(path, meta, cols, overwrite=args.overwrite, atomic=True) as w:
-            data = {c: traj[src[c]] for c in cols if c in src}
-            data["t_s"] = traj.t
             for k in range(len(traj)):
-                row = {c: data[c][k] for c in cols if c != "seq"}
-                row["seq"] = k
+                row = {c: v[k] for c, v in data.items()}
+                row[LOG_SEQ] = k
                 w.write_row(row)
     except FileExistsError:
         raise UserError(f"{path} exists; pass --overwrite to replace it") from None

@@ -40,7 +40,8 @@ DEFINITIONS = {
     "fit_mean_pct": "100 (1 - e_m/|Y_s|) (plausible reconstruction of Eq. 50, unverifiable)",
     "nrmse_fit_pct": "100 (1 - ||Y - Yhat|| / ||Y - mean(Y)||), MATLAB compare's fit, "
                      "no initial-condition estimation",
-    "signals": "pitch: theta_deg, yaw: psi_deg (angles); roll: phidot_deg_s (rate)",
+    "signals": f"pitch: {TABLE_SIGNAL['pitch']}, yaw: {TABLE_SIGNAL['yaw']} (angles); "
+               f"roll: {TABLE_SIGNAL['roll']} (rate)",
 }
 
 

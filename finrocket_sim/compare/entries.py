@@ -5,10 +5,11 @@ Any set of trajectories can be compared: run CSVs (`Trajectory.write_csv`, e.g.
 and read with `finrocket_sim.io.riglog.read_rig_log`). One of them is the reference Y,
 chosen explicitly (the experiment, when there is one); every other one is a model Ŷ.
 
-A rig log's columns are mapped onto the trajectory names: ``phi_deg`` (unwrapped: the IMU
-wraps it to +-180 deg), ``theta_deg``, ``psi_deg``, and the IMU body rates ``p, q, r`` as
-``phidot, thetadot, psidot`` (equal to first order in the gimbal angles);
-``delta*_cmd_deg`` as ``delta*_deg``.
+A rig log's columns are read as the trajectory columns of the column table
+(`finrocket_sim.core.columns.RIG_LOG_READ_AS`): ``phi_deg`` (unwrapped: the IMU wraps it to
++-180 deg), ``theta_deg``, ``psi_deg``, and the IMU body rates ``p, q, r`` as ``phidot,
+thetadot, psidot`` (equal to first order in the gimbal angles); ``delta*_cmd_deg`` as
+``delta*_deg``, ``delta*_meas_deg`` as ``fin*_deg``.
 """
 
 from __future__ import annotations
@@ -19,6 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
+from finrocket_sim.core.columns import (
+    LOG_ATTITUDE,
+    LOG_FIN_COMMANDS,
+    LOG_FIN_MEASURED,
+    LOG_RATES,
+    MODEL_PREFIXES,
+    RIG_LOG_READ_AS,
+    TIME,
+    model_column,
+)
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.trajectory import Trajectory
 from finrocket_sim.io.riglog import FORMAT_NAME, RigLogError, read_rig_log
@@ -27,9 +38,7 @@ __all__ = ["CompareError", "Entry", "is_rig_log", "load_entries", "resolve_entri
            "rig_log_trajectory"]
 
 _RIG_LOG_MAGIC = f"# format: {FORMAT_NAME}"
-_RIG_TO_TRAJ = {"phi_deg": "phi_deg", "theta_deg": "theta_deg", "psi_deg": "psi_deg",
-                "p_deg_s": "phidot_deg_s", "q_deg_s": "thetadot_deg_s",
-                "r_deg_s": "psidot_deg_s"}
+_ROLL, _PITCH, _ = LOG_ATTITUDE
 
 
 class CompareError(UserError, ValueError):
@@ -71,23 +80,23 @@ def rig_log_trajectory(data: dict, meta: dict, *, prefix: str | None = None,
     unwrapped (the log wraps angles to +-180 deg); body rates p, q, r become the Euler-rate
     columns (equal to first order in the gimbal angles).
     """
-    pre = f"{prefix}_" if prefix else ""
-    cols = {"t_s": np.asarray(data["t_s"], dtype=float)}
-    for i in range(1, 5):
-        cols[f"delta{i}_deg"] = np.asarray(data[f"delta{i}_cmd_deg"], dtype=float)
-    for src, dst in _RIG_TO_TRAJ.items():
-        name = pre + src
-        if name not in data:
-            raise CompareError(f"rig log has no column {name!r}")
-        v = np.asarray(data[name], dtype=float)
-        if src == "phi_deg":
+    def log_name(name: str) -> str:  # the model's copy of a standard column
+        return model_column(prefix, name) if prefix else name
+
+    cols = {TIME: np.asarray(data[TIME], dtype=float)}
+    for name in LOG_FIN_COMMANDS:  # the command sent, the same for every model
+        cols[RIG_LOG_READ_AS[name]] = np.asarray(data[name], dtype=float)
+    for name in (*LOG_ATTITUDE, *LOG_RATES):
+        if log_name(name) not in data:
+            raise CompareError(f"rig log has no column {log_name(name)!r}")
+        v = np.asarray(data[log_name(name)], dtype=float)
+        if name == _ROLL:
             v = np.unwrap(v, period=360.0)
-        cols[dst] = v
-    meas = "nonlinear_" if prefix == "nonlinear" else ""
-    for i in range(1, 5):
-        name = f"{meas}delta{i}_meas_deg"
-        if name in data and (prefix in (None, "nonlinear")):
-            cols[f"fin{i}_deg"] = np.asarray(data[name], dtype=float)
+        cols[RIG_LOG_READ_AS[name]] = v
+    if prefix in (None, "nonlinear"):  # the linear model has no servos
+        for name in LOG_FIN_MEASURED:
+            if log_name(name) in data:
+                cols[RIG_LOG_READ_AS[name]] = np.asarray(data[log_name(name)], dtype=float)
     tmeta = {k: meta.get(k) for k in ("rig_id", "air_speed_m_s", "sample_rate_hz",
                                       "software_version", "synthetic") if k in meta}
     tmeta["air_speed_m_s"] = meta.get("air_speed_m_s")
@@ -97,7 +106,8 @@ def rig_log_trajectory(data: dict, meta: dict, *, prefix: str | None = None,
 
 def _model_prefixes(meta: dict) -> list[str]:
     cols = meta.get("columns", [])
-    return [p for p in ("linear", "nonlinear") if f"{p}_theta_deg" in cols]
+    # a model's pitch angle marks its column set
+    return [p for p in MODEL_PREFIXES if model_column(p, _PITCH) in cols]
 
 
 def _summary_meta(path: Path) -> dict:
@@ -133,8 +143,8 @@ def load_entries(spec: str, *, log_models: bool = False) -> list[Entry]:
             data, meta = read_rig_log(path, allow_truncated_tail=True)
         except RigLogError as exc:
             raise CompareError(str(exc)) from None
-        if data["t_s"].size < 2:
-            raise CompareError(f"{path}: rig log has {data['t_s'].size} data rows; "
+        if data[TIME].size < 2:
+            raise CompareError(f"{path}: rig log has {data[TIME].size} data rows; "
                                "a comparison needs at least 2")
         label = label or path.stem
         synthetic = bool(meta.get("synthetic"))

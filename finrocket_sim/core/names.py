@@ -2,12 +2,15 @@
 
 One list each, so that a scenario, the linear model, the MuJoCo rig and a comparison
 address the same quantity by the same name (never by the paper's state indices: its
-Eq. 46 contradicts its Eq. 3; see docs/model.md).
+Eq. 46 contradicts its Eq. 3; see docs/model.md). The columns of trajectories and rig logs
+are in `finrocket_sim.core.columns`.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from finrocket_sim.core.columns import state_column
 
 #: the paper's 12 states (Eq. 3): CM position and velocity, Euler angles and their rates
 STATE_NAMES = ("x", "y", "z", "xdot", "ydot", "zdot",
@@ -30,7 +33,7 @@ CHANNELS = {
 }
 
 #: trajectory columns per axis: (angle, Euler rate)
-AXES = {"pitch": ("theta_deg", "thetadot_deg_s"), "yaw": ("psi_deg", "psidot_deg_s"),
-        "roll": ("phi_deg", "phidot_deg_s")}
+AXES = {axis: (state_column(angle), state_column(rate))
+        for axis, (_, angle, rate) in CHANNELS.items()}
 #: the signal a step on each axis is judged by: the angle for pitch and yaw, the rate for roll
-STEP_SIGNAL = {"pitch": "theta_deg", "yaw": "psi_deg", "roll": "phidot_deg_s"}
+STEP_SIGNAL = {"pitch": AXES["pitch"][0], "yaw": AXES["yaw"][0], "roll": AXES["roll"][1]}

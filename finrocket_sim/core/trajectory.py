@@ -4,7 +4,8 @@ A column's name carries its unit as a suffix (``theta_deg``, ``phidot_deg_s``, `
 the way the CSV header spells it; `Trajectory.units` holds the unit itself and
 `Trajectory.si` converts to SI (radians, rad/s). The CSV is plain: one header row, then
 one row per sample, every number written with ``%.9g`` (the same run gives the same
-bytes). The unit of a column read back from CSV is taken from its suffix.
+bytes). The unit of a column read back from CSV is taken from its suffix. The columns
+each backend writes are listed in `finrocket_sim.core.columns`.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from finrocket_sim.core.columns import TIME
 from finrocket_sim.core.units import UNITS, to_si
 
 __all__ = ["FLOAT_FORMAT", "FrameRecord", "Trajectory", "unit_of"]
@@ -52,10 +54,10 @@ class Trajectory:
 
     def __post_init__(self):
         cols = {k: np.asarray(v, dtype=float) for k, v in self.columns.items()}
-        if "t_s" not in cols:
-            raise ValueError("a trajectory needs a 't_s' column")
-        cols = {"t_s": cols.pop("t_s"), **cols}
-        n = cols["t_s"].shape
+        if TIME not in cols:
+            raise ValueError(f"a trajectory needs a {TIME!r} column")
+        cols = {TIME: cols.pop(TIME), **cols}
+        n = cols[TIME].shape
         for k, v in cols.items():
             if v.ndim != 1 or v.shape != n:
                 raise ValueError(f"column {k!r} has shape {v.shape}, expected {n}")
@@ -68,7 +70,7 @@ class Trajectory:
     @property
     def t(self) -> np.ndarray:
         """(n,) sample times [s]."""
-        return self.columns["t_s"]
+        return self.columns[TIME]
 
     @property
     def names(self) -> tuple:

@@ -39,22 +39,22 @@ from pathlib import Path
 
 import numpy as np
 
-from finrocket_sim.core.errors import UserError
-from finrocket_sim.io.riglog import (
-    ATTITUDE_COLUMNS,
-    FIN_COMMAND_COLUMNS,
-    FIN_MEASURED_COLUMNS,
-    RATE_COLUMNS,
-    RigLogError,
-    read_rig_log,
+from finrocket_sim.core.columns import (
+    LOG_ATTITUDE,
+    LOG_FIN_COMMANDS,
+    LOG_FIN_MEASURED,
+    LOG_RATES,
+    TIME,
 )
+from finrocket_sim.core.errors import UserError
+from finrocket_sim.io.riglog import RigLogError, read_rig_log
 
 __all__ = ["OUTPUT_NAMES", "LogData", "euler_rates_from_body", "load_log"]
 
 #: the measured outputs, in the order of `LogData.outputs` columns (SI: rad, rad/s)
 OUTPUT_NAMES = ("phi", "theta", "psi", "p", "q", "r")
 #: the log column of each output
-OUTPUT_COLUMNS = (*ATTITUDE_COLUMNS, *RATE_COLUMNS)
+OUTPUT_COLUMNS = (*LOG_ATTITUDE, *LOG_RATES)
 #: longest stretch of rows averaged into the initial state [s]: long enough to average
 #: the noise of tens of rows, short against the pitch period (about 2.2 s)
 REST_WINDOW_S = 0.5
@@ -158,16 +158,16 @@ def load_log(path: str | os.PathLike) -> LogData:
     except OSError as exc:
         raise UserError(f"{path}: cannot read the rig log ({exc.strerror or exc}); give "
                         "the path of a finrocket-rig-log file") from None
-    n = data["t_s"].size
+    n = data[TIME].size
     if n < 10:
         raise UserError(f"{path}: {n} data rows; identification needs at least 10")
-    t = data["t_s"] - data["t_s"][0]
-    cmd = np.radians(np.column_stack([data[c] for c in FIN_COMMAND_COLUMNS]))
+    t = data[TIME] - data[TIME][0]
+    cmd = np.radians(np.column_stack([data[c] for c in LOG_FIN_COMMANDS]))
     out = np.column_stack([data[c] for c in OUTPUT_COLUMNS]).astype(float)
     out[:, 0] = np.unwrap(out[:, 0], period=360.0)
     out = np.radians(out)
-    if all(c in data for c in FIN_MEASURED_COLUMNS):
-        fins0 = np.radians([data[c][0] for c in FIN_MEASURED_COLUMNS])
+    if all(c in data for c in LOG_FIN_MEASURED):
+        fins0 = np.radians([data[c][0] for c in LOG_FIN_MEASURED])
     else:  # no servo feedback in the log: the rig starts with its fins neutral
         fins0 = np.zeros(4)
     return LogData(name=path.stem, path=str(path), t=t, commands=cmd, outputs=out,

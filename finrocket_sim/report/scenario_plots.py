@@ -14,14 +14,17 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from finrocket_sim.core.columns import FIN_ANGLES, FIN_COMMANDS  # noqa: E402
+from finrocket_sim.core.names import AXES  # noqa: E402
 from finrocket_sim.core.trajectory import Trajectory  # noqa: E402
 from finrocket_sim.report.figures import save_figure  # noqa: E402
 
 __all__ = ["AXIS_COLUMNS", "axis_figure", "input_figure", "scenario_figures"]
 
-AXIS_COLUMNS = {"pitch": ("theta_deg", "thetadot_deg_s", "theta", "pitch rate"),
-                "yaw": ("psi_deg", "psidot_deg_s", "psi", "yaw rate"),
-                "roll": ("phi_deg", "phidot_deg_s", "phi", "roll rate")}
+#: per axis: angle column, rate column, angle label, rate label
+AXIS_COLUMNS = {"pitch": (*AXES["pitch"], "theta", "pitch rate"),
+                "yaw": (*AXES["yaw"], "psi", "yaw rate"),
+                "roll": (*AXES["roll"], "phi", "roll rate")}
 _STYLE = {"linear": dict(ls="--", lw=1.4), "nonlinear": dict(ls="-", lw=1.2)}
 
 
@@ -62,11 +65,11 @@ def input_figure(trajectories: dict[str, Trajectory], path: str | Path, *,
     """Commanded fin deflections (and the actual ones where a backend reports them)."""
     fig, ax = plt.subplots(4, 1, figsize=(8, 7), sharex=True)
     first = next(iter(trajectories.values()))
-    for i in range(4):
-        ax[i].plot(first.t, first[f"delta{i + 1}_deg"], "k-", lw=1.0, label="command")
+    for i, (command, actual) in enumerate(zip(FIN_COMMANDS, FIN_ANGLES, strict=True)):
+        ax[i].plot(first.t, first[command], "k-", lw=1.0, label="command")
         for name, tr in trajectories.items():
-            if f"fin{i + 1}_deg" in tr:
-                ax[i].plot(tr.t, tr[f"fin{i + 1}_deg"], "--", lw=1.0, label=f"{name} actual")
+            if actual in tr:
+                ax[i].plot(tr.t, tr[actual], "--", lw=1.0, label=f"{name} actual")
         ax[i].set_ylabel(f"fin {i + 1} [deg]")
         ax[i].grid(True)
     ax[0].legend(loc="best", fontsize="small")

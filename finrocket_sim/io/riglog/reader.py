@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from finrocket_sim.core.columns import TIME
 from finrocket_sim.io.riglog.schema import (
     FORMAT_LINE,
     FORMAT_NAME,
@@ -264,14 +265,14 @@ def read_rig_log(
         hits = np.flatnonzero(bad)
         if hits.size and (first_bad is None or hits[0] < first_bad[0]):
             first_bad = (int(hits[0]), j)
-    t = arr[:, columns.index("t_s")]
+    t = arr[:, columns.index(TIME)]
     nonincr = np.flatnonzero(np.diff(t) <= 0)
     if nonincr.size and (first_bad is None or nonincr[0] + 1 < first_bad[0]):
         k = int(nonincr[0]) + 1
         raise RigLogError(
             path,
             row_lines[k],
-            "t_s",
+            TIME,
             f"time {float(t[k])!r} s is not after {float(t[k - 1])!r} s on line "
             f"{row_lines[k - 1]}; "
             "allowed: strictly increasing times (uneven spacing is fine)",

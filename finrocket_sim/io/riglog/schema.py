@@ -13,6 +13,19 @@ import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from finrocket_sim.core.columns import (
+    LOG_ATTITUDE,
+    LOG_FIN_COMMANDS,
+    LOG_FIN_MEASURED,
+    LOG_FLAGS,
+    LOG_OPTIONAL,
+    LOG_RATES,
+    LOG_REQUIRED,
+    LOG_SEQ,
+    RIG_LOG_TABLE,
+    TIME,
+    model_column,
+)
 from finrocket_sim.core.errors import UserError
 
 FORMAT_NAME = "finrocket-rig-log"
@@ -20,16 +33,17 @@ FORMAT_VERSION = 1
 FORMAT_LINE = f"# format: {FORMAT_NAME} {FORMAT_VERSION}"
 """Line 1 of every rig log."""
 
-FIN_COMMAND_COLUMNS: tuple[str, ...] = tuple(f"delta{i}_cmd_deg" for i in range(1, 5))
+# the names and units are the column table's (`finrocket_sim.core.columns`)
+FIN_COMMAND_COLUMNS: tuple[str, ...] = LOG_FIN_COMMANDS
 """Commanded angles of fins 1..4 [deg]."""
 
-FIN_MEASURED_COLUMNS: tuple[str, ...] = tuple(f"delta{i}_meas_deg" for i in range(1, 5))
+FIN_MEASURED_COLUMNS: tuple[str, ...] = LOG_FIN_MEASURED
 """Measured angles of fins 1..4 [deg]."""
 
-ATTITUDE_COLUMNS: tuple[str, ...] = ("phi_deg", "theta_deg", "psi_deg")
+ATTITUDE_COLUMNS: tuple[str, ...] = LOG_ATTITUDE
 """IMU Euler angles roll, pitch, yaw [deg]."""
 
-RATE_COLUMNS: tuple[str, ...] = ("p_deg_s", "q_deg_s", "r_deg_s")
+RATE_COLUMNS: tuple[str, ...] = LOG_RATES
 """IMU body rates p, q, r [deg/s]."""
 
 FIN_LIMIT_DEG = 90.0
@@ -41,10 +55,10 @@ ATTITUDE_LIMIT_DEG = 360.0
 RATE_LIMIT_DEG_S = 5000.0
 """Largest |body rate| a log holds [deg/s]."""
 
-REQUIRED_COLUMNS: tuple[str, ...] = ("t_s", *FIN_COMMAND_COLUMNS, *ATTITUDE_COLUMNS, *RATE_COLUMNS)
+REQUIRED_COLUMNS: tuple[str, ...] = LOG_REQUIRED
 """Columns every rig log has: time, commanded fins, IMU attitude and rates."""
 
-OPTIONAL_COLUMNS: tuple[str, ...] = (*FIN_MEASURED_COLUMNS, "seq", "flags")
+OPTIONAL_COLUMNS: tuple[str, ...] = LOG_OPTIONAL
 """Known optional columns: measured fins, frame sequence number, status flags."""
 
 MODEL_BASE_COLUMNS: tuple[str, ...] = (
@@ -55,25 +69,19 @@ MODEL_BASE_COLUMNS: tuple[str, ...] = (
 )
 """Columns a model output column ``<prefix>_<base>`` may mirror."""
 
-INTEGER_COLUMNS: frozenset[str] = frozenset({"seq", "flags"})
+INTEGER_COLUMNS: frozenset[str] = frozenset({LOG_SEQ, LOG_FLAGS})
 """Columns whose values must be integers (returned as int64 arrays)."""
 
-COLUMN_UNITS: dict[str, str] = {
-    "t_s": "s",
-    **{c: "deg" for c in (*FIN_COMMAND_COLUMNS, *FIN_MEASURED_COLUMNS, *ATTITUDE_COLUMNS)},
-    **{c: "deg/s" for c in RATE_COLUMNS},
-    "seq": "1",
-    "flags": "1",
-}
+COLUMN_UNITS: dict[str, str] = {c.name: c.unit for c in RIG_LOG_TABLE.values()}
 """Required unit of each known column (``1`` = dimensionless)."""
 
 COLUMN_LIMITS: dict[str, tuple[float, float]] = {
-    "t_s": (0.0, 1e6),
+    TIME: (0.0, 1e6),
     **{c: (-FIN_LIMIT_DEG, FIN_LIMIT_DEG) for c in (*FIN_COMMAND_COLUMNS, *FIN_MEASURED_COLUMNS)},
     **{c: (-ATTITUDE_LIMIT_DEG, ATTITUDE_LIMIT_DEG) for c in ATTITUDE_COLUMNS},
     **{c: (-RATE_LIMIT_DEG_S, RATE_LIMIT_DEG_S) for c in RATE_COLUMNS},
-    "seq": (0.0, float(2**53)),
-    "flags": (0.0, float(2**32 - 1)),
+    LOG_SEQ: (0.0, float(2**53)),
+    LOG_FLAGS: (0.0, float(2**32 - 1)),
 }
 """Inclusive (min, max) of each known column, in its unit."""
 
@@ -171,11 +179,11 @@ def rig_log_columns(
     if measured_fins:
         cols += FIN_MEASURED_COLUMNS
     if seq:
-        cols.append("seq")
+        cols.append(LOG_SEQ)
     if flags:
-        cols.append("flags")
+        cols.append(LOG_FLAGS)
     for p in model_prefixes:
-        cols += [f"{p}_{b}" for b in (*ATTITUDE_COLUMNS, *RATE_COLUMNS)]
+        cols += [model_column(p, b) for b in (*ATTITUDE_COLUMNS, *RATE_COLUMNS)]
     return cols
 
 

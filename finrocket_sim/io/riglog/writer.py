@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from finrocket_sim.core.columns import TIME
 from finrocket_sim.io.riglog.schema import (
     FORMAT_LINE,
     INTEGER_COLUMNS,
@@ -277,12 +278,12 @@ class RigLogWriter:
                 ) from None
             check_value(self.path, line, c, fv)
             fields.append(_fmt(c, fv))
-        t = float(values[self.columns.index("t_s")])
+        t = float(values[self.columns.index(TIME)])
         if self._last_t is not None and not t > self._last_t:
             raise RigLogError(
                 self.path,
                 line,
-                "t_s",
+                TIME,
                 f"time {t!r} s is not after the previous row's {self._last_t!r} s; "
                 "allowed: strictly increasing times",
             )
