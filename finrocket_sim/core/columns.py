@@ -14,7 +14,7 @@ order. The two meet twice, and not symmetrically:
   attitude as the gimbal angles, its body rates p, q, r as the Euler rates (equal to first
   order in the gimbal angles).
 
-Writers and readers take their names from here (the tuples below, `trajectory_columns`,
+Writers and readers take their names from here (the tuples below, `backend_columns`,
 `state_column`, `reference_column`, `error_column`, `model_column`), so that each name is
 spelled in one place.
 """
@@ -28,8 +28,8 @@ __all__ = [
     "FIN_ANGLES", "FIN_COMMANDS", "IMU_ANGLES", "IMU_RATES", "LOG_ATTITUDE", "LOG_FIN_COMMANDS",
     "LOG_FIN_MEASURED", "LOG_FLAGS", "LOG_OPTIONAL", "LOG_RATES", "LOG_REQUIRED", "LOG_SEQ",
     "MODEL_PREFIXES", "RIG_LOG_READ_AS", "RIG_LOG_TABLE", "SIMULATED_RIG_LOG", "TIME",
-    "TRACKED_SIGNALS", "TRAJECTORY_TABLE", "RigLogColumn", "TrajectoryColumn", "error_column",
-    "model_column", "reference_column", "state_column", "trajectory_columns",
+    "TRACKED_SIGNALS", "TRAJECTORY_TABLE", "RigLogColumn", "TrajectoryColumn", "backend_columns",
+    "error_column", "model_column", "reference_column", "state_column",
 ]
 
 #: sample time [s], the first column of both formats
@@ -125,7 +125,7 @@ TRAJECTORY_TABLE: dict[str, TrajectoryColumn] = {c.name: c for c in (
 )}
 
 
-def trajectory_columns(backend: str, *, closed_loop: bool = False) -> tuple[str, ...]:
+def backend_columns(backend: str, *, closed_loop: bool = False) -> tuple[str, ...]:
     """The columns `backend` writes, in file order: all of them in open loop; in closed loop
     those it may write (a run has the reference and error columns of what it tracks, and a
     rig plant flown without wind no air columns)."""

@@ -18,7 +18,7 @@ from finrocket_sim.core.columns import (
     RIG_LOG_TABLE,
     SIMULATED_RIG_LOG,
     TRAJECTORY_TABLE,
-    trajectory_columns,
+    backend_columns,
 )
 from finrocket_sim.core.trajectory import unit_of
 from finrocket_sim.io.riglog import RigLogWriter, read_rig_log, rig_log_columns
@@ -43,7 +43,7 @@ def test_the_table_knows_the_runner_backends_and_the_control_layer_commands():
     assert set(columns.BACKENDS) == set(runner.BACKENDS)
     assert columns.CHANNEL_COMMANDS == tuple(f"{n}_deg" for n in COMMAND_NAMES)
     with pytest.raises(ValueError, match="backend"):
-        trajectory_columns("rig")
+        backend_columns("rig")
 
 
 # --- the mapping -----------------------------------------------------------------------
@@ -102,7 +102,7 @@ def short_pitch_step(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("backend", ["linear", "nonlinear"])
 def test_an_open_loop_run_writes_its_table_columns_in_order(short_pitch_step, backend):
     traj = runner.run_scenario(load_scenario(short_pitch_step), backend)
-    assert traj.names == trajectory_columns(backend)
+    assert traj.names == backend_columns(backend)
 
 
 @pytest.mark.parametrize("backend", ["linear", "nonlinear"])
@@ -110,13 +110,13 @@ def test_an_open_loop_run_writes_its_table_columns_in_order(short_pitch_step, ba
 def test_a_closed_loop_run_writes_table_columns_in_table_order(backend, scenario):
     sc = load_scenario(SCENARIOS / f"{scenario}.yaml", overrides={"duration.value": 0.2})
     names = runner.run_scenario(sc, backend).names
-    assert _is_subsequence(names, trajectory_columns(backend, closed_loop=True))
+    assert _is_subsequence(names, backend_columns(backend, closed_loop=True))
     assert set(columns.CHANNEL_COMMANDS) <= set(names)
     tracked = [n for n in names if n.startswith("ref_")]
     assert tracked and all(
         columns.error_column(n.removeprefix("ref_")) in names for n in tracked)
     if backend == "nonlinear":  # the rig plant: every sensor and the air
-        assert set(trajectory_columns("nonlinear")) <= set(names)
+        assert set(backend_columns("nonlinear")) <= set(names)
 
 
 def test_a_synthetic_log_reads_back_as_its_source_columns(short_pitch_step, tmp_path):
