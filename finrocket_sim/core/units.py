@@ -1,10 +1,12 @@
 """Units: the one table of unit spellings and their factors to SI, and the one parser of
-the ``{value: ..., unit: ...}`` leaves that presets and scenarios are written in.
+the ``{value: ..., unit: ...}`` leaves that presets, scenarios, controller, sweep and task
+files are written in.
 
 Every unit belongs to a dimension (``angle``, ``time``, ...); a key of a file accepts
 the units of its dimension, and the parser multiplies the value by the unit's factor, so
 that everything past the file edge is SI (radians, seconds, metres). The messages of the
-parser name the file, the key path and the units the key accepts.
+parser name the file, the key path and the units the key accepts (they are those of
+`finrocket_sim.core.yamlio.KeyReader`, which checks a leaf's keys and its unit).
 """
 
 from __future__ import annotations
@@ -14,9 +16,10 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.yamlio import REQUIRED, KeyReader
 
 __all__ = ["UNITS", "dimension_of", "is_number", "parse_quantities", "parse_quantity",
-           "to_si", "units_of"]
+           "read_unit", "to_si", "units_of"]
 
 _DEG = math.pi / 180.0
 
@@ -90,28 +93,41 @@ def _satisfies(x: float, check: str) -> bool:
             "unit_interval": 0 <= x <= 1, "any": True}[check]
 
 
+def read_unit(node: Mapping, dimension: str, *, source: str | None, key: str,
+              error: type[UserError] = UserError, units: Sequence[str] | None = None,
+              default: Any = REQUIRED, hint: str | None = None) -> tuple[str, float]:
+    """(spelling, factor to SI) of the ``unit`` key of the mapping at `key` (a leaf, a
+    table, a distribution).
+
+    units: the spellings the key accepts (default: every unit of `dimension`); default:
+    the spelling an absent ``unit`` stands for (default: it must be given); hint: what the
+    spellings are, for the message (default: ``units of <dimension>`` when they are all
+    of the dimension's).
+    """
+    accepted = units_of(dimension) if units is None else tuple(units)
+    if hint is None:
+        hint = f"units of {dimension}" if accepted == units_of(dimension) else ""
+    unit = KeyReader(source, error).choice(node, "unit", accepted, at=key, default=default,
+                                           hint=hint)
+    return unit, to_si(unit)
+
+
 def _unpack(leaf: Any, dimension: str, *, source: str, key: str, error: type[UserError],
-            tags: Mapping[str, Sequence[str]]) -> tuple[Any, str, float]:
-    """Check a leaf's shape, unit and tags; return (raw value, unit, factor to SI)."""
-    allowed = units_of(dimension)
+            tags: Mapping[str, Sequence[str]], units: Sequence[str] | None,
+            comment_keys: Sequence[str]) -> tuple[Any, str, float]:
+    """Check a leaf's shape, keys, unit and tags; return (raw value, unit, factor to SI)."""
+    reader = KeyReader(source, error)
+    accepted = units_of(dimension) if units is None else tuple(units)
     if not isinstance(leaf, dict) or "value" not in leaf:
         tag_text = "".join(f", {t}: {'|'.join(c)}" for t, c in tags.items())
-        raise error(f"{source}: '{key}' must be a mapping {{value: ..., unit: "
-                    f"{'|'.join(allowed)}{tag_text}}}, got {leaf!r}")
-    known = ("value", "unit", *tags, "note")
-    for k in leaf:
-        if k not in known:
-            raise error(f"{source}: unknown key '{key}.{k}'; allowed here: "
-                        f"{', '.join(sorted(known))}")
-    unit = leaf.get("unit")
-    if unit not in allowed:
-        raise error(f"{source}: '{key}.unit' is {unit!r}; allowed: {', '.join(allowed)} "
-                    f"(units of {dimension})")
+        raise reader.err(key, f"must be a mapping {{value: ..., unit: "
+                              f"{'|'.join(accepted)}{tag_text}}}, got {leaf!r}")
+    reader.reject_unknown(leaf, ("value", "unit", *tags, *comment_keys), key)
+    unit, factor = read_unit(leaf, dimension, source=source, key=key, error=error,
+                             units=units)
     for tag, choices in tags.items():
-        if leaf.get(tag) not in choices:
-            raise error(f"{source}: '{key}.{tag}' is {leaf.get(tag)!r}; allowed: "
-                        f"{', '.join(choices)}")
-    return leaf["value"], unit, to_si(unit)
+        reader.choice(leaf, tag, choices, at=key)
+    return leaf["value"], unit, factor
 
 
 def _checked(x: float, unit: str, factor: float, check: str, reason: str, *, source: str,
@@ -119,32 +135,40 @@ def _checked(x: float, unit: str, factor: float, check: str, reason: str, *, sou
     si = float(x) * factor
     if not _satisfies(si, check):
         why = f" ({reason})" if reason else ""
-        raise error(f"{source}: '{key}' is {float(x):g} {unit}; it must be {CHECKS[check]}{why}")
+        raise KeyReader(source, error).err(key, f"is {float(x):g} {unit}; it must be "
+                                                f"{CHECKS[check]}{why}")
     return si
 
 
 def parse_quantity(leaf: Any, dimension: str, *, source: str, key: str, check: str = "any",
                    reason: str = "", error: type[UserError] = UserError,
-                   tags: Mapping[str, Sequence[str]] | None = None) -> float:
+                   tags: Mapping[str, Sequence[str]] | None = None,
+                   units: Sequence[str] | None = None,
+                   comment_keys: Sequence[str] = ("note",)) -> float:
     """One number in SI from a ``{value: x, unit: u}`` leaf of `dimension`.
 
     source: the file (for the message); key: the leaf's key path (``fins.area``);
     check: a name of `CHECKS` the SI value must satisfy (reason: why, for the message);
     tags: further required keys of the leaf and the values each allows
-    (``{"source": ("paper", ...)}``); error: the error kind to raise.
+    (``{"source": ("paper", ...)}``); units: the spellings the leaf may use (default:
+    every unit of `dimension`); comment_keys: keys the leaf may hold as free text;
+    error: the error kind to raise.
     """
     tags = tags or {}
     value, unit, factor = _unpack(leaf, dimension, source=source, key=key, error=error,
-                                  tags=tags)
+                                  tags=tags, units=units, comment_keys=comment_keys)
     if not is_number(value):
-        raise error(f"{source}: '{key}.value' must be a finite number, got {value!r}")
+        raise KeyReader(source, error).err(f"{key}.value", f"must be a finite number, got "
+                                                           f"{value!r}")
     return _checked(value, unit, factor, check, reason, source=source, key=key, error=error)
 
 
 def parse_quantities(leaf: Any, dimension: str, *, source: str, key: str,
                      size: int | None = None, broadcast: bool = False, check: str = "any",
                      reason: str = "", error: type[UserError] = UserError,
-                     tags: Mapping[str, Sequence[str]] | None = None) -> tuple[float, ...]:
+                     tags: Mapping[str, Sequence[str]] | None = None,
+                     units: Sequence[str] | None = None,
+                     comment_keys: Sequence[str] = ("note",)) -> tuple[float, ...]:
     """A tuple of numbers in SI from a ``{value: [x, ...], unit: u}`` leaf.
 
     size: the number of values required (None: any number); broadcast: one number stands
@@ -152,14 +176,14 @@ def parse_quantities(leaf: Any, dimension: str, *, source: str, key: str,
     """
     tags = tags or {}
     value, unit, factor = _unpack(leaf, dimension, source=source, key=key, error=error,
-                                  tags=tags)
+                                  tags=tags, units=units, comment_keys=comment_keys)
     if broadcast and size is not None and is_number(value):
         value = [value] * size
     if (not isinstance(value, list) or (size is not None and len(value) != size)
             or not all(is_number(x) for x in value)):
         count = f"{size} " if size is not None else ""
         extra = " (or one number for all)" if broadcast else ""
-        raise error(f"{source}: '{key}.value' must be a list of {count}finite numbers{extra}, "
-                    f"got {value!r}")
+        raise KeyReader(source, error).err(f"{key}.value", f"must be a list of {count}finite "
+                                                           f"numbers{extra}, got {value!r}")
     return tuple(_checked(x, unit, factor, check, reason, source=source, key=f"{key}[{i}]",
                           error=error) for i, x in enumerate(value))

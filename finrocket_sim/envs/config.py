@@ -9,7 +9,6 @@ key path and the fix.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -18,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.core.errors import UserError
-from finrocket_sim.core.units import to_si, units_of
-from finrocket_sim.core.yamlio import read_yaml
+from finrocket_sim.core.units import parse_quantities, parse_quantity
+from finrocket_sim.core.yamlio import KeyReader, read_yaml
 
 __all__ = ["RANDOMISE_KEYS", "Range", "TaskFile", "TaskFileError", "load_task_file",
            "task_file_path"]
@@ -48,7 +47,10 @@ INITIAL_KEYS: dict[str, str] = {
     "roll": "angle", "pitch": "angle", "yaw": "angle",
     "roll_rate": "rate", "pitch_rate": "rate", "yaw_rate": "rate",
 }
-_LEAF_KEYS = {"value", "unit", "note", "source"}
+#: the unit kinds whose values cannot be negative
+_NONNEGATIVE = ("scale", "count", "speed", "length", "time")
+#: the free-text keys a leaf may carry beside value and unit
+_COMMENT_KEYS = ("note", "source")
 
 
 class TaskFileError(UserError, ValueError):
@@ -105,85 +107,54 @@ def load_task_file(path: str | Path, *, reference_keys: dict[str, str],
     path = Path(path)
     src = str(path)
     raw = read_yaml(path, what="task file", error=TaskFileError)
-    if not isinstance(raw, dict):
-        raise TaskFileError(f"{src}: a task file is a mapping, got {type(raw).__name__}")
-    top = {"name", "description", "time_limit", "control_timestep", "initial", "randomise",
-           "reference", "reward"}
-    _reject_unknown(raw, top, src, "")
-    for key in top - {"description"}:
-        if key not in raw:
-            raise TaskFileError(f"{src}: missing key '{key}'")
-    time_limit = _fixed(raw["time_limit"], "time", src, "time_limit")
-    control_dt = _fixed(raw["control_timestep"], "time", src, "control_timestep")
+    rd = KeyReader(src, TaskFileError)
+    top = ("name", "description", "time_limit", "control_timestep", "initial", "randomise",
+           "reference", "reward")
+    rd.document(raw, "task file", top)
+    for key in top:
+        if key not in raw and key != "description":
+            raise rd.err(key, f"is missing; a task file gives {', '.join(top)}")
+    time_limit = _fixed(raw["time_limit"], "time", rd, "time_limit")
+    control_dt = _fixed(raw["control_timestep"], "time", rd, "control_timestep")
     return TaskFile(
         name=str(raw["name"]), description=str(raw.get("description", "")).strip(),
         source=src, time_limit=time_limit, control_timestep=control_dt,
-        initial=_section(raw, "initial", INITIAL_KEYS, src),
-        randomise=_section(raw, "randomise", RANDOMISE_KEYS, src),
-        reference=_section(raw, "reference", reference_keys, src),
-        reward=_section(raw, "reward", reward_keys, src))
+        initial=_section(raw, "initial", INITIAL_KEYS, rd),
+        randomise=_section(raw, "randomise", RANDOMISE_KEYS, rd),
+        reference=_section(raw, "reference", reference_keys, rd),
+        reward=_section(raw, "reward", reward_keys, rd))
 
 
-def _reject_unknown(d: dict, allowed, src: str, path: str) -> None:
-    for k in d:
-        if k not in allowed:
-            where = f"{path}.{k}" if path else str(k)
-            raise TaskFileError(f"{src}: unknown key '{where}'; allowed here: "
-                                f"{', '.join(sorted(allowed))}")
-
-
-def _section(raw: dict, name: str, keys: dict[str, str], src: str) -> dict:
-    d = raw[name]
-    if not isinstance(d, dict):
-        raise TaskFileError(f"{src}: '{name}' must be a mapping of {{value, unit}} leaves")
-    _reject_unknown(d, keys, src, name)
+def _section(raw: dict, name: str, keys: dict[str, str], rd: KeyReader) -> dict:
+    d = rd.mapping(raw[name], name, keys)
     out = {}
     for key, kind in keys.items():
         if key not in d:
-            raise TaskFileError(f"{src}: missing key '{name}.{key}'")
-        out[key] = _range(d[key], kind, src, f"{name}.{key}")
+            raise rd.err(f"{name}.{key}", "is missing; give it as {value, unit}")
+        out[key] = _range(d[key], kind, rd, f"{name}.{key}")
     return out
 
 
-def _factor(leaf: Any, kind: str, src: str, path: str) -> tuple[Any, float]:
-    if not isinstance(leaf, dict) or "value" not in leaf or "unit" not in leaf:
-        raise TaskFileError(f"{src}: '{path}' must be a mapping {{value: ..., unit: ...}}")
-    _reject_unknown(leaf, _LEAF_KEYS, src, path)
-    units = ("-",) if kind == "count" else units_of(_DIMENSION[kind])
-    if leaf["unit"] not in units:
-        raise TaskFileError(f"{src}: '{path}.unit' is {leaf['unit']!r}; allowed: "
-                            f"{', '.join(units)}")
-    return leaf["value"], to_si(leaf["unit"])
+def _leaf_options(kind: str, rd: KeyReader, path: str, check: str) -> dict:
+    """The unit parser's options for a leaf of a unit kind (a count is in '-' only)."""
+    return dict(source=rd.source, key=path, check=check, error=rd.error,
+                units=("-",) if kind == "count" else None, comment_keys=_COMMENT_KEYS)
 
 
-def _number(v: Any, src: str, path: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise TaskFileError(f"{src}: '{path}.value' must be a finite number, got {v!r}")
-    return float(v)
+def _fixed(leaf: Any, kind: str, rd: KeyReader, path: str) -> float:
+    return parse_quantity(leaf, _DIMENSION[kind], **_leaf_options(kind, rd, path, "positive"))
 
 
-def _fixed(leaf: Any, kind: str, src: str, path: str) -> float:
-    value, factor = _factor(leaf, kind, src, path)
-    x = _number(value, src, path) * factor
-    if x <= 0:
-        raise TaskFileError(f"{src}: '{path}.value' must be > 0, got {value!r}")
-    return x
-
-
-def _range(leaf: Any, kind: str, src: str, path: str) -> Range:
-    value, factor = _factor(leaf, kind, src, path)
-    if isinstance(value, list):
-        if len(value) != 2:
-            raise TaskFileError(f"{src}: '{path}.value' must be a number or a list "
-                                f"[low, high], got {len(value)} entries")
-        low, high = (_number(v, src, path) for v in value)
+def _range(leaf: Any, kind: str, rd: KeyReader, path: str) -> Range:
+    """A leaf whose value is a number or a list [low, high]."""
+    check = "nonneg" if kind in _NONNEGATIVE else "any"
+    options = _leaf_options(kind, rd, path, check)
+    if isinstance(leaf, dict) and isinstance(leaf.get("value"), list):
+        low, high = parse_quantities(leaf, _DIMENSION[kind], size=2, **options)
     else:
-        low = high = _number(value, src, path)
+        low = high = parse_quantity(leaf, _DIMENSION[kind], **options)
     if low > high:
-        raise TaskFileError(f"{src}: '{path}.value' [{low:g}, {high:g}]: low must not "
-                            "exceed high")
-    if kind in ("scale", "count", "speed", "length", "time") and low < 0:
-        raise TaskFileError(f"{src}: '{path}.value' must be >= 0, got {low:g}")
+        raise rd.err(f"{path}.value", f"is {leaf['value']!r}; low must not exceed high")
     if kind == "count" and (low != int(low) or high != int(high)):
-        raise TaskFileError(f"{src}: '{path}.value' must be whole numbers")
-    return Range(low * factor, high * factor)
+        raise rd.err(f"{path}.value", f"is {leaf['value']!r}; it must be whole numbers")
+    return Range(low, high)

@@ -15,6 +15,7 @@ from pathlib import Path
 from dm_control.rl import control
 
 from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.core.yamlio import KeyReader
 from finrocket_sim.envs.config import TaskFileError, load_task_file, task_file_path
 from finrocket_sim.envs.physics import RigPhysics
 from finrocket_sim.envs.randomise import check_ranges
@@ -28,7 +29,7 @@ from finrocket_sim.envs.tasks import (
 )
 from finrocket_sim.params import Params, load_preset
 
-__all__ = ["TASKS", "load", "whole_steps"]
+__all__ = ["TASKS", "load"]
 
 #: task name -> task class; each reads finrocket_sim/envs/<name>.yaml
 TASKS: dict[str, type[RigTask]] = {
@@ -36,17 +37,6 @@ TASKS: dict[str, type[RigTask]] = {
     "attitude_hold": AttitudeHold,
     "roll_rate_track": RollRateTrack,
 }
-_REL = 1e-9  # relative tolerance of the whole-multiple checks (decimal times in binary)
-
-
-def whole_steps(duration: float, step: float, what: str, unit_of: str) -> int:
-    """duration / step as a whole number >= 1, or a TaskFileError saying what to change."""
-    n = round(duration / step)
-    if n < 1 or abs(duration - n * step) > _REL * max(duration, step):
-        raise TaskFileError(f"{what} {duration:.6g} s is not a whole multiple of the "
-                            f"{unit_of} {step:.6g} s; choose a multiple of {step:.6g} s")
-    return n
-
 
 def load(task: str, config: str = "rig", seed: int | None = 0, *, preset: str | Params = "paper",
          time_limit: float | None = None, control_timestep: float | None = None,
@@ -89,8 +79,12 @@ def load(task: str, config: str = "rig", seed: int | None = 0, *, preset: str | 
     for name, v in (("control_timestep", ctrl), ("time_limit", limit)):
         if not (math.isfinite(v) and v > 0):
             raise TaskFileError(f"{name} must be a positive number of seconds, got {v!r}")
-    n_sub = whole_steps(ctrl, dt, "control_timestep", "physics step")
-    n_steps = whole_steps(limit, n_sub * dt, "time_limit", "control timestep")
+    # a value passed to load() is an option; one from the task file is a key of that file
+    file_keys, options = KeyReader(spec.source, TaskFileError), KeyReader(None, TaskFileError)
+    n_sub = (file_keys if control_timestep is None else options).whole_steps(
+        ctrl, dt, key="control_timestep")
+    n_steps = (file_keys if time_limit is None else options).whole_steps(
+        limit, n_sub * dt, key="time_limit", step_name="control step")
     task_ = cls(spec, episode_steps=n_steps, control_timestep=n_sub * dt, action=action,
                 out_of_bounds=out_of_bounds, randomise=randomise, random=seed)
     # the Environment ends an episode at step_count >= time_limit / control step; half a

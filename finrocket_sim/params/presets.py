@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.core.units import dimension_of, parse_quantities, parse_quantity
-from finrocket_sim.core.yamlio import MAX_BYTES, parse_yaml, read_yaml
+from finrocket_sim.core.yamlio import KeyReader, decode_text, parse_yaml, read_bytes
 from finrocket_sim.params.mass import mass_properties
 from finrocket_sim.params.schema import (
     SOURCES,
@@ -71,15 +71,8 @@ def load_preset(name_or_path: str | Path) -> Params:
                 f"unknown preset '{s}': choose one of {', '.join(preset_names())} "
                 "or give the path of a .yaml preset file")
         path = preset_path(s)
-    try:
-        data = path.read_bytes() if path.is_file() else None
-        text = None if data is None or len(data) > MAX_BYTES else data.decode("utf-8-sig")
-    except (OSError, UnicodeDecodeError):
-        text = None
-    if text is None:  # read_yaml says what is wrong with the file
-        return params_from_dict(read_yaml(path, what="preset file", error=ParamError),
-                                source=str(path))
-    return _parse_preset(str(path), text)
+    data = read_bytes(path, what="preset file", error=ParamError)
+    return _parse_preset(str(path), decode_text(data, source=str(path), error=ParamError))
 
 
 @functools.lru_cache(maxsize=64)
@@ -96,38 +89,26 @@ def params_from_dict(raw: Any, *, source: str = "<dict>", check: bool = True) ->
 
     check=False skips the cross-field physics checks (used while identifying values).
     """
-    if not isinstance(raw, dict):
-        raise ParamError(f"{source}: a preset is a mapping of groups, got {type(raw).__name__}")
-    allowed = {"name", "description", *_GROUPS}
-    _reject_unknown(raw, allowed, source, "")
+    reader = KeyReader(source, ParamError)
+    reader.document(raw, "preset", {"name", "description", *_GROUPS})
     missing = [g for g in _GROUPS if g not in raw]
     if missing:
-        raise ParamError(f"{source}: missing group(s) {', '.join(missing)}")
+        raise reader.err(missing[0], f"is missing; a preset has every group of "
+                                     f"{', '.join(_GROUPS)}")
     groups = {}
     for gname, cls in _GROUPS.items():
-        groups[gname] = _build(cls, raw[gname], source, gname)
+        groups[gname] = _build(cls, raw[gname], reader, gname)
     name = raw.get("name", Path(source).stem)
     if not isinstance(name, str):
-        raise ParamError(f"{source}: key 'name' must be a string")
+        raise reader.err("name", f"is {name!r}; it must be a string")
     p = Params(name=name, source=source, **groups)
     if check:
         check_physics(p)
     return p
 
 
-def _reject_unknown(d: dict, allowed: set, source: str, path: str) -> None:
-    for k in d:
-        if k not in allowed:
-            where = f"{path}.{k}" if path else str(k)
-            raise ParamError(
-                f"{source}: unknown key '{where}'; allowed here: {', '.join(sorted(allowed))}")
-
-
-def _build(cls, raw: Any, source: str, path: str):
-    if not isinstance(raw, dict):
-        raise ParamError(f"{source}: '{path}' must be a mapping of parameters")
-    names = {f.name for f in fields(cls)}
-    _reject_unknown(raw, names, source, path)
+def _build(cls, raw: Any, reader: KeyReader, path: str):
+    raw = reader.mapping(raw, path, [f.name for f in fields(cls)])
     kwargs = {}
     for f in fields(cls):
         key = f"{path}.{f.name}"
@@ -136,26 +117,22 @@ def _build(cls, raw: Any, source: str, path: str):
             if kind == "list":
                 kwargs[f.name] = ()
                 continue
-            raise ParamError(f"{source}: missing key '{key}' ({f.metadata.get('doc', '')})")
+            raise reader.err(key, f"is missing; give it ({f.metadata.get('doc', '')})")
         leaf = raw[f.name]
         if kind == "group":
-            kwargs[f.name] = _build(Bearing, leaf, source, key)
+            kwargs[f.name] = _build(Bearing, leaf, reader, key)
         elif kind == "setting":
-            kwargs[f.name] = _setting(leaf, f, source, key)
+            kwargs[f.name] = _setting(raw, f, reader, path)
         else:
-            kwargs[f.name] = _quantity(leaf, f, source, key)
+            kwargs[f.name] = _quantity(leaf, f, reader.source, key)
     return cls(**kwargs)
 
 
-def _setting(leaf: Any, f, source: str, key: str):
+def _setting(group: dict, f, reader: KeyReader, path: str):
     choices = f.metadata.get("choices")
     if choices is not None:
-        if leaf not in choices:
-            raise ParamError(f"{source}: '{key}' is {leaf!r}; allowed: {', '.join(choices)}")
-        return leaf
-    if isinstance(leaf, bool) or not isinstance(leaf, int) or leaf < 1:
-        raise ParamError(f"{source}: '{key}' must be a positive integer, got {leaf!r}")
-    return leaf
+        return reader.choice(group, f.name, choices, at=path)
+    return reader.integer(group, f.name, at=path, lo=1)
 
 
 def _quantity(leaf: Any, f, source: str, key: str):

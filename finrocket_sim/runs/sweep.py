@@ -25,7 +25,6 @@ mapping itself, inline.
 from __future__ import annotations
 
 import hashlib
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,8 +33,8 @@ import numpy as np
 
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import STEP_SIGNAL
-from finrocket_sim.core.units import dimension_of, to_si, units_of
-from finrocket_sim.core.yamlio import parse_yaml
+from finrocket_sim.core.units import dimension_of, is_number, read_unit, units_of
+from finrocket_sim.core.yamlio import KeyReader, decode_text, parse_yaml, read_bytes
 from finrocket_sim.params.keys import quantity_at, with_value
 from finrocket_sim.params.schema import Params
 from finrocket_sim.runs.sweep_loop import (
@@ -59,7 +58,7 @@ FIGURES = ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s"
            "settling_time_s")
 _TOP_KEYS = {"name", "description", "scenario", "runs", "seed", "chunk", "vary", "metrics",
              "keep", "targets"}
-_ANGLE = {"deg": math.pi / 180.0, "rad": 1.0}
+KEEP = ("metrics", "trajectories")
 
 
 class SweepError(UserError, ValueError):
@@ -137,54 +136,33 @@ class RunSpec:
 def load_sweep(path: str | Path, *, runs: int | None = None) -> Sweep:
     """Read and validate a sweep file; ``runs`` overrides the file's run count."""
     path = Path(path)
-    if path.is_dir():
-        raise SweepError(f"{path}: is a directory, not a sweep file")
-    if not path.is_file():
-        raise SweepError(f"{path}: no such sweep file")
-    data = path.read_bytes()
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise SweepError(f"{path}: is not UTF-8 text; save it as UTF-8") from None
-    raw = parse_yaml(text, source=str(path), error=SweepError)
+    data = read_bytes(path, what="sweep file", error=SweepError)
+    raw = parse_yaml(decode_text(data, source=str(path), error=SweepError), source=str(path),
+                     error=SweepError)
     return sweep_from_dict(raw, source=str(path), base_dir=path.parent,
                            digest=hashlib.sha256(data).hexdigest(), runs=runs)
 
 
-def _err(source: str, key: str, msg: str) -> SweepError:
-    return SweepError(f"{source}: '{key}' {msg}")
-
-
-def _int(raw: dict, key: str, source: str, default: int | None, lo: int, hi: int) -> int:
-    v = raw.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-        raise _err(source, key, f"must be an integer in [{lo}, {hi}], got {v!r}")
-    return v
-
-
 def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = ".",
                     digest: str = "", runs: int | None = None) -> Sweep:
-    if not isinstance(raw, dict):
-        raise SweepError(f"{source}: a sweep is a mapping of keys ({', '.join(sorted(_TOP_KEYS))})")
-    reject_moved_keys(raw, source=source, error=SweepError)
-    unknown = sorted(set(raw) - _TOP_KEYS)
-    if unknown:
-        raise _err(source, unknown[0],
-                   f"is not a sweep key; allowed: {', '.join(sorted(_TOP_KEYS))}")
+    rd = KeyReader(source, SweepError)
+    if isinstance(raw, dict):  # a sweep's own controller or reference: say where they go
+        reject_moved_keys(raw, source=source, error=SweepError)
+    rd.document(raw, "sweep", _TOP_KEYS)
     name = raw.get("name")
     if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
-        raise _err(source, "name", "must be a name of letters, digits, '_' and '-'")
+        raise rd.err("name", f"is {name!r}; it must be a name of letters, digits, '_' and '-'")
     scen = raw.get("scenario")
     if not isinstance(scen, (str, dict)):
-        raise _err(source, "scenario", "must be the path of a scenario file, or a scenario "
-                                       "mapping (name, preset, config, duration, ...)")
+        raise rd.err("scenario", "must be the path of a scenario file, or a scenario "
+                                 "mapping (name, preset, config, duration, ...)")
     inline = scen if isinstance(scen, dict) else None
     scen_path = (None if inline is not None else
                  Path(scen) if Path(scen).is_absolute() else Path(base_dir) / scen)
-    n = runs if runs is not None else raw.get("runs", 100)
-    n = _int({"runs": n}, "runs", source, 100, 1, 10_000_000)
-    seed = _int(raw, "seed", source, 0, 0, 2**63 - 1)
-    chunk = _int(raw, "chunk", source, 64, 1, 100_000)
+    n = rd.integer({"runs": raw.get("runs", 100) if runs is None else runs}, "runs", lo=1,
+                   hi=10_000_000)
+    seed = rd.integer(raw, "seed", lo=0, hi=2**63 - 1, default=0)
+    chunk = rd.integer(raw, "chunk", lo=1, hi=100_000, default=64)
     from finrocket_sim.runs.scenario import load_scenario, scenario_from_dict  # its own checks
 
     base = (scenario_from_dict(inline, source=f"{source} scenario", base_dir=base_dir)
@@ -192,26 +170,23 @@ def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = 
     loop = parse_closed_loop(raw, source=source, scenario=base, error=SweepError)
     vary = raw.get("vary", {})
     if not isinstance(vary, dict) or not vary:
-        raise _err(source, "vary", "must map at least one key path to a distribution")
+        raise rd.err("vary", "must map at least one key path to a distribution")
     if DELAY_KEY in vary and loop is None:
-        raise _err(source, f"vary.{DELAY_KEY}", "varies a controller's delay: the base "
-                                                 "scenario needs a 'controller' (closed loop)")
+        raise rd.err(f"vary.{DELAY_KEY}", "varies a controller's delay: the base scenario "
+                                           "needs a 'controller' (closed loop)")
     if any(k.split(".")[0] == "simulation" for k in vary):
-        raise _err(source, "vary", "cannot vary 'simulation.*': the runs of a batch share "
-                                   "the physics time step")
-    variations = tuple(_variation(k, v, base.params, source) for k, v in vary.items())
-    metrics = raw.get("metrics", {})
-    if not isinstance(metrics, dict):
-        raise _err(source, "metrics", "must be a mapping {axes: [pitch, yaw, roll]}")
+        raise rd.err("vary", "cannot vary 'simulation.*': the runs of a batch share the "
+                             "physics time step")
+    variations = tuple(_variation(k, v, base.params, rd) for k, v in vary.items())
+    metrics = rd.mapping(raw.get("metrics", {}), "metrics", ("axes",))
     default_axes = [loop.axis] if loop else [a for a in STEP_SIGNAL if _excited(base, a)]
     axes = metrics.get("axes", default_axes)
     if not isinstance(axes, list) or not axes or any(a not in STEP_SIGNAL for a in axes):
-        raise _err(source, "metrics.axes", f"must be a list from {', '.join(STEP_SIGNAL)}")
-    keep = raw.get("keep", {"what": "metrics"})
-    what = keep.get("what", "metrics") if isinstance(keep, dict) else None
-    if what not in ("metrics", "trajectories"):
-        raise _err(source, "keep.what", "must be 'metrics' or 'trajectories'")
-    down = _int(keep, "downsample", source + " keep", 10, 1, 100_000)
+        raise rd.err("metrics.axes", f"is {axes!r}; it must be a list from "
+                                     f"{', '.join(STEP_SIGNAL)}")
+    keep = rd.mapping(raw.get("keep", {}), "keep", ("what", "downsample"))
+    what = rd.choice(keep, "what", KEEP, at="keep", default="metrics")
+    down = rd.integer(keep, "downsample", at="keep", lo=1, hi=100_000, default=10)
     return Sweep(name=name, description=str(raw.get("description", "")), source=source,
                  scenario_path=scen_path, runs=n, seed=seed, chunk=chunk,
                  variations=variations, axes=tuple(axes), keep=what, downsample=down,
@@ -226,66 +201,61 @@ def _excited(scenario, axis: str) -> bool:
     return bool(np.any(np.abs(u @ CHANNELS[axis][0]) > 0))
 
 
-def _variation(key: str, spec: Any, params: Params, source: str) -> Variation:
+def _variation(key: str, spec: Any, params: Params, rd: KeyReader) -> Variation:
     where = f"vary.{key}"
-    if not isinstance(spec, dict) or spec.get("distribution") not in DISTRIBUTIONS:
-        raise _err(source, where, "must be a mapping with 'distribution' one of "
-                                  f"{', '.join(DISTRIBUTIONS)}")
-    dist = spec["distribution"]
+    spec = rd.mapping(spec, where)
+    dist = rd.choice(spec, "distribution", DISTRIBUTIONS, at=where)
     need = DISTRIBUTIONS[dist]
-    extra = sorted(set(spec) - need - {"distribution", "unit"})
+    rd.reject_unknown(spec, need | {"distribution", "unit"}, where)
     missing = sorted(need - set(spec))
-    if extra or missing:
-        what = f"unknown key {extra[0]}" if extra else f"missing {missing[0]}"
-        raise _err(source, where, f"a {dist} distribution takes {', '.join(sorted(need))} "
-                                  f"(and 'unit'); {what}")
+    if missing:
+        raise rd.err(f"{where}.{missing[0]}", f"is missing; a {dist} distribution takes "
+                                              f"{', '.join(sorted(need))} (and 'unit')")
     per_fin = False
+    units = None  # the spellings of the dimension
+    hint = None
     if key in SCALE_KEYS:
-        factors, si_unit = {"-": 1.0, "%": 0.01}, "-"
+        dimension, si_unit = "ratio", "-"
     elif key == BIAS_KEY:
-        factors, si_unit, per_fin = _ANGLE, "rad", True
+        dimension, si_unit, per_fin = "angle", "rad", True
     elif key == DELAY_KEY:
-        factors, si_unit = {u: to_si(u) for u in units_of("time")}, "s"
+        dimension, si_unit = "time", "s"
     else:
         try:
             _, si_unit = quantity_at(params, key)
         except KeyError as exc:
-            raise _err(source, where, f"is not a preset quantity ({exc.args[0]} is unknown); "
-                                      "use a key path of the preset (e.g. fins.lift_slope), "
-                                      f"or one of {', '.join((*SCALE_KEYS, BIAS_KEY))}") from None
-        factors = {"%": 0.01, **{u: to_si(u) for u in units_of(dimension_of(si_unit))}}
-    unit = spec.get("unit", si_unit)  # default: the key's own SI unit
+            raise rd.err(where, f"is not a preset quantity ({exc.args[0]} is unknown); use a "
+                                "key path of the preset (e.g. fins.lift_slope), or one of "
+                                f"{', '.join((*SCALE_KEYS, BIAS_KEY))}") from None
+        dimension = dimension_of(si_unit)
+        # '%': relative to the preset's value
+        units = tuple(dict.fromkeys(("%", *units_of(dimension))))
+        hint = f"% of the preset's value, or units of {dimension}"
+    unit, f = read_unit(spec, dimension, source=rd.source, key=where, error=rd.error,
+                        units=units, hint=hint, default=si_unit)
     relative = unit == "%" and key not in SCALE_KEYS
-    if unit not in factors:
-        raise _err(source, f"{where}.unit", f"is {unit!r}; allowed: {', '.join(factors)}")
-    f = factors[unit]
     args = {}
     for k in sorted(need):
         v = spec[k]
         if k == "values":
-            if not isinstance(v, list) or not v or not all(_number(x) for x in v):
-                raise _err(source, f"{where}.values", "must be a non-empty list of numbers")
+            if not isinstance(v, list) or not v or not all(is_number(x) for x in v):
+                raise rd.err(f"{where}.values", f"is {v!r}; it must be a non-empty list of "
+                                                "numbers")
             args[k] = tuple(float(x) * f for x in v)
         elif k == "n":
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise _err(source, f"{where}.n", "must be a positive integer")
-            args[k] = v
+            args[k] = rd.integer(spec, "n", at=where, lo=1)
         elif k == "sigma":
-            if not _number(v) or v <= 0:
-                raise _err(source, f"{where}.sigma", "must be a positive number (log-space)")
+            if not is_number(v) or v <= 0:
+                raise rd.err(f"{where}.sigma", f"is {v!r}; it must be a number > 0 (log-space)")
             args[k] = float(v)
         else:
-            if not _number(v):
-                raise _err(source, f"{where}.{k}", f"must be a number, got {v!r}")
+            if not is_number(v):
+                raise rd.err(f"{where}.{k}", f"is {v!r}; it must be a number")
             args[k] = float(v) * f
     if ("std" in args and args["std"] < 0) or ("low" in args and args["low"] > args["high"]):
-        raise _err(source, where, "needs std >= 0 and low <= high")
+        raise rd.err(where, "needs std >= 0 and low <= high")
     return Variation(key=key, distribution=dist, args=args, unit=unit, si_unit=si_unit,
                      relative=relative, per_fin=per_fin)
-
-
-def _number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 # ---------------------------------------------------------------------------------------

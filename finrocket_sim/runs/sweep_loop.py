@@ -91,12 +91,15 @@ class ClosedLoop:
 
 def reject_moved_keys(raw: dict, *, source: str, error: type[UserError] = _Err) -> None:
     """A sweep's own ``controller``/``reference`` keys: they belong to its base scenario."""
+    from finrocket_sim.core.yamlio import KeyReader
+
+    rd = KeyReader(source, error)
     for key, moved in (("controller", "controller: ../controllers/lqr.yaml"),
                        ("reference", "references: [{track: pitch, signal: step, ...}]")):
         if key in raw:
-            raise error(f"{source}: '{key}' belongs in the base scenario ('{moved}' under "
-                        "'scenario:', or in the scenario file): a closed-loop sweep flies "
-                        "the scenario's own controller and reference")
+            raise rd.err(key, f"belongs in the base scenario ('{moved}' under 'scenario:', or "
+                              "in the scenario file): a closed-loop sweep flies the "
+                              "scenario's own controller and reference")
 
 
 def parse_closed_loop(raw: dict, *, source: str, scenario,
@@ -104,6 +107,8 @@ def parse_closed_loop(raw: dict, *, source: str, scenario,
     """The closed loop of a sweep whose base scenario has a ``controller`` (None: open
     loop): that controller, the scenario's one step reference, and the sweep's
     ``targets``."""
+    from finrocket_sim.core.yamlio import KeyReader
+
     ctl = scenario.controller
     if ctl is None:
         if "targets" in raw:
@@ -126,30 +131,28 @@ def parse_closed_loop(raw: dict, *, source: str, scenario,
     if ref.stop is not None:
         raise error(f"{source}: the scenario's reference step has a 'stop'; a sweep's step "
                     "figures need the step held to the end: remove it")
-    ts = scenario.sample_period
-    m = ctl.dt / ts
-    if round(m) < 1 or abs(m - round(m)) > 1e-9 * m:
-        raise error(f"{source}: the scenario's controller runs every {ctl.dt * 1e3:g} ms, "
-                    f"not a whole multiple of the scenario's sample period {ts * 1e3:g} ms; "
-                    "give the scenario a sample_rate whose period divides the controller's")
+    m = KeyReader(source, error).whole_steps(
+        ctl.dt, scenario.sample_period, key="scenario.controller", rate=True, unit="ms",
+        step_name="scenario's sample period",
+        fix="give the scenario a sample_rate whose period divides the controller's")
     node = scenario.raw.get("controller")
     loop = ClosedLoop(controller_source=node if isinstance(node, str) else "inline",
                       axis=_SIGNAL_AXIS[ref.target], signal=ref.target,
                       amplitude=ref.amplitude, start=ref.start, period=ctl.dt,
-                      samples_per_update=int(round(m)), design_delay=ctl.delay * ctl.dt,
+                      samples_per_update=m, design_delay=ctl.delay * ctl.dt,
                       fin_limit=ctl.fin_limit, targets=())
     return _with_targets(loop, raw.get("targets"), source, error)
 
 
 def _with_targets(loop: ClosedLoop, node: Any, source: str, error) -> ClosedLoop:
+    from finrocket_sim.core.yamlio import KeyReader
+
     if node is None:
         return loop
-    if not isinstance(node, dict) or not node:
-        raise error(f"{source}: 'targets' must map {', '.join(TARGETS)} to {{value, unit}}")
-    bad = sorted(set(node) - set(TARGETS))
-    if bad:
-        raise error(f"{source}: unknown key 'targets.{bad[0]}'; allowed: "
-                    f"{', '.join(TARGETS)}")
+    rd = KeyReader(source, error)
+    if not rd.mapping(node, "targets", TARGETS):
+        raise rd.err("targets", f"is empty; map one or more of {', '.join(TARGETS)} to "
+                                "{value, unit}")
     cols = dict(zip(CL_FIGURES, loop.columns(), strict=False))
     out = []
     for key, (dim, fig) in TARGETS.items():

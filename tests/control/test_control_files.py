@@ -33,12 +33,12 @@ def test_units_are_converted_at_the_edge():
 
 @pytest.mark.parametrize(("change", "key", "fix"), [
     ({"rate": {"value": 100, "unit": "rpm"}}, "'rate.unit'", "allowed: Hz"),
-    ({"type": "fuzzy"}, "'type'", "choose one of lqr, pid, state_space"),
+    ({"type": "fuzzy"}, "'type'", "allowed: lqr, pid, state_space"),
     ({"delay_samples": 0.5}, "'delay_samples'", "whole number"),
     ({"pid": {"pitch": {"kp": {"value": -1.0, "unit": "s"}}}}, "'pid.pitch.kp.unit'",
      "allowed: -"),
     ({"pid": {"roll": {"kq": {"value": 1, "unit": "s"}}}}, "'pid.roll.kq'", "allowed here"),
-    ({"roll": "spin"}, "'roll'", "choose one of rate, angle"),
+    ({"roll": "spin"}, "'roll'", "allowed: rate, angle"),
 ])
 def test_bad_files_name_the_file_the_key_and_the_fix(tmp_path, change, key, fix):
     doc = {**PID, **change}

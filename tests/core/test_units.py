@@ -57,7 +57,7 @@ def test_is_number_refuses_bools_and_non_finite():
 @pytest.mark.parametrize("leaf, fragment", [
     (3.0, "f.yaml: 'a.b' must be a mapping {value: ..., unit: s|ms}, got 3.0"),
     ({"value": 1, "unit": "deg"}, "f.yaml: 'a.b.unit' is 'deg'; allowed: s, ms (units of time)"),
-    ({"value": 1}, "'a.b.unit' is None; allowed: s, ms"),
+    ({"value": 1}, "'a.b.unit' is missing; allowed: s, ms"),
     ({"value": "1", "unit": "s"}, "'a.b.value' must be a finite number, got '1'"),
     ({"value": math.inf, "unit": "s"}, "'a.b.value' must be a finite number"),
     ({"value": True, "unit": "s"}, "'a.b.value' must be a finite number"),
@@ -122,3 +122,22 @@ def test_error_kind_is_the_callers():
     with pytest.raises(FileError):
         parse_quantity({"value": 1, "unit": "furlong"}, "length", source="f", key="k",
                        error=FileError)
+
+
+def test_a_key_may_accept_fewer_units_than_its_dimension():
+    leaf = {"value": 2, "unit": "%"}
+    assert parse_quantity(leaf, "ratio", source="f", key="n") == 0.02
+    with pytest.raises(UserError, match=r"^f: 'n.unit' is '%'; allowed: -$"):
+        parse_quantity(leaf, "ratio", source="f", key="n", units=("-",))
+    with pytest.raises(UserError, match=r"'n.unit' is '%'; allowed: -$"):
+        parse_quantities({"value": [1, 2], "unit": "%"}, "ratio", source="f", key="n",
+                         units=("-",))
+
+
+def test_comment_keys_are_free_text_only_where_allowed():
+    leaf = {"value": 1, "unit": "s", "note": "why", "source": "bench, 2024"}
+    with pytest.raises(UserError, match=r"unknown key 'k.source'; allowed here: note, unit, "
+                                        r"value"):
+        parse_quantity(leaf, "time", source="f", key="k")
+    assert parse_quantity(leaf, "time", source="f", key="k",
+                          comment_keys=("note", "source")) == 1.0

@@ -60,8 +60,8 @@ def test_mass_model_is_physical_and_centred():
         ("fins.r_cp", 0.02, "outside the body radius"),
         ("fins.area", "big", "must be a finite number"),
         ("fins.area", True, "must be a finite number"),
-        ("body.n_strips", 0, "positive integer"),
-        ("body.n_strips", 2.5, "positive integer"),
+        ("body.n_strips", 0, "'body.n_strips' is 0; it must be a whole number >= 1"),
+        ("body.n_strips", 2.5, "'body.n_strips' is 2.5; it must be a whole number >= 1"),
         ("gimbal.euler_order", "abc", "allowed: zyx"),
         ("gimbal.roll.coulomb", 1.0, "sliding friction cannot exceed static"),
         ("parts.ballast_mass", 2.0, "CM is at x"),
@@ -92,7 +92,7 @@ def test_unknown_group_and_missing_group(write_preset):
         load_preset(write_preset(doc))
     doc = paper_doc()
     del doc["servo"]
-    with pytest.raises(ParamError, match="missing group"):
+    with pytest.raises(ParamError, match="'servo' is missing; a preset has every group of air"):
         load_preset(write_preset(doc))
 
 

@@ -15,8 +15,6 @@ from finrocket_sim.runs.scenario.validator import TOP_KEYS, ScenarioError, Valid
 
 __all__ = ["load_scenario", "scenario_from_dict"]
 
-_REL = 1e-9  # relative tolerance of the "whole multiple" checks
-
 
 def load_scenario(path: str | Path, *, overrides: dict | None = None) -> Scenario:
     """Load and validate a scenario file.
@@ -54,20 +52,15 @@ def scenario_from_dict(raw: Any, *, source: str = "<dict>",
     resolved against.
     """
     v = Validator(source, Path(base_dir))
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"{source}: a scenario is a mapping of keys "
-                            f"({', '.join(TOP_KEYS)}), got {type(raw).__name__}")
-    v.reject_unknown(raw, TOP_KEYS, "")
+    v.document(raw, "scenario", TOP_KEYS)
     name = v.string(raw, "name", "", required=True)
     description = v.string(raw, "description", "", default="")
     preset = v.string(raw, "preset", "", default="paper")
     params = _load_params(preset, v)
-    config = v.choice(raw, "config", "", CONFIGS, default="ideal")
+    config = v.choice(raw, "config", CONFIGS, default="ideal")
     duration = v.quantity(raw, "duration", "", "time", check="positive", required=True)
     rate = v.quantity(raw, "sample_rate", "", "frequency", check="positive", default=100.0)
-    seed = raw.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ScenarioError(f"{source}: 'seed' must be a non-negative integer, got {seed!r}")
+    seed = v.integer(raw, "seed", lo=0, default=0)
     _check_time_base(v, params, duration, rate)
     inputs = v.inputs(raw.get("inputs", []), rate)
     wind = v.wind(raw.get("wind", {}), params.air.speed)
@@ -92,16 +85,9 @@ def _load_params(preset: str, v: Validator) -> Params:
 
 
 def _check_time_base(v: Validator, p: Params, duration: float, rate: float) -> None:
+    """The sample period is a whole number of physics steps, the duration a whole number
+    of sample periods."""
     dt = p.simulation.timestep
-    steps = 1.0 / (rate * dt)
-    if round(steps) < 1 or abs(steps - round(steps)) > _REL * steps:
-        raise ScenarioError(
-            f"{v.source}: 'sample_rate' {rate:g} Hz: its period {1e3 / rate:.6g} ms is not a "
-            f"whole number of physics steps ({dt * 1e3:g} ms, preset {p.name}); choose a rate "
-            f"that divides {1 / dt:g} Hz, e.g. {1 / (max(1, round(steps)) * dt):g} Hz")
-    period = round(steps) * dt
-    n = duration / period
-    if abs(n - round(n)) > _REL * max(n, 1.0):
-        raise ScenarioError(
-            f"{v.source}: 'duration' {duration:g} s is not a whole number of sample periods "
-            f"({period:g} s at sample_rate {rate:g} Hz); use e.g. {round(n) * period:g} s")
+    steps = v.whole_steps(1.0 / rate, dt, key="sample_rate", rate=True, unit="ms",
+                          step_name=f"physics step of preset {p.name}")
+    v.whole_steps(duration, steps * dt, key="duration", step_name="sample period")

@@ -1,6 +1,7 @@
 """The checks of a scenario mapping, key by key: each failure is a `ScenarioError` naming
-the file, the key path and the fix. Every ``{value, unit}`` leaf goes through the one unit
-parser (`finrocket_sim.core.units`).
+the file, the key path and the fix. Mappings, choices and whole numbers are read by the
+shared `finrocket_sim.core.yamlio.KeyReader`; every ``{value, unit}`` leaf goes through
+the one unit parser (`finrocket_sim.core.units`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ import numpy as np
 
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CHANNELS
-from finrocket_sim.core.units import parse_quantities, parse_quantity, to_si, units_of
+from finrocket_sim.core.units import parse_quantities, parse_quantity, read_unit, units_of
+from finrocket_sim.core.yamlio import KeyReader
 from finrocket_sim.params import Params
 from finrocket_sim.runs.scenario.inputs import (
     INTERPOLATIONS,
@@ -50,57 +52,23 @@ class ScenarioError(UserError, ValueError):
     """A scenario is malformed; the message names the file, the key path and the fix."""
 
 
-class Validator:
-    """Validation helpers that know the file name (for the messages)."""
+class Validator(KeyReader):
+    """The shared key readers, bound to one scenario file, and the scenario's own checks."""
 
     def __init__(self, source: str, base_dir: Path):
-        self.source = source
+        super().__init__(source, ScenarioError)
         self.base_dir = base_dir
-
-    def err(self, key: str, msg: str) -> ScenarioError:
-        return ScenarioError(f"{self.source}: '{key}' {msg}")
-
-    @staticmethod
-    def join(path: str, key: str | int) -> str:
-        if isinstance(key, int):
-            return f"{path}[{key}]"
-        return f"{path}.{key}" if path else key
-
-    def reject_unknown(self, d: dict, allowed, path: str) -> None:
-        for k in d:
-            if k not in allowed:
-                where = self.join(path, str(k))
-                raise ScenarioError(f"{self.source}: unknown key '{where}'; allowed here: "
-                                    f"{', '.join(sorted(allowed))}")
-
-    def mapping(self, raw: Any, path: str) -> dict:
-        if raw is None:
-            return {}
-        if not isinstance(raw, dict):
-            raise self.err(path, f"must be a mapping, got {type(raw).__name__} {raw!r}")
-        return raw
 
     def string(self, d: dict, key: str, path: str, *, required: bool = False,
                default: str | None = None) -> str:
         where = self.join(path, key)
         if key not in d:
             if required:
-                raise self.err(where, "is missing: give the scenario a name (a string)")
+                raise self.err(where, "is missing; give the scenario a name (a string)")
             return default
         val = d[key]
         if not isinstance(val, str) or not val:
             raise self.err(where, f"must be a non-empty string, got {val!r}")
-        return val
-
-    def choice(self, d: dict, key: str, path: str, choices, *, default=None):
-        where = self.join(path, key)
-        if key not in d:
-            if default is None:
-                raise self.err(where, f"is missing; allowed: {', '.join(choices)}")
-            return default
-        val = d[key]
-        if val not in choices:
-            raise self.err(where, f"is {val!r}; allowed: {', '.join(map(str, choices))}")
         return val
 
     def quantity(self, d: dict, key: str, path: str, kind: str, *, check: str = "any",
@@ -129,20 +97,17 @@ class Validator:
 
     def input_term(self, raw: Any, path: str, rate: float) -> InputTerm:
         d = self.mapping(raw, path)
-        signal = self.choice(d, "signal", path, SIGNALS)
+        signal = self.choice(d, "signal", SIGNALS, at=path)
         self.reject_unknown(d, _TARGET_KEYS | _SIGNAL_KEYS[signal], path)
         has_ch, has_fin = "channel" in d, "fin" in d
         if has_ch == has_fin:
             raise self.err(path, "needs exactly one target: 'channel: pitch|yaw|roll' (the "
                                  "paper's U_theta, U_psi, U_phi) or 'fin: 1|2|3|4'")
         if has_ch:
-            target = self.choice(d, "channel", path, tuple(CHANNELS))
+            target = self.choice(d, "channel", CHANNELS, at=path)
             pattern = tuple(float(x) for x in CHANNELS[target][0])
         else:
-            fin = d["fin"]
-            if fin not in (1, 2, 3, 4) or isinstance(fin, bool):
-                raise self.err(self.join(path, "fin"), f"is {fin!r}; allowed: 1, 2, 3, 4")
-            target = f"fin{fin}"
+            target = f"fin{self.choice(d, 'fin', (1, 2, 3, 4), at=path)}"
             pattern = _FIN_PATTERNS[target]
         return InputTerm(target=target, pattern=pattern,
                          **self.shape(d, path, signal, rate, "angle"))
@@ -172,7 +137,7 @@ class Validator:
                                      required=True)
             kw["f1"] = self.quantity(d, "f1", path, "frequency", check="positive",
                                      required=True)
-            kw["sweep"] = self.choice(d, "sweep", path, SWEEPS, default="logarithmic")
+            kw["sweep"] = self.choice(d, "sweep", SWEEPS, at=path, default="logarithmic")
             nyq = rate / 2
             for k in ("f0", "f1"):
                 if kw[k] >= nyq:
@@ -187,12 +152,8 @@ class Validator:
         if not isinstance(fname, str) or not fname:
             raise self.err(where, "must name a CSV file (relative to the scenario file) with "
                                   "a header row holding 't_s' and a value column")
-        unit = d.get("unit")
-        if unit not in units_of(dim):
-            raise self.err(self.join(path, "unit"),
-                           f"is {unit!r}; give the unit of the table's values: "
-                           f"{', '.join(units_of(dim))}")
-        interp = self.choice(d, "interpolation", path, INTERPOLATIONS, default="linear")
+        _, factor = read_unit(d, dim, source=self.source, key=path, error=self.error)
+        interp = self.choice(d, "interpolation", INTERPOLATIONS, at=path, default="linear")
         fpath = Path(fname) if Path(fname).is_absolute() else self.base_dir / fname
         if not fpath.is_file():
             raise self.err(where, f"names {fpath}, which does not exist")
@@ -237,16 +198,14 @@ class Validator:
                 raise self.err(where, f"({fpath.name}) line {line}: t_s = {ts[-1]:g} does not "
                                       f"increase (previous {ts[-2]:g}); sort the table by time "
                                       "and remove duplicate times")
-        factor = to_si(unit)
         return {"table_t": tuple(ts), "table_y": tuple(y * factor for y in ys),
                 "interpolation": interp, "file": str(fpath)}
 
     # --- wind -----------------------------------------------------------------------
     def wind(self, raw: Any, preset_speed: float) -> Wind:
         path = "wind"
-        d = self.mapping(raw, path)
-        self.reject_unknown(d, ("speed", "constant", "steps", "gusts", "turbulence", "note"),
-                            path)
+        d = self.mapping(raw, path, ("speed", "constant", "steps", "gusts", "turbulence",
+                                     "note"), null_is_empty=True)
         speed = self.quantity(d, "speed", path, "speed", check="nonneg",
                               default=preset_speed)
         const = self.quantity(d, "constant", path, "speed", size=3,
@@ -254,15 +213,13 @@ class Validator:
         steps, gusts = [], []
         for k, item in enumerate(self.list_of(d, "steps", path)):
             p = f"{path}.steps[{k}]"
-            s = self.mapping(item, p)
-            self.reject_unknown(s, ("time", "change", "note"), p)
+            s = self.mapping(item, p, ("time", "change", "note"))
             steps.append(WindStep(
                 time=self.quantity(s, "time", p, "time", check="nonneg", required=True),
                 change=self.quantity(s, "change", p, "speed", size=3, required=True)))
         for k, item in enumerate(self.list_of(d, "gusts", path)):
             p = f"{path}.gusts[{k}]"
-            g = self.mapping(item, p)
-            self.reject_unknown(g, ("start", "duration", "peak", "note"), p)
+            g = self.mapping(item, p, ("start", "duration", "peak", "note"))
             gusts.append(Gust(
                 start=self.quantity(g, "start", p, "time", check="nonneg", required=True),
                 duration=self.quantity(g, "duration", p, "time", check="positive",
@@ -271,8 +228,7 @@ class Validator:
         turb = None
         if d.get("turbulence") is not None:
             p = f"{path}.turbulence"
-            t = self.mapping(d["turbulence"], p)
-            self.reject_unknown(t, ("intensity", "length_scale", "note"), p)
+            t = self.mapping(d["turbulence"], p, ("intensity", "length_scale", "note"))
             turb = Turbulence(
                 intensity=self.quantity(t, "intensity", p, "speed", check="nonneg", size=3,
                                         broadcast=True, required=True),
@@ -292,8 +248,8 @@ class Validator:
     # --- initial state --------------------------------------------------------------
     def initial(self, raw: Any, p: Params, config: str) -> InitialState:
         path = "initial_state"
-        d = self.mapping(raw, path)
-        self.reject_unknown(d, ("euler", "euler_rates", "fins", "note"), path)
+        d = self.mapping(raw, path, ("euler", "euler_rates", "fins", "note"),
+                         null_is_empty=True)
         euler = self.quantity(d, "euler", path, "angle", size=3, default=(0.0, 0.0, 0.0))
         rates = self.quantity(d, "euler_rates", path, "rate", size=3, default=(0.0, 0.0, 0.0))
         fins = self.quantity(d, "fins", path, "angle", size=4, default=(0.0,) * 4)
@@ -352,8 +308,8 @@ class Validator:
         for k, item in enumerate(raw):
             path = f"references[{k}]"
             d = self.mapping(item, path)
-            track = self.choice(d, "track", path, tuple(TRACKS))
-            signal = self.choice(d, "signal", path, SIGNALS)
+            track = self.choice(d, "track", TRACKS, at=path)
+            signal = self.choice(d, "signal", SIGNALS, at=path)
             self.reject_unknown(d, _REFERENCE_KEYS | _SIGNAL_KEYS[signal], path)
             target = TRACKS[track]
             if target not in tracked:

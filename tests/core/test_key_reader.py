@@ -1,0 +1,160 @@
+"""The shared key readers: mappings and their allowed keys, choices, booleans, whole
+numbers, units and whole-step periods; each mistake one line naming file, key and fix."""
+
+from __future__ import annotations
+
+import pytest
+
+from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.units import read_unit
+from finrocket_sim.core.yamlio import REQUIRED, KeyReader
+
+
+class FileError(UserError):
+    """The caller's own error kind."""
+
+
+READ = KeyReader("f.yaml", FileError)
+
+
+def message(call) -> str:
+    """The one-line message of the caller's error kind that `call` raises."""
+    with pytest.raises(FileError) as exc:
+        call()
+    text = str(exc.value)
+    assert "\n" not in text, text
+    return text
+
+
+def test_join_builds_key_paths():
+    assert KeyReader.join("", "wind") == "wind"
+    assert KeyReader.join("wind", "gusts") == "wind.gusts"
+    assert KeyReader.join("wind.gusts", 2) == "wind.gusts[2]"
+
+
+def test_document_is_a_mapping_of_its_keys():
+    assert READ.document({"name": "a"}, "scenario", ("name", "seed")) == {"name": "a"}
+    assert message(lambda: READ.document([1, 2], "scenario", ("seed", "name"))) == (
+        "f.yaml: a scenario is a mapping of keys (name, seed), got list [1, 2]")
+    assert message(lambda: READ.document({"nme": "a"}, "scenario", ("name", "seed"))) == (
+        "f.yaml: unknown key 'nme'; allowed here: name, seed")
+
+
+def test_mapping_rejects_unknown_keys_naming_the_allowed_set():
+    node = {"speed": 1, "note": "x"}
+    assert READ.mapping(node, "wind", ("speed", "note")) is node
+    assert READ.mapping(node, "wind") is node  # no allowed set: any keys
+    assert message(lambda: READ.mapping({"sped": 1}, "wind", ("speed", "note"))) == (
+        "f.yaml: unknown key 'wind.sped'; allowed here: note, speed")
+    assert message(lambda: READ.mapping(3, "wind", ("speed", "note"))) == (
+        "f.yaml: 'wind' must be a mapping of note, speed, got int 3")
+
+
+def test_mapping_null_reads_empty_only_when_asked():
+    assert READ.mapping(None, "wind", null_is_empty=True) == {}
+    assert "'wind' must be a mapping, got NoneType None" in message(
+        lambda: READ.mapping(None, "wind"))
+
+
+def test_a_long_value_is_cut_to_keep_one_line():
+    text = message(lambda: READ.mapping(["x" * 20] * 20, "inputs[0]"))
+    assert text.endswith("...") and len(text) < 120
+
+
+def test_choice():
+    node = {"config": "rig"}
+    assert READ.choice(node, "config", ("ideal", "rig")) == "rig"
+    assert READ.choice({}, "config", ("ideal", "rig"), default="ideal") == "ideal"
+    assert message(lambda: READ.choice({"config": "real"}, "config", ("ideal", "rig"))) == (
+        "f.yaml: 'config' is 'real'; allowed: ideal, rig")
+    assert message(lambda: READ.choice({}, "signal", ("step", "ramp"), at="inputs[0]")) == (
+        "f.yaml: 'inputs[0].signal' is missing; allowed: step, ramp")
+    assert message(lambda: READ.choice({"unit": "m"}, "unit", ("s", "ms"), at="duration",
+                                       hint="units of time")) == (
+        "f.yaml: 'duration.unit' is 'm'; allowed: s, ms (units of time)")
+
+
+def test_choice_matches_the_type_too():
+    # YAML's true equals 1 in Python and 1.0 equals 1: neither is the fin 1
+    for value in (True, 1.0):
+        assert "'fin' is" in message(lambda v=value: READ.choice({"fin": v}, "fin", (1, 2)))
+    assert READ.choice({"fin": 2}, "fin", (1, 2)) == 2
+
+
+def test_boolean():
+    assert READ.boolean({"on": False}, "on") is False
+    assert READ.boolean({}, "on", default=True) is True
+    assert message(lambda: READ.boolean({"on": "yes"}, "on", at="lqr")) == (
+        "f.yaml: 'lqr.on' is 'yes'; it must be true or false")
+    assert message(lambda: READ.boolean({}, "on")) == (
+        "f.yaml: 'on' is missing; give true or false")
+
+
+@pytest.mark.parametrize("value, lo, hi, text", [
+    (0, 1, None, "'n' is 0; it must be a whole number >= 1"),
+    (2.0, 1, None, "'n' is 2.0; it must be a whole number >= 1"),
+    (True, 0, None, "'n' is True; it must be a whole number >= 0"),
+    (11, 1, 10, "'n' is 11; it must be a whole number from 1 to 10"),
+    (6, None, 5, "'n' is 6; it must be a whole number <= 5"),
+    ("3", None, None, "'n' is '3'; it must be a whole number"),
+])
+def test_integer_refusals(value, lo, hi, text):
+    assert message(lambda: READ.integer({"n": value}, "n", lo=lo, hi=hi)) == f"f.yaml: {text}"
+
+
+def test_integer_accepts_its_range_ends_and_defaults():
+    assert READ.integer({"n": 1}, "n", lo=1, hi=10) == 1
+    assert READ.integer({"n": 10}, "n", lo=1, hi=10) == 10
+    assert READ.integer({}, "n", default=64) == 64
+    assert message(lambda: READ.integer({}, "chunk", at="keep", lo=1)) == (
+        "f.yaml: 'keep.chunk' is missing; give a whole number >= 1")
+
+
+def test_whole_steps_counts_decimal_periods_in_binary():
+    assert 0.3 / 0.1 != 3  # why the check has a tolerance
+    assert READ.whole_steps(0.3, 0.1, key="k") == 3
+    assert READ.whole_steps(0.07, 0.01, key="k") == 7  # 7.000000000000001
+    assert READ.whole_steps(0.001, 0.001, key="k") == 1
+    assert READ.whole_steps(0.0, 0.001, key="k", at_least=0) == 0
+
+
+@pytest.mark.parametrize("period, step, kw, text", [
+    (0.0025, 0.001, {}, "f.yaml: 'k' 0.0025 s is not a whole multiple of the physics step "
+                        "(0.001 s); give a multiple of 0.001 s, e.g. 0.002 s"),
+    (0.105, 0.01, {"step_name": "control step"},
+     "'k' 0.105 s is not a whole multiple of the control step (0.01 s)"),
+    (1 / 300, 0.001, {"rate": True, "unit": "ms"},
+     "f.yaml: 'k' 300 Hz: its period 3.33333 ms is not a whole multiple of the physics step "
+     "(1 ms); choose a rate whose period is a multiple of 1 ms, e.g. 333.333 Hz"),
+    # less than one step: the nearest that fits is one step
+    (0.0004, 0.001, {}, "give a multiple of 0.001 s, e.g. 0.001 s"),
+    (0.0075, 0.001, {"fix": "lower the rate"}, "(0.001 s); lower the rate"),
+])
+def test_whole_steps_refusals_name_key_and_fix(period, step, kw, text):
+    assert text in message(lambda: READ.whole_steps(period, step, key="k", **kw))
+
+
+def test_options_are_named_on_their_own():
+    options = KeyReader(None, FileError)
+    assert message(lambda: options.whole_steps(0.0025, 0.001, key="control_timestep")) == (
+        "control_timestep 0.0025 s is not a whole multiple of the physics step (0.001 s); "
+        "give a multiple of 0.001 s, e.g. 0.002 s")
+    assert message(lambda: options.choice({"--x": 3}, "--x", (1, 2))) == (
+        "--x is 3; allowed: 1, 2")
+
+
+def test_read_unit():
+    assert read_unit({"unit": "ms"}, "time", source="f.yaml", key="d") == ("ms", 1e-3)
+    assert read_unit({}, "time", source="f.yaml", key="d", default="s") == ("s", 1.0)
+    assert message(lambda: read_unit({"unit": "deg"}, "time", source="f.yaml", key="d",
+                                     error=FileError)) == (
+        "f.yaml: 'd.unit' is 'deg'; allowed: s, ms (units of time)")
+    # a subset of the dimension's spellings: no claim that they are all of them
+    assert message(lambda: read_unit({"unit": "%"}, "ratio", source="f.yaml", key="n",
+                                     units=("-",), error=FileError)) == (
+        "f.yaml: 'n.unit' is '%'; allowed: -")
+
+
+def test_required_is_a_named_sentinel():
+    assert repr(REQUIRED) == "REQUIRED"
+    assert READ.choice({}, "k", ("a",), default=None) is None  # None is a real default
