@@ -16,8 +16,8 @@ are reconstructed from the published figures:
 
 Every function raises ``ValueError`` on non-1-D input, mismatched lengths,
 empty arrays or non-finite (NaN / inf) values (`arrays`). Step-response
-characteristics are in `stepinfo`, resampling onto a common grid in `resample`,
-the frequency response in `freqresp`.
+figures are in `stepinfo` (`finrocket_sim.core.step_figures`), resampling onto
+a common grid in `resample`, the frequency response in `freqresp`.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from finrocket_sim.compare.arrays import as_1d, as_time, finite_scalar, same_length
+from finrocket_sim.core.step_figures import tail_mean
 
 __all__ = [
     "error",
@@ -130,10 +131,12 @@ def peak_value(y) -> float:
 def steady_state(t, y, *, window_s: float | None = None) -> float:
     """Steady-state value ``Y_s``: mean of ``y`` over the final window.
 
-    Choice: the paper does not say how ``Y_s`` was taken. A mean over the end
-    of the record (rather than the last sample) averages out sensor noise and
-    part of a residual oscillation. The window holds every sample with
-    ``t >= t_end - window_s``, so it always holds at least the last sample.
+    Choice: the paper does not say how ``Y_s`` was taken; this is the step
+    figures' final value (`finrocket_sim.core.step_figures.tail_mean`), with
+    the checks of this module. A mean over the end of the record (rather than
+    the last sample) averages out sensor noise and part of a residual
+    oscillation. The window holds every sample with ``t >= t_end - window_s``,
+    so it always holds at least the last sample.
 
     Args:
         t: Sample times, 1-D, strictly increasing [s].
@@ -152,17 +155,14 @@ def steady_state(t, y, *, window_s: float | None = None) -> float:
     tt = as_time("t", t)
     yy = as_1d("y", y)
     same_length(t=tt, y=yy)
-    duration = float(tt[-1] - tt[0])
-    if window_s is None:
-        w = 0.1 * duration
-    else:
+    if window_s is not None:
         w = finite_scalar("window_s", window_s)
+        duration = float(tt[-1] - tt[0])
         if w < 0:
             raise ValueError(f"window_s must be >= 0, got {w}")
         if w > duration * (1 + 1e-12) + 1e-12:
             raise ValueError(f"window_s = {w} s is longer than the record ({duration} s)")
-    mask = tt >= tt[-1] - w
-    return float(np.mean(yy[mask]))
+    return tail_mean(tt, yy, window_s)
 
 
 # --------------------------------------------------------------------------

@@ -28,8 +28,9 @@ evaluated on the unit circle with its own dt, its crossovers below the Nyquist f
 DM = PM/w_c (reported in ms). The DC value is the zero-frequency limit of the transfer function
 (poles and zeros at s = 0, or z = 1, cancelled), so it does not depend on the realization.
 
-Step information is python-control's ``step_info`` written out (`step_characteristics`)
-on the exact zero-order-hold response of a 1 ms grid (`step_samples`).
+Step information is `finrocket_sim.core.step_figures.step_figures` with python-control's
+``step_info`` conventions (first-sample crossings, the last sample as the final value) on
+the exact zero-order-hold response of a 1 ms grid (`step_samples`).
 tests/linear/test_margins.py and test_analysis.py hold every figure to python-control's
 ``stability_margins``, ``step_response`` and ``step_info`` on the same systems.
 """
@@ -42,6 +43,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from finrocket_sim.core.step_figures import step_figures
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import CHANNELS, LinearModel, SisoChannel
 from finrocket_sim.linear.rational import crossover_estimates, limit, polish, rational, response
@@ -148,7 +150,7 @@ class StepInformation:
     peak_time_s: float
     overshoot_pct: float
     rise_time_s: float
-    settling_time_s: float  # 2 % band, python-control's definition
+    settling_time_s: float  # 2 % band, python-control's definition; NaN: not settled
 
 
 def step_samples(ch: SisoChannel, t: np.ndarray) -> np.ndarray:
@@ -171,26 +173,6 @@ def step_samples(ch: SisoChannel, t: np.ndarray) -> np.ndarray:
     return x[:n] @ np.asarray(ch.C, dtype=float)[0] + float(np.asarray(ch.D)[0, 0])
 
 
-def step_characteristics(t: np.ndarray, y: np.ndarray, *, settling_band: float = 0.02,
-                         rise_limits: tuple = (0.1, 0.9)) -> dict:
-    """python-control's step_info definitions on a sampled response, y[-1] the final value:
-    peak |y| and its time, overshoot [%] of the final value, rise time from 10 % to 90 % of
-    it (first samples at or beyond each), settling time: the sample after the last one
-    outside the band |y / y_final - 1| < settling_band."""
-    final = y[-1]
-    sign = np.sign(final)
-    lower = np.nonzero(sign * (y - rise_limits[0] * final) >= 0)[0][0]
-    upper = np.nonzero(sign * (y - rise_limits[1] * final) >= 0)[0][0]
-    outside = np.nonzero(np.abs(y / final - 1) >= settling_band)[0]
-    settled = 0 if outside.size == 0 else outside[-1] + 1
-    excess = abs((sign * y).max()) - abs(final)
-    peak = int(np.abs(y).argmax())
-    return {"peak": float(abs(y[peak])), "peak_time_s": float(t[peak]),
-            "overshoot_pct": float(abs(100.0 * excess / final)) if excess > 0 else 0.0,
-            "rise_time_s": float(t[upper] - t[lower]),
-            "settling_time_s": float(t[settled]) if settled < len(t) else math.nan}
-
-
 def step_information(model: LinearModel) -> dict[str, StepInformation]:
     """Step information: pitch and yaw angles; roll *rate* (the roll angle diverges)."""
     out = {}
@@ -201,10 +183,13 @@ def step_information(model: LinearModel) -> dict[str, StepInformation]:
         # here) puts the peak 0.25 % low and the rise time 0.05 s off
         t_end = 8.0 / min(abs(np.linalg.eigvals(ch.A).real))
         t = np.arange(0.0, t_end, 1e-3)
-        info = step_characteristics(t, step_samples(ch, t))
+        f = step_figures(t, step_samples(ch, t), final="last", crossing="first_sample")
         dc = _dc_gain(ch)
-        info["peak"] *= 1 if dc >= 0 else -1  # signed, like the response
-        out[axis] = StepInformation(axis=axis, output=output, dc_gain=dc, **info)
+        peak = abs(f.peak) if dc >= 0 else -abs(f.peak)  # python-control's |peak|, signed as G(0)
+        out[axis] = StepInformation(axis=axis, output=output, dc_gain=dc, peak=peak,
+                                    peak_time_s=f.peak_time_s, overshoot_pct=f.overshoot_pct,
+                                    rise_time_s=f.rise_time_s,
+                                    settling_time_s=f.settling_time_s)
     return out
 
 

@@ -355,9 +355,10 @@ def axis_summary(traj: Trajectory, axis: str) -> dict:
                    overshoot_pct=None, rise_time_s=None, settling_time_s=None,
                    error=str(exc))
         return out
-    out.update({k: _clean(float(getattr(info, k))) for k in
-                ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s",
-                 "settling_time_s")})
+    figures = {"peak": info.peak, "peak_time_s": info.peak_time_s, "steady_state": info.final,
+               "overshoot_pct": info.overshoot_pct, "rise_time_s": info.rise_time_s,
+               "settling_time_s": info.settling_time_s}
+    out.update({k: _clean(float(v)) for k, v in figures.items()})
     return out
 
 
@@ -391,9 +392,11 @@ def summarize(scenario: Scenario, trajectories: dict[str, Trajectory]) -> dict:
     """JSON-ready summary: step figures per backend and axis, and backend comparisons.
 
     Per axis the step signal is the angle (pitch, yaw) or the rate (roll), with
-    `finrocket_sim.compare.stepinfo.step_info` (steady state = mean over the last 10 % of the
-    record). A figure is null where it is undefined: a response still outside the 2 %
-    band at the end, or an axis that is not excited (below 1e-6 deg or deg/s).
+    `finrocket_sim.compare.stepinfo.step_info`: the default conventions of
+    `finrocket_sim.core.step_figures.step_figures` (steady state = mean over the last 10 %
+    of the record, crossings interpolated, times from t = 0). A figure is null where it is
+    undefined: a response still outside the 2 % band at the end, a rise level never
+    reached, or an axis that is not excited (below 1e-6 deg or deg/s).
     Comparisons take ``nonlinear`` (or the first backend) as the reference Y and each
     other backend as the model Y-hat: NRMSE fit [%], peak and RMS error.
     """

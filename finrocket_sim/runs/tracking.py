@@ -15,6 +15,9 @@ Delta = final reference - reference before that change:
 - ``max_abs_error``, ``rms_error``: of the tracking error after the change (over the whole
   record when the reference never changes: regulation, where only these and the steady
   state are defined).
+
+Peak, overshoot and settling time are `finrocket_sim.core.step_figures.step_figures` for a
+step from the reference before the change to the final reference, at the change's time.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import math
 
 import numpy as np
 
+from finrocket_sim.core import step_figures as sf
 from finrocket_sim.core.trajectory import Trajectory
 
 __all__ = ["AXIS_OF", "SETTLING_BAND", "settling_time", "tracking_figures", "tracking_summary"]
@@ -30,13 +34,16 @@ __all__ = ["AXIS_OF", "SETTLING_BAND", "settling_time", "tracking_figures", "tra
 #: the summary's axis of each tracked signal
 AXIS_OF = {"theta": "pitch", "psi": "yaw", "phi": "roll", "phidot": "roll"}
 SETTLING_BAND = 0.02
-_TAIL = 0.1  # steady state: the last 10 % of the record, as the step figures
+_TAIL = sf.TAIL_FRACTION  # steady state: the last 10 % of the record, as the step figures
 
 
 def tracking_figures(t: np.ndarray, ref: np.ndarray, y: np.ndarray) -> dict:
     """The figures of the module docstring for one signal (its own unit)."""
     t, ref, y = (np.asarray(a, dtype=float) for a in (t, ref, y))
     changed = np.nonzero(ref[1:] != ref[:-1])[0]
+    # the window measured from the start: where 90 % of the duration is a sample time, it
+    # can round to hold one sample less than `sf.tail_mean`'s t >= t[-1] - 0.1 (t[-1] - t[0]);
+    # kept so that recorded steady states stay the same
     tail = t >= t[0] + (1 - _TAIL) * (t[-1] - t[0])
     steady = float(np.mean(y[tail]))
     out = {"reference_final": float(ref[-1]), "steady_state": steady,
@@ -50,20 +57,16 @@ def tracking_figures(t: np.ndarray, ref: np.ndarray, y: np.ndarray) -> dict:
     i0 = int(changed[-1]) + 1
     delta = float(ref[-1] - ref[i0 - 1])
     t0 = float(t[i0])
-    seg_t, seg_y = t[i0:], y[i0:]
-    e = ref[i0:] - seg_y
+    e = ref[i0:] - y[i0:]
     out.update(reference_change=delta, change_time_s=t0, max_abs_error=float(np.max(np.abs(e))),
                rms_error=_rms(e))
     if delta == 0.0:  # the last change returned to the same value: no step to measure
         out.update(peak=None, overshoot_pct=None, settling_time_s=None)
         return out
-    sgn = math.copysign(1.0, delta)
-    k = int(np.argmax(sgn * seg_y))
-    peak = float(seg_y[k])
-    out["peak"] = peak
-    out["overshoot_pct"] = max(0.0, sgn * (peak - ref[-1])) / abs(delta) * 100.0
-    out["settling_time_s"] = settling_time(seg_t, np.abs(seg_y - ref[-1]),
-                                       SETTLING_BAND * abs(delta), t0)
+    f = sf.step_figures(t, y, t0=t0, initial=float(ref[i0 - 1]), final=float(ref[-1]),
+                        band=SETTLING_BAND)
+    out.update(peak=f.peak, overshoot_pct=f.overshoot_pct,
+               settling_time_s=None if math.isnan(f.settling_time_s) else f.settling_time_s)
     return out
 
 
@@ -72,15 +75,11 @@ def _rms(e: np.ndarray) -> float:
 
 
 def settling_time(t: np.ndarray, err: np.ndarray, band: float, t0: float) -> float | None:
-    """Time from t0 after which err stays within band (crossing interpolated)."""
-    outside = np.nonzero(err > band)[0]
-    if outside.size == 0:
-        return 0.0
-    j = int(outside[-1])
-    if j == err.size - 1:
-        return None
-    frac = (err[j] - band) / (err[j] - err[j + 1])
-    return float(t[j] + frac * (t[j + 1] - t[j]) - t0)
+    """Time from t0 after which the error magnitude err stays within band (crossing
+    interpolated, `finrocket_sim.core.step_figures.settling_time`); t[0] - t0 if it never
+    leaves the band, None if its last sample is outside."""
+    s = sf.settling_time(t, err, band) - t0
+    return None if math.isnan(s) else s
 
 
 def tracking_summary(traj: Trajectory) -> dict:

@@ -1,12 +1,11 @@
 """The comparison figures (metrics, stepinfo, resample, freqresp): hand-computed cases, the
-paper's numbers, python-control and scipy.signal filters."""
+paper's numbers and scipy.signal filters."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
 
-import control
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -156,69 +155,16 @@ def test_nrmse_fit_constant_reference_raises():
 
 
 # --------------------------------------------------------------------------
-# step_info vs python-control
+# step_info: the step figures' defaults (tests/core/test_step_figures.py holds
+# them to closed forms and python-control)
 # --------------------------------------------------------------------------
-# Both are fed the same samples and the same y_final. Peak, peak time and
-# overshoot use the same sample-based definitions and must agree to rounding.
-# Rise/settling crossings: python-control takes the first sample at or past
-# the threshold, step_info interpolates inside the preceding interval, so each
-# crossing time differs by [0, dt) and the rise time (a difference of two
-# crossings) and settling time by less than one grid step dt.
-
-
-def _second_order(gain, wn, zeta, t):
-    _, y = signal.step(([gain * wn**2], [1.0, 2.0 * zeta * wn, wn**2]), T=t)
-    return y
-
-
-def _compare_with_control(t, y, y_final):
-    dt = t[1] - t[0]
-    ours = stepinfo.step_info(t, y, y_final=y_final)
-    ref = control.step_info(y, T=t, yfinal=y_final)
-    assert abs(ours.peak) == pytest.approx(ref["Peak"], rel=1e-12)
-    assert ours.peak_time_s == pytest.approx(ref["PeakTime"], rel=1e-12)
-    assert ours.steady_state == pytest.approx(ref["SteadyStateValue"], rel=1e-12)
-    assert ours.overshoot_pct == pytest.approx(ref["Overshoot"], rel=1e-9)
-    assert abs(ours.rise_time_s - ref["RiseTime"]) <= dt
-    assert abs(ours.settling_time_s - ref["SettlingTime"]) <= dt
-    return ours
-
-
-def test_step_info_matches_control_second_order():
-    wn, zeta = 2.0, 0.3
-    t = np.linspace(0.0, 15.0, 3001)  # dt = 5 ms
-    y = _second_order(1.0, wn, zeta, t)
-    info = _compare_with_control(t, y, 1.0)
-    # analytic checks: Mp = exp(-pi zeta / sqrt(1 - zeta^2)), t_p = pi / wd.
-    # Sampling the peak within dt/2 costs about 0.5 * wn^2 Mp (dt/2)^2 ~ 2e-5.
-    wd = wn * math.sqrt(1.0 - zeta**2)
-    assert info.overshoot_pct == pytest.approx(
-        100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), abs=1e-2
-    )
-    assert abs(info.peak_time_s - math.pi / wd) <= (t[1] - t[0]) / 2 + 1e-12
-    assert info.peak > 0
-
-
-def test_step_info_negative_gain_step():
-    # the paper's pitch channel: wn ~ 2.83 rad/s, zeta ~ 0.097, DC gain ~ -0.91
-    gain, wn, zeta = -0.91, 2.83, 0.097
-    t = np.linspace(0.0, 30.0, 6001)
-    y = _second_order(gain, wn, zeta, t)
-    info = _compare_with_control(t, y, gain)
-    assert info.peak < 0
-    assert info.steady_state == gain
-    assert info.overshoot_pct == pytest.approx(
-        100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), abs=1e-2
-    )
-    assert info.rise_time_s > 0
-    assert 10.0 < info.settling_time_s < 16.0  # envelope: ln(50)/(zeta wn) ~ 14.2 s
 
 
 def test_step_info_default_final_value_and_unsettled():
     t = np.linspace(0.0, 10.0, 1001)
     y = 1.0 - np.exp(-t / 0.5)  # settled well before 9 s
     info = stepinfo.step_info(t, y)
-    assert info.steady_state == pytest.approx(m.steady_state(t, y))
+    assert info.final == pytest.approx(m.steady_state(t, y))
     assert info.overshoot_pct == pytest.approx(0.0, abs=1e-5)  # mean of window < last sample
     # 10-90 % rise of a first-order lag: tau ln 9; settling (2 %): tau ln 50
     assert info.rise_time_s == pytest.approx(0.5 * math.log(9.0), abs=1e-4)
@@ -362,6 +308,13 @@ def test_validation_errors():
         resample.to_common_grid([0.0], [0.0, 1.0], [1.0])
     with pytest.raises(ValueError, match="same length"):
         stepinfo.step_info([0.0, 1.0, 2.0], [0.0, 1.0])
+    # the step figures take arrays as given; step_info checks them as every figure here
+    with pytest.raises(ValueError, match="non-finite"):
+        stepinfo.step_info([0.0, 1.0, 2.0], [0.0, float("nan"), 1.0])
+    with pytest.raises(ValueError, match="at least 2"):
+        stepinfo.step_info([0.0], [1.0])
+    with pytest.raises(ValueError, match="increasing"):
+        stepinfo.step_info([0.0, 2.0, 1.0], [0.0, 1.0, 1.0])
 
 
 # --------------------------------------------------------------------------

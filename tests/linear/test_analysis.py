@@ -9,6 +9,7 @@ import control
 import numpy as np
 import pytest
 
+from finrocket_sim.core.step_figures import step_figures
 from finrocket_sim.linear import analysis
 from finrocket_sim.linear.model import CHANNELS, LinearModel, SisoChannel, linear_model
 from finrocket_sim.params import load_preset, paper
@@ -122,18 +123,18 @@ def test_step_samples_are_python_controls_step_response(model):
         assert np.max(np.abs(ours - ref)) <= 1e-12 * np.max(np.abs(ref)), name
 
 
-def test_step_characteristics_are_python_controls_step_info(model):
+def test_step_figures_with_its_conventions_are_python_controls_step_info(model):
     t = np.arange(0.0, 30.0, 1e-3)
     for name, ch in [*_channels(model), *((n, _siso(g)) for n, g in STEP_SYSTEMS)]:
         # (the roll angle ramps: its "final value" is the last sample, as python-control's)
         y = control.step_response(ch.ss(), T=t).outputs.ravel()
-        ours = analysis.step_characteristics(t, y)
+        f = step_figures(t, y, final="last", crossing="first_sample")
         ref = control.step_info(y, T=t, SettlingTimeThreshold=0.02)
         # the same definitions on the same samples: times are the same samples, values the
         # same arithmetic
-        assert ours == {"peak": ref["Peak"], "peak_time_s": ref["PeakTime"],
-                        "overshoot_pct": ref["Overshoot"], "rise_time_s": ref["RiseTime"],
-                        "settling_time_s": ref["SettlingTime"]}, name
+        assert (abs(f.peak), f.peak_time_s, f.overshoot_pct, f.rise_time_s,
+                f.settling_time_s) == (ref["Peak"], ref["PeakTime"], ref["Overshoot"],
+                                       ref["RiseTime"], ref["SettlingTime"]), name
 
 
 def test_step_information_is_python_controls(model):
