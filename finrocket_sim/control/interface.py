@@ -46,6 +46,7 @@ import numpy as np
 from finrocket_sim.control import mixing
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.linalg import rows_times
+from finrocket_sim.core.yamlio import KeyReader
 
 #: columns of a measurement row (extra columns after these are allowed)
 MEASUREMENT_NAMES = ("phi", "theta", "psi", "p", "q", "r")
@@ -198,13 +199,8 @@ class Controller:
 
     def steps_per_sample(self, physics_step: float) -> int:
         """Physics steps per controller sample; ControllerError unless a whole number."""
-        n = self.dt / physics_step
-        if round(n) < 1 or abs(n - round(n)) > 1e-9 * n:
-            raise ControllerError(
-                f"controller '{self.name}': its period {self.dt * 1e3:g} ms is not a whole "
-                f"multiple of the physics step {physics_step * 1e3:g} ms; choose a rate whose "
-                f"period is a multiple of it (e.g. {1 / (physics_step * max(1, round(n))):g} Hz)")
-        return int(round(n))
+        return KeyReader(None, ControllerError).whole_steps(
+            self.dt, physics_step, key=f"controller '{self.name}'", rate=True, unit="ms")
 
     # --- state -------------------------------------------------------------------------
     def reset(self, batch: int | None = None) -> None:

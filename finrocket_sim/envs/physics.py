@@ -23,7 +23,7 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco import wrapper
 from dm_control.rl import control
 
-from finrocket_sim.core.names import FIN_NAMES, GIMBAL_JOINTS
+from finrocket_sim.core.names import GIMBAL_JOINTS
 from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
 from finrocket_sim.params.schema import Params
 
@@ -83,9 +83,8 @@ class RigPhysics(dm_mujoco.Physics):
     def _bind(self, sim: RigSimulator) -> None:
         m = sim.model
         self._sim = sim
-        self._hinge_qpos = np.array([m.joint(n).qposadr[0] for n in GIMBAL_JOINTS])
-        self._hinge_dof = np.array([m.joint(n).dofadr[0] for n in GIMBAL_JOINTS])
-        self._act = np.array([m.actuator(n).id for n in FIN_NAMES])
+        lay = sim.layout
+        self._hinge_qpos, self._hinge_dof, self._act = lay.hinge_qpos, lay.hinge_dof, lay.actuators
         gyro, quat = m.sensor("imu_gyro"), m.sensor("imu_quat")
         self._gyro = slice(int(gyro.adr[0]), int(gyro.adr[0]) + 3)
         self._quat = slice(int(quat.adr[0]), int(quat.adr[0]) + 4)
@@ -94,15 +93,12 @@ class RigPhysics(dm_mujoco.Physics):
         self._read_euler = _reader(d.qpos, self._hinge_qpos)
         self._read_rates = _reader(d.qvel, self._hinge_dof)
         self._read_fins = (
-            _reader(d.qpos, [m.joint(n).qposadr[0] for n in FIN_NAMES]) if sim.config == "rig"
+            _reader(d.qpos, lay.fin_qpos) if lay.fin_qpos is not None
             else _reader(d.ctrl, self._act))  # ideal: the fin angle is the command
         self._read_gyro = _reader(d.sensordata, range(self._gyro.start, self._gyro.stop))
         self._imu_quat = d.sensordata[self._quat]  # a view
-        self._tunnel_inv = np.zeros(4)
-        mujoco.mju_negQuat(self._tunnel_inv, m.body("tunnel").quat)
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, m.body("tunnel").quat)
-        self._tunnel_rot = rot.reshape(3, 3)
+        self._tunnel_inv = lay.tunnel_inv
+        self._tunnel_rot = lay.tunnel_to_world()
         # nominal values of the model fields a domain randomisation scales (see set_*)
         self._friction0 = m.dof_frictionloss[self._hinge_dof].copy()
         self._damping0 = m.dof_damping[self._hinge_dof].copy()
@@ -143,7 +139,7 @@ class RigPhysics(dm_mujoco.Physics):
         except SimulationDiverged as exc:  # dm_control's name for the same event
             raise control.PhysicsError(str(exc)) from exc
         if self.legacy_step:
-            mujoco.mj_step1(self._sim.model, self._sim.data)
+            self._sim.refresh_derived()
 
     def set_control(self, control_):
         """The four fin commands [rad] (see `command`)."""

@@ -30,15 +30,14 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
-from finrocket_sim.core.names import FIN_NAMES, GIMBAL_JOINTS
 from finrocket_sim.nonlinear.imperfections import (
     ImuDelay,
     ServoInput,
     gyro_bias,
     slew_sequence,
 )
+from finrocket_sim.nonlinear.layout import RigLayout
 from finrocket_sim.nonlinear.model import build_model
-from finrocket_sim.nonlinear.plugins import aero_state_slice
 from finrocket_sim.nonlinear.sensors import ImuSensors
 from finrocket_sim.nonlinear.simulator import SimulationDiverged, imu_readings, world_air
 from finrocket_sim.params.schema import Params
@@ -115,17 +114,13 @@ class RigBatch:
         self._qvel = self.batch.bind("qvel")
         self._ctrl = self.batch.bind("ctrl")
         self._plugin_state = self.batch.bind("plugin_state")
-        self._hinge_qpos = np.array([m.joint(n).qposadr[0] for n in GIMBAL_JOINTS])
-        self._hinge_dof = np.array([m.joint(n).dofadr[0] for n in GIMBAL_JOINTS])
-        self._act = np.array([m.actuator(n).id for n in FIN_NAMES])
-        self._fin_qpos = (np.array([m.joint(n).qposadr[0] for n in FIN_NAMES])
-                          if config == "rig" else None)
+        self.layout = lay = RigLayout.of(m)
+        self._hinge_qpos, self._hinge_dof = lay.hinge_qpos, lay.hinge_dof
+        self._act, self._fin_qpos = lay.actuators, lay.fin_qpos
         self._sensors = ImuSensors(m)
         self._gyro, self._quat = self._sensors.gyro, self._sensors.quat
-        self._aero = aero_state_slice(m, "aero")
-        inv = np.zeros(4)
-        mujoco.mju_negQuat(inv, m.body("tunnel").quat)
-        self._tunnel_inv = inv
+        self._aero = lay.aero_state
+        self._tunnel_inv = lay.tunnel_inv
         # per-simulation limits and noise, (nsim, 1) so they broadcast over fins and axes
         def column(get):
             return np.array([[float(get(q))] for q in runp])
@@ -190,7 +185,7 @@ class RigBatch:
         tunnel's free stream, (0, w_y, w_z) a cross wind. The one place the tunnel frame is
         turned into the world's, the same bits for a run alone or in a batch."""
         air = np.broadcast_to(np.asarray(air_tunnel, dtype=float), (self.nsim, 3))
-        self.set_wind(world_air(self.model, air))
+        self.set_wind(world_air(self.layout, air))
 
     def set_scales(self, *, fin_lift=1.0, body_lift=1.0, drag=1.0) -> None:
         """Per-simulation coefficient scales of the aerodynamics (scalars or (nsim,))."""
@@ -272,38 +267,6 @@ class RigBatch:
             return rec["qpos"], rec["qvel"]
         return None
 
-    def play(self, commands, air, per: int, *, strict: bool = True,
-             block_steps: int = 2000) -> np.ndarray:
-        """Play an open-loop run sampled at n instants and return the gimbal state at every
-        sample, (nsim, n, 6): euler [rad] then Euler rates [rad/s].
-
-        commands (nsim, n, 4) [rad] and air (nsim, n, 3) [m/s, tunnel axes]: sample i's,
-        held for per physics steps from sample i. The same physics steps as `set_air`,
-        `command` and `advance(per)` sample by sample, but one engine call for a stretch of
-        samples over which the air does not change (at most block_steps steps a call).
-        """
-        commands = np.asarray(commands, dtype=float)
-        air = np.asarray(air, dtype=float)
-        n = commands.shape[1]
-        out = np.empty((self.nsim, n, 6))
-        out[:, 0, :3], out[:, 0, 3:] = self.gimbal()
-        longest = max(1, block_steps // per)
-        i = 0
-        while i < n - 1:
-            j = i + 1  # intervals i .. j-1 share sample i's air
-            while j < n - 1 and j - i < longest and np.array_equal(air[:, j], air[:, i]):
-                j += 1
-            self.set_air(air[:, i])
-            qpos, qvel = self.advance((j - i) * per, strict=strict, record=True,
-                                      commands=np.repeat(commands[:, i:j], per, axis=1))
-            euler, rates = self.gimbal_of(qpos, qvel)
-            out[:, i + 1:j + 1, :3] = euler[:, per - 1::per]
-            out[:, i + 1:j + 1, 3:] = rates[:, per - 1::per]
-            i = j
-        self.set_air(air[:, -1])
-        self.command(commands[:, -1])
-        return out
-
     # --- read-outs -------------------------------------------------------------------
     def gimbal(self) -> tuple[np.ndarray, np.ndarray]:
         """(euler, euler_rates), each (nsim, 3) [rad, rad/s], now: the true gimbal state,
@@ -313,6 +276,16 @@ class RigBatch:
     def qpos(self) -> np.ndarray:
         """(nsim, nq) the engine's positions now (a copy)."""
         return self._qpos.copy()
+
+    def qvel(self) -> np.ndarray:
+        """(nsim, nv) the engine's velocities now (a copy)."""
+        return self._qvel.copy()
+
+    @property
+    def imu_delayed(self) -> bool:
+        """Whether the IMU reports late (``imu.filter_delay`` in ``rig``): it is then read as
+        the states are reached (`outputs`), not afterwards (`outputs_of`)."""
+        return self._imu_delayed
 
     def gimbal_of(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(euler, euler_rates) [rad, rad/s] of recorded states (..., nq) and (..., nv)."""
@@ -327,30 +300,71 @@ class RigBatch:
             return self._ctrl[:, self._act].copy()
         return self._qpos[:, self._fin_qpos].copy()
 
-    def _noise_draw(self) -> np.ndarray:
-        """(nsim, 6) standard normal IMU noise of this sample, each run from its own
-        generator. Drawn `NOISE_BLOCK` samples at a time: a generator gives the same
-        numbers in one call of (k, 6) as in k calls of 6, the simulator's stream."""
-        if self._noise_row == self._noise.shape[1]:
-            self._noise = np.stack([r.standard_normal((NOISE_BLOCK, 6)) for r in self.rngs])
-            self._noise_row = 0
-        self._noise_row += 1
-        return self._noise[:, self._noise_row - 1]
+    def _noise_rows(self, k: int) -> np.ndarray:
+        """(nsim, k, 6) standard normal IMU noise of the next k samples, each run from its
+        own generator. Drawn `NOISE_BLOCK` samples at a time: a generator gives the same
+        numbers in one call of (k, 6) as in k calls of 6, so k samples read at once draw
+        what k samples read one by one would."""
+        out = np.empty((self.nsim, k, 6))
+        done = 0
+        while done < k:
+            if self._noise_row == self._noise.shape[1]:
+                self._noise = np.stack([r.standard_normal((NOISE_BLOCK, 6))
+                                        for r in self.rngs])
+                self._noise_row = 0
+            take = min(k - done, self._noise.shape[1] - self._noise_row)
+            out[:, done:done + take] = self._noise[:, self._noise_row:self._noise_row + take]
+            self._noise_row += take
+            done += take
+        return out
+
+    def _imu(self, sd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(gyro, attitude) (nsim, k, 3) the IMU reports from sensor values (nsim, k, ns);
+        in ``rig`` each run draws k samples of noise."""
+        k = sd.shape[1]
+        rows = sd.reshape(self.nsim * k, -1)
+        if self.config != "rig":
+            gyro, att = imu_readings(rows[:, self._gyro], rows[:, self._quat], self._tunnel_inv)
+        else:
+            def per_row(x):  # each run's figure on each of its k rows
+                return np.repeat(np.broadcast_to(x, (self.nsim, 1)), k, axis=0)
+
+            gyro, att = imu_readings(rows[:, self._gyro], rows[:, self._quat],
+                                     self._tunnel_inv, self._noise_rows(k).reshape(-1, 2, 3),
+                                     gyro_noise=per_row(self._gyro_noise),
+                                     attitude_noise=per_row(self._attitude_noise),
+                                     gyro_range=per_row(self._gyro_range),
+                                     bias=np.repeat(self._gyro_bias, k, axis=0))
+        return gyro.reshape(self.nsim, k, 3), att.reshape(self.nsim, k, 3)
 
     def outputs(self) -> BatchOutputs:
         """The named outputs now (draws IMU noise in ``rig``: call once per sample)."""
         sd, rates = self._sensors.read(self._qpos, self._qvel)
         if self._imu_delayed:  # the values of instant t - D
             sd = self._imu_delay.delayed()
-        if self.config == "rig":
-            gyro, att = imu_readings(sd[:, self._gyro], sd[:, self._quat], self._tunnel_inv,
-                                     self._noise_draw().reshape(-1, 2, 3),
-                                     gyro_noise=self._gyro_noise,
-                                     attitude_noise=self._attitude_noise,
-                                     gyro_range=self._gyro_range, bias=self._gyro_bias)
-        else:
-            gyro, att = imu_readings(sd[:, self._gyro], sd[:, self._quat], self._tunnel_inv)
+        gyro, att = self._imu(sd[:, None])
         return BatchOutputs(time=self.time, euler=self._qpos[:, self._hinge_qpos].copy(),
                             euler_rates=self._qvel[:, self._hinge_dof].copy(),
                             body_rates=rates, fin_commands=self._command.copy(),
-                            fin_angles=self.fin_angles(), imu_gyro=gyro, imu_euler=att)
+                            fin_angles=self.fin_angles(), imu_gyro=gyro[:, 0],
+                            imu_euler=att[:, 0])
+
+    def outputs_of(self, qpos: np.ndarray, qvel: np.ndarray, commands: np.ndarray) -> dict:
+        """The read-outs of recorded states, as `outputs` would give them had each been read
+        as it was reached: qpos (nsim, k, nq), qvel (nsim, k, nv) and the fin commands
+        (nsim, k, 4) of the step that reached each (in ``ideal`` the fin angles). Returns
+        ``euler``, ``euler_rates``, ``body_rates``, ``fin_angles``, ``imu_gyro``,
+        ``imu_euler``, each (nsim, k, ...); draws k samples of
+        IMU noise per run. An IMU delay needs each instant's past: read those with
+        `outputs` as they are reached."""
+        if self._imu_delayed:
+            raise ValueError("a delayed IMU (imu.filter_delay) is read as the states are "
+                             "reached (outputs), not afterwards")
+        k = qpos.shape[1]
+        sd, rates = self._sensors.read(qpos.reshape(self.nsim * k, -1),
+                                       qvel.reshape(self.nsim * k, -1))
+        gyro, att = self._imu(sd.reshape(self.nsim, k, -1))
+        fins = commands if self._fin_qpos is None else qpos[..., self._fin_qpos]
+        return {"euler": qpos[..., self._hinge_qpos], "euler_rates": qvel[..., self._hinge_dof],
+                "body_rates": rates.reshape(self.nsim, k, 3), "fin_angles": fins,
+                "imu_gyro": gyro, "imu_euler": att}

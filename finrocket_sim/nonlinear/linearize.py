@@ -31,15 +31,13 @@ import numpy as np
 from finrocket_sim.linear.analysis import margins
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import CHANNELS, STATE_NAMES, SisoChannel, linear_model
-from finrocket_sim.nonlinear.model import FIN_NAMES, TRANSLATION_JOINTS, build_model
+from finrocket_sim.nonlinear.layout import RigLayout
+from finrocket_sim.nonlinear.model import FIN_NAMES, build_model
 from finrocket_sim.nonlinear.plugins import AERO_STATE, aero_state_slice
 from finrocket_sim.params.schema import Params
 
 if TYPE_CHECKING:
     import control
-
-# MuJoCo joint behind each paper state (positions; rates are their velocities)
-_PAPER_JOINTS = (*TRANSLATION_JOINTS, "roll", "pitch", "yaw")
 
 
 @dataclass(frozen=True)
@@ -167,24 +165,23 @@ def linearize(p: Params, config: str = "ideal", *, euler=(0.0, 0.0, 0.0),
     mujoco.mj_resetDataKeyframe(m, d, 0)
     if drag_scale is not None:
         d.plugin_state[aero_state_slice(m, "aero")][AERO_STATE.index("drag_scale")] = drag_scale
-    for name, val in zip(("roll", "pitch", "yaw"), euler, strict=True):
-        d.qpos[m.joint(name).qposadr[0]] = val
-    for name, val in zip(("roll", "pitch", "yaw"), euler_rates, strict=True):
-        d.qvel[m.joint(name).dofadr[0]] = val
+    lay = RigLayout.of(m)
+    d.qpos[lay.hinge_qpos] = euler
+    d.qvel[lay.hinge_dof] = euler_rates
     command = np.asarray(command, dtype=float)
     d.ctrl[:] = command
     if config == "rig":
-        for k, name in enumerate(FIN_NAMES):
-            d.qpos[m.joint(name).qposadr[0]] = command[k]
+        d.qpos[lay.fin_qpos] = command
     dq, dv, du = fd_jacobians(m, d, eps=eps)
 
-    # states: the paper's 12, then fin angle/rate pairs in rig
-    qadr = [m.joint(n).qposadr[0] for n in _PAPER_JOINTS]
-    vadr = [m.joint(n).dofadr[0] for n in _PAPER_JOINTS]
+    # states: the paper's 12 (translations, then roll, pitch, yaw), then fin angle/rate
+    # pairs in rig
+    qadr = [*lay.translation_qpos, *lay.hinge_qpos]
+    vadr = [*lay.translation_dof, *lay.hinge_dof]
     names = list(STATE_NAMES)
     if config == "rig":
-        qadr += [m.joint(n).qposadr[0] for n in FIN_NAMES]
-        vadr += [m.joint(n).dofadr[0] for n in FIN_NAMES]
+        qadr += list(lay.fin_qpos)
+        vadr += list(lay.fin_dof)
     npos = len(qadr)
     n = 2 * npos
     a = np.zeros((n, n))
@@ -227,17 +224,17 @@ def trim_roll_rate(p: Params, config: str, roll_rate: float, *,
     """
     m = linearization_model(p, config) if model is None else model
     d = mujoco.MjData(m)
-    roll = m.joint("roll")
+    lay = RigLayout.of(m)
+    roll = lay.hinge_dof[0]
 
     def roll_accel(delta: float) -> float:
         mujoco.mj_resetDataKeyframe(m, d, 0)
-        d.qvel[roll.dofadr[0]] = roll_rate
+        d.qvel[roll] = roll_rate
         d.ctrl[:] = delta
         if config == "rig":
-            for name in FIN_NAMES:
-                d.qpos[m.joint(name).qposadr[0]] = delta
+            d.qpos[lay.fin_qpos] = delta
         mujoco.mj_forward(m, d)
-        return float(d.qacc[roll.dofadr[0]])
+        return float(d.qacc[roll])
 
     lim = p.servo.deflection_range
     lo, hi = roll_accel(-lim), roll_accel(lim)
@@ -442,7 +439,7 @@ def rig_effects(p: Params, *, eps: float = 1e-6) -> list[dict]:
     """
     base_model = linearization_model(p, "rig")
     rings = [base_model.body(n).id for n in ("outer_ring", "inner_ring")]
-    hinge_dofs = [base_model.joint(n).dofadr[0] for n in ("roll", "pitch", "yaw")]
+    hinge_dofs = list(RigLayout.of(base_model).hinge_dof)
 
     def model_with(ring_inertia: bool, damping: bool):
         m = linearization_model(p, "rig")

@@ -33,8 +33,8 @@ from finrocket_sim.nonlinear.imperfections import (
     gyro_bias,
     slew_sequence,
 )
-from finrocket_sim.nonlinear.model import FIN_NAMES, GIMBAL_JOINTS, build_model
-from finrocket_sim.nonlinear.plugins import aero_state_slice
+from finrocket_sim.nonlinear.layout import RigLayout
+from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.nonlinear.sensors import ImuSensors
 from finrocket_sim.params.schema import Params
 
@@ -114,12 +114,10 @@ def imu_readings(gyro: np.ndarray, quat: np.ndarray, tunnel_inv: np.ndarray,
     return gyro, att
 
 
-def world_air(model: mujoco.MjModel, air_tunnel: np.ndarray) -> np.ndarray:
-    """Air velocities (..., 3) in the tunnel's axes [m/s] turned into the world frame, the
-    tunnel body's orientation in `model` (the same bits for one row or many)."""
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, model.body("tunnel").quat)
-    return rows_times(air_tunnel, rot.reshape(3, 3))
+def world_air(layout: RigLayout, air_tunnel: np.ndarray) -> np.ndarray:
+    """Air velocities (..., 3) in the tunnel's axes [m/s] turned into the world frame (the
+    same bits for one row or many)."""
+    return rows_times(air_tunnel, layout.tunnel_to_world())
 
 
 class RigSimulator:
@@ -140,16 +138,13 @@ class RigSimulator:
         self.model = build_model(params, config, aero=aero, scene=scene)
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self._hinge_qpos = np.array([m.joint(n).qposadr[0] for n in GIMBAL_JOINTS])
-        self._hinge_dof = np.array([m.joint(n).dofadr[0] for n in GIMBAL_JOINTS])
-        self._act = np.array([m.actuator(n).id for n in FIN_NAMES])
-        self._fin_qpos = (np.array([m.joint(n).qposadr[0] for n in FIN_NAMES])
-                          if config == "rig" else None)
-        self._tunnel_inv = np.zeros(4)
-        mujoco.mju_negQuat(self._tunnel_inv, m.body("tunnel").quat)
+        self.layout = lay = RigLayout.of(m)
+        self._hinge_qpos, self._hinge_dof = lay.hinge_qpos, lay.hinge_dof
+        self._act, self._fin_qpos = lay.actuators, lay.fin_qpos
+        self._tunnel_inv = lay.tunnel_inv
         self._sensors = ImuSensors(m)
         self._gyro, self._quat = self._sensors.gyro, self._sensors.quat
-        self._aero_state = aero_state_slice(m, "aero") if aero else None
+        self._aero_state = lay.aero_state
         self._dmax = params.servo.rate_limit * m.opt.timestep
         self._slew = None
         if config == "rig":
@@ -191,7 +186,7 @@ class RigSimulator:
 
     def set_air(self, air_tunnel: np.ndarray) -> None:
         """Air velocity in the tunnel's axes [m/s]: (-v, 0, 0) is the free stream."""
-        self.set_wind(world_air(self.model, air_tunnel))
+        self.set_wind(world_air(self.layout, air_tunnel))
 
     def wind(self) -> np.ndarray:
         return self.data.plugin_state[self._aero_state][:3].copy()
@@ -289,6 +284,11 @@ class RigSimulator:
             qpos, qvel = state_fields(m, states[-self._imu_delay.lookback:])
             self._imu_delay.record_sequence(self._sensors.read(qpos, qvel)[0])
         self._check()
+
+    def refresh_derived(self) -> None:
+        """Recompute the position and velocity stages (sensors, body velocities) at the
+        current state (`mujoco.mj_step1`: no state changes), for readers of the live data."""
+        mujoco.mj_step1(self.model, self.data)
 
     def _check(self) -> None:
         d = self.data

@@ -33,6 +33,7 @@ import numpy as np
 from finrocket_sim.control.interface import Controller, body_rates_from_euler
 from finrocket_sim.control.mixing import COMMAND_NAMES
 from finrocket_sim.rig.model_bank import ModelBank
+from finrocket_sim.runs.loop import ClockSampler
 from finrocket_sim.runs.scenario import Scenario, reference_values
 
 __all__ = ["ClosedLoopBank", "LoopController", "RigLoop"]
@@ -40,7 +41,6 @@ __all__ = ["ClosedLoopBank", "LoopController", "RigLoop"]
 #: the log unit of each tracked signal's reference column
 _REF_UNITS = {"theta": ("deg", "deg"), "psi": ("deg", "deg"), "phi": ("deg", "deg"),
               "phidot": ("deg_s", "deg/s")}
-_EPS = 1e-9  # s: a sample due at exactly k dt is taken at k dt despite round-off
 
 
 class LoopController:
@@ -49,13 +49,13 @@ class LoopController:
     def __init__(self, controller: Controller, scenario: Scenario):
         self.ctl = controller
         self.scenario = scenario
-        self.k = 0
+        self.clock = ClockSampler(controller.dt)
         self.fins = np.zeros(4)
         self.U = np.zeros(3)
         self.refs = {n: 0.0 for n in controller.law.reference_names}
 
     def due(self, t: float) -> bool:
-        return t >= self.k * self.ctl.dt - _EPS
+        return self.clock.due(t)
 
     def update(self, t: float, measurement: np.ndarray) -> np.ndarray:
         """The controller's fin command [rad] for the measurement at t (not yet accepted)."""
@@ -63,7 +63,7 @@ class LoopController:
                                 np.array([t]))
         refs = {n: float(v[0]) for n, v in vals.items()}
         fins = np.asarray(self.ctl.update(measurement, refs), dtype=float)
-        self.k = int(math.floor(t / self.ctl.dt + _EPS)) + 1
+        self.clock.take(t)
         self._pending = (refs, np.asarray(self.ctl.last["U_applied"][0], dtype=float))
         return fins
 

@@ -1,7 +1,7 @@
 """A software rig: the nonlinear simulator behind the rig protocol, on a pty or UDP.
 
 ``finrocket-sim rig emulate`` (`finrocket_sim.cli.rig_emulate`) runs
-:class:`~finrocket_sim.nonlinear.simulator.RigSimulator` (``rig`` configuration by default)
+:class:`~finrocket_sim.nonlinear.batch.RigBatch` (one rig, ``rig`` configuration by default)
 in real time behind the finrocket protocol v1 (``PROTOCOL.md``), so a user can
 dry-run ``rig drive`` without hardware and the tests can exercise the host
 adapter over a real serial device.  It behaves like the firmware:
@@ -144,7 +144,7 @@ class RigEmulator:
     def __init__(self, params, transport: Transport, options: EmulatorOptions | None = None,
                  *, codec: Codec | None = None, datagrams: bool = False,
                  log: Callable[[str], None] | None = None) -> None:
-        from finrocket_sim.nonlinear.simulator import RigSimulator
+        from finrocket_sim.nonlinear.batch import RigBatch
 
         self.options = options or EmulatorOptions()
         self.options.validate()
@@ -153,7 +153,7 @@ class RigEmulator:
         self.codec = codec or load_codec()
         self.datagrams = datagrams
         self._log = log or (lambda s: print(s, file=sys.stderr, flush=True))
-        self.sim = RigSimulator(params, self.options.config, seed=self.options.seed)
+        self.sim = RigBatch(params, self.options.config, nthread=1, seeds=[self.options.seed])
         self.rng = np.random.default_rng(self.options.seed + 1)
         self.ts = float(self.sim.model.opt.timestep)
         self.limit_deg = math.degrees(params.servo.deflection_range)
@@ -203,7 +203,8 @@ class RigEmulator:
         target = int(math.floor((now - self._boot) / self.ts + 1e-9))
         n = target - self._steps
         if n > 0:
-            self.sim.step(self._fins_cmd, n)
+            self.sim.command(self._fins_cmd)
+            self.sim.advance(n)
             self._steps = target
 
     def _rig_time(self) -> float:
@@ -255,7 +256,7 @@ class RigEmulator:
         return s
 
     def _telemetry(self, now: float) -> None:
-        out = self.sim.outputs()
+        out = self.sim.outputs()  # a batch of one rig
         status = TelemetryStatus.EMULATED
         if self._watchdog:
             status |= TelemetryStatus.WATCHDOG
@@ -270,9 +271,9 @@ class RigEmulator:
         self._rx_bad_prev = bad
         tel = Telemetry(
             t_s=self._rig_time(),
-            attitude_deg=tuple(np.degrees(out.imu_euler)),
-            rates_deg_s=tuple(np.degrees(out.imu_gyro)),
-            fins_meas_deg=tuple(np.degrees(out.fin_angles)),
+            attitude_deg=tuple(np.degrees(out.imu_euler[0])),
+            rates_deg_s=tuple(np.degrees(out.imu_gyro[0])),
+            fins_meas_deg=tuple(np.degrees(out.fin_angles[0])),
             status=status,
             cmd_seq=self._last_cmd_seq or 0,
         )
@@ -459,7 +460,7 @@ class RigEmulator:
             "last_command": self.last_command,
             "watchdog_active": self._watchdog,
             "fins_cmd_deg": [float(v) for v in np.degrees(self._fins_cmd)],
-            "fins_deg": [float(v) for v in np.degrees(self.sim.fin_angles())],
+            "fins_deg": [float(v) for v in np.degrees(self.sim.fin_angles()[0])],
             "rx_stats": asdict(self.codec.stats),
             "tick_late_ms": tick,
             "options": asdict(self.options),

@@ -88,13 +88,13 @@ class ModelBank:
         self.diverged: type[Exception] = _NeverRaised
         if nonlinear_config is not None:
             # MuJoCo: only a run with the nonlinear model loads it
-            from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
+            from finrocket_sim.nonlinear.batch import RigBatch
+            from finrocket_sim.nonlinear.simulator import SimulationDiverged
 
-            self.sim = RigSimulator(params, nonlinear_config, seed=seed)
+            self.sim = RigBatch(params, nonlinear_config, nthread=1, seeds=[seed])
             self.diverged = SimulationDiverged
             if air_speed_m_s is not None and air_speed_m_s != params.air.speed:
-                w = self.sim.wind()
-                self.sim.set_wind(w * (air_speed_m_s / params.air.speed))
+                self.sim.set_air([-air_speed_m_s, 0.0, 0.0])  # the tunnel's free stream
 
     def warm_up(self, period_s: float) -> None:
         """Precompute the linear model's ZOH for advances of about ``period_s`` (no state
@@ -140,7 +140,8 @@ class ModelBank:
             ad, bd = self._ad_bd(n)
             self.x = ad @ self.x + bd @ self.u
         if self.sim is not None:
-            self.sim.step(self.u, n)  # may raise SimulationDiverged
+            self.sim.command(self.u)
+            self.sim.advance(n)  # may raise SimulationDiverged
         self.steps = target
 
     def set_input(self, u_rad: np.ndarray) -> None:
@@ -155,10 +156,10 @@ class ModelBank:
             rates = np.clip(np.degrees(self.x[9:12]), -RATE_LIMIT_DEG_S, RATE_LIMIT_DEG_S)
             out += [*att.tolist(), *rates.tolist()]
         if self.sim is not None:
-            o = self.sim.outputs()
-            att = wrap_deg(np.degrees(o.imu_euler))
-            rates = np.clip(np.degrees(o.imu_gyro), -RATE_LIMIT_DEG_S, RATE_LIMIT_DEG_S)
-            fins = np.clip(np.degrees(o.fin_angles), -FIN_LIMIT_DEG, FIN_LIMIT_DEG)
+            o = self.sim.outputs()  # a batch of one rig
+            att = wrap_deg(np.degrees(o.imu_euler[0]))
+            rates = np.clip(np.degrees(o.imu_gyro[0]), -RATE_LIMIT_DEG_S, RATE_LIMIT_DEG_S)
+            fins = np.clip(np.degrees(o.fin_angles[0]), -FIN_LIMIT_DEG, FIN_LIMIT_DEG)
             out += [*att.tolist(), *rates.tolist(), *fins.tolist()]
         return out
 

@@ -8,17 +8,14 @@ Plants (``PLANTS``):
   (`finrocket_sim.linear.discrete.zoh`) makes exact. The controller is given the plant's
   Euler angles and the body rates the 3-2-1 kinematics make of its Euler rates (the
   controller turns them back exactly).
-- ``ideal`` and ``rig``: the MuJoCo rig (`finrocket_sim.nonlinear.simulator.RigSimulator`)
+- ``ideal`` and ``rig``: the MuJoCo rig (`finrocket_sim.runs.loop.RigPlant`, a batch of one)
   in that configuration; the controller reads the IMU (attitude and gyro: noisy and
   saturating in ``rig``) and the measured fin angles.
 
-Timing, the same on every plant: the controller samples at t = k dt (dt its period, a
-whole number of physics steps); at each sample the plant is measured, the controller is
-updated and the fin command it returns (computed ``delay`` samples earlier) is held until
-its next sample. Outputs are sampled at t_i = i T (T the sample period, also whole physics
-steps; the controller's period by default). The open-loop inputs of a scenario are
-disturbances added to the controller's command, sampled at t_i and held, like the wind.
-Sample i of the trajectory is the state at t_i and the command held from t_i.
+Timing, the same on every plant and in every sweep: the one loop's rule
+(`finrocket_sim.runs.loop`). The open-loop inputs of a scenario are disturbances added to
+the controller's command, sampled at the output samples and held, like the wind; sample i
+of the trajectory is the state at t_i and the command held from t_i.
 
 Columns: ``t_s``; ``delta1_deg``..``delta4_deg`` (the fin command applied: controller plus
 disturbance); the true ``phi_deg, theta_deg, psi_deg`` and ``phidot_deg_s, thetadot_deg_s,
@@ -28,7 +25,7 @@ channel commands the controller applies, ``U_theta_deg, U_psi_deg, U_phi_deg``. 
 plants add ``fin1_deg``..``fin4_deg`` (actual), ``p_deg_s, q_deg_s, r_deg_s``, the IMU's
 ``imu_*`` columns and the air (``air_speed_m_s, wind_v_m_s, wind_w_m_s``).
 
-`run_closed_loop` flies a controller on a plant from Python; `run_scenario` flies a
+`run_closed_loop` flies a controller on a plant from Python; `fly_scenario` flies a
 closed-loop scenario (``controller:`` and ``references:``) on the ``linear`` or the
 ``nonlinear`` backend, and is what the runner's backends call for one.
 """
@@ -40,7 +37,14 @@ import math
 import numpy as np
 
 from finrocket_sim.control.interface import Controller
-from finrocket_sim.control.mixing import COMMAND_NAMES
+from finrocket_sim.core.columns import (
+    FIN_COMMANDS,
+    IMU_RATES,
+    TIME,
+    error_column,
+    reference_column,
+    state_column,
+)
 from finrocket_sim.core.trajectory import FrameRecord, Trajectory
 from finrocket_sim.params.schema import Params
 from finrocket_sim.runs.loop import (
@@ -50,16 +54,15 @@ from finrocket_sim.runs.loop import (
     RigRun,
     Timing,
     fly,
+    trajectory_columns,
     transport_steps,
 )
 from finrocket_sim.runs.runner import linear_notes
 from finrocket_sim.runs.scenario import InitialState, Scenario, frame_steps, reference_values
 
-__all__ = ["PLANTS", "UNITS", "run_closed_loop", "run_scenario"]
+__all__ = ["PLANTS", "fly_scenario", "run_closed_loop"]
 
 PLANTS = ("linear", "ideal", "rig")
-#: the unit suffix of each tracked signal's columns
-UNITS = {"theta": "deg", "psi": "deg", "phi": "deg", "phidot": "deg_s"}
 
 
 def run_closed_loop(controller: Controller, params: Params, plant: str = "linear",
@@ -81,7 +84,7 @@ def run_closed_loop(controller: Controller, params: Params, plant: str = "linear
                       meta=meta)
 
 
-def run_scenario(scenario: Scenario, backend: str = "linear", *, fps: float | None = None,
+def fly_scenario(scenario: Scenario, backend: str = "linear", *, fps: float | None = None,
                  progress=None) -> tuple[Trajectory, FrameRecord | None]:
     """Fly a closed-loop scenario on the ``linear`` or ``nonlinear`` backend.
 
@@ -160,11 +163,11 @@ def _fly(controller: Controller, params: Params, plant: str, *, duration: float,
               transport_steps=extra, actuator=actuator, progress=progress)
     log = {k: v[0] for k, v in rec.log.items()}
     t_out = timing.sample_times()
-    cols = {"t_s": t_out, **_columns(log, None if air is None else np.asarray(air))}
+    cols = {TIME: t_out, **trajectory_columns(log, None if air is None else np.asarray(air))}
     for name, r in reference_values(references, tracked, t_out).items():
-        col = f"{name}_{UNITS[name]}"
-        cols[f"ref_{col}"] = np.degrees(r)
-        cols[f"err_{col}"] = np.degrees(r) - cols[col]
+        col = state_column(name)
+        cols[reference_column(col)] = np.degrees(r)
+        cols[error_column(col)] = np.degrees(r) - cols[col]
     meta = {"closed_loop": {"controller": controller.name, "kind": controller.law.kind,
                             "controller_rate_hz": 1.0 / controller.dt,
                             "delay_samples": controller.delay, "tracked": list(tracked),
@@ -180,42 +183,17 @@ def _fly(controller: Controller, params: Params, plant: str, *, duration: float,
     return cols, meta, frames
 
 
-def _columns(log: dict, air: np.ndarray | None) -> dict:
-    """Trajectory columns of one run's record (module docstring), in degrees."""
-    deg = np.degrees
-    cols = {f"delta{i + 1}_deg": deg(log["fins"][:, i]) for i in range(4)}
-    for i, s in enumerate(("phi", "theta", "psi")):
-        cols[f"{s}_deg"] = deg(log["euler"][:, i])
-    for i, s in enumerate(("phi", "theta", "psi")):
-        cols[f"{s}dot_deg_s"] = deg(log["euler_rates"][:, i])
-    if "body_rates" in log:
-        for i, s in enumerate("pqr"):
-            cols[f"{s}_deg_s"] = deg(log["body_rates"][:, i])
-        for i in range(4):
-            cols[f"fin{i + 1}_deg"] = deg(log["fin_angles"][:, i])
-        for i, s in enumerate("pqr"):
-            cols[f"imu_{s}_deg_s"] = deg(log["imu_gyro"][:, i])
-        for i, s in enumerate(("phi", "theta", "psi")):
-            cols[f"imu_{s}_deg"] = deg(log["imu_euler"][:, i])
-        if air is not None:
-            cols["air_speed_m_s"] = -air[:, 0]
-            cols["wind_v_m_s"], cols["wind_w_m_s"] = air[:, 1], air[:, 2]
-    for i, name in enumerate(COMMAND_NAMES):
-        cols[f"{name}_deg"] = deg(log["U"][:, i])
-    return cols
-
-
 # ---------------------------------------------------------------------------------------
 def _rig_notes(sc: Scenario, cols: dict, meta: dict) -> list[str]:
     if sc.config != "rig":
         return []
     p, notes = sc.params, []
     lim = math.degrees(p.servo.deflection_range)
-    cmd = np.column_stack([cols[f"delta{i}_deg"] for i in range(1, 5)])
+    cmd = np.column_stack([cols[name] for name in FIN_COMMANDS])
     if np.any(np.abs(cmd) > lim):
         notes.append(f"fin commands beyond the servo range +-{lim:g} deg were clipped "
                      "(delta*_deg is the command as given)")
-    gy = np.column_stack([cols[f"imu_{s}_deg_s"] for s in "pqr"])
+    gy = np.column_stack([cols[name] for name in IMU_RATES])
     sat = float(np.mean(np.any(np.abs(gy) >= math.degrees(p.imu.gyro_range) * (1 - 1e-9),
                                axis=1)))
     meta["gyro_saturated_pct"] = 100 * sat

@@ -33,6 +33,7 @@ import numpy as np
 
 from finrocket_sim.compare import metrics
 from finrocket_sim.core import jsonio
+from finrocket_sim.core.columns import EULER_ANGLES, EULER_RATES
 from finrocket_sim.core.names import CONFIGS
 from finrocket_sim.nonlinear.simulator import SimulationDiverged
 from finrocket_sim.runs.runner import run_scenario
@@ -164,26 +165,22 @@ def _nonlinear_batch(scenarios: list, signals: list[str], nthread: int):
 
     Does what `NonlinearBackend.run` does for each scenario (its wind and fin command
     written at every sample, then the sample's physics steps), for all of them together
-    (`RigBatch.play`). Returns (per scenario its signal in deg or deg/s, or the divergence message;
-    the physics steps taken).
+    (`finrocket_sim.runs.loop.RigPlant.play`). Returns (per scenario its signal in deg or
+    deg/s, or the divergence message; the physics steps taken).
     """
-
-    from finrocket_sim.nonlinear.batch import RigBatch
+    from finrocket_sim.runs.loop import RigPlant, RigRun
 
     first = scenarios[0]
-    rb = RigBatch(first.params, first.config, nsim=len(scenarios), nthread=nthread,
-                  seeds=[sc.rngs()[1] for sc in scenarios])
-    ini = first.initial
-    rb.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
-    air = np.stack([sc.air_velocity() for sc in scenarios])
-    cmds = np.stack([sc.fin_commands() for sc in scenarios])
+    plant = RigPlant([RigRun.of(sc) for sc in scenarios], config=first.config,
+                     air=np.stack([sc.air_velocity() for sc in scenarios]), nthread=nthread,
+                     strict=False)
     n, per = first.n_samples, first.steps_per_sample
-    rec = rb.play(cmds, air, per, strict=False)
-    cols = ("phi_deg", "theta_deg", "psi_deg", "phidot_deg_s", "thetadot_deg_s",
-            "psidot_deg_s")
+    log = plant.play(np.stack([sc.fin_commands() for sc in scenarios]), per)
+    rec = np.concatenate([log["euler"], log["euler_rates"]], axis=2)
+    cols = (*EULER_ANGLES, *EULER_RATES)
     out = []
     for k, (sc, name) in enumerate(zip(scenarios, signals, strict=True)):
-        if rb.diverged[k]:
+        if plant.diverged[k]:
             out.append(f"scenario '{sc.name}', nonlinear backend ({sc.config}): the "
                        "simulation diverged (non-finite state or a MuJoCo warning)")
         else:

@@ -13,7 +13,8 @@ The timing rule (`Timing`), in physics steps of the preset's time step:
 - outputs are sampled at every multiple of ``sample_steps``; the scenario's open-loop
   inputs (disturbances) and its wind are sampled there and held;
 - the plant is measured once at each instant that is a controller or an output sample
-  (one IMU noise draw an instant);
+  (one IMU noise draw an instant); on a clock that is read (the real-time drive), a sample
+  is taken in the first cycle at or after its time (`ClockSampler`);
 - a run's transport delay of e physics steps (a computation delay that is not a whole
   number of controller periods): the servo command over physics step s is the output of
   controller sample floor((s - e) / controller_steps), the one held before the first
@@ -29,6 +30,7 @@ of any size, at any thread count and with any BLAS.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
@@ -36,6 +38,17 @@ from typing import Protocol
 import numpy as np
 
 from finrocket_sim.control.interface import Controller, body_rates_from_euler
+from finrocket_sim.core.columns import (
+    AIR,
+    BODY_RATES,
+    CHANNEL_COMMANDS,
+    EULER_ANGLES,
+    EULER_RATES,
+    FIN_ANGLES,
+    FIN_COMMANDS,
+    IMU_ANGLES,
+    IMU_RATES,
+)
 from finrocket_sim.core.linalg import rows_times
 from finrocket_sim.core.names import STATE_NAMES
 from finrocket_sim.linear.discrete import zoh
@@ -43,8 +56,8 @@ from finrocket_sim.linear.model import linear_model
 from finrocket_sim.params.schema import Params
 from finrocket_sim.runs.scenario import InitialState, Scenario
 
-__all__ = ["LinearPlant", "LoopRecord", "Plant", "RigPlant", "RigRun", "Timing", "fly",
-           "transport_steps"]
+__all__ = ["ClockSampler", "LinearPlant", "LoopRecord", "Plant", "RigPlant", "RigRun",
+           "Timing", "fly", "trajectory_columns", "transport_steps"]
 
 _S = {n: i for i, n in enumerate(STATE_NAMES)}
 _ANG = [_S["phi"], _S["theta"], _S["psi"]]
@@ -87,6 +100,26 @@ class Timing:
         total = self.total_steps
         return sorted(set(range(0, total + 1, self.controller_steps))
                       | set(range(0, total + 1, self.sample_steps)))
+
+
+class ClockSampler:
+    """The controller's sampling rule on a clock that is read, not counted in physics steps
+    (the real-time drive, whose cycles are finer than the controller's and jitter): sample k
+    is due at k period and taken in the first cycle at or after it."""
+
+    #: a sample due at exactly k period is taken despite the clock's round-off [s]
+    EPS = 1e-9
+
+    def __init__(self, period: float):
+        self.period = float(period)
+        self.k = 0  # the next sample
+
+    def due(self, t: float) -> bool:
+        return t >= self.k * self.period - self.EPS
+
+    def take(self, t: float) -> None:
+        """A sample is taken at t: the next is the first after it."""
+        self.k = int(math.floor(t / self.period + self.EPS)) + 1
 
 
 class Measured:
@@ -191,6 +224,32 @@ def transport_steps(controller: Controller, delays, timestep: float) -> np.ndarr
     own = controller.delay * controller.dt
     d = np.array([own if x is None else x for x in delays], dtype=float)
     return np.rint((d - own) / timestep).astype(np.int64)
+
+
+#: the log entries each block of trajectory columns is read from, in file order
+_BLOCKS = (("fins", FIN_COMMANDS), ("euler", EULER_ANGLES), ("euler_rates", EULER_RATES))
+_RIG_BLOCKS = (("body_rates", BODY_RATES), ("fin_angles", FIN_ANGLES),
+               ("imu_gyro", IMU_RATES), ("imu_euler", IMU_ANGLES))
+
+
+def trajectory_columns(log: dict, air: np.ndarray | None) -> dict:
+    """The trajectory columns (`finrocket_sim.core.columns`) of one run's log (each entry
+    (samples, ...), SI) in the user's units: fin commands, gimbal angles and rates; on the
+    rig the body rates, fin angles, IMU and (air (samples, 3) in tunnel axes, given) the
+    air; in closed loop the channel commands applied."""
+    rig = "body_rates" in log
+    cols = {}
+    for key, names in (*_BLOCKS, *(_RIG_BLOCKS if rig else ())):
+        for i, name in enumerate(names):
+            cols[name] = np.degrees(log[key][:, i])
+    if rig and air is not None:
+        air_speed, wind_v, wind_w = AIR
+        cols[air_speed] = -air[:, 0]
+        cols[wind_v], cols[wind_w] = air[:, 1], air[:, 2]
+    if "U" in log:
+        for i, name in enumerate(CHANNEL_COMMANDS):
+            cols[name] = np.degrees(log["U"][:, i])
+    return cols
 
 
 def _append(log: dict, **values) -> None:
@@ -303,10 +362,65 @@ class RigPlant:
                "fin_angles": o.fin_angles, "imu_gyro": o.imu_gyro, "imu_euler": o.imu_euler}
         return Measured(np.hstack([o.imu_euler, o.imu_gyro, o.fin_angles]), log)
 
-    def advance(self, commands: np.ndarray) -> None:
+    def advance(self, commands: np.ndarray, *, record: bool = False):
+        """Step the commands; record: return the states after every step (qpos, qvel)."""
         start, nstep = self.batch.steps, commands.shape[1]
         here = (self.frame_steps > start) & (self.frame_steps <= start + nstep)
         rec = self.batch.advance(nstep, strict=self.strict, commands=commands,
-                                 record=bool(here.any()))
+                                 record=record or bool(here.any()))
         if rec is not None:
             self.frames_qpos[:, here] = rec[0][:, self.frame_steps[here] - start - 1]
+        return rec
+
+    def play(self, schedule: np.ndarray, sample_steps: int, *, progress=None) -> dict:
+        """An open loop: the schedule (nsim, n, 4) [rad], sample i's command held for
+        sample_steps physics steps, measured at every sample as `measure` would (the loop's
+        rule with no controller). Returns the log, each entry (nsim, n, ...).
+
+        One engine call a stretch of samples with the same air (a few calls for a steady
+        tunnel, one per progress report), the states recorded and read out at once
+        (`RigBatch.outputs_of`); a delayed IMU is read sample by sample, as it is reached.
+        """
+        b, per = self.batch, sample_steps
+        nsim, n = schedule.shape[0], schedule.shape[1]
+        if b.imu_delayed:
+            measured = [self.measure().log]
+        qpos = np.empty((nsim, n, b.model.nq))
+        qvel = np.empty((nsim, n, b.model.nv))
+        reached = np.empty((nsim, n, 4))  # the command of the step that reached sample i
+        qpos[:, 0], qvel[:, 0], reached[:, 0] = b.qpos(), b.qvel(), b.held_command()
+        longest = 1 if b.imu_delayed else max(1, min((n - 1) // _CALLS_PER_RUN,
+                                                     _STATES_PER_CALL // (per * nsim)))
+        air = np.zeros((nsim, n, 3)) if self.air is None else self.air
+        for i0, i1 in _stretches(air[:, :-1], longest):
+            self.hold_sample(i0)
+            commands = np.repeat(schedule[:, i0:i1], per, axis=1)
+            q, v = self.advance(commands, record=True)
+            qpos[:, i0 + 1:i1 + 1], qvel[:, i0 + 1:i1 + 1] = q[:, per - 1::per], v[:, per - 1::per]
+            reached[:, i0 + 1:i1 + 1] = commands[:, per - 1::per]
+            if b.imu_delayed:
+                measured.append(self.measure().log)
+            if progress is not None:
+                progress(i1 / max(n - 1, 1))
+        self.hold_sample(n - 1)
+        log = b.outputs_of(qpos, qvel, reached) if not b.imu_delayed else {
+            k: np.stack([m[k] for m in measured], axis=1) for k in measured[0]}
+        return {**log, "fins": np.array(schedule)}
+
+
+#: engine calls per open-loop run when nothing else splits it: one progress report per
+#: call (each call costs ~0.1 ms of Python: 50 keep that near 3 % of the 13 s paper run)
+_CALLS_PER_RUN = 50
+#: most recorded states per engine call, over the batch (bounds their memory)
+_STATES_PER_CALL = 20_000
+
+
+def _stretches(air: np.ndarray, longest: int):
+    """(i0, i1) stretches of sample intervals over which no run's air (nsim, n, 3) changes
+    (bit for bit), at most `longest` intervals each."""
+    n = air.shape[1]
+    change = np.flatnonzero(np.any(air[:, 1:] != air[:, :-1], axis=(0, 2))) + 1
+    edges = np.concatenate([[0], change, [n]])
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        for i0 in range(int(lo), int(hi), longest):
+            yield i0, min(int(hi), i0 + longest)

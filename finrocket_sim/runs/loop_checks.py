@@ -232,18 +232,15 @@ def spin_up_time(params: Params, deflection: float, rate: float, *, band: float 
     """Open loop from rest: all four fins held at -deflection [rad] (a positive roll rate on
     the paper's patterns); the first time [s] the roll rate reaches (1 - band) rate [rad/s]
     (physics-step resolution), None if not within t_max."""
-    # MuJoCo: only this measurement needs the simulator
-    from finrocket_sim.nonlinear.simulator import RigSimulator
+    # MuJoCo: only this measurement needs the rig
+    from finrocket_sim.nonlinear.batch import RigBatch
 
-    sim = RigSimulator(params, config)
-    fins = -deflection * np.ones(4)
-    ts = params.simulation.timestep
-    level = (1 - band) * rate
-    for k in range(1, int(round(t_max / ts)) + 1):
-        sim.step(fins, 1)
-        if sim.outputs().euler_rates[0] >= level:
-            return k * ts
-    return None
+    rig = RigBatch(params, config)
+    nstep = int(round(t_max / params.simulation.timestep))
+    qpos, qvel = rig.advance(nstep, commands=np.full((1, nstep, 4), -deflection), record=True)
+    roll_rate = rig.gimbal_of(qpos, qvel)[1][0, :, 0]  # after each step
+    reached = np.flatnonzero(roll_rate >= (1 - band) * rate)
+    return None if reached.size == 0 else (int(reached[0]) + 1) * params.simulation.timestep
 
 
 def fastest_spin_up(params: Params, rate: float, deflections, *, band: float = 0.05,

@@ -36,6 +36,7 @@ import numpy as np
 from finrocket_sim.compare import metrics
 from finrocket_sim.compare.resample import to_common_grid
 from finrocket_sim.compare.stepinfo import step_info
+from finrocket_sim.core.columns import FIN_COMMANDS, TIME, state_column
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import AXES, STATE_NAMES, STEP_SIGNAL
 from finrocket_sim.core.trajectory import FrameRecord, Trajectory
@@ -51,7 +52,6 @@ ProgressFn = Callable[[float], None]
 
 #: per axis: (angle column, rate column); the summary's step signal is the angle for pitch
 #: and yaw, the rate for roll (the roll angle diverges)
-_FIN_CMD = tuple(f"delta{i}_deg" for i in range(1, 5))
 _S = {n: i for i, n in enumerate(STATE_NAMES)}
 
 
@@ -110,13 +110,11 @@ class LinearBackend:
         if progress is not None:
             progress(1.0)
         deg = np.degrees
-        cols = {"t_s": scenario.times()}
-        for i, name in enumerate(_FIN_CMD):
+        cols = {TIME: scenario.times()}
+        for i, name in enumerate(FIN_COMMANDS):
             cols[name] = deg(u[:, i])
-        for state in ("phi", "theta", "psi"):
-            cols[f"{state}_deg"] = deg(xs[:, _S[state]])
-        for state in ("phidot", "thetadot", "psidot"):
-            cols[f"{state}_deg_s"] = deg(xs[:, _S[state]])
+        for state in ("phi", "theta", "psi", "phidot", "thetadot", "psidot"):
+            cols[state_column(state)] = deg(xs[:, _S[state]])
         notes = linear_notes(scenario, model.speed)
         meta = {"air_speed_m_s": model.speed,
                 "body_integrals": ("closed_form" if self.n_strips is None
@@ -159,94 +157,38 @@ class NonlinearBackend:
                       ) -> tuple[Trajectory, FrameRecord | None]:
         """Run, and with fps also record the rig's pose at frame times k / fps.
 
-        The engine steps the whole run itself: one call per stretch of constant wind (the
-        wind lives in the engine state; a run whose wind never changes is a few calls, one
-        per progress report), the fin commands going in as a per-step control sequence
-        (`RigSimulator.servo_inputs`). The states between the same physics steps are
-        recorded, so the trajectory is identical with or without frames (see
-        `finrocket_sim.runs.scenario.frame_steps`); the read-outs of every sample are then
-        computed at once, at the instant of the sample (`RigSimulator.outputs_of`).
+        The scenario's fin commands are a held schedule played on the one rig
+        (`finrocket_sim.runs.loop.RigPlant.play`, a batch of one): one engine call per
+        stretch of constant wind, the states recorded and read out at the instant of each
+        sample, so the trajectory is identical with or without frames (see
+        `finrocket_sim.runs.scenario.frame_steps`).
         """
         if scenario.closed_loop:
             return _closed_loop(scenario, "nonlinear", fps=fps, progress=progress)
-
-        from finrocket_sim.nonlinear.simulator import (
-            RigSimulator,
-            SimulationDiverged,
-            state_fields,
-        )
+        from finrocket_sim.nonlinear.simulator import SimulationDiverged
+        from finrocket_sim.runs.loop import RigPlant, RigRun, trajectory_columns
 
         p = scenario.params
-        _, imu_seed = scenario.rngs()
-        sim = RigSimulator(p, scenario.config, seed=imu_seed)
-        ini = scenario.initial
-        sim.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
-        sim.set_scales(**dict(zip(("fin_lift", "body_lift", "drag"), scenario.aero_scales,
-                                  strict=True)))
+        ts = p.simulation.timestep
         cmds = scenario.fin_commands() + np.asarray(scenario.fin_bias)
         air = scenario.air_velocity()
-        n, per = cmds.shape[0], scenario.steps_per_sample
-
+        fidx = fsteps = None
         if fps is not None:
-            if fps * p.simulation.timestep > 1.0:
-                raise ValueError(f"fps {fps:g} exceeds the physics rate "
-                                 f"{1 / p.simulation.timestep:g} Hz")
-            fidx, fsteps = frame_steps(scenario.duration, fps, p.simulation.timestep)
-        else:
-            fidx = fsteps = np.zeros(0, dtype=np.int64)
-        states = np.empty((n, sim.get_state().size))
-        states[0] = sim.get_state()
-        fins = np.empty((n, 4))
-        fins[0] = sim.fin_angles()
-        frame_states = np.empty((fsteps.size, states.shape[1]))
-        frame_states[fsteps == 0] = states[0]
-        # a delayed IMU (imu.filter_delay) is read sample by sample, as the rig reads it
-        delayed = sim.imu_delayed
-        imu = [sim.imu()] if delayed else None
-        longest = 1 if delayed else _samples_per_call(n, per)
+            if fps * ts > 1.0:
+                raise ValueError(f"fps {fps:g} exceeds the physics rate {1 / ts:g} Hz")
+            fidx, fsteps = frame_steps(scenario.duration, fps, ts)
+        plant = RigPlant([RigRun.of(scenario)], config=scenario.config, air=air[None],
+                         nthread=1, frame_steps=fsteps)
         try:
-            for i0, i1 in _intervals(air[:-1], longest):
-                sim.set_air(air[i0])
-                ctrl = sim.servo_inputs(cmds[i0:i1], per)
-                stepped = np.empty((ctrl.shape[0], states.shape[1]))
-                sim.advance(ctrl, stepped)
-                states[i0 + 1:i1 + 1] = stepped[per - 1::per]
-                fins[i0 + 1:i1 + 1] = sim.fin_angles_of(stepped[per - 1::per],
-                                                        ctrl[per - 1::per])
-                here = (fsteps > i0 * per) & (fsteps <= i1 * per)
-                frame_states[here] = stepped[fsteps[here] - i0 * per - 1]
-                if delayed:
-                    imu.append(sim.imu())
-                if progress is not None:
-                    progress(i1 / max(n - 1, 1))
+            log = plant.play(cmds[None], scenario.steps_per_sample, progress=progress)
         except SimulationDiverged as exc:
             raise SimulationDiverged(
                 f"scenario '{scenario.name}', nonlinear backend ({scenario.config}): {exc}"
             ) from exc
-        out = sim.outputs_of(states, imu=None if imu is None else
-                             tuple(np.array(x) for x in zip(*imu, strict=True)))
         if progress is not None:
             progress(1.0)
-
-        deg = np.degrees
-        cols = {"t_s": scenario.times()}
-        for i, name in enumerate(_FIN_CMD):
-            cols[name] = deg(cmds[:, i])
-        blocks = (("euler", ("phi_deg", "theta_deg", "psi_deg")),
-                  ("euler_rates", ("phidot_deg_s", "thetadot_deg_s", "psidot_deg_s")),
-                  ("body_rates", ("p_deg_s", "q_deg_s", "r_deg_s")))
-        for key, names in blocks:
-            for k, name in enumerate(names):
-                cols[name] = deg(out[key][:, k])
-        for k in range(4):
-            cols[f"fin{k + 1}_deg"] = deg(fins[:, k])
-        for key, names in (("imu_gyro", ("imu_p_deg_s", "imu_q_deg_s", "imu_r_deg_s")),
-                           ("imu_euler", ("imu_phi_deg", "imu_theta_deg", "imu_psi_deg"))):
-            for k, name in enumerate(names):
-                cols[name] = deg(out[key][:, k])
-        cols["air_speed_m_s"] = -air[:, 0]
-        cols["wind_v_m_s"] = air[:, 1]
-        cols["wind_w_m_s"] = air[:, 2]
+        out = {k: v[0] for k, v in log.items()}
+        cols = {TIME: scenario.times(), **trajectory_columns(out, air)}
 
         notes = []
         if scenario.config == "rig":
@@ -259,20 +201,19 @@ class NonlinearBackend:
             if sat > 0:
                 notes.append(f"IMU gyro saturated at +-{math.degrees(p.imu.gyro_range):g} "
                              f"deg/s in {100 * sat:.1f} % of the samples")
-        meta = {"config": scenario.config, "timestep_s": p.simulation.timestep,
-                "integrator": p.simulation.integrator, "steps_per_sample": per,
+        meta = {"config": scenario.config, "timestep_s": ts,
+                "integrator": p.simulation.integrator,
+                "steps_per_sample": scenario.steps_per_sample,
                 "mean_air_speed_m_s": scenario.mean_air_speed()}
         traj = Trajectory(backend=self.name, scenario=scenario.name, columns=cols,
                           notes=tuple(notes), meta=meta)
         frames = None
         if fps is not None:
-            m = sim.model
-            joints = tuple(m.joint(j).name for j in range(m.njnt))
-            frames = FrameRecord(fps=float(fps), timestep=p.simulation.timestep,
-                                 frame_index=fidx, steps=fsteps,
-                                 times=fsteps * p.simulation.timestep,
-                                 qpos=np.array(state_fields(m, frame_states)[0]),
-                                 joints=joints, config=scenario.config)
+            m = plant.batch.model
+            frames = FrameRecord(fps=float(fps), timestep=ts, frame_index=fidx, steps=fsteps,
+                                 times=fsteps * ts, qpos=plant.frames_qpos[0],
+                                 joints=tuple(m.joint(j).name for j in range(m.njnt)),
+                                 config=scenario.config)
         return traj, frames
 
 
@@ -281,29 +222,7 @@ def _closed_loop(scenario: Scenario, backend: str, **kw):
     # python-control (the controller interface): only a closed-loop scenario needs it
     from finrocket_sim.runs import closed_loop
 
-    return closed_loop.run_scenario(scenario, backend, **kw)
-
-
-#: engine calls per run when nothing else splits it: one progress report per call (each
-#: call costs ~0.1 ms of Python: 50 keep that near 3 % of the 13 s paper run)
-_CALLS_PER_RUN = 50
-#: most physics steps per engine call (bounds the memory of the recorded states)
-_MAX_STEPS_PER_CALL = 20_000
-
-
-def _samples_per_call(n: int, per: int) -> int:
-    return max(1, min((n - 1) // _CALLS_PER_RUN, _MAX_STEPS_PER_CALL // per))
-
-
-def _intervals(winds: np.ndarray, longest: int):
-    """(i0, i1) stretches of sample intervals with the same wind (rows of winds, bit for
-    bit), at most `longest` intervals each."""
-    n = winds.shape[0]
-    change = np.flatnonzero(np.any(winds[1:] != winds[:-1], axis=1)) + 1
-    edges = np.concatenate([[0], change, [n]])
-    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-        for i0 in range(int(lo), int(hi), longest):
-            yield i0, min(int(hi), i0 + longest)
+    return closed_loop.fly_scenario(scenario, backend, **kw)
 
 
 # ---------------------------------------------------------------------------------------

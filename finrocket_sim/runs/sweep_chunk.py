@@ -14,6 +14,7 @@ import dataclasses
 
 import numpy as np
 
+from finrocket_sim.core.columns import EULER_ANGLES, EULER_RATES, TIME, state_column
 from finrocket_sim.core.names import STEP_SIGNAL
 from finrocket_sim.core.trajectory import Trajectory
 from finrocket_sim.params.presets import check_physics
@@ -27,8 +28,7 @@ from finrocket_sim.runs.sweep import RunSpec, Sweep, SweepError, run_seed, run_s
 FIGURES = ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s",
            "settling_time_s")
 #: what each run records per sample: attitude and Euler rates
-RECORDED = ("phi_deg", "theta_deg", "psi_deg", "phidot_deg_s", "thetadot_deg_s",
-            "psidot_deg_s")
+RECORDED = (*EULER_ANGLES, *EULER_RATES)
 
 
 def metric_columns(sweep: Sweep) -> list[str]:
@@ -90,7 +90,8 @@ def run_chunk(sweep: Sweep, scenario: Scenario, runs: np.ndarray, *, nthread: in
                      strict=False)
     disturbance = np.stack([sc.fin_commands(times) + np.asarray(sc.fin_bias) for sc in each])
     if loop is None:
-        rec = plant.batch.play(disturbance, plant.air, per, strict=False)
+        log = plant.play(disturbance, per)
+        rec = np.concatenate([log["euler"], log["euler_rates"]], axis=2)
     else:
         rec, saturation = _fly_closed_loop(loop, scenario, each, plant, disturbance)
     deg = np.degrees(rec)
@@ -128,7 +129,7 @@ def _open_loop_figures(sweep, scenario, times, deg) -> np.ndarray:
     met = np.full((deg.shape[0], len(metric_columns(sweep))), np.nan)
     for r in range(deg.shape[0]):
         traj = Trajectory(backend="nonlinear", scenario=scenario.name,
-                          columns={"t_s": times, **{c: deg[r, :, k]
+                          columns={TIME: times, **{c: deg[r, :, k]
                                                     for k, c in enumerate(RECORDED)}})
         row = []
         for axis in sweep.axes:
@@ -139,7 +140,7 @@ def _open_loop_figures(sweep, scenario, times, deg) -> np.ndarray:
 
 
 def _closed_loop_figures(loop, times, deg, saturation, diverged) -> np.ndarray:
-    k = RECORDED.index(STEP_SIGNAL[loop.axis] if loop.signal != "phi" else "phi_deg")
+    k = RECORDED.index(STEP_SIGNAL[loop.axis] if loop.signal != "phi" else state_column("phi"))
     met = np.full((deg.shape[0], len(loop.columns())), np.nan)
     for r in range(deg.shape[0]):
         if not diverged[r]:

@@ -206,16 +206,17 @@ def test_trajectory_csv_round_trip(tmp_path):
 
 
 def test_diverged_run_exits_1(tmp_path, capsys, monkeypatch):
-    from finrocket_sim.nonlinear import simulator
+    from finrocket_sim.nonlinear import batch, simulator
 
-    real_advance = simulator.RigSimulator.advance
+    real_advance = batch.RigBatch.advance
 
-    def advance(self, ctrl, states=None):  # every engine call of a run goes through here
-        real_advance(self, ctrl, states)
+    def advance(self, nstep, **kw):  # every engine call of a run goes through here
+        out = real_advance(self, nstep, **kw)
         if self.time > 0.5:
             raise simulator.SimulationDiverged(f"non-finite state at t = {self.time:.4f} s")
+        return out
 
-    monkeypatch.setattr(simulator.RigSimulator, "advance", advance)
+    monkeypatch.setattr(batch.RigBatch, "advance", advance)
     code = main(["run", str(SCENARIOS / "table_roll.yaml"), "--out", str(tmp_path),
                  "--no-plots"])
     assert code == 1
@@ -425,19 +426,15 @@ def test_simulator_outputs_describe_the_current_instant():
     np.testing.assert_allclose(o.imu_euler[0], o.euler[0], rtol=0, atol=1e-12)
 
 
-def test_a_real_divergence_is_reported(monkeypatch):
+def test_a_real_divergence_is_reported():
     """A fin lift 1e12 times too large blows the engine up: the run stops with the
     scenario and backend named (the engine stops stepping at the first warning)."""
+    import dataclasses
+
     from finrocket_sim.nonlinear import simulator
 
-    real_reset = simulator.RigSimulator.reset
-
-    def reset(self, **kw):
-        real_reset(self, **kw)
-        self.set_scales(fin_lift=1e12)
-
-    monkeypatch.setattr(simulator.RigSimulator, "reset", reset)
     s = load_scenario(SCENARIOS / "paper_pitch_step.yaml", overrides={"config": "ideal"})
+    s = dataclasses.replace(s, aero_scales=(1e12, 1.0, 1.0))
     with pytest.raises(simulator.SimulationDiverged,
                        match=r"'paper_pitch_step', nonlinear backend \(ideal\): .* t = "):
         run_scenario(s, "nonlinear")
