@@ -140,7 +140,7 @@ def _fly(controller: Controller, params: Params, plant: str, *, duration: float,
     n = timing.samples
     dist = np.zeros((n, 4)) if disturbance is None else np.asarray(disturbance, dtype=float)
     delays = [None if scenario is None else scenario.computation_delay]
-    extra = transport_steps(controller, delays, ts)
+    extra = transport_steps(controller.delay * controller.dt, delays, ts)
     if extra[0] < 0:
         raise ValueError(f"a computation delay of {delays[0] * 1e3:g} ms is below the "
                          f"controller's own {controller.delay * controller.dt * 1e3:g} ms")

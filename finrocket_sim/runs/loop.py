@@ -218,12 +218,12 @@ def fly(plant: Plant, controller: Controller, timing: Timing, *, references: dic
                       controller_fins=hist[:, 1:].copy(), diverged=plant.diverged.copy())
 
 
-def transport_steps(controller: Controller, delays, timestep: float) -> np.ndarray:
+def transport_steps(own_delay: float, delays, timestep: float) -> np.ndarray:
     """Each run's transport delay [physics steps]: its computation delay [s] (None: the
-    controller's own) beyond the controller's delay line (``delay`` periods), rounded."""
-    own = controller.delay * controller.dt
-    d = np.array([own if x is None else x for x in delays], dtype=float)
-    return np.rint((d - own) / timestep).astype(np.int64)
+    controller's own, own_delay = ``delay`` periods of its delay line) beyond the
+    controller's own, rounded (negative: a delay the controller cannot have)."""
+    d = np.array([own_delay if x is None else x for x in delays], dtype=float)
+    return np.rint((d - own_delay) / timestep).astype(np.int64)
 
 
 #: the log entries each block of trajectory columns is read from, in file order

@@ -113,8 +113,8 @@ def _fly_closed_loop(loop, scenario: Scenario, each: list, plant, disturbance):
                     sample_steps=scenario.steps_per_sample, samples=scenario.n_samples)
     record = fly(plant, ctl, timing, references=scenario.reference_values(
                      timing.controller_times()), disturbance=disturbance,
-                 transport_steps=transport_steps(ctl, [sc.computation_delay for sc in each],
-                                                 ts))
+                 transport_steps=transport_steps(ctl.delay * ctl.dt,
+                                                 [sc.computation_delay for sc in each], ts))
     limits = np.array([min(loop.fin_limit, sc.params.servo.deflection_range)
                        if scenario.config == "rig" else loop.fin_limit for sc in each])
     at_limit = np.abs(record.controller_fins) >= (limits * (1.0 - 1e-12))[:, None, None]

@@ -1,27 +1,24 @@
-"""Closed-loop sweeps: one controller flying every rig of a batch, and its figures.
+"""Closed-loop sweeps: the sweep file's closed-loop sections, the figures and the targets.
 
 A sweep whose base scenario has a ``controller`` and one step reference (``references``)
 is closed-loop: that controller (designed once, on the scenario's nominal preset: the rigs
-are the uncertain ones) runs vectorised between engine calls, one batched
-`Controller.update` for all the runs of a chunk per controller sample, on the measurement
-`finrocket_sim.runs.closed_loop` gives it (IMU attitude, IMU gyro, measured fin angles)
-and the scenario's reference step.
+are the uncertain ones) flies every run of a chunk at once through the one sampled-data
+loop (`finrocket_sim.runs.loop`), on the measurement a run gives it (IMU attitude, IMU
+gyro, measured fin angles) and the scenario's reference step.
 
-Timing. The controller period is a whole number m >= 1 of the scenario's sample periods;
-it updates at every m-th sample, at the instant of that sample, and its command goes to
-the servo after the run's computation delay. The delay is the controller's own
-(``delay_samples`` of its file, which its design assumes) unless the sweep varies
-``controller.delay`` [time]: the rig's delay from the measurement instant to the servo,
-rounded to whole physics steps. The controller's own part is its delay line; the rest
-(``controller.delay`` minus ``delay_samples`` periods, which must not be negative) is a
-transport delay of the fin commands, so a run's delay can fall between controller
-samples without a second engine call. Open-loop inputs of the scenario, and ``fin.bias``,
-add to the controller's fin commands at the servo (disturbances).
+Timing: the one loop's rule (`finrocket_sim.runs.loop`); the controller period is a
+whole number m >= 1 of the scenario's sample periods. A run's computation delay is the
+controller's own (``delay_samples`` of its file, which its design assumes) unless the
+sweep varies ``controller.delay`` [time]: the rig's delay from the measurement instant to
+the servo; what exceeds the controller's own (never less) is the run's transport delay,
+rounded to whole physics steps. Open-loop inputs of the scenario, and ``fin.bias``, add
+to the controller's fin commands at the servo (disturbances). Run i is the scenario
+`finrocket_sim.runs.sweep_chunk.dispersed_scenario` gives, flown alone.
 
 Figures of the reference axis (the true gimbal angle or rate, against the reference r):
 ``final_error`` r - y averaged over the last 10 % of the record; ``rms_error`` over the
 run; ``peak``; ``overshoot_pct``, ``rise_time_s`` and ``settling_time_s`` (2 % band)
-of `finrocket_sim.compare.stepinfo.step_info` about the reference amplitude, from the
+of `finrocket_sim.core.step_figures.step_figures` about the reference amplitude, from the
 step's start; and ``saturation_time_s``: how long at least one fin command stands at its
 limit (the controller's ``fin_limit``, or the servo's range where that is smaller).
 """
@@ -35,15 +32,15 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.step_figures import step_figures, tail_mean
 from finrocket_sim.core.units import parse_quantity
+from finrocket_sim.runs.tracking import AXIS_OF
 
 DELAY_KEY = "controller.delay"
 #: figures of the reference axis, in results-table order
 CL_FIGURES = ("final_error", "rms_error", "peak", "overshoot_pct", "rise_time_s",
               "settling_time_s")
 SATURATION = "saturation_time_s"
-#: the signal a reference tracks -> its axis
-_SIGNAL_AXIS = {"theta": "pitch", "psi": "yaw", "phi": "roll", "phidot": "roll"}
 #: targets: key -> (dimension, figure it bounds); steady_state_error bounds |final_error|
 TARGETS = {"settling_time": ("time", "settling_time_s"),
            "overshoot": ("ratio", "overshoot_pct"),
@@ -137,7 +134,7 @@ def parse_closed_loop(raw: dict, *, source: str, scenario,
         fix="give the scenario a sample_rate whose period divides the controller's")
     node = scenario.raw.get("controller")
     loop = ClosedLoop(controller_source=node if isinstance(node, str) else "inline",
-                      axis=_SIGNAL_AXIS[ref.target], signal=ref.target,
+                      axis=AXIS_OF[ref.target], signal=ref.target,
                       amplitude=ref.amplitude, start=ref.start, period=ctl.dt,
                       samples_per_update=m, design_delay=ctl.delay * ctl.dt,
                       fin_limit=ctl.fin_limit, targets=())
@@ -169,9 +166,13 @@ def _with_targets(loop: ClosedLoop, node: Any, source: str, error) -> ClosedLoop
 
 def extra_delay_steps(loop: ClosedLoop, delays, timestep: float, runs, source: str,
                       error: type[UserError] = _Err) -> np.ndarray:
-    """Each run's transport delay beyond the controller's own, in whole physics steps."""
+    """Each run's transport delay beyond the controller's own, in whole physics steps
+    (`finrocket_sim.runs.loop.transport_steps`); one line naming the first run whose
+    delay falls below the controller's own."""
+    from finrocket_sim.runs.loop import transport_steps  # the loop: where runs run
+
     delays = np.asarray(delays, dtype=float)
-    extra = np.rint((delays - loop.design_delay) / timestep).astype(np.int64)
+    extra = transport_steps(loop.design_delay, delays, timestep)
     low = np.flatnonzero(extra < 0)
     if low.size:
         r = int(np.asarray(runs)[low[0]])
@@ -184,23 +185,18 @@ def extra_delay_steps(loop: ClosedLoop, delays, timestep: float, runs, source: s
 
 def figures(loop: ClosedLoop, t: np.ndarray, y_deg: np.ndarray) -> list[float]:
     """The reference axis's figures of one run (CL_FIGURES order; NaN where undefined)."""
-    from finrocket_sim.compare.metrics import steady_state  # step figures: compare layer
-    from finrocket_sim.compare.stepinfo import step_info
-
     if not np.all(np.isfinite(y_deg)):
         return [math.nan] * len(CL_FIGURES)
     amp = math.degrees(loop.amplitude)
     r = np.where(t >= loop.start, amp, 0.0)
     on = t >= loop.start
-    final = amp - float(steady_state(t, y_deg))
+    final = amp - tail_mean(t, y_deg)
     rms = float(np.sqrt(np.mean((r - y_deg) ** 2)))
-    try:
-        info = step_info(t[on] - loop.start, y_deg[on], y_final=amp)
-        step = [float(info.peak), float(info.overshoot_pct), float(info.rise_time_s),
-                float(info.settling_time_s)]
-    except ValueError:  # too few samples after the step
-        step = [math.nan] * 4
-    return [final, rms, *step]
+    if np.count_nonzero(on) < 2 or amp == 0.0:  # no step to measure
+        return [final, rms, *[math.nan] * 4]
+    # times from the step: the time axis is shifted before the crossings are interpolated
+    f = step_figures(t[on] - loop.start, y_deg[on], final=amp)
+    return [final, rms, f.peak, f.overshoot_pct, f.rise_time_s, f.settling_time_s]
 
 
 def targets_summary(loop: ClosedLoop, header: list[str], met: np.ndarray,

@@ -175,6 +175,7 @@ def test_correlated_friction_is_flagged(truth_logs):
     assert np.all([e.ci95 > 0.1 * abs(e.value) for e in res.estimates])
 
 
+@pytest.mark.slow
 def test_pitch_bearing_from_wind_off_swings(truth_logs, swing_logs):
     """Wind off, the pitch gimbal is held by its bearing alone: pushed swings at several
     rates see its viscous damping and its sliding friction apart (a wind-on doublet cannot:
