@@ -36,6 +36,7 @@ from scipy.optimize import minimize
 from finrocket_sim.control import mixing
 from finrocket_sim.control.interface import ATTITUDE_NAMES, Controller
 from finrocket_sim.core.names import STATE_NAMES
+from finrocket_sim.core.step_figures import step_figures
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import linear_model
 from finrocket_sim.params.schema import Params
@@ -215,7 +216,8 @@ def disk_margin(l_in: control.StateSpace, w: np.ndarray) -> dict:
 
 # ---------------------------------------------------------------------------------------
 def step_metrics(cl: control.StateSpace, *, t_end: float = 8.0) -> dict:
-    """Unit reference steps on each tracked signal: python-control's step_info per axis."""
+    """Unit reference steps on each tracked signal, their figures by python-control's
+    conventions (`finrocket_sim.core.step_figures`) per axis."""
     t = np.arange(0.0, t_end + cl.dt / 2, cl.dt)
     out = {}
     tracked_out = {0: "theta", 1: "psi"}
@@ -230,10 +232,11 @@ def step_metrics(cl: control.StateSpace, *, t_end: float = 8.0) -> dict:
                  "steady_state_error": float(1.0 - y[-1]),
                  "peak_command": float(np.max(np.abs(u)))}
         if np.max(np.abs(y)) > 1e-9:  # a channel without control has no step figures
-            info = control.step_info(y, T=t, SettlingTimeThreshold=0.02)
-            entry.update(overshoot_pct=_finite(info["Overshoot"]),
-                         rise_time_s=_finite(info["RiseTime"]),
-                         settling_time_s=_finite(info["SettlingTime"]))
+            # python-control's conventions (last sample, first-sample crossings, 2 % band)
+            f = step_figures(t, y, final="last", crossing="first_sample")
+            entry.update(overshoot_pct=_finite(f.overshoot_pct),
+                         rise_time_s=_finite(f.rise_time_s),
+                         settling_time_s=_finite(f.settling_time_s))
         else:
             entry.update(overshoot_pct=None, rise_time_s=None, settling_time_s=None)
         out[axis] = entry
