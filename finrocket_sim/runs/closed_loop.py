@@ -38,8 +38,6 @@ import numpy as np
 
 from finrocket_sim.control.interface import Controller
 from finrocket_sim.core.columns import (
-    FIN_COMMANDS,
-    IMU_RATES,
     TIME,
     error_column,
     reference_column,
@@ -57,7 +55,7 @@ from finrocket_sim.runs.loop import (
     trajectory_columns,
     transport_steps,
 )
-from finrocket_sim.runs.runner import linear_notes
+from finrocket_sim.runs.notes import linear_notes, rig_notes
 from finrocket_sim.runs.scenario import InitialState, Scenario, frame_steps, reference_values
 
 __all__ = ["PLANTS", "fly_scenario", "run_closed_loop"]
@@ -114,7 +112,7 @@ def fly_scenario(scenario: Scenario, backend: str = "linear", *, fps: float | No
         raise SimulationDiverged(f"scenario '{scenario.name}', {backend} backend "
                                  f"({plant}), closed loop: {exc}") from exc
     notes = (linear_notes(scenario, scenario.mean_air_speed()) if plant == "linear"
-             else _rig_notes(scenario, cols, meta))
+             else rig_notes(scenario, cols, meta))
     meta["mean_air_speed_m_s"] = scenario.mean_air_speed()
     traj = Trajectory(backend=backend, scenario=scenario.name, columns=cols,
                       notes=tuple(notes), meta=meta)
@@ -181,23 +179,3 @@ def _fly(controller: Controller, params: Params, plant: str, *, duration: float,
                              joints=tuple(m.joint(j).name for j in range(m.njnt)),
                              config=plant)
     return cols, meta, frames
-
-
-# ---------------------------------------------------------------------------------------
-def _rig_notes(sc: Scenario, cols: dict, meta: dict) -> list[str]:
-    if sc.config != "rig":
-        return []
-    p, notes = sc.params, []
-    lim = math.degrees(p.servo.deflection_range)
-    cmd = np.column_stack([cols[name] for name in FIN_COMMANDS])
-    if np.any(np.abs(cmd) > lim):
-        notes.append(f"fin commands beyond the servo range +-{lim:g} deg were clipped "
-                     "(delta*_deg is the command as given)")
-    gy = np.column_stack([cols[name] for name in IMU_RATES])
-    sat = float(np.mean(np.any(np.abs(gy) >= math.degrees(p.imu.gyro_range) * (1 - 1e-9),
-                               axis=1)))
-    meta["gyro_saturated_pct"] = 100 * sat
-    if sat > 0:
-        notes.append(f"IMU gyro saturated at +-{math.degrees(p.imu.gyro_range):g} deg/s in "
-                     f"{100 * sat:.1f} % of the samples")
-    return notes

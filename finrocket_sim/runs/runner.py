@@ -42,6 +42,7 @@ from finrocket_sim.core.names import AXES, STATE_NAMES, STEP_SIGNAL
 from finrocket_sim.core.trajectory import FrameRecord, Trajectory
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import LinearModel, linear_model
+from finrocket_sim.runs.notes import linear_notes, rig_notes
 from finrocket_sim.runs.scenario import Scenario, frame_steps
 from finrocket_sim.runs.tracking import tracking_summary
 
@@ -124,24 +125,6 @@ class LinearBackend:
                           notes=tuple(notes), meta=meta)
 
 
-def linear_notes(scenario: Scenario, speed: float) -> list[str]:
-    """What the linear model (run at air speed `speed` [m/s]) leaves out of a scenario."""
-    notes = []
-    w = scenario.wind
-    if w.varies:
-        parts = [k for k, on in (("steps", w.steps), ("gusts", w.gusts),
-                                 ("turbulence", w.turbulence is not None)) if on]
-        notes.append(f"wind varies in time ({', '.join(parts)}): the linear model has no "
-                     f"wind input; it ran at the mean air speed {speed:.6g} m/s "
-                     "and ignored the variation")
-    if w.has_crossflow:
-        notes.append("lateral/vertical wind (v, w) ignored: the linear model has no wind input")
-    if any(f != 0.0 for f in scenario.initial.fins):
-        notes.append("initial_state.fins ignored: the linear model takes the commanded "
-                     "deflection as the actual one")
-    return notes
-
-
 # ---------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class NonlinearBackend:
@@ -190,23 +173,12 @@ class NonlinearBackend:
         out = {k: v[0] for k, v in log.items()}
         cols = {TIME: scenario.times(), **trajectory_columns(out, air)}
 
-        notes = []
-        if scenario.config == "rig":
-            lim = p.servo.deflection_range
-            if np.any(np.abs(cmds) > lim):
-                notes.append(f"fin commands beyond the servo range +-{math.degrees(lim):g} deg "
-                             "were clipped (delta*_deg is the command as given)")
-            sat = np.mean(np.any(np.abs(out["imu_gyro"]) >= p.imu.gyro_range * (1 - 1e-9),
-                                 axis=1))
-            if sat > 0:
-                notes.append(f"IMU gyro saturated at +-{math.degrees(p.imu.gyro_range):g} "
-                             f"deg/s in {100 * sat:.1f} % of the samples")
         meta = {"config": scenario.config, "timestep_s": ts,
                 "integrator": p.simulation.integrator,
                 "steps_per_sample": scenario.steps_per_sample,
                 "mean_air_speed_m_s": scenario.mean_air_speed()}
         traj = Trajectory(backend=self.name, scenario=scenario.name, columns=cols,
-                          notes=tuple(notes), meta=meta)
+                          notes=tuple(rig_notes(scenario, cols, meta)), meta=meta)
         frames = None
         if fps is not None:
             m = plant.batch.model

@@ -1,0 +1,56 @@
+"""What a run's notes say: what a model left out of a scenario, or did to it.
+
+The notes travel with a trajectory (`finrocket_sim.core.trajectory.Trajectory.notes`) into
+its files and the command's summary, open loop and closed loop alike.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from finrocket_sim.core.columns import FIN_COMMANDS, IMU_RATES
+from finrocket_sim.runs.scenario import Scenario
+
+__all__ = ["linear_notes", "rig_notes"]
+
+
+def linear_notes(scenario: Scenario, speed: float) -> list[str]:
+    """What the linear model (run at air speed `speed` [m/s]) leaves out of a scenario."""
+    notes = []
+    w = scenario.wind
+    if w.varies:
+        parts = [k for k, on in (("steps", w.steps), ("gusts", w.gusts),
+                                 ("turbulence", w.turbulence is not None)) if on]
+        notes.append(f"wind varies in time ({', '.join(parts)}): the linear model has no "
+                     f"wind input; it ran at the mean air speed {speed:.6g} m/s "
+                     "and ignored the variation")
+    if w.has_crossflow:
+        notes.append("lateral/vertical wind (v, w) ignored: the linear model has no wind input")
+    if any(f != 0.0 for f in scenario.initial.fins):
+        notes.append("initial_state.fins ignored: the linear model takes the commanded "
+                     "deflection as the actual one")
+    return notes
+
+
+def rig_notes(scenario: Scenario, cols: dict, meta: dict) -> list[str]:
+    """What the ``rig`` configuration did to a run (columns in degrees): fin commands
+    clipped to the servo's range, the IMU gyro saturated (its share of the samples goes
+    into meta as ``gyro_saturated_pct``)."""
+    if scenario.config != "rig":
+        return []
+    p, notes = scenario.params, []
+    lim = math.degrees(p.servo.deflection_range)
+    cmd = np.column_stack([cols[name] for name in FIN_COMMANDS])
+    if np.any(np.abs(cmd) > lim):
+        notes.append(f"fin commands beyond the servo range +-{lim:g} deg were clipped "
+                     "(delta*_deg is the command as given)")
+    gy = np.column_stack([cols[name] for name in IMU_RATES])
+    sat = float(np.mean(np.any(np.abs(gy) >= math.degrees(p.imu.gyro_range) * (1 - 1e-9),
+                               axis=1)))
+    meta["gyro_saturated_pct"] = 100 * sat
+    if sat > 0:
+        notes.append(f"IMU gyro saturated at +-{math.degrees(p.imu.gyro_range):g} deg/s in "
+                     f"{100 * sat:.1f} % of the samples")
+    return notes
