@@ -51,9 +51,7 @@ from mujoco import batch as mj_batch
 from finrocket_sim.nonlinear.bench import run_bench
 from finrocket_sim.params import load_preset
 from finrocket_sim.runs import envelope as E
-from finrocket_sim.runs import sweep_run
-from finrocket_sim.runs.sweep import load_sweep
-from finrocket_sim.runs.sweep_run import execute
+from finrocket_sim.runs.sweep import execute, execution, load_sweep
 
 SWEEPS = Path(__file__).resolve().parents[1] / "sweeps"
 
@@ -92,13 +90,13 @@ def _sweep_rate(path: Path, runs: int, nthread: int, *, chunk: int | None = None
     chunks run in this process."""
     sw = load_sweep(path, runs=runs)
     sw = dataclasses.replace(sw, chunk=chunk or sw.chunk)
-    saved = sweep_run.WORKER_PROCESSES
-    sweep_run.WORKER_PROCESSES = saved if processes is None else processes
+    saved = execution.WORKER_PROCESSES
+    execution.WORKER_PROCESSES = saved if processes is None else processes
     try:
         with tempfile.TemporaryDirectory() as tmp, EngineClock() as clock:
             s = execute(sw, sw.scenario(), Path(tmp), nthread=nthread, **kw)
     finally:
-        sweep_run.WORKER_PROCESSES = saved
+        execution.WORKER_PROCESSES = saved
     in_process = "worker processes" not in s["where"] and "Dask" not in s["where"]
     return {"steps_per_s": s["steps_per_s"], "wall_s": s["wall_s"], "where": s["where"],
             "engine_share": clock.seconds / s["wall_s"] if in_process else None}

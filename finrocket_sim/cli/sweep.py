@@ -73,8 +73,7 @@ class Progress:
 
 def run(args) -> int:
     # mujoco and scipy: only a sweep that runs needs them
-    from finrocket_sim.runs.sweep import load_sweep
-    from finrocket_sim.runs.sweep_run import execute
+    from finrocket_sim.runs.sweep import execute, load_sweep
 
     if args.scheduler is not None and args.workers is not None:
         raise UserError("--scheduler and --workers exclude each other: the cluster at "

@@ -70,7 +70,7 @@ def sweep_figures(sweep, out: str | Path) -> list[Path]:
     traj = out / "trajectories.npy"
     if traj.is_file():
         from finrocket_sim.core.names import STEP_SIGNAL
-        from finrocket_sim.runs.sweep_chunk import RECORDED
+        from finrocket_sim.runs.sweep import RECORDED
 
         tr = np.load(traj)
         t = np.arange(tr.shape[1]) * sweep.downsample / _rate(sweep)

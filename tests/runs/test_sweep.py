@@ -13,9 +13,7 @@ import pytest
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.runs.runner import run_scenario
 from finrocket_sim.runs.scenario import load_scenario
-from finrocket_sim.runs.sweep import load_sweep, sample
-from finrocket_sim.runs.sweep_chunk import run_chunk
-from finrocket_sim.runs.sweep_run import chunk_ranges, execute
+from finrocket_sim.runs.sweep import chunk_ranges, execute, load_sweep, run_chunk, sample
 
 SCENARIO = """\
 name: short_pitch
@@ -260,7 +258,7 @@ def sweep_runs_against_run(tmp_path: Path, *, runs: int, chunks=(1, 3, 64),
     setting, "mismatches": (setting, run) whose kept trajectory differs from run's by a
     single bit, "trajectories": the first setting's}."""
     from finrocket_sim.runs.runner import NonlinearBackend
-    from finrocket_sim.runs.sweep_chunk import RECORDED, dispersed_scenario
+    from finrocket_sim.runs.sweep import RECORDED, dispersed_scenario
 
     tmp_path.mkdir(parents=True, exist_ok=True)
     tables, kept = {}, {}
@@ -544,7 +542,7 @@ def test_an_open_loop_run_under_changing_wind_is_the_one_rig_run(tmp_path):
     scen = sw.scenario()
     res = run_chunk(sw, scen, np.array([0, 1]), nthread=2)
     ref = run_scenario(scen, "nonlinear")
-    from finrocket_sim.runs.sweep_chunk import RECORDED
+    from finrocket_sim.runs.sweep import RECORDED
 
     for k, name in enumerate(RECORDED):
         np.testing.assert_array_equal(res["trajectories"][0, :, k], ref[name])

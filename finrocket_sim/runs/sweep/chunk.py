@@ -19,10 +19,10 @@ from finrocket_sim.core.names import STEP_SIGNAL
 from finrocket_sim.core.trajectory import Trajectory
 from finrocket_sim.params.presets import check_physics
 from finrocket_sim.params.schema import ParamError
-from finrocket_sim.runs import sweep_loop
 from finrocket_sim.runs.loop import RigPlant, RigRun, Timing, fly, transport_steps
 from finrocket_sim.runs.scenario import Scenario
-from finrocket_sim.runs.sweep import RunSpec, Sweep, SweepError, run_seed, run_spec, sample
+from finrocket_sim.runs.sweep import closed_loop
+from finrocket_sim.runs.sweep.spec import RunSpec, Sweep, SweepError, run_seed, run_spec, sample
 
 #: step figures of each collected axis (open loop), in results-table order
 FIGURES = ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s",
@@ -79,8 +79,8 @@ def run_chunk(sweep: Sweep, scenario: Scenario, runs: np.ndarray, *, nthread: in
     loop = sweep.closed_loop
     if loop is not None:
         delays = [loop.design_delay if s.delay is None else s.delay for s in specs]
-        sweep_loop.extra_delay_steps(loop, delays, scenario.timestep, runs, sweep.source,
-                                     SweepError)  # a delay below the controller's: one line
+        closed_loop.extra_delay_steps(loop, delays, scenario.timestep, runs, sweep.source,
+                                      SweepError)  # a delay below the controller's: one line
     each = [dispersed_scenario(sweep, scenario, int(r), s)
             for r, s in zip(runs, specs, strict=True)]
     times = scenario.times()
@@ -144,5 +144,5 @@ def _closed_loop_figures(loop, times, deg, saturation, diverged) -> np.ndarray:
     met = np.full((deg.shape[0], len(loop.columns())), np.nan)
     for r in range(deg.shape[0]):
         if not diverged[r]:
-            met[r] = [*sweep_loop.figures(loop, times, deg[:, :, k][r]), saturation[r]]
+            met[r] = [*closed_loop.figures(loop, times, deg[:, :, k][r]), saturation[r]]
     return met

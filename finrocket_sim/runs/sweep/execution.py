@@ -36,9 +36,9 @@ import numpy as np
 
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import CheckFailed, UserError
-from finrocket_sim.runs.sweep import Sweep
-from finrocket_sim.runs.sweep_chunk import metric_columns, run_chunk
-from finrocket_sim.runs.sweep_loop import targets_summary
+from finrocket_sim.runs.sweep.chunk import metric_columns, run_chunk
+from finrocket_sim.runs.sweep.closed_loop import targets_summary
+from finrocket_sim.runs.sweep.spec import Sweep
 
 ProgressFn = Callable[[int, int, float], None]  # (runs done, runs total, seconds elapsed)
 #: local chunks side by side run in forked worker processes (else threads); fork is not safe

@@ -13,7 +13,7 @@ sweep varies ``controller.delay`` [time]: the rig's delay from the measurement i
 the servo; what exceeds the controller's own (never less) is the run's transport delay,
 rounded to whole physics steps. Open-loop inputs of the scenario, and ``fin.bias``, add
 to the controller's fin commands at the servo (disturbances). Run i is the scenario
-`finrocket_sim.runs.sweep_chunk.dispersed_scenario` gives, flown alone.
+`finrocket_sim.runs.sweep.chunk.dispersed_scenario` gives, flown alone.
 
 Figures of the reference axis (the true gimbal angle or rate, against the reference r):
 ``final_error`` r - y averaged over the last 10 % of the record; ``rms_error`` over the

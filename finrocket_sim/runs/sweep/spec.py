@@ -15,11 +15,11 @@ What can vary:
   ``servo.kp``, ``servo.rate_limit``, ``air.speed``...): each run gets its own compiled
   model (`mujoco.batch.Batch.set_models`, about 3 ms a compile), servo limits and IMU noise;
 - ``controller.delay`` [time], in a closed-loop sweep: the run's computation delay
-  (`finrocket_sim.runs.sweep_loop`).
+  (`finrocket_sim.runs.sweep.closed_loop`).
 
 A sweep whose base scenario has a ``controller`` is closed-loop
-(`finrocket_sim.runs.sweep_loop`); the base scenario is a file's path or the scenario
-mapping itself, inline.
+(`finrocket_sim.runs.sweep.closed_loop`); the base scenario is a file's path or the
+scenario mapping itself, inline.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from finrocket_sim.core.units import dimension_of, is_number, read_unit, units_o
 from finrocket_sim.core.yamlio import KeyReader, decode_text, parse_yaml, read_bytes
 from finrocket_sim.params.keys import quantity_at, with_value
 from finrocket_sim.params.schema import Params
-from finrocket_sim.runs.sweep_loop import (
+from finrocket_sim.runs.sweep.closed_loop import (
     DELAY_KEY,
     ClosedLoop,
     parse_closed_loop,
