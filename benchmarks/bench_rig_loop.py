@@ -38,8 +38,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 _DRIVE = textwrap.dedent("""
     import json, sys
-    from finrocket_sim.rig.drive import drive
-    from finrocket_sim.rig.drive_options import DriveOptions
+    from finrocket_sim.rig.drive import DriveOptions, drive
     from finrocket_sim.rig.schedule import paper_step_schedule
     dev, log, rate, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
     opts = DriveOptions(rate_hz=rate, telemetry_timeout_s=1.0, rig_watchdog_fault=False,

@@ -23,8 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from finrocket_sim.io.riglog import read_rig_log  # noqa: E402
 from finrocket_sim.params import load_preset  # noqa: E402
-from finrocket_sim.rig.drive import drive  # noqa: E402
-from finrocket_sim.rig.drive_options import DriveOptions  # noqa: E402
+from finrocket_sim.rig.drive import DriveOptions, drive  # noqa: E402
 from finrocket_sim.rig.schedule import schedule_from_scenario  # noqa: E402
 from finrocket_sim.runs.runner import run_scenario  # noqa: E402
 from finrocket_sim.runs.scenario import load_scenario  # noqa: E402

@@ -1,7 +1,8 @@
 """``finrocket-sim rig drive``: a scenario on the rig in real time, with the models alongside.
 
-A closed-loop scenario puts its controller in the real-time loop (`finrocket_sim.rig.drive_loop`);
-a non-finite or out-of-range controller output is a rig fault (exit 1).
+A closed-loop scenario puts its controller in the real-time loop
+(`finrocket_sim.rig.drive.closed_loop`); a non-finite or out-of-range controller output is a
+rig fault (exit 1).
 
 Exit codes: 0 completed; 1 a rig fault (IMU stalled, link lost, bad frames, rig watchdog;
 the fins were commanded to neutral where the link allowed, the log and its summary are
@@ -148,8 +149,7 @@ def run(args) -> int:
         _check_log(Path(args.log), args.overwrite)
     # the drive loop, its models (mujoco, scipy) and the preset reader: not at start-up
     from finrocket_sim.params import ParamError, load_preset
-    from finrocket_sim.rig.drive import RigFault, drive
-    from finrocket_sim.rig.drive_options import DriveConfigError, DriveOptions
+    from finrocket_sim.rig.drive import DriveConfigError, DriveOptions, RigFault, drive
     from finrocket_sim.rig.schedule import resolve_schedule
 
     try:

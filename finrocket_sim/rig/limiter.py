@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from finrocket_sim.rig.drive_options import DriveConfigError, DriveOptions
+from finrocket_sim.rig.drive.options import DriveConfigError, DriveOptions
 from finrocket_sim.rig.protocol import FIN_ANGLE_LIMIT_DEG
 
 __all__ = ["CommandLimiter"]

@@ -4,7 +4,7 @@ A :class:`CommandSchedule` is built in (the paper's experiment steps,
 :func:`paper_step_schedule`) or read from a scenario file
 (:func:`schedule_from_scenario`); :func:`resolve_schedule` takes either spelling.
 A closed-loop scenario (``controller:``) gives a schedule with a ``loop``
-(:class:`~finrocket_sim.rig.drive_loop.RigLoop`): its command depends on the rig's
+(:class:`~finrocket_sim.rig.drive.closed_loop.RigLoop`): its command depends on the rig's
 telemetry, :meth:`CommandSchedule.command`.
 """
 
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.params import paper
-from finrocket_sim.rig.drive_options import DriveConfigError
+from finrocket_sim.rig.drive.options import DriveConfigError
 from finrocket_sim.runs.scenario import load_scenario
 
 __all__ = ["CommandSchedule", "paper_step_schedule", "schedule_from_scenario", "resolve_schedule"]
@@ -37,7 +37,7 @@ class CommandSchedule:
         seed: Seed the scenario names (IMU noise of the nonlinear ``rig`` model).
         air_speed_m_s: Mean air speed of the scenario (None: the preset's).
         notes: Remarks for the log (e.g. what of the scenario the drive ignores).
-        loop: The closed loop (:class:`~finrocket_sim.rig.drive_loop.RigLoop`) of a
+        loop: The closed loop (:class:`~finrocket_sim.rig.drive.closed_loop.RigLoop`) of a
             closed-loop scenario, None for an open-loop schedule; ``command_at`` is
             then its disturbance inputs alone.
     """
@@ -128,7 +128,7 @@ def schedule_from_scenario(path: str | os.PathLike) -> CommandSchedule:
     loop = None
     if sc.closed_loop:
         # the control layer (python-control): only a closed-loop scenario needs it
-        from finrocket_sim.rig.drive_loop import RigLoop
+        from finrocket_sim.rig.drive.closed_loop import RigLoop
 
         loop = RigLoop(sc)
         ctl = loop.controller

@@ -21,7 +21,7 @@ from finrocket_sim.cli import main
 from finrocket_sim.io.riglog import read_rig_log
 from finrocket_sim.params import load_preset
 from finrocket_sim.rig.drive import RigFault, drive
-from finrocket_sim.rig.drive_options import DriveOptions
+from finrocket_sim.rig.drive.options import DriveOptions
 from finrocket_sim.rig.schedule import schedule_from_scenario
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="the pty link is POSIX only")

@@ -28,11 +28,11 @@ from finrocket_sim.linear.model import linear_model
 from finrocket_sim.params import load_preset
 from finrocket_sim.rig.codec import FinrocketCodecV1
 from finrocket_sim.rig.drive import RigFault, drive
-from finrocket_sim.rig.drive_log import LINK_COLUMNS, NOT_SENT
-from finrocket_sim.rig.drive_options import DriveConfigError, DriveOptions
-from finrocket_sim.rig.drive_summary import summary_path
+from finrocket_sim.rig.drive.host_link import open_link
+from finrocket_sim.rig.drive.log import LINK_COLUMNS, NOT_SENT
+from finrocket_sim.rig.drive.options import DriveConfigError, DriveOptions
+from finrocket_sim.rig.drive.summary import summary_path
 from finrocket_sim.rig.emulator import EmulatorOptions, RigEmulator, open_emulator_link
-from finrocket_sim.rig.host_link import open_link
 from finrocket_sim.rig.limiter import CommandLimiter
 from finrocket_sim.rig.model_bank import ModelBank, replay_inputs, replay_models
 from finrocket_sim.rig.protocol import WATCHDOG_S, CommandFlags, TelemetryStatus
@@ -718,7 +718,7 @@ def test_a_rig_that_never_applies_commands_is_a_fault(tmp_path, params) -> None:
 # the loop's clock
 # ---------------------------------------------------------------------------------------
 def test_wait_until_does_deferred_work_only_where_it_fits() -> None:
-    from finrocket_sim.rig.drive_clock import SPIN_S, WorkCost, wait_until
+    from finrocket_sim.rig.drive.clock import SPIN_S, WorkCost, wait_until
 
     done: list[float] = []
     waits: list[float] = []
@@ -739,7 +739,7 @@ def test_wait_until_does_deferred_work_only_where_it_fits() -> None:
 
 
 def test_work_cost_is_not_held_back_by_one_slow_unit() -> None:
-    from finrocket_sim.rig.drive_clock import WorkCost
+    from finrocket_sim.rig.drive.clock import WorkCost
 
     c = WorkCost(first_guess_s=1e-3, margin=1.5)
     assert c.bound_s == 1e-3  # nothing measured yet: the guess
@@ -750,7 +750,7 @@ def test_work_cost_is_not_held_back_by_one_slow_unit() -> None:
 
 
 def test_realtime_scheduling_is_restored_or_refused_with_a_reason() -> None:
-    from finrocket_sim.rig.drive_clock import realtime
+    from finrocket_sim.rig.drive.clock import realtime
 
     before = os.sched_getscheduler(0) if hasattr(os, "sched_getscheduler") else None
     with realtime(True) as granted:
@@ -762,7 +762,7 @@ def test_realtime_scheduling_is_restored_or_refused_with_a_reason() -> None:
 
 
 def test_blas_runs_on_one_thread_in_the_loop_and_as_before_after() -> None:
-    from finrocket_sim.rig.drive_clock import _blas_libraries, single_threaded_blas
+    from finrocket_sim.rig.drive.clock import _blas_libraries, single_threaded_blas
 
     libs = _blas_libraries()
     before = [get() for get, _ in libs]

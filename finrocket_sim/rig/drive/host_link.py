@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.rig.codec import Codec, load_codec
-from finrocket_sim.rig.drive_options import DriveConfigError, DriveOptions
+from finrocket_sim.rig.drive.options import DriveConfigError, DriveOptions
 from finrocket_sim.rig.protocol import (
     SEQ_MODULUS,
     Ack,

@@ -13,12 +13,12 @@ a fixed rate (default 200 Hz, up to 1 kHz and beyond) that, every cycle,
    queued rows are written: the linear and the nonlinear model
    (:class:`~finrocket_sim.rig.model_bank.ModelBank`) advance to the row's time with
    the previous row's command held (zero-order hold), so all three systems see the
-   same U(t), and one log row (:mod:`finrocket_sim.rig.drive_log`) goes out: t,
+   same U(t), and one log row (:mod:`finrocket_sim.rig.drive.log`) goes out: t,
    commanded fins (as sent), measured fins, IMU attitude and rates, seq, flags (the
    newest TELEMETRY at the cycle), the models' outputs, a few link columns. Rows wait
    at most 0.1 s of cycles; beyond that each cycle writes one itself.
 
-The cycle's clock (:mod:`finrocket_sim.rig.drive_clock`): deadlines on the monotonic
+The cycle's clock (:mod:`finrocket_sim.rig.drive.clock`): deadlines on the monotonic
 clock, a short spin before each, ``SCHED_FIFO`` where the OS allows it, BLAS on one
 thread, the garbage collector frozen after start-up and run only between cycles.
 
@@ -45,9 +45,9 @@ whole physics steps of the preset (``simulation.timestep``) to
 :func:`~finrocket_sim.rig.model_bank.replay_models` reproduces their columns.
 
 Timing statistics go into the summary, ``LOG.summary.json``, and on screen
-(:mod:`finrocket_sim.rig.drive_summary`).  The schedule is
-:mod:`finrocket_sim.rig.schedule`, the settings :mod:`finrocket_sim.rig.drive_options`,
-the conversation with the rig :mod:`finrocket_sim.rig.host_link`; this module is
+(:mod:`finrocket_sim.rig.drive.summary`).  The schedule is
+:mod:`finrocket_sim.rig.schedule`, the settings :mod:`finrocket_sim.rig.drive.options`,
+the conversation with the rig :mod:`finrocket_sim.rig.drive.host_link`; this module is
 the loop and the safe end of a run.
 """
 
@@ -66,7 +66,7 @@ import numpy as np
 
 from finrocket_sim.io.riglog import RigLogError, RigLogWriter
 from finrocket_sim.params import load_preset
-from finrocket_sim.rig.drive_clock import (
+from finrocket_sim.rig.drive.clock import (
     WorkCost,
     collect_young,
     quiet_gc,
@@ -74,9 +74,10 @@ from finrocket_sim.rig.drive_clock import (
     single_threaded_blas,
     wait_until,
 )
-from finrocket_sim.rig.drive_log import NOT_SENT, drive_columns, drive_log_meta, log_row
-from finrocket_sim.rig.drive_options import DriveOptions, check_before_start
-from finrocket_sim.rig.drive_summary import (
+from finrocket_sim.rig.drive.host_link import DriveFault, HostLink, open_link
+from finrocket_sim.rig.drive.log import NOT_SENT, drive_columns, drive_log_meta, log_row
+from finrocket_sim.rig.drive.options import DriveOptions, check_before_start
+from finrocket_sim.rig.drive.summary import (
     CycleTimes,
     build_summary,
     format_summary,
@@ -84,7 +85,6 @@ from finrocket_sim.rig.drive_summary import (
     summary_path,
     write_summary,
 )
-from finrocket_sim.rig.host_link import DriveFault, HostLink, open_link
 from finrocket_sim.rig.limiter import CommandLimiter
 from finrocket_sim.rig.model_bank import ModelBank
 from finrocket_sim.rig.protocol import WATCHDOG_S, CommandFlags
@@ -196,7 +196,7 @@ class _Drive:
         A cycle does only what the rig waits for: take in telemetry, check health,
         compute and send the command. Its log row (which needs the models) is queued
         and written between cycles, while the next deadline leaves time for one more
-        (see :func:`~finrocket_sim.rig.drive_clock.wait_until`); rows left at the end
+        (see :func:`~finrocket_sim.rig.drive.clock.wait_until`); rows left at the end
         are written before the stop cycle's.
         """
         o, link, times = self.o, self.link, self.times

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.core import jsonio
-from finrocket_sim.rig.host_link import HostLink
+from finrocket_sim.rig.drive.host_link import HostLink
 from finrocket_sim.rig.limiter import CommandLimiter
 from finrocket_sim.rig.protocol import TelemetryStatus
 

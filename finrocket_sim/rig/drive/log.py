@@ -4,7 +4,7 @@ The file format is :mod:`finrocket_sim.io.riglog`; a drive log has the standard
 columns with measured fins, ``seq`` and ``flags``, then the link columns
 (:data:`LINK_COLUMNS`), then the models' columns (in closed loop first the rig
 controller's ``ref_<signal>`` and ``U_*_deg`` columns, and per model its own command and
-channel commands: :mod:`finrocket_sim.rig.drive_loop`).  Its metadata records what
+channel commands: :mod:`finrocket_sim.rig.drive.closed_loop`).  Its metadata records what
 :func:`~finrocket_sim.rig.model_bank.replay_models` needs to reproduce the model
 columns from the log alone.
 """
@@ -19,9 +19,9 @@ import numpy as np
 
 from finrocket_sim.io.riglog import rig_log_columns
 from finrocket_sim.io.riglog.schema import FIN_LIMIT_DEG, RATE_LIMIT_DEG_S
-from finrocket_sim.rig.drive_options import DriveOptions
-from finrocket_sim.rig.drive_summary import summary_path
-from finrocket_sim.rig.host_link import HostLink
+from finrocket_sim.rig.drive.host_link import HostLink
+from finrocket_sim.rig.drive.options import DriveOptions
+from finrocket_sim.rig.drive.summary import summary_path
 from finrocket_sim.rig.limiter import CommandLimiter
 from finrocket_sim.rig.model_bank import wrap_deg
 from finrocket_sim.rig.protocol import TelemetryStatus
