@@ -349,6 +349,15 @@ class RigBatch:
                             fin_angles=self.fin_angles(), imu_gyro=gyro[:, 0],
                             imu_euler=att[:, 0])
 
+    def truth_of(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple:
+        """(euler, euler_rates, body_rates), each (nsim, k, 3) [rad, rad/s], of recorded
+        states qpos (nsim, k, nq) and qvel (nsim, k, nv): the gimbal's true state, no IMU."""
+        k = qpos.shape[1]
+        rates = self._sensors.read(qpos.reshape(self.nsim * k, -1),
+                                   qvel.reshape(self.nsim * k, -1))[1]
+        return (qpos[..., self._hinge_qpos], qvel[..., self._hinge_dof],
+                rates.reshape(self.nsim, k, 3))
+
     def outputs_of(self, qpos: np.ndarray, qvel: np.ndarray, commands: np.ndarray) -> dict:
         """The read-outs of recorded states, as `outputs` would give them had each been read
         as it was reached: qpos (nsim, k, nq), qvel (nsim, k, nv) and the fin commands

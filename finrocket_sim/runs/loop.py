@@ -408,6 +408,35 @@ class RigPlant:
         return {**log, "fins": np.array(schedule)}
 
 
+    def hold_and_read(self, commands: np.ndarray, change_steps, read_steps) -> tuple:
+        """An open loop on an uneven time base (a log's rows): command k (nsim, n, 4) [rad]
+        held from physics step change_steps[k] (before the first: the held command), the
+        state read at physics step read_steps[k] (both non-decreasing). Returns the gimbal's
+        (euler, euler_rates, body_rates) at the reads, each (nsim, n, 3): the true state,
+        no IMU. One engine call per stretch of steps, all steps recorded."""
+        b, nsim = self.batch, self.nsim
+        change = np.asarray(change_steps, dtype=np.int64)
+        reads = np.asarray(read_steps, dtype=np.int64)
+        n = reads.size
+        qpos = np.empty((nsim, n, b.model.nq))
+        qvel = np.empty((nsim, n, b.model.nv))
+        at_start = reads == b.steps
+        qpos[:, at_start], qvel[:, at_start] = b.qpos()[:, None], b.qvel()[:, None]
+        held = b.held_command()[:, None]
+        total = int(reads[-1]) - b.steps if n else 0
+        longest = max(1, _STATES_PER_CALL // nsim)
+        for lo in range(0, total, longest):
+            start = b.steps
+            steps = np.arange(start, start + min(longest, total - lo))
+            k = np.searchsorted(change, steps, side="right") - 1  # the command held over s
+            cmds = np.where((k >= 0)[None, :, None], commands[:, np.maximum(k, 0)], held)
+            q, v = self.advance(cmds, record=True)
+            here = (reads > start) & (reads <= steps[-1] + 1)
+            row = reads[here] - start - 1  # the state after that many steps of this call
+            qpos[:, here], qvel[:, here] = q[:, row], v[:, row]
+        return b.truth_of(qpos, qvel)
+
+
 #: engine calls per open-loop run when nothing else splits it: one progress report per
 #: call (each call costs ~0.1 ms of Python: 50 keep that near 3 % of the 13 s paper run)
 _CALLS_PER_RUN = 50
