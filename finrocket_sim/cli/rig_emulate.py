@@ -85,8 +85,8 @@ def run(args) -> int:
     stop it cleanly (exit record, exit code 0)."""
     # the emulator, its protocol and the preset reader: not needed to build the parser
     from finrocket_sim.params import ParamError, load_preset
-    from finrocket_sim.rig.codec import load_codec
     from finrocket_sim.rig.emulator import EmulatorOptions, RigEmulator, open_emulator_link
+    from finrocket_sim.rig.link.codec import load_codec
     from finrocket_sim.rig.protocol import WATCHDOG_S
 
     for name, (lo, hi, unit) in RANGES.items():

@@ -39,7 +39,8 @@ from typing import Any
 
 import numpy as np
 
-from finrocket_sim.rig.codec import Codec, load_codec
+from finrocket_sim.rig.link.codec import Codec, load_codec
+from finrocket_sim.rig.link.transport import FdTransport, LinkDown, Transport, UdpTransport
 from finrocket_sim.rig.protocol import (
     WATCHDOG_S,
     AckStatus,
@@ -53,7 +54,6 @@ from finrocket_sim.rig.protocol import (
     TelemetryStatus,
     seq_is_newer,
 )
-from finrocket_sim.rig.transport import FdTransport, LinkDown, Transport, UdpTransport
 
 __all__ = ["EMULATOR_IDENT", "EmulatorOptions", "RigEmulator", "open_emulator_link"]
 
@@ -487,7 +487,7 @@ def open_emulator_link(
         OSError: No ptys on this platform, or the UDP port cannot be bound.
     """
     if link == "pty":
-        from finrocket_sim.rig.transport import open_pty_pair
+        from finrocket_sim.rig.link.transport import open_pty_pair
 
         master, path = open_pty_pair(hold_slave=True)
         return FdTransport(master, drop_when_full=True), path, False

@@ -15,7 +15,7 @@ document).  Summary of a frame::
 This module holds what every party to the link shares: the constants, the message
 type, flag and status enums, the CRC, sequence-number arithmetic, the decoded
 message dataclasses and the decoder's counters.  Turning messages into bytes and
-back is the job of a codec (:mod:`finrocket_sim.rig.codec`).
+back is the job of a codec (:mod:`finrocket_sim.rig.link.codec`).
 
 Only the standard library is used; nothing here imports the simulator.
 """

@@ -26,7 +26,6 @@ from finrocket_sim.cli import main
 from finrocket_sim.io.riglog import read_rig_log
 from finrocket_sim.linear.model import linear_model
 from finrocket_sim.params import load_preset
-from finrocket_sim.rig.codec import FinrocketCodecV1
 from finrocket_sim.rig.drive import RigFault, drive
 from finrocket_sim.rig.drive.host_link import open_link
 from finrocket_sim.rig.drive.log import LINK_COLUMNS, NOT_SENT
@@ -34,10 +33,11 @@ from finrocket_sim.rig.drive.options import DriveConfigError, DriveOptions
 from finrocket_sim.rig.drive.summary import summary_path
 from finrocket_sim.rig.emulator import EmulatorOptions, RigEmulator, open_emulator_link
 from finrocket_sim.rig.limiter import CommandLimiter
+from finrocket_sim.rig.link.codec import FinrocketCodecV1
+from finrocket_sim.rig.link.transport import SerialTransport, close_pty_pair, open_pty_pair
 from finrocket_sim.rig.model_bank import ModelBank, replay_inputs, replay_models
 from finrocket_sim.rig.protocol import WATCHDOG_S, CommandFlags, TelemetryStatus
 from finrocket_sim.rig.schedule import CommandSchedule, paper_step_schedule, resolve_schedule
-from finrocket_sim.rig.transport import SerialTransport, close_pty_pair, open_pty_pair
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="the pty link is POSIX only")
 REPO = Path(__file__).resolve().parents[2]

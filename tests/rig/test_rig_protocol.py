@@ -12,7 +12,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from finrocket_sim.rig.codec import Codec, FinrocketCodecV1, load_codec
+from finrocket_sim.rig.link.codec import Codec, FinrocketCodecV1, load_codec
+from finrocket_sim.rig.link.transport import (
+    FdTransport,
+    LinkDown,
+    SerialTransport,
+    UdpTransport,
+    close_pty_pair,
+    open_pty_pair,
+)
 from finrocket_sim.rig.protocol import (
     CRC_SIZE,
     FIN_ANGLE_LIMIT_DEG,
@@ -35,14 +43,6 @@ from finrocket_sim.rig.protocol import (
     crc16_ccitt_false,
     seq_delta,
     seq_is_newer,
-)
-from finrocket_sim.rig.transport import (
-    FdTransport,
-    LinkDown,
-    SerialTransport,
-    UdpTransport,
-    close_pty_pair,
-    open_pty_pair,
 )
 
 codec = FinrocketCodecV1()

@@ -16,8 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from finrocket_sim.rig.codec import Codec, load_codec
 from finrocket_sim.rig.drive.options import DriveConfigError, DriveOptions
+from finrocket_sim.rig.link.codec import Codec, load_codec
+from finrocket_sim.rig.link.transport import LinkDown, SerialTransport, Transport, UdpTransport
 from finrocket_sim.rig.protocol import (
     SEQ_MODULUS,
     Ack,
@@ -26,7 +27,6 @@ from finrocket_sim.rig.protocol import (
     Telemetry,
     TelemetryStatus,
 )
-from finrocket_sim.rig.transport import LinkDown, SerialTransport, Transport, UdpTransport
 
 __all__ = ["DriveFault", "HostLink", "LinkSnapshot", "open_link"]
 

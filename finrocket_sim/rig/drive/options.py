@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from finrocket_sim.core.errors import UserError
-from finrocket_sim.rig.codec import load_codec
+from finrocket_sim.rig.link.codec import load_codec
 
 __all__ = ["DriveConfigError", "DriveOptions", "check_before_start"]
 
@@ -43,7 +43,7 @@ class DriveOptions:
         seed: IMU noise seed of the nonlinear model.
         air_speed_m_s: Tunnel air speed for the models and the log [m/s]; None:
             the schedule's, else the preset's.
-        codec: Codec spec (:func:`~finrocket_sim.rig.codec.load_codec`).
+        codec: Codec spec (:func:`~finrocket_sim.rig.link.codec.load_codec`).
         baud: Serial baud rate.
         rig_id: Log ``rig_id``; None: the rig's ACK ident, else "rig".
         synthetic: Force the log's ``synthetic`` flag; None: from the

@@ -86,10 +86,10 @@ from finrocket_sim.rig.drive.summary import (
     write_summary,
 )
 from finrocket_sim.rig.limiter import CommandLimiter
+from finrocket_sim.rig.link.transport import LinkDown, Transport
 from finrocket_sim.rig.model_bank import ModelBank
 from finrocket_sim.rig.protocol import WATCHDOG_S, CommandFlags
 from finrocket_sim.rig.schedule import CommandSchedule
-from finrocket_sim.rig.transport import LinkDown, Transport
 
 __all__ = ["RigFault", "DriveResult", "drive"]
 
