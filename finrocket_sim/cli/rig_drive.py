@@ -22,7 +22,7 @@ from finrocket_sim.cli.common import AIR_SPEED_M_S, SEED_MAX, in_range, writable
 from finrocket_sim.core.errors import CheckFailed, UserError
 from finrocket_sim.core.names import CONFIGS
 from finrocket_sim.core.outputs import safe_name
-from finrocket_sim.rig.link.transport import check_device
+from finrocket_sim.rig.link.device import check_device
 
 
 def register(subparsers):

@@ -33,8 +33,7 @@ from finrocket_sim.rig.drive.options import DriveConfigError, DriveOptions
 from finrocket_sim.rig.drive.summary import summary_path
 from finrocket_sim.rig.emulator import EmulatorOptions, RigEmulator, open_emulator_link
 from finrocket_sim.rig.limiter import CommandLimiter
-from finrocket_sim.rig.link.codec import FinrocketCodecV1
-from finrocket_sim.rig.link.transport import SerialTransport, close_pty_pair, open_pty_pair
+from finrocket_sim.rig.link import FinrocketCodecV1, SerialTransport, close_pty_pair, open_pty_pair
 from finrocket_sim.rig.model_bank import ModelBank, replay_inputs, replay_models
 from finrocket_sim.rig.protocol import WATCHDOG_S, CommandFlags, TelemetryStatus
 from finrocket_sim.rig.schedule import CommandSchedule, paper_step_schedule, resolve_schedule

@@ -12,13 +12,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from finrocket_sim.rig.link.codec import Codec, FinrocketCodecV1, load_codec
-from finrocket_sim.rig.link.transport import (
+from finrocket_sim.rig.link import (
+    Codec,
     FdTransport,
+    FinrocketCodecV1,
     LinkDown,
     SerialTransport,
     UdpTransport,
     close_pty_pair,
+    load_codec,
     open_pty_pair,
 )
 from finrocket_sim.rig.protocol import (

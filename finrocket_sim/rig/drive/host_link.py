@@ -18,7 +18,9 @@ import numpy as np
 
 from finrocket_sim.rig.drive.options import DriveConfigError, DriveOptions
 from finrocket_sim.rig.link.codec import Codec, load_codec
-from finrocket_sim.rig.link.transport import LinkDown, SerialTransport, Transport, UdpTransport
+from finrocket_sim.rig.link.serial_port import SerialTransport
+from finrocket_sim.rig.link.transport import LinkDown, Transport
+from finrocket_sim.rig.link.udp import UdpTransport
 from finrocket_sim.rig.protocol import (
     SEQ_MODULUS,
     Ack,

@@ -40,7 +40,9 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.rig.link.codec import Codec, load_codec
-from finrocket_sim.rig.link.transport import FdTransport, LinkDown, Transport, UdpTransport
+from finrocket_sim.rig.link.pty_pair import FdTransport
+from finrocket_sim.rig.link.transport import LinkDown, Transport
+from finrocket_sim.rig.link.udp import UdpTransport
 from finrocket_sim.rig.protocol import (
     WATCHDOG_S,
     AckStatus,
@@ -487,7 +489,7 @@ def open_emulator_link(
         OSError: No ptys on this platform, or the UDP port cannot be bound.
     """
     if link == "pty":
-        from finrocket_sim.rig.link.transport import open_pty_pair
+        from finrocket_sim.rig.link.pty_pair import open_pty_pair
 
         master, path = open_pty_pair(hold_slave=True)
         return FdTransport(master, drop_when_full=True), path, False
