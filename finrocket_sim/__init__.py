@@ -22,7 +22,7 @@ _EXPORTS = {
     "Params": "finrocket_sim.params.schema",
     "load_preset": "finrocket_sim.params.presets",
     "params_from_dict": "finrocket_sim.params.presets",
-    "RigSimulator": "finrocket_sim.nonlinear.simulator",
+    "RigBatch": "finrocket_sim.nonlinear.batch",
     "load_scenario": "finrocket_sim.runs.scenario",
     "run_scenario": "finrocket_sim.runs.runner",
     "Trajectory": "finrocket_sim.core.trajectory",

@@ -1,7 +1,8 @@
 """One rig: only the rig's own modules step the engine or turn model names into indices.
 
 Everything that runs the rig (runs, sweeps, the margin bisection, identification, the
-envelope, the rig drive's model bank, the emulator) goes through the batch engine's rig
+envelope, the rig drive's model bank, the emulator, the dm_control physics) goes through the
+rig
 (`finrocket_sim.nonlinear.batch.RigBatch`, a run being a batch of one) and the one
 sampled-data loop (`finrocket_sim.runs.loop`). A second copy of stepping or binding
 would let one copy's promises (bits, fidelity options, divergence) drift from the other's.
@@ -16,8 +17,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "finrocket_sim"
 
 #: module -> why it may do what no other module does
 ENGINE_STEPPERS = {
-    "nonlinear/batch.py": "the rig, 1 or N simulations",
-    "nonlinear/simulator.py": "the live-MjData rig the dm_control physics wraps",
+    "nonlinear/batch.py": "the rig, 1 or N simulations (the batch, or a live MjData)",
     "nonlinear/bench.py": "the bare engine's rate, the benchmarks' baseline",
 }
 INDEX_BINDERS = {

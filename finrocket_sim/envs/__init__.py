@@ -4,7 +4,7 @@
     env = envs.load("pitch_track", config="rig", seed=0)
 
 `TASKS` names the tasks (pitch_track, attitude_hold, roll_rate_track), `load` builds one
-on a `RigPhysics` (the simulator's own model and data), `POLICIES` holds the policies
+on a `RigPhysics` (the live rig's own model and data), `POLICIES` holds the policies
 (zero, random, and the project's controllers lqr and pid).
 Importing this package selects ``MUJOCO_GL=egl`` when there is no display and the user
 set none (before dm_control loads). docs/env.md describes observations, actions, rewards

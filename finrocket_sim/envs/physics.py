@@ -1,11 +1,11 @@
-"""The rig as a dm_control `Physics`: the simulator's own MjModel and MjData, not a copy.
+"""The rig as a dm_control `Physics`: the rig's own MjModel and MjData, not a copy.
 
-`RigPhysics.from_simulator` wraps the ``MjData`` of a `RigSimulator` (dm_control's
-``wrapper.MjData`` accepts a native ``mujoco.MjData``), so named indexing, ``render`` and
-``get_state`` see the very arrays the simulator steps, with the aerodynamics and Stribeck
-plugins loaded as the simulator loaded them. ``step`` is the simulator's ``step`` (servo
-slew limiter in ``rig``, then ``mj_step``): an environment step and a simulator step are
-the same code on the same data.
+`RigPhysics.from_rig` wraps the ``MjData`` of a live rig (`RigBatch` of one simulation
+with ``live=True``; dm_control's ``wrapper.MjData`` accepts a native ``mujoco.MjData``),
+so named indexing, ``render`` and ``get_state`` see the very arrays the rig steps, with
+the aerodynamics and Stribeck plugins loaded as the rig loaded them. ``step`` is the rig's
+``advance`` (servo slew limiter in ``rig``, then ``mj_step``): an environment step and a
+run's step are the same code of the one rig.
 
 Read-outs are named (gimbal angles, body rates, fin angles, the IMU), never raw indices.
 With dm_control's default ``legacy_step`` the position and velocity stages are recomputed
@@ -24,7 +24,8 @@ from dm_control.mujoco import wrapper
 from dm_control.rl import control
 
 from finrocket_sim.core.names import GIMBAL_JOINTS
-from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
+from finrocket_sim.nonlinear.batch import RigBatch
+from finrocket_sim.nonlinear.simulator import SimulationDiverged
 from finrocket_sim.params.schema import Params
 
 __all__ = ["RigPhysics", "min_friction_scale"]
@@ -62,25 +63,27 @@ def min_friction_scale(params: Params) -> float:
 
 
 class RigPhysics(dm_mujoco.Physics):
-    """dm_control physics over a `RigSimulator` (configurations ``ideal`` and ``rig``).
+    """dm_control physics over a live rig (configurations ``ideal`` and ``rig``).
 
-    Build it with `from_simulator` (or `build`); the plain constructors of
-    ``dm_control.mujoco.Physics`` give a physics without the simulator's stepping.
+    Build it with `from_rig` (or `build`); the plain constructors of
+    ``dm_control.mujoco.Physics`` give a physics without the rig's stepping.
     """
 
     @classmethod
     def build(cls, params: Params, config: str = "rig", *, scene: bool = True) -> RigPhysics:
         """The physics of a preset in a configuration; scene: with the tunnel's cameras."""
-        return cls.from_simulator(RigSimulator(params, config, scene=scene))
+        return cls.from_rig(RigBatch(params, config, live=True, scene=scene))
 
     @classmethod
-    def from_simulator(cls, sim: RigSimulator) -> RigPhysics:
-        """Wrap the simulator's MjData (shared, not copied)."""
-        physics = cls(wrapper.MjData(sim.data))
-        physics._bind(sim)
+    def from_rig(cls, rig: RigBatch) -> RigPhysics:
+        """Wrap a live rig's MjData (shared, not copied)."""
+        if rig.data is None:
+            raise ValueError("a dm_control physics wraps a live rig: RigBatch(..., live=True)")
+        physics = cls(wrapper.MjData(rig.data))
+        physics._bind(rig)
         return physics
 
-    def _bind(self, sim: RigSimulator) -> None:
+    def _bind(self, sim: RigBatch) -> None:
         m = sim.model
         self._sim = sim
         lay = sim.layout
@@ -107,8 +110,8 @@ class RigPhysics(dm_mujoco.Physics):
 
     # --- what it is ----------------------------------------------------------------------
     @property
-    def simulator(self) -> RigSimulator:
-        """The simulator whose model and data this physics wraps."""
+    def rig(self) -> RigBatch:
+        """The live rig whose model and data this physics wraps."""
         return self._sim
 
     @property
@@ -127,15 +130,15 @@ class RigPhysics(dm_mujoco.Physics):
     # --- dm_control's Physics interface ---------------------------------------------------
     def reset(self, keyframe_id=None):
         """Back to the ``trim`` keyframe: zero angles and rates, fins neutral, wind nominal."""
-        del keyframe_id  # the rig has one keyframe, and the simulator's reset uses it
+        del keyframe_id  # the rig has one keyframe, and the rig's reset uses it
         self._sim.reset()
 
     def step(self, nstep: int = 1) -> None:
-        """nstep physics steps holding the fin command (the simulator's own step)."""
-        # no check_invalid_state block: the simulator's own check after its steps refuses
+        """nstep physics steps holding the fin command (the rig's own advance)."""
+        # no check_invalid_state block: the rig's own check after its steps refuses
         # every MuJoCo warning and a non-finite state, a superset of dm_control's check
         try:
-            self._sim.step(None, nstep)
+            self._sim.advance(nstep)
         except SimulationDiverged as exc:  # dm_control's name for the same event
             raise control.PhysicsError(str(exc)) from exc
         if self.legacy_step:
@@ -147,7 +150,7 @@ class RigPhysics(dm_mujoco.Physics):
 
     def copy(self, share_model=False):
         raise NotImplementedError(
-            "RigPhysics shares its data with a RigSimulator and cannot be copied; build "
+            "RigPhysics shares its data with a live rig and cannot be copied; build "
             "another with RigPhysics.build(params, config), or use get_state/set_state")
 
     # --- inputs --------------------------------------------------------------------------
@@ -159,7 +162,7 @@ class RigPhysics(dm_mujoco.Physics):
                           fins=(0.0, 0.0, 0.0, 0.0)) -> None:
         """Gimbal angles (phi, theta, psi) [rad], their rates [rad/s], fin angles [rad].
 
-        Resets the simulator (and so the wind and the aerodynamic scales): set those after.
+        Resets the rig (and so the wind and the aerodynamic scales): set those after.
         """
         self._sim.reset(euler=euler, euler_rates=euler_rates, fins=fins)
 
@@ -169,7 +172,7 @@ class RigPhysics(dm_mujoco.Physics):
 
     def air_velocity(self) -> np.ndarray:
         """(3,) air velocity in tunnel axes [m/s]; (-V, 0, 0) in still tunnel air."""
-        return self._tunnel_rot.T @ self._sim.wind()
+        return self._tunnel_rot.T @ self._sim.wind()[0]
 
     def set_aero_scales(self, *, fin_lift: float = 1.0, body_lift: float = 1.0,
                         drag: float = 1.0) -> None:
@@ -212,7 +215,7 @@ class RigPhysics(dm_mujoco.Physics):
 
     def body_rates(self) -> np.ndarray:
         """(3,) angular velocity in body axes (p, q, r) [rad/s]."""
-        return self._sim.body_rates()
+        return self._sim.body_rates()[0]
 
     def fin_angles(self) -> np.ndarray:
         """(4,) actual fin deflections [rad] (the command itself in ``ideal``)."""

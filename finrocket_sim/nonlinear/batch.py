@@ -1,22 +1,24 @@
-"""Many rigs at once, stepped inside the engine on `mujoco.batch.Batch`.
+"""The rig: 1 or N simulations stepped inside the engine, the one class every run uses.
 
-The batch counterpart of `RigSimulator`: ``nsim`` simulations of one preset and
-configuration, each with its own wind, aerodynamic coefficient scales, initial state, fin
-commands and IMU noise, advanced between controller samples by one engine call
-(`Batch.rollout` with the control sequence), on all cores.
+``nsim`` simulations of one preset and configuration, each with its own wind, aerodynamic
+coefficient scales, initial state, fin commands and IMU noise (and its own compiled model
+where its preset differs), advanced by one engine call per stretch of steps: on
+`mujoco.batch.Batch` (all cores), or, as a live rig (``live=True``, one simulation), by
+`mujoco.rollout` on an MjData the caller sees (the dm_control physics wraps it). A single
+run is a batch of one.
 
-Why the physics is identical to `RigSimulator` stepped one sample at a time: the `rig`
-servo's slew limiter depends only on the command and on its own previous output, never on
-the state, so the servo reference of every physics step of an interval is computed in
-advance (`slew_sequence`) and handed to the engine as the control sequence; the engine then
-runs the same `mj_step` calls in the same order (the batch is bit-identical to a serial loop
-at any thread count).
+Why a stretch is one engine call and the same physics as stepping one `mj_step` at a time:
+the ``rig`` servo's slew limiter depends only on the command and on its own previous
+output, never on the state, so the servo reference of every physics step of a stretch is
+computed in advance (`slew_sequence`) and handed to the engine as the control sequence;
+the engine then runs the same `mj_step` calls in the same order (bit-identical to a serial
+loop at any thread count, and the batch engine to the live one).
 
 Read-outs describe the instant they are read at: the IMU's sensor values and the body
 rates are computed from the state the engine returned by the gimbal's kinematics
-(`finrocket_sim.nonlinear.sensors`, as `RigSimulator` reads them), not taken from the
-engine's sensors, which describe the start of the last step; so an advance is one engine
-call, with no second one to bring the sensors up to date.
+(`finrocket_sim.nonlinear.sensors`), not taken from the engine's sensors, which describe
+the start of the last step; so an advance is one engine call, with no second one to bring
+the sensors up to date.
 
 Shapes: ``(nsim, 3)`` gimbal angles (phi, theta, psi) [rad] and rates [rad/s]; ``(nsim, 4)``
 fin commands and angles [rad]; ``(nsim, 3)`` wind in the world frame [m/s].
@@ -29,6 +31,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
+from mujoco import rollout as mj_rollout
 
 from finrocket_sim.nonlinear.imperfections import (
     ImuDelay,
@@ -39,7 +42,13 @@ from finrocket_sim.nonlinear.imperfections import (
 from finrocket_sim.nonlinear.layout import RigLayout
 from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.nonlinear.sensors import ImuSensors
-from finrocket_sim.nonlinear.simulator import SimulationDiverged, imu_readings, world_air
+from finrocket_sim.nonlinear.simulator import (
+    STATE_SPEC,
+    SimulationDiverged,
+    imu_readings,
+    state_fields,
+    world_air,
+)
 from finrocket_sim.params.schema import Params
 
 #: samples of IMU noise drawn per run at once (one Python call per run per block)
@@ -68,6 +77,45 @@ def _engine_model(params: Params, config: str) -> mujoco.MjModel:
     return m
 
 
+class LiveEngine:
+    """The batch engine's calls (`bind`, `reset`, `forward`, `rollout`) on one simulation
+    whose `mujoco.MjData` the caller sees and may edit, as dm_control's physics does (named
+    indexing, rendering, its state): stepped by `mujoco.rollout` on the calling thread,
+    the same `mj_step` calls as the batch makes, and its model fields may be edited between
+    calls (a domain randomisation)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
+        self.model, self.data = model, data
+        self._engine = mj_rollout.Rollout(nthread=0)
+        self._state = np.empty(mujoco.mj_stateSize(model, STATE_SPEC))
+
+    def bind(self, name: str) -> np.ndarray:
+        """A live (1, ...) view of the data's field."""
+        return getattr(self.data, name)[None]
+
+    def reset(self, *, keyframe: int, stage) -> None:
+        del stage  # nothing is computed at a reset, as in the batch with mjSTAGE_NONE
+        mujoco.mj_resetDataKeyframe(self.model, self.data, keyframe)
+
+    def forward(self) -> None:
+        mujoco.mj_forward(self.model, self.data)
+
+    def rollout(self, nstep: int, *, control: np.ndarray, control_spec, record) -> dict:
+        """nstep steps of the (1, nstep, nu) control; the recorded items (nsim, nstep, ...),
+        as `mujoco.batch.Batch.rollout` gives them. The data holds the last state after."""
+        m, d = self.model, self.data
+        mujoco.mj_getState(m, d, self._state, STATE_SPEC)
+        states = np.empty((1, nstep, self._state.size))
+        self._engine.rollout([m], [d], self._state[None], control, control_spec=int(control_spec),
+                             nstep=nstep, skip_checks=True,
+                             initial_warmstart=d.qacc_warmstart[None].copy(), state=states)
+        qpos, qvel = state_fields(m, states[0])
+        out = {"qpos": qpos[None], "qvel": qvel[None]}
+        # the engine stops at a warning: the clock it reports falls behind, as in the batch
+        out[mujoco.mjtState.mjSTATE_TIME] = states[:, :, :1]
+        return {k: out[k] for k in record}
+
+
 class RigBatch:
     """nsim rigs of one preset in one configuration on `mujoco.batch.Batch`.
 
@@ -85,11 +133,17 @@ class RigBatch:
     """
 
     def __init__(self, params: Params, config: str = "ideal", nsim: int = 1, *,
-                 nthread: int = 0, seeds=None, run_params=None):
+                 nthread: int = 0, seeds=None, run_params=None, live: bool = False,
+                 scene: bool = False):
         self.params = params
         self.config = config
         self.nsim = int(nsim)
-        self.model = _engine_model(params, config)
+        if live and (self.nsim != 1 or run_params is not None):
+            raise ValueError("a live rig is one simulation of its preset")
+        # live: the engine's sensors stay on (a dm_control physics reads them) and the
+        # scene (cameras, lights) can be built for rendering
+        self.model = (build_model(params, config, scene=scene) if live
+                      else _engine_model(params, config))
         m = self.model
         runp = [params] * self.nsim if run_params is None else list(run_params)
         if len(runp) != self.nsim:
@@ -106,8 +160,13 @@ class RigBatch:
         # parsed configuration in the MjData, so a data shared across models parses it
         # again at every switch between runs; persistent data costs ~0.2 MB a run and
         # measured 4-6 % faster in a closed-loop sweep (benchmarks/bench_sweep.py)
-        self.batch = mj_batch.Batch(m, nsim=self.nsim, nthread=nthread,
-                                    persistent=models is not None)
+        #: the one simulation's MjData (a live rig), or None (its state is the batch's)
+        self.data = mujoco.MjData(m) if live else None
+        if live:
+            self.batch = LiveEngine(m, self.data)
+        else:
+            self.batch = mj_batch.Batch(m, nsim=self.nsim, nthread=nthread,
+                                        persistent=models is not None)
         if models is not None:
             self.batch.set_models(models)
         self._qpos = self.batch.bind("qpos")
@@ -130,7 +189,7 @@ class RigBatch:
         self._gyro_noise = column(lambda q: q.imu.gyro_noise)
         self._gyro_range = column(lambda q: q.imu.gyro_range)
         self._attitude_noise = column(lambda q: q.imu.attitude_noise)
-        # rig imperfections, by the rules RigSimulator applies (nonlinear/imperfections.py):
+        # rig imperfections, by the rules of nonlinear/imperfections.py:
         # the servo's frame hold and deadband and the IMU's delay are the batch's own
         # (one setting for every run), the gyro bias is each run's
         same = [(q.servo.frame_period, q.servo.deadband, q.imu.filter_delay) for q in runp]
@@ -290,6 +349,22 @@ class RigBatch:
     def gimbal_of(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(euler, euler_rates) [rad, rad/s] of recorded states (..., nq) and (..., nv)."""
         return qpos[..., self._hinge_qpos], qvel[..., self._hinge_dof]
+
+    def body_rates(self) -> np.ndarray:
+        """(nsim, 3) angular velocity in body axes (p, q, r) [rad/s], now."""
+        return self._sensors.read(self._qpos, self._qvel)[1]
+
+    def wind(self) -> np.ndarray:
+        """(nsim, 3) air velocity in the world frame [m/s], as the aerodynamics sees it."""
+        return self._plugin_state[:, self._aero.start:self._aero.start + 3].copy()
+
+    def refresh_derived(self) -> None:
+        """A live rig: recompute the position and velocity stages (MuJoCo's sensors, body
+        velocities) at the current state (`mujoco.mj_step1`: no state changes), for readers
+        of the live data."""
+        if self.data is None:
+            raise ValueError("only a live rig has data of its own to refresh")
+        mujoco.mj_step1(self.model, self.data)
 
     def held_command(self) -> np.ndarray:
         """(nsim, 4) the fin commands the servos hold now [rad] (clipped in ``rig``)."""

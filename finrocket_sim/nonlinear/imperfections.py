@@ -1,8 +1,9 @@
 """Small imperfections of the ``rig`` servos and IMU: frame hold, deadband, bias, delay.
 
-One place for the rules, used alike by `RigSimulator` (one rig, per physics step) and
-`RigBatch` (many rigs, per interval), so that both stay bit-identical (every rule is a
-selection or a copy, never arithmetic that could round differently):
+One place for the rules the rig (`RigBatch`) applies to every stretch of physics steps it
+hands the engine, whatever the stretch's length, so that a run gives the same bits stepped
+in any stretches (every rule is a selection or a copy, never arithmetic that could round
+differently):
 
 - `ServoInput`: what the servo takes as its target from the command. A servo driven by
   PWM sees a new command only at its frame boundaries t = n T (``servo.frame_period`` T, a
@@ -153,8 +154,8 @@ def slew_sequence(ref: np.ndarray, command: np.ndarray, dmax, nstep: int) -> np.
     """Servo references of the next nstep physics steps, ``(nsim, nstep, 4)`` [rad].
 
     Each step moves the reference towards the command by at most dmax [rad] (a scalar or
-    (nsim, 1)), the servo controller's own slew limiter (as `RigSimulator.step` applies it
-    before every step). command: (nsim, 4) held, or (nsim, nstep, 4) one per step.
+    (nsim, 1)), the servo controller's own slew limiter (applied before every step).
+    command: (nsim, 4) held, or (nsim, nstep, 4) one per step.
     """
     out = np.empty((ref.shape[0], nstep, ref.shape[1]))
     per_step = command.ndim == 3

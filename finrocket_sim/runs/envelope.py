@@ -16,7 +16,7 @@ so breakaway moves with the speed): where the nonlinear roll rate never exceeds
 
 Engine. The nonlinear runs of one configuration (every channel, speed and amplitude) are
 the simulations of one `finrocket_sim.nonlinear.batch.RigBatch`, one engine call per
-sample on all cores; the batch steps the same physics as `RigSimulator`, so every figure
+sample on all cores; the batch steps the same physics as a run alone, so every figure
 is the one the runs one at a time give (`envelope_point`, the serial reference). The
 default grid (9 amplitudes x 5 speeds x 2 channels x 2 configurations = 180 runs of 8 s)
 takes about 30 s on two cores; ``--quick`` (2 x 2 x 2 x 2 runs of 4 s) about 2 s.

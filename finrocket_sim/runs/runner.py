@@ -7,7 +7,7 @@ Backends share one small protocol, `Backend` (``run(scenario) -> Trajectory``):
   at the scenario's mean air speed and discretised exactly (zero-order hold) at the
   sample period. It has no wind input: wind that varies in time, and cross-flow, are
   reported as ignored in `Trajectory.notes`.
-- ``nonlinear``: the MuJoCo rig (`finrocket_sim.nonlinear.simulator.RigSimulator`) in the
+- ``nonlinear``: the MuJoCo rig (`finrocket_sim.nonlinear.batch.RigBatch`, one run) in the
   scenario's configuration (``ideal`` or ``rig``), stepped inside the engine (one call
   per stretch of constant wind), the wind written into the aerodynamics plugin's state
   where it changes; the read-outs of a sample describe its instant (sensors and body
