@@ -253,8 +253,10 @@ def trajectory_columns(log: dict, air: np.ndarray | None) -> dict:
 
 
 def _append(log: dict, **values) -> None:
+    # no copies: every value is a fresh array (a read-out, a slice of new commands, the
+    # controller's newest diagnostics) that nothing writes to afterwards
     for key, v in values.items():
-        log.setdefault(key, []).append(np.array(v, dtype=float))
+        log.setdefault(key, []).append(v)
 
 
 # ---------------------------------------------------------------------------------------
@@ -353,7 +355,9 @@ class RigPlant:
         return self.batch.held_command()
 
     def hold_sample(self, i: int) -> None:
-        if self.air is not None:  # otherwise the preset's free stream, as built
+        # no air given: the preset's free stream, as built; a steady tunnel is set once
+        if self.air is not None and (i == 0 or not np.array_equal(self.air[:, i],
+                                                                  self.air[:, i - 1])):
             self.batch.set_air(self.air[:, i])
 
     def measure(self) -> Measured:
