@@ -3,7 +3,11 @@
 The public face is :func:`drive` with its :class:`DriveOptions`; the modules:
 
 =================  =========================================================================
-``run``            :func:`drive`: the real-time loop and the safe end of a run
+``run``            :func:`drive`: the checks, the link, the models, the handshake and the
+                   log, then the cycles; how a run ends (:class:`RigFault`,
+                   :class:`DriveResult`, the summary)
+``cycles``         one run's cycles: the real-time loop, the log rows it queues and writes
+                   between cycles, and the stop cycle that commands NEUTRAL
 ``clock``          the loop's clock: deadlines, SCHED_FIFO, one BLAS thread, a quiet GC
 ``options``        the settings (:class:`DriveOptions`), their checks, the error a bad one
                    raises (:class:`DriveConfigError`)

@@ -23,7 +23,7 @@ import numpy as np
 
 from finrocket_sim.rig.emulator.faults import LinkFaults
 from finrocket_sim.rig.emulator.options import EmulatorOptions
-from finrocket_sim.rig.emulator.physics import RigPhysics
+from finrocket_sim.rig.emulator.physics import EmulatedRig
 from finrocket_sim.rig.link.codec import Codec
 from finrocket_sim.rig.link.transport import Transport
 from finrocket_sim.rig.protocol import (
@@ -60,7 +60,7 @@ class Firmware:
             rig_time_s), None before the first.
     """
 
-    def __init__(self, physics: RigPhysics, faults: LinkFaults, codec: Codec,
+    def __init__(self, physics: EmulatedRig, faults: LinkFaults, codec: Codec,
                  transport: Transport, options: EmulatorOptions, *, datagrams: bool,
                  counts: dict[str, Any]) -> None:
         self.physics = physics

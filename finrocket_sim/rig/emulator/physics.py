@@ -16,10 +16,10 @@ import numpy as np
 
 from finrocket_sim.rig.protocol import WATCHDOG_S
 
-__all__ = ["RigPhysics"]
+__all__ = ["EmulatedRig"]
 
 
-class RigPhysics:
+class EmulatedRig:
     """The simulated rig stepped on the wall clock, and its watchdog.
 
     Args:

@@ -21,7 +21,7 @@ import numpy as np
 from finrocket_sim.rig.emulator.faults import LinkFaults
 from finrocket_sim.rig.emulator.firmware import Firmware
 from finrocket_sim.rig.emulator.options import EmulatorOptions
-from finrocket_sim.rig.emulator.physics import RigPhysics
+from finrocket_sim.rig.emulator.physics import EmulatedRig
 from finrocket_sim.rig.link.codec import Codec, load_codec
 from finrocket_sim.rig.link.transport import LinkDown, Transport
 
@@ -48,7 +48,7 @@ class RigEmulator:
         log: Callable for human messages (default: stderr).
 
     Attributes:
-        physics: The rig in wall-clock time and its watchdog (:class:`RigPhysics`).
+        physics: The rig in wall-clock time and its watchdog (:class:`EmulatedRig`).
         faults: The injected link faults (:class:`LinkFaults`).
         firmware: The protocol state machine (:class:`Firmware`).
         counts: What happened, by kind (the exit record's ``counts``).
@@ -66,7 +66,7 @@ class RigEmulator:
         self._log = log or (lambda s: print(s, file=sys.stderr, flush=True))
         self.counts = dict.fromkeys(COUNTS, 0)
         o = self.options
-        self.physics = RigPhysics(params, o.config, o.seed, self.counts)
+        self.physics = EmulatedRig(params, o.config, o.seed, self.counts)
         self.faults = LinkFaults(o, np.random.default_rng(o.seed + 1), self.counts)
         self.firmware = Firmware(self.physics, self.faults, self.codec, transport, o,
                                  datagrams=datagrams, counts=self.counts)
