@@ -1,13 +1,15 @@
-"""Environment-layer cost: env.step rate vs the bare simulator stepping the same physics.
+"""Environment-layer cost: env.step rate vs the bare rig stepping the same physics.
 
     python benchmarks/bench_env.py [--task pitch_track] [--config rig] [--repeats 3] [--json]
 
 Both sides run in this process, interleaved (env, bare, env, bare, ...): one episode of
-the environment with the preset's rig in still air, then the bare simulator from the same
+the environment with the preset's rig in still air, then a bare live rig (`RigBatch(...,
+live=True)`, the engine the environment's physics wraps, without the scene) from the same
 initial state with the same fin commands, so both take the same physics steps (checked
 bit for bit); the best time of each is kept
 (the machine is shared; CPU time of this process, not wall time, so that other processes
-on the same cores count less). The bare side is `RigSimulator.step` alone; the environment side
+on the same cores count less). The bare side is the rig's `command` and `advance` alone;
+the environment side
 adds dm_control's loop, the action checks, the wind update, the observation (IMU noise
 included) and the reward. Reported, never asserted; the target is an overhead <= 30 %.
 """
@@ -22,12 +24,12 @@ import time
 import numpy as np
 
 from finrocket_sim.envs import TASKS, load
-from finrocket_sim.nonlinear.simulator import RigSimulator
+from finrocket_sim.nonlinear.batch import RigBatch
 
 
-def _episode_pair(env, sim: RigSimulator, actions: np.ndarray, n_sub: int):
+def _episode_pair(env, sim: RigBatch, actions: np.ndarray, n_sub: int):
     """CPU seconds of one episode through the environment, then of the same physics steps
-    on the bare simulator, from the same initial state (bit-identical physics)."""
+    on the bare live rig, from the same initial state (bit-identical physics)."""
     env.reset()
     ph = env.physics
     euler, rates = ph.euler(), ph.euler_rates()
@@ -38,20 +40,21 @@ def _episode_pair(env, sim: RigSimulator, actions: np.ndarray, n_sub: int):
     sim.reset(euler=euler, euler_rates=rates)
     t0 = time.process_time()
     for a in actions:
-        sim.step(a, n_sub)
+        sim.command(a)
+        sim.advance(n_sub)
     t_bare = time.process_time() - t0
     assert np.array_equal(sim.data.qpos, ph.data.qpos)  # the same physics steps were timed
     return t_env, t_bare
 
 
 def bench(task: str, config: str, repeats: int) -> dict:
-    # randomise=False: still air and the preset's rig, so that the bare simulator can take
+    # randomise=False: still air and the preset's rig, so that the bare rig can take
     # exactly the environment's physics steps; the randomised environment is timed apart
     env = load(task, config, seed=0, randomise=False)
     physics = env.physics
     n_sub = round(env.control_timestep() / physics.timestep())
     steps = env.task.episode_steps
-    sim = RigSimulator(physics.params, config)
+    sim = RigBatch(physics.params, config, live=True)
     lim = physics.deflection_range
     # modest commands: the rig stays inside its travel, so no run hits a stop
     actions = np.random.default_rng(0).uniform(-0.2 * lim, 0.2 * lim, (steps, 4))

@@ -7,8 +7,10 @@ Best-of-`repeats` wall times, all measured here in turn (so `import mujoco`'s pr
 hook and the machine's load act on all alike; the load average is printed):
 
 - ``run``: `NonlinearBackend.run` of the scenario (the engine steps the whole run);
-- ``engine``: `mj_step(model, data, N)` on the same model, from the same state, for the
-  same N physics steps: the floor for this physics (target: run / engine >= 0.8 in rate);
+- ``engine``: `mj_step(model, data, N)` on the model the run steps (built as the rig's
+  engine builds it: its sensors off, the read-outs come from the state), from the same
+  state, for the same N physics steps: the floor for this physics (target: run / engine
+  >= 0.8 in rate);
 - ``engine_no_aero``: the same without the aerodynamics plugin (the engine alone);
 - ``previous``: the previous implementation (benchmarks/previous_runner.py: a Python
   call per sample and per physics step);
@@ -39,7 +41,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # the benchmark helper
 from previous_runner import previous_run  # noqa: E402
 from scipy_rig import ATOL, METHOD, RTOL, TIGHT, scipy_run  # noqa: E402
 
-from finrocket_sim.nonlinear.simulator import RigSimulator  # noqa: E402
+from finrocket_sim.nonlinear.layout import RigLayout  # noqa: E402
+from finrocket_sim.nonlinear.model import build_model  # noqa: E402
 from finrocket_sim.runs.runner import run_scenario  # noqa: E402
 from finrocket_sim.runs.scenario import load_scenario  # noqa: E402
 
@@ -56,15 +59,25 @@ def _best(fn, repeats: int) -> float:
 
 
 def _engine(scenario, aero: bool):
-    """mj_step over the run's physics steps from its initial state, in one call."""
-    sim = RigSimulator(scenario.params, scenario.config, aero=aero)
+    """mj_step over the run's physics steps from its initial state, in one call, on the
+    model the run's engine steps (aero False: without the aerodynamics plugin)."""
+    m = build_model(scenario.params, scenario.config, aero=aero)
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # as the rig's engine
+    d = mujoco.MjData(m)
+    lay = RigLayout.of(m)
     ini = scenario.initial
     n = scenario.total_steps
+    last = scenario.fin_commands()[-1]
 
     def go():
-        sim.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
-        sim.data.ctrl[sim._act] = scenario.fin_commands()[-1]
-        mujoco.mj_step(sim.model, sim.data, n)
+        mujoco.mj_resetDataKeyframe(m, d, 0)
+        d.qpos[lay.hinge_qpos] = ini.euler
+        d.qvel[lay.hinge_dof] = ini.euler_rates
+        if lay.fin_qpos is not None:
+            d.qpos[lay.fin_qpos] = ini.fins
+        d.ctrl[lay.actuators] = last
+        mujoco.mj_forward(m, d)
+        mujoco.mj_step(m, d, n)
 
     return go
 

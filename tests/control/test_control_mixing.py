@@ -43,17 +43,18 @@ def test_resolved_pitch_command_pitches_the_rolled_rig():
     """At 90 deg of roll the body's pitch fins act about the gimbal's yaw axis: a resolved
     pitch command must still move theta (and hardly psi), with the sign of the unrolled
     rig's pitch response."""
-    from finrocket_sim.nonlinear.simulator import RigSimulator
+    from finrocket_sim.nonlinear.batch import RigBatch
     from finrocket_sim.params import load_preset
 
     p = load_preset("paper")
     u = np.array([math.radians(2.0), 0.0, 0.0])
     moved = {}
     for phi in (0.0, math.pi / 2):
-        sim = RigSimulator(p, "ideal")
+        sim = RigBatch(p, "ideal", nthread=1)
         sim.reset(euler=(phi, 0.0, 0.0))
-        sim.step(mixing.mix(mixing.resolve(u, phi)), 300)
-        moved[phi] = sim.outputs().euler
+        sim.command(mixing.mix(mixing.resolve(u, phi)))
+        sim.advance(300)
+        moved[phi] = sim.outputs().euler[0]
     th0, th90 = moved[0.0][1], moved[math.pi / 2][1]
     assert th0 < 0  # the paper's pitch channel has a negative gain
     # same sign and size within 5 %: the rolled rig differs only by second-order coupling

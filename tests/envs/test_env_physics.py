@@ -1,6 +1,7 @@
-"""The environment is the simulator: same model, same data path, same numbers.
+"""The environment is the rig: same model, same data path, same numbers.
 
-The reference here is a separately built `RigSimulator` (without the tunnel scene) driven
+The reference here is a separately built live rig (`RigBatch(..., live=True)`, one
+simulation on an MjData of its own, without the tunnel scene) driven
 by hand with the same commands, wind and per-episode model changes: its state must equal
 the environment's bit for bit, since both run the same C code on the same numbers in the
 same order (the scene adds only static geoms, lights and cameras, and the extra
@@ -18,8 +19,8 @@ from finrocket_sim.core.errors import NoDisplay
 from finrocket_sim.envs import video
 from finrocket_sim.envs.physics import RigPhysics
 from finrocket_sim.envs.policies import euler_from_attitude
+from finrocket_sim.nonlinear.batch import RigBatch
 from finrocket_sim.nonlinear.plugins import aero_state_slice
-from finrocket_sim.nonlinear.simulator import RigSimulator
 from finrocket_sim.params import load_preset
 
 PARAMS = load_preset("paper")
@@ -35,9 +36,9 @@ def _rot321(phi, theta, psi):
 
 
 def _reference_for(env, config):
-    """A bare simulator in the environment's episode state, with its variant copied in."""
+    """A bare live rig in the environment's episode state, with its variant copied in."""
     ph = env.physics
-    sim = RigSimulator(PARAMS, config)
+    sim = RigBatch(PARAMS, config, live=True)
     sim.reset(euler=ph.euler(), euler_rates=ph.euler_rates())
     m_env, m = ph.model.ptr, sim.model
     # the per-episode model fields, copied by name (not through RigPhysics' setters)
@@ -54,7 +55,7 @@ def _reference_for(env, config):
 
 @pytest.mark.parametrize("config", ["ideal", "rig"])
 @pytest.mark.parametrize("randomise", [False, True])
-def test_stepping_equals_the_simulator_bit_for_bit(config, randomise):
+def test_stepping_equals_the_rig_bit_for_bit(config, randomise):
     env = envs.load("attitude_hold", config, seed=3, randomise=randomise, time_limit=0.5)
     env.reset()
     sim = _reference_for(env, config)
@@ -68,7 +69,8 @@ def test_stepping_equals_the_simulator_bit_for_bit(config, randomise):
         # the wind the task held over this step (gusts, turbulence) goes into the reference
         winds.append(env.physics.data.ptr.plugin_state[aero][:3].copy())
         sim.data.plugin_state[aero][:3] = winds[-1]
-        sim.step(a, n_sub)
+        sim.command(a)
+        sim.advance(n_sub)
         assert np.array_equal(env.physics.data.qpos, sim.data.qpos), k
         assert np.array_equal(env.physics.data.qvel, sim.data.qvel), k
         assert env.physics.data.time == sim.data.time
@@ -76,12 +78,17 @@ def test_stepping_equals_the_simulator_bit_for_bit(config, randomise):
     assert (np.ptp(np.array(winds), axis=0).max() > 0) == randomise
 
 
-def test_physics_wraps_the_simulators_own_arrays():
+def test_physics_wraps_the_rigs_own_arrays():
     ph = RigPhysics.build(PARAMS, "rig")
-    assert ph.data.ptr is ph.simulator.data
-    assert ph.model.ptr is ph.simulator.model
-    ph.named.data.qpos["pitch"] = 0.1  # dm_control's named view writes the simulator's data
-    assert ph.simulator.data.qpos[ph.simulator.model.joint("pitch").qposadr[0]] == 0.1
+    assert ph.data.ptr is ph.rig.data
+    assert ph.model.ptr is ph.rig.model
+    ph.named.data.qpos["pitch"] = 0.1  # dm_control's named view writes the rig's data
+    assert ph.rig.data.qpos[ph.rig.model.joint("pitch").qposadr[0]] == 0.1
+    assert ph.rig.gimbal()[0][0, 1] == 0.1  # and the rig reads it as its own state
+    rig = RigBatch(PARAMS, "ideal", live=True)
+    assert RigPhysics.from_rig(rig).data.ptr is rig.data  # wrapped, not copied
+    with pytest.raises(ValueError, match="live=True"):
+        RigPhysics.from_rig(RigBatch(PARAMS, "ideal", nthread=1))  # no MjData to wrap
 
 
 def test_readouts_against_closed_form_kinematics():

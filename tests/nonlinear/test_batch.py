@@ -1,4 +1,6 @@
-"""The batch engine (finrocket_sim.nonlinear.batch) against the one-rig simulator."""
+"""The batch engine (finrocket_sim.nonlinear.batch) against live rigs: `RigBatch` with
+``live=True``, one simulation on an MjData of its own stepped by `mujoco.rollout`, a
+different engine from `mujoco.batch.Batch`, expected to give the same bits."""
 
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ import pytest
 
 from finrocket_sim.nonlinear.batch import RigBatch
 from finrocket_sim.nonlinear.imperfections import slew_sequence
-from finrocket_sim.nonlinear.simulator import RigSimulator, SimulationDiverged
+from finrocket_sim.nonlinear.simulator import SimulationDiverged
 from finrocket_sim.params import load_preset
 
 P = load_preset("paper")
@@ -24,9 +26,10 @@ def _commands(k: int, nsim: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("config", ["ideal", "rig"])
-def test_batch_steps_exactly_like_the_simulator(config):
-    """Same commands, wind and scales per simulation: the same bits as RigSimulator (the
-    engine runs the same mj_step calls; the servo slew is precomputed, not approximated)."""
+def test_batch_steps_exactly_like_live_rigs(config):
+    """Same commands, wind and scales per simulation: the same bits as live rigs stepped one
+    physics step at a time on their own MjData (the engine runs the same mj_step calls; the
+    servo slew of a whole interval is precomputed, not approximated)."""
     nsim, per = 3, 7
     winds = np.array([[-P.air.speed * s, 0.3 * s, 0.0] for s in (1.0, 0.9, 1.1)])
     scales = np.array([1.0, 0.85, 1.2])
@@ -34,25 +37,31 @@ def test_batch_steps_exactly_like_the_simulator(config):
     rb.reset(euler=(0.0, 0.05, -0.03))
     rb.set_wind(winds)
     rb.set_scales(fin_lift=scales, body_lift=scales[::-1])
-    sims = []
+    lives = []
     for i in range(nsim):
-        s = RigSimulator(P, config)
+        s = RigBatch(P, config, live=True)
         s.reset(euler=(0.0, 0.05, -0.03))
         s.set_wind(winds[i])
         s.set_scales(fin_lift=scales[i], body_lift=scales[::-1][i])
-        sims.append(s)
+        lives.append(s)
     for k in range(40):
         u = _commands(k, nsim)
         rb.command(u)
         rb.advance(per)
-        for i, s in enumerate(sims):
-            s.step(u[i], per)
+        for i, s in enumerate(lives):
+            s.command(u[i])
+            for _ in range(per):
+                s.advance(1)
     out = rb.outputs()
-    for i, s in enumerate(sims):
-        np.testing.assert_array_equal(out.euler[i], s.data.qpos[s._hinge_qpos])
-        np.testing.assert_array_equal(out.euler_rates[i], s.data.qvel[s._hinge_dof])
-        np.testing.assert_array_equal(out.fin_angles[i], s.fin_angles())
+    for i, s in enumerate(lives):
+        lay = s.layout
+        np.testing.assert_array_equal(out.euler[i], s.data.qpos[lay.hinge_qpos])
+        np.testing.assert_array_equal(out.euler_rates[i], s.data.qvel[lay.hinge_dof])
+        np.testing.assert_array_equal(out.fin_angles[i], s.fin_angles()[0])
+        np.testing.assert_array_equal(rb.qpos()[i], s.data.qpos)  # the whole state
+        np.testing.assert_array_equal(rb.qvel()[i], s.data.qvel)
     assert out.time == pytest.approx(40 * per * P.simulation.timestep, abs=1e-12)
+    assert lives[0].data.time == pytest.approx(out.time, abs=1e-12)
 
 
 def test_thread_count_does_not_change_a_bit():
@@ -68,21 +77,25 @@ def test_thread_count_does_not_change_a_bit():
 
 
 def test_read_outs_describe_the_instant_they_are_read_at():
-    """IMU and body rates equal the simulator's after mj_forward at the same state (same
-    seed, same noise draws): sensors are not one physics step late."""
-    sim = RigSimulator(P, "rig", seed=5)
+    """IMU and body rates equal a live rig's (same seed, same noise draws), and MuJoCo's own
+    sensors after mj_forward at that state: sensors are not one physics step late."""
+    live = RigBatch(P, "rig", live=True, seeds=[5])
     rb = RigBatch(P, "rig", nsim=2, seeds=[5, 6], nthread=1)
+    m, d = live.model, live.data
+    gyro = slice(int(m.sensor("imu_gyro").adr[0]), int(m.sensor("imu_gyro").adr[0]) + 3)
     for k in range(25):
         u = _commands(k, 1)[0]
-        sim.step(u, 10)
+        live.command(u)
+        live.advance(10)
         rb.command(u)
         rb.advance(10)
-        mujoco.mj_forward(sim.model, sim.data)
-        o, ob = sim.outputs(), rb.outputs()
-        np.testing.assert_array_equal(ob.imu_gyro[0], o.imu_gyro)
-        np.testing.assert_array_equal(ob.imu_euler[0], o.imu_euler)
+        mujoco.mj_forward(m, d)
+        o, ob = live.outputs(), rb.outputs()
+        np.testing.assert_array_equal(ob.imu_gyro[0], o.imu_gyro[0])
+        np.testing.assert_array_equal(ob.imu_euler[0], o.imu_euler[0])
+        np.testing.assert_array_equal(ob.body_rates[0], o.body_rates[0])
         # the body rates: the gyro site is the rocket's frame; rounding of two routes only
-        np.testing.assert_allclose(ob.body_rates[0], o.body_rates, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ob.body_rates[0], d.sensordata[gyro], rtol=0, atol=1e-12)
     # another seed draws other noise
     assert np.all(ob.imu_gyro[1] != ob.imu_gyro[0])
 
@@ -100,6 +113,6 @@ def test_a_diverging_simulation_is_named():
     rb = RigBatch(P, "ideal", nsim=3, nthread=1)
     rb.set_scales(fin_lift=np.array([1.0, 1e12, 1.0]))
     rb.command(DEG * np.array([20.0, 0.0, -20.0, 0.0]))
-    with pytest.raises(SimulationDiverged, match=r"simulation\(s\) 1\b"):
+    with pytest.raises(SimulationDiverged, match=r"simulation\(s\) 1 diverged"):
         for _ in range(100):
             rb.advance(10)

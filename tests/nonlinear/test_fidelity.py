@@ -1,6 +1,7 @@
 """The `rig` fidelity choices (docs/fidelity.md): the body's viscous cross-flow switch, the
 servo's frame hold and deadband, the IMU's bias and delay, each against its closed form,
-and the batch against the one-rig simulator with all of them on."""
+and the batch engine against live rigs (one MjData each, stepped by `mujoco.rollout`) with
+all of them on."""
 
 from __future__ import annotations
 
@@ -14,7 +15,6 @@ import pytest
 from finrocket_sim.nonlinear.batch import RigBatch
 from finrocket_sim.nonlinear.imperfections import ServoInput, frame_starts
 from finrocket_sim.nonlinear.model import aero_config, build_model
-from finrocket_sim.nonlinear.simulator import RigSimulator
 from finrocket_sim.params import load_preset
 from finrocket_sim.params.schema import ParamError
 
@@ -85,12 +85,13 @@ def test_frame_hold_takes_the_command_only_at_frame_boundaries():
     """A command that changes every step reaches the servo only at steps k = ceil(n T/dt),
     where it is the command of that step, held until the next boundary."""
     period = 3.3e-3
-    sim = RigSimulator(_fast_servo(frame_period=period), "rig")
+    sim = RigBatch(_fast_servo(frame_period=period), "rig", live=True)
     cmds = DEG * 0.2 * (1 + np.arange(30))  # 0.2, 0.4, ... deg: new every step
     refs = []
     for c in cmds:
-        sim.step(np.full(4, c))
-        refs.append(sim.data.ctrl[sim._act][0])
+        sim.command(np.full(4, c))
+        sim.advance(1)
+        refs.append(sim.data.ctrl[sim.layout.actuators][0])
     starts = np.flatnonzero(frame_starts(period, DT, 0, 30))
     held = cmds[starts[np.searchsorted(starts, np.arange(30), side="right") - 1]]
     np.testing.assert_array_equal(refs, held)
@@ -98,13 +99,18 @@ def test_frame_hold_takes_the_command_only_at_frame_boundaries():
 
 def test_deadband_ignores_a_change_within_it_and_passes_a_larger_one_whole():
     band = 0.1 * DEG
-    sim = RigSimulator(_fast_servo(deadband=band), "rig")
-    ref = lambda: sim.data.ctrl[sim._act].copy()  # noqa: E731
-    sim.step(np.full(4, 0.05 * DEG), 5)
+    sim = RigBatch(_fast_servo(deadband=band), "rig", live=True)
+    ref = lambda: sim.data.ctrl[sim.layout.actuators].copy()  # noqa: E731
+
+    def step(c):
+        sim.command(np.full(4, c))
+        sim.advance(5)
+
+    step(0.05 * DEG)
     np.testing.assert_array_equal(ref(), np.zeros(4))  # 0.05 deg < 0.1 deg: not moved
-    sim.step(np.full(4, 0.15 * DEG), 5)
+    step(0.15 * DEG)
     np.testing.assert_array_equal(ref(), np.full(4, 0.15 * DEG))  # the whole step passes
-    sim.step(np.full(4, 0.22 * DEG), 5)  # 0.07 deg from the target: held at 0.15 deg
+    step(0.22 * DEG)  # 0.07 deg from the target: held at 0.15 deg
     np.testing.assert_array_equal(ref(), np.full(4, 0.15 * DEG))
 
 
@@ -124,57 +130,69 @@ def _pitch_commands(k: int) -> np.ndarray:
     return DEG * np.array([8.0, 2.0, -8.0, -2.0]) * math.cos(0.2 * k)
 
 
+def _imu(rig: RigBatch) -> tuple[np.ndarray, np.ndarray]:
+    """(gyro (3,), attitude (3,)) the one rig's IMU reports now."""
+    o = rig.outputs()
+    return o.imu_gyro[0], o.imu_euler[0]
+
+
 def test_gyro_bias_adds_exactly():
     bias = np.array([0.01, -0.02, 0.03])  # rad/s
-    plain = RigSimulator(_with(imu=_QUIET), "rig")
-    biased = RigSimulator(_with(imu={**_QUIET, "gyro_bias": tuple(bias)}), "rig")
+    plain = RigBatch(_with(imu=_QUIET), "rig", nthread=1)
+    biased = RigBatch(_with(imu={**_QUIET, "gyro_bias": tuple(bias)}), "rig", nthread=1)
     for k in range(20):
-        plain.step(_pitch_commands(k), 10)
-        biased.step(_pitch_commands(k), 10)
-        g0, a0 = plain.imu()
-        g1, a1 = biased.imu()
+        for rig in (plain, biased):
+            rig.command(_pitch_commands(k))
+            rig.advance(10)
+        g0, a0 = _imu(plain)
+        g1, a1 = _imu(biased)
         np.testing.assert_array_equal(g1, g0 + bias)  # noise 0: nothing else is added
         np.testing.assert_array_equal(a1, a0)  # the bias is the gyro's alone
 
 
 def test_imu_delay_reports_the_values_of_exactly_the_set_time_earlier():
     """Read-outs with a 3 ms delay at t = n dt equal the undelayed IMU at instant (n-3) dt
-    (the sensors of that very state, mj_forward'ed); before t = 3 ms the reset state."""
+    (the sensors of that very state, mj_forward'ed); before t = 3 ms the reset state.
+    The undelayed rig is a live one, the delayed one on the batch engine."""
     lag = 3
-    now = RigSimulator(_with(imu=_QUIET), "rig")
-    late = RigSimulator(_with(imu={**_QUIET, "filter_delay": lag * DT}), "rig")
+    now = RigBatch(_with(imu=_QUIET), "rig", live=True)
+    late = RigBatch(_with(imu={**_QUIET, "filter_delay": lag * DT}), "rig", nthread=1)
+    assert late.imu_delayed and not now.imu_delayed
     truth = []
     for k in range(60):
         mujoco.mj_forward(now.model, now.data)  # sensors of this instant, not the last step's
-        truth.append(now.imu())
-        got = late.imu()
+        truth.append(_imu(now))
+        got = _imu(late)
         want = truth[max(k - lag, 0)]
         np.testing.assert_array_equal(got[0], want[0])
         np.testing.assert_array_equal(got[1], want[1])
         u = _pitch_commands(k // 5) * (1 + k / 20)
-        now.step(u)
-        late.step(u)
+        for rig in (now, late):
+            rig.command(u)
+            rig.advance(1)
     assert np.ptp([t[0][1] for t in truth]) > 0.01  # the rig moved: the test can fail
 
 
 def test_an_imu_delay_that_is_not_a_whole_number_of_steps_is_refused():
     with pytest.raises(ParamError, match=r"imu.filter_delay.*multiple of simulation.timestep"):
-        RigSimulator(_with(imu={"filter_delay": 1.5 * DT}), "rig")
+        RigBatch(_with(imu={"filter_delay": 1.5 * DT}), "rig", nthread=1)
 
 
 def test_a_gyro_bias_needs_three_values():
     with pytest.raises(ParamError, match=r"imu.gyro_bias.*three"):
-        RigSimulator(_with(imu={"gyro_bias": (0.01, 0.02)}), "rig")
+        RigBatch(_with(imu={"gyro_bias": (0.01, 0.02)}), "rig", nthread=1)
 
 
-# --- batch == simulator, options on ----------------------------------------------------
-def test_batch_equals_the_simulator_bit_for_bit_with_every_option_on():
+# --- batch == live rigs, options on ----------------------------------------------------
+def test_batch_equals_live_rigs_bit_for_bit_with_every_option_on():
+    """The batch engine against live rigs (each its own MjData, stepped by mujoco.rollout)
+    of the same seeds: the same read-outs, bit for bit, every sample."""
     p = _with(servo={"frame_period": 3.3e-3, "deadband": 0.1 * DEG},
               imu={"gyro_bias": (0.002, -0.001, 0.003), "filter_delay": 2 * DT})
     nsim, per = 3, 7
     rb = RigBatch(p, "rig", nsim=nsim, nthread=2, seeds=[4, 5, 6])
     rb.reset(euler=(0.0, 0.05, -0.03))
-    sims = [RigSimulator(p, "rig", seed=4 + i) for i in range(nsim)]
+    sims = [RigBatch(p, "rig", live=True, seeds=[4 + i]) for i in range(nsim)]
     for s in sims:
         s.reset(euler=(0.0, 0.05, -0.03))
     for k in range(40):
@@ -183,12 +201,13 @@ def test_batch_equals_the_simulator_bit_for_bit_with_every_option_on():
         rb.command(u)
         rb.advance(per)
         for j, s in enumerate(sims):
-            s.step(u[j], per)
+            s.command(u[j])
+            s.advance(per)
         out = rb.outputs()
         for j, s in enumerate(sims):
             o = s.outputs()
             for name in ("euler", "euler_rates", "fin_angles", "imu_gyro", "imu_euler"):
-                np.testing.assert_array_equal(getattr(out, name)[j], getattr(o, name))
+                np.testing.assert_array_equal(getattr(out, name)[j], getattr(o, name)[0])
 
 
 def test_a_scenario_run_reads_the_delayed_imu_and_keeps_the_physics():

@@ -1,7 +1,8 @@
 """The benchmarks' hand-written scipy model of the nonlinear ``ideal`` rig
 (benchmarks/scipy_rig.py) agrees with the MuJoCo rig: an independent model of the same
 physics (gimbal rigid-body dynamics, per-fin and per-strip aerodynamics), integrated by
-solve_ivp, against `RigSimulator` stepped with the same held commands and wind."""
+solve_ivp, against the one rig (`RigBatch` of one simulation) stepped with the same held
+commands and wind."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from finrocket_sim.nonlinear.simulator import RigSimulator
+from finrocket_sim.nonlinear.batch import RigBatch
 from finrocket_sim.runs.scenario import load_scenario
 from finrocket_sim.runs.scenario.loader import scenario_from_dict
 
@@ -34,9 +35,9 @@ def _deg(v):
 
 
 def _engine(s) -> np.ndarray:
-    """(n, 6) gimbal angles and rates of RigSimulator stepped sample by sample, holding the
+    """(n, 6) gimbal angles and rates of the one rig stepped sample by sample, holding the
     scenario's fin command and air velocity over each sample period."""
-    sim = RigSimulator(s.params, s.config)
+    sim = RigBatch(s.params, s.config, nthread=1)
     rot = np.zeros(9)
     mujoco.mju_quat2Mat(rot, sim.model.body("tunnel").quat)
     sim.reset(euler=s.initial.euler, euler_rates=s.initial.euler_rates)
@@ -45,9 +46,10 @@ def _engine(s) -> np.ndarray:
     for k in range(u.shape[0]):
         if k:
             sim.set_wind(rot.reshape(3, 3) @ air[k - 1])  # tunnel axes -> world
-            sim.step(u[k - 1], s.steps_per_sample)
+            sim.command(u[k - 1])
+            sim.advance(s.steps_per_sample)
         o = sim.outputs()
-        out[k] = np.concatenate([o.euler, o.euler_rates])
+        out[k] = np.concatenate([o.euler[0], o.euler_rates[0]])
     return out
 
 

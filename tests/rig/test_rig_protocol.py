@@ -641,12 +641,13 @@ def test_the_documents_sign_table_matches_the_simulator(fins, axis):
     # PROTOCOL.md section 2.4: these fin patterns give positive p, q, r. A rig built from
     # the document must turn the way the models do; 0.1 s from rest in the ideal rig
     # (linear range), the commanded axis has moved and the others not at all (symmetry)
-    from finrocket_sim.nonlinear.simulator import RigSimulator
+    from finrocket_sim.nonlinear.batch import RigBatch
     from finrocket_sim.params import load_preset
 
-    sim = RigSimulator(load_preset("paper"), "ideal")
-    sim.step(np.radians(fins), 100)
-    rates = sim.outputs().body_rates
+    sim = RigBatch(load_preset("paper"), "ideal", nthread=1)
+    sim.command(np.radians(fins))
+    sim.advance(100)
+    rates = sim.outputs().body_rates[0]
     assert rates[axis] > 0
     others = np.delete(rates, axis)
     assert np.all(np.abs(others) < 1e-9 * abs(rates[axis]))  # round-off only

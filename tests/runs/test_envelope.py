@@ -60,7 +60,7 @@ def test_boundary_and_findings_on_a_hand_made_grid():
 
 def test_the_batched_grid_is_the_runs_one_at_a_time():
     """The grid on the batch engine gives every point's figures exactly as its own serial
-    run (RigSimulator through the runner): the same physics steps in the same order."""
+    run (the runner's one rig, a batch of one): the same physics steps in the same order."""
     kw = dict(amplitudes=(2.0, 20.0), speeds=(11.0, 16.0), duration_s=2.0, jobs=2)
     env = E.run_envelope(**kw)
     for cfg in env["configs"]:

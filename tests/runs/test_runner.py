@@ -337,15 +337,16 @@ def test_ideal_imu_reads_the_state_of_its_own_row():
 
 
 @pytest.mark.parametrize("name,config", [("paper_pitch_step", "ideal"), ("gusty_pitch", None)])
-def test_run_reads_out_what_the_simulator_reads_out(name, config):
-    """Every column, IMU noise included, equals a RigSimulator stepped sample by sample and
-    read with outputs() (which recomputes the read-outs at the current state)."""
-    from finrocket_sim.nonlinear.simulator import RigSimulator
+def test_run_reads_out_what_a_live_rig_reads_out(name, config):
+    """Every column, IMU noise included, equals a live rig (its own MjData, stepped by
+    mujoco.rollout, not the run's batch engine) stepped sample by sample and read with
+    outputs() (which recomputes the read-outs at the current state)."""
+    from finrocket_sim.nonlinear.batch import RigBatch
 
     s = load_scenario(SCENARIOS / f"{name}.yaml",
                       overrides={"config": config} if config else None)
     traj = run_scenario(s, "nonlinear")
-    sim = RigSimulator(s.params, s.config, seed=s.rngs()[1])
+    sim = RigBatch(s.params, s.config, live=True, seeds=[s.rngs()[1]])
     ini = s.initial
     sim.reset(euler=ini.euler, euler_rates=ini.euler_rates, fins=ini.fins)
     rot = np.zeros(9)
@@ -357,9 +358,10 @@ def test_run_reads_out_what_the_simulator_reads_out(name, config):
     for i, u in enumerate(s.fin_commands()):
         sim.set_wind(wind[i])
         o = sim.outputs()
-        rows.append(np.concatenate([o.euler, o.euler_rates, o.body_rates, o.fin_angles,
-                                    o.imu_gyro, o.imu_euler]))
-        sim.step(u, s.steps_per_sample)
+        rows.append(np.concatenate([o.euler[0], o.euler_rates[0], o.body_rates[0],
+                                    o.fin_angles[0], o.imu_gyro[0], o.imu_euler[0]]))
+        sim.command(u)
+        sim.advance(s.steps_per_sample)
     rows = np.degrees(np.array(rows))
     names = (STATE_COLUMNS[:6] + ["p_deg_s", "q_deg_s", "r_deg_s"] + STATE_COLUMNS[6:]
              + ["imu_p_deg_s", "imu_q_deg_s", "imu_r_deg_s", "imu_phi_deg", "imu_theta_deg",
@@ -368,62 +370,72 @@ def test_run_reads_out_what_the_simulator_reads_out(name, config):
         assert np.array_equal(traj[col], rows[:, k]), col
 
 
-def test_simulator_step_is_one_engine_call_with_the_same_bits():
-    """RigSimulator.step hands the engine the whole interval (slew precomputed); with
-    commands that slew, settle and reverse, and outputs() read in between (which must not
-    disturb the physics), the state equals one mj_step at a time."""
+def test_an_advance_is_one_engine_call_with_the_same_bits():
+    """RigBatch.advance hands the engine the whole interval (slew precomputed), on the
+    batch engine and on a live rig alike; with commands that slew, settle and reverse, and
+    outputs() read in between (which must not disturb the physics), the state equals one
+    mj_step at a time, the slew limiter written out here."""
     import mujoco
 
-    from finrocket_sim.nonlinear.simulator import RigSimulator
+    from finrocket_sim.nonlinear.batch import RigBatch
     from finrocket_sim.params import load_preset
 
     p = load_preset("paper")
+    start = dict(euler=(0.1, 0.05, -0.02), euler_rates=(3.0, 0.0, 0.0))
     for config in ("ideal", "rig"):
-        sim, ref = RigSimulator(p, config), RigSimulator(p, config)
-        for s in (sim, ref):
-            s.reset(euler=(0.1, 0.05, -0.02), euler_rates=(3.0, 0.0, 0.0))
-        m, d = ref.model, ref.data
+        rigs = {"batch": RigBatch(p, config, nthread=1), "live": RigBatch(p, config, live=True)}
+        ref = RigBatch(p, config, live=True)  # only its reset and data: mj_step by hand
+        for r in (*rigs.values(), ref):
+            r.reset(**start)
+        m, d, act = ref.model, ref.data, ref.layout.actuators
         dmax = p.servo.rate_limit * m.opt.timestep
         for k in range(60):
             u = np.radians([8.0, -3.0, -8.0, 3.0]) * (1 if (k // 20) % 2 == 0 else -1)
             u = u * (k % 20 > 3)  # slews, holds, reverses; 0 * -x is a signed zero
-            sim.step(u, 7)
-            if k % 3 == 0:
-                sim.outputs()
-            ref.command(u)
+            for sim in rigs.values():
+                sim.command(u)
+                sim.advance(7)
+                if k % 3 == 0:
+                    sim.outputs()
+            # 8 deg is inside the rig's 25 deg range: the command is not clipped
             for _ in range(7):
-                r = d.ctrl[ref._act]
-                d.ctrl[ref._act] = (r + np.clip(ref._command - r, -dmax, dmax)
-                                    if config == "rig" else ref._command)
+                r = d.ctrl[act]
+                d.ctrl[act] = r + np.clip(u - r, -dmax, dmax) if config == "rig" else u
                 mujoco.mj_step(m, d)
-        assert np.array_equal(sim.data.qpos, d.qpos) and np.array_equal(sim.data.qvel, d.qvel)
-        assert np.array_equal(sim.fin_angles(), ref.fin_angles())
-        assert sim.time == d.time
+        for name, sim in rigs.items():
+            assert np.array_equal(sim.qpos()[0], d.qpos), (config, name)
+            assert np.array_equal(sim.qvel()[0], d.qvel), (config, name)
+            assert np.array_equal(sim.fin_angles()[0], ref.fin_angles()[0]), (config, name)
+            # RigBatch.time is steps * dt, MuJoCo's clock a sum of dt: round-off apart
+            assert sim.time == pytest.approx(d.time, rel=0, abs=1e-12), (config, name)
+        assert rigs["live"].data.time == d.time  # the engine's own clock, bit for bit
 
 
-def test_simulator_outputs_describe_the_current_instant():
-    """After step() the read-outs are those of mj_forward at the very same state, not of
-    the start of the last physics step."""
+def test_outputs_describe_the_current_instant():
+    """After an advance the read-outs are those of mj_forward at the very same state, not
+    of the start of the last physics step."""
     import mujoco
 
-    from finrocket_sim.nonlinear.simulator import RigSimulator
+    from finrocket_sim.nonlinear.batch import RigBatch
     from finrocket_sim.params import load_preset
 
-    sim = RigSimulator(load_preset("paper"), "ideal")
+    sim = RigBatch(load_preset("paper"), "ideal", live=True)  # its model has the sensors
     sim.reset(euler_rates=(20.0, 0.5, -0.3))  # 1150 deg/s of roll: 1.1 deg per ms
-    sim.step(np.radians([2.0, 0.0, -2.0, 0.0]), 13)
+    sim.command(np.radians([2.0, 0.0, -2.0, 0.0]))
+    sim.advance(13)
     o = sim.outputs()
-    d = mujoco.MjData(sim.model)
+    m = sim.model
+    d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:], d.ctrl[:] = sim.data.qpos, sim.data.qvel, sim.data.ctrl
-    mujoco.mj_forward(sim.model, d)
+    mujoco.mj_forward(m, d)
+    adr = int(m.sensor("imu_gyro").adr[0])
     # the gyro is the gimbal's kinematics, MuJoCo's sensor another route to the same
     # vector: a few round-offs of the 20 rad/s roll rate (1e-13 is 30 ulps of it)
-    np.testing.assert_allclose(o.imu_gyro, d.sensordata[sim._gyro], rtol=0, atol=1e-13)
+    np.testing.assert_allclose(o.imu_gyro[0], d.sensordata[adr:adr + 3], rtol=0, atol=1e-13)
     res = np.zeros(6)
-    mujoco.mj_objectVelocity(sim.model, d, mujoco.mjtObj.mjOBJ_XBODY,
-                            sim.model.body("rocket").id, res, 1)
-    np.testing.assert_allclose(o.body_rates, res[:3], rtol=0, atol=1e-12)  # two routes
-    np.testing.assert_allclose(o.imu_euler[0], o.euler[0], rtol=0, atol=1e-12)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, m.body("rocket").id, res, 1)
+    np.testing.assert_allclose(o.body_rates[0], res[:3], rtol=0, atol=1e-12)  # two routes
+    np.testing.assert_allclose(o.imu_euler[0][0], o.euler[0][0], rtol=0, atol=1e-12)
 
 
 def test_a_real_divergence_is_reported():

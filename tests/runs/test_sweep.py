@@ -1,5 +1,5 @@
 """Sweeps: sampling, determinism across threads, chunks and workers, resume, agreement
-with the one-run simulator."""
+with one live rig stepped the slow obvious way."""
 
 from __future__ import annotations
 
@@ -186,14 +186,15 @@ def _closed_files(tmp_path: Path, *, rate_hz: float = 50, runs: int = 4, chunk: 
 
 
 def _reference_closed_loop(sw, scen, run: int):
-    """Run `run` of a closed-loop sweep the slow obvious way: one RigSimulator stepped one
-    physics step at a time, the servo command at step s being the controller output of
-    sample floor((s - e) / P) (e: the run's delay beyond the controller's own, P: physics
-    steps per controller sample), read by `RigSimulator.outputs` at each sample (its sensor
-    values are held to MuJoCo's own in tests/nonlinear/test_sensors.py)."""
+    """Run `run` of a closed-loop sweep the slow obvious way: one live rig (its own MjData,
+    stepped by mujoco.rollout, not the sweep's batch engine) stepped one physics step at a
+    time, the servo command at step s being the controller output of sample
+    floor((s - e) / P) (e: the run's delay beyond the controller's own, P: physics steps
+    per controller sample), read by `RigBatch.outputs` at each sample (its sensor values
+    are held to MuJoCo's own in tests/nonlinear/test_sensors.py)."""
     import mujoco
 
-    from finrocket_sim.nonlinear.simulator import RigSimulator
+    from finrocket_sim.nonlinear.batch import RigBatch
     from finrocket_sim.runs.sweep import run_seed, run_spec
 
     spec = run_spec(sw, scen.params, sample(sw, scen.params)[run])
@@ -203,7 +204,7 @@ def _reference_closed_loop(sw, scen, run: int):
     dt = scen.timestep
     per, m = scen.steps_per_sample, loop.samples_per_update
     e = int(round((spec.delay - loop.design_delay) / dt))
-    sim = RigSimulator(spec.params, scen.config, seed=run_seed(sw, run))
+    sim = RigBatch(spec.params, scen.config, live=True, seeds=[run_seed(sw, run)])
     sim.set_scales(**spec.scales)
     rot = np.zeros(9)
     mujoco.mju_quat2Mat(rot, sim.model.body("tunnel").quat)
@@ -214,16 +215,17 @@ def _reference_closed_loop(sw, scen, run: int):
     for k in range(t.size):
         sim.set_wind(air)
         o = sim.outputs()
-        theta.append(o.euler[1])
+        theta.append(o.euler[0, 1])
         if k % m == 0:
             r = loop.amplitude if t[k] >= loop.start else 0.0
-            meas = np.concatenate([o.imu_euler, o.imu_gyro, o.fin_angles])
+            meas = np.concatenate([o.imu_euler[0], o.imu_gyro[0], o.fin_angles[0]])
             fins = ctl.update(np.vstack([meas, meas]), {"theta": r})[0]
             outputs.append(fins)
             at_limit += bool(np.any(np.abs(fins) >= lim * (1 - 1e-12)))
         if k < t.size - 1:
             for s in range(k * per, (k + 1) * per):
-                sim.step(outputs[(s - e) // (m * per) + 1] + spec.bias, 1)
+                sim.command(outputs[(s - e) // (m * per) + 1] + spec.bias)
+                sim.advance(1)
     return np.degrees(theta), e, at_limit * loop.period
 
 
