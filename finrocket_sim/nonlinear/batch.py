@@ -298,6 +298,9 @@ class RigBatch:
             ctrl[:, :, self._act] = slew_sequence(ref, held, self._dmax, nstep)
         else:
             ctrl[:, :, self._act] = held if commands is not None else held[:, None, :]
+        # a state already non-finite when handed over: MuJoCo would reset it at its first
+        # warning and step on from there, leaving no trace in the records
+        self.diverged |= ~self._finite()
         clock = mujoco.mjtState.mjSTATE_TIME
         delay = self._imu_delayed
         # each instant's state: asked for, or for the delayed IMU
@@ -313,9 +316,7 @@ class RigBatch:
         self.steps += nstep
         # the engine stops a simulation whose warning counters rise: its clock falls behind
         stopped = rec[clock][:, -1, 0] < self.time - 0.5 * self._dt
-        # a row sum is finite iff every entry is (short of overflow, which is divergence too)
-        finite = np.isfinite(self._qpos.sum(axis=1) + self._qvel.sum(axis=1))
-        self.diverged |= stopped | ~finite
+        self.diverged |= stopped | ~self._finite() | self._warned()
         if strict and np.any(self.diverged):
             ids = np.flatnonzero(self.diverged)
             raise SimulationDiverged(
@@ -345,6 +346,19 @@ class RigBatch:
         """Whether the IMU reports late (``imu.filter_delay`` in ``rig``): it is then read as
         the states are reached (`outputs`), not afterwards (`outputs_of`)."""
         return self._imu_delayed
+
+    def _finite(self) -> np.ndarray:
+        """(nsim,) whether each state is finite: a row sum is finite iff every entry is
+        (short of overflow, which is divergence too)."""
+        return np.isfinite(self._qpos.sum(axis=1) + self._qvel.sum(axis=1))
+
+    def _warned(self) -> np.ndarray:
+        """(nsim,) whether MuJoCo raised a warning in the last engine call (a live rig reads
+        its data's counters; the batch engine stops such a simulation, whose clock then
+        falls behind)."""
+        if self.data is None:
+            return np.zeros(self.nsim, dtype=bool)
+        return np.array([bool(self.data.warning.number.any())])
 
     def gimbal_of(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(euler, euler_rates) [rad, rad/s] of recorded states (..., nq) and (..., nv)."""

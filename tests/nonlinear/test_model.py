@@ -200,18 +200,7 @@ def test_small_angle_generalized_forces_match_the_linear_model_to_first_order():
     assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.2)
 
 
-# A non-finite state going into the run's first physics step is not reported: MuJoCo
-# resets the data (mjWARN_BADQVEL) and steps on from time 0, so the engine's clock after a
-# one-step advance is the expected dt, and the reset state is finite; RigBatch.advance reads
-# divergence from the clock and the state only. The old one-rig simulator read the live
-# data's warning counters and raised here. Strict: it fails loudly once the rig reports it.
-_BAD_FIRST_STEP = pytest.mark.xfail(
-    strict=True, raises=pytest.fail.Exception,
-    reason="RigBatch.advance misses a non-finite state stepped from t = 0 (MuJoCo's reset "
-           "puts the clock where it is expected)")
-
-
-@pytest.mark.parametrize("steps_before", [pytest.param(0, marks=_BAD_FIRST_STEP), 5])
+@pytest.mark.parametrize("steps_before", [0, 5])
 def test_divergence_is_reported(steps_before):
     sim = _rig("ideal")
     sim.advance(steps_before)
