@@ -1,1 +1,2 @@
-"""Rig adapter: serial protocol, transports, the emulator, the real-time drive loop and replay."""
+"""Rig adapter: the wire protocol, the link (``link/``), the real-time drive (``drive/``),
+the emulator (``emulator/``) and replay."""

@@ -96,8 +96,9 @@ class DriveCycles:
         self._pending: deque[tuple] = deque()
         self.backlog_max = 0
         self.row_cost = WorkCost(first_guess_s=0.25 * self.period)
-        #: rows that may wait (0.1 s of them); beyond, each cycle writes one itself, so a
-        #: cost estimate spoilt by one slow row (a first call) cannot hold the log back
+        # Rows that may wait: 0.1 s of them. Beyond that each cycle writes one itself, so
+        # a cost estimate spoilt by one slow row (a model's first call, say) cannot hold
+        # the log back.
         self.max_backlog = max(1, int(0.1 * options.rate_hz))
         self.realtime = "not requested"
 
@@ -177,7 +178,8 @@ class DriveCycles:
                 ) from exc
             cmd_deg = np.asarray(np.degrees(u), dtype=np.float32).astype(float)
             seq = link.send_command(cmd_deg, CommandFlags.NONE, start)
-            self._pending.append((t, cmd_deg, seq, int(CommandFlags.NONE), start, link.snapshot()))
+            row = (t, cmd_deg, seq, int(CommandFlags.NONE), start, link.snapshot())
+            self._pending.append(row)  # written between cycles (_write_pending)
             times.work.append(time.monotonic() - start)
             times.cpu.append(time.thread_time() - cpu0)
             self.backlog_max = max(self.backlog_max, len(self._pending))

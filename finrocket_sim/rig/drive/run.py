@@ -183,7 +183,8 @@ def drive(
                 error = exc
                 outcome, message = "fault", f"unexpected error: {type(exc).__name__}: {exc}"
             if d.link.transport is not None:
-                note = d.finish_neutral(models if d.writer else None, d.cycle_t(), time.monotonic())
+                models_open = models if d.writer else None  # no log yet: no final row
+                note = d.finish_neutral(models_open, d.cycle_t(), time.monotonic())
     finally:
         if d.writer is not None:
             d.writer.close()

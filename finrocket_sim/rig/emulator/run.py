@@ -196,8 +196,12 @@ class RigEmulator:
         late = np.asarray(self._tick_late) * 1e3
         tick = None
         if late.size:
-            tick = {"p50": float(np.percentile(late, 50)), "p99": float(np.percentile(late, 99)),
-                    "max": float(late.max()), "n": int(late.size)}
+            tick = {
+                "p50": float(np.percentile(late, 50)),
+                "p99": float(np.percentile(late, 99)),
+                "max": float(late.max()),
+                "n": int(late.size),
+            }
         physics = self.physics
         return {
             "event": "exit",
