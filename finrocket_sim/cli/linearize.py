@@ -86,7 +86,7 @@ def _operating_point(args, params) -> dict:
 
 def run(args) -> int:
     # mujoco: the audit needs it, building the parser does not
-    from finrocket_sim.nonlinear.linearize import audit
+    from finrocket_sim.nonlinear.linearize_audit import audit
     from finrocket_sim.params import load_preset
 
     params = load_preset(args.preset)

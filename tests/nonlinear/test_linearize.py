@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from finrocket_sim.linear.model import STATE_NAMES, linear_model
-from finrocket_sim.nonlinear.linearize import audit, linearize, max_rel_diff
+from finrocket_sim.nonlinear.linearize import linearize
+from finrocket_sim.nonlinear.linearize_audit import audit, max_rel_diff
 from finrocket_sim.params import load_preset
 from tests.conftest import params_with
 
@@ -86,7 +87,7 @@ def test_rig_reports_servo_states_and_margins():
     servo = {e["effect"].split(" (")[0]: e for e in rep["effects"]}["servo dynamics"]
     assert gm is not None and 0.0 < gm < 3.0
     from finrocket_sim.linear.analysis import margins
-    from finrocket_sim.nonlinear.linearize import fin_angle_input
+    from finrocket_sim.nonlinear.linearize_audit import fin_angle_input
 
     direct = fin_angle_input(linearize(load_preset("paper"), "rig"))
     # equal up to the fins' static inertial coupling to the pitch angle (~4e-5 of the gain)
@@ -194,7 +195,7 @@ def test_gyroscopic_coupling_at_a_trimmed_spin_is_j_xx_over_j_yy_times_the_rate(
     (Euler's equations with J_yy = J_zz). The rings' inertia is removed in the effects
     table's base; the fin plates and servos (part of J) spin with the rocket, so the closed
     form holds to the finite difference's accuracy and the small ring stand-in (1e-12)."""
-    from finrocket_sim.nonlinear.linearize import rig_effects
+    from finrocket_sim.nonlinear.linearize_audit import rig_effects
     from finrocket_sim.params.mass import mass_properties
 
     p = load_preset("paper")
