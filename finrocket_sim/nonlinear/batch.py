@@ -266,6 +266,17 @@ class RigBatch:
         fins = np.array(np.broadcast_to(np.asarray(fins, dtype=float), (self.nsim, 4)))
         self._command = self._clip(fins)
 
+    def _servo_references(self, ref: np.ndarray, held: np.ndarray, nstep: int) -> np.ndarray:
+        """The slew limiter's references of the next nstep steps (`slew_sequence`). A held
+        command whose first step leaves every reference as it is (the servos at their
+        target: the slew's fixed point, bit for bit, signed zeros included) holds them
+        throughout, without the recurrence."""
+        if held.ndim == 2:
+            first = slew_sequence(ref, held, self._dmax, 1)[:, 0]
+            if first.tobytes() == ref.tobytes():
+                return np.broadcast_to(ref[:, None, :], (self.nsim, nstep, ref.shape[1]))
+        return slew_sequence(ref, held, self._dmax, nstep)
+
     def advance(self, nstep: int, *, strict: bool = True, commands=None, record: bool = False):
         """Advance every simulation nstep physics steps, in one engine call.
 
@@ -295,7 +306,7 @@ class RigBatch:
             ref = self._ctrl[:, self._act].copy()
             if self._servo_input.active:  # frame hold and deadband: a target per step
                 held = self._servo_input.targets(held, self.steps, nstep)
-            ctrl[:, :, self._act] = slew_sequence(ref, held, self._dmax, nstep)
+            ctrl[:, :, self._act] = self._servo_references(ref, held, nstep)
         else:
             ctrl[:, :, self._act] = held if commands is not None else held[:, None, :]
         # a state already non-finite when handed over: MuJoCo would reset it at its first
