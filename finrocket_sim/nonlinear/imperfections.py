@@ -25,6 +25,7 @@ from collections import deque
 
 import numpy as np
 
+from finrocket_sim.core.yamlio import KeyReader
 from finrocket_sim.params.schema import ParamError, Params
 
 __all__ = ["ImuDelay", "ServoInput", "delay_steps", "frame_starts", "gyro_bias"]
@@ -95,15 +96,11 @@ class ServoInput:
 
 
 def delay_steps(params: Params) -> int:
-    """``imu.filter_delay`` in physics steps; a ParamError unless it is a whole number."""
-    dt = params.simulation.timestep
-    delay = params.imu.filter_delay
-    n = round(delay / dt)
-    if abs(n * dt - delay) > 1e-6 * dt:
-        raise ParamError(
-            f"{params.source}: 'imu.filter_delay' {delay:g} s is not a whole number of "
-            f"physics steps ({dt:g} s); give a multiple of simulation.timestep")
-    return n
+    """``imu.filter_delay`` in physics steps; a ParamError unless it is a whole number (the
+    shared whole-steps check of the file readers)."""
+    return KeyReader(params.source, ParamError).whole_steps(
+        params.imu.filter_delay, params.simulation.timestep, key="imu.filter_delay",
+        at_least=0, fix="give a multiple of simulation.timestep")
 
 
 def gyro_bias(params: Params) -> np.ndarray:
