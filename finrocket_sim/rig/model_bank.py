@@ -12,6 +12,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from finrocket_sim.core.columns import model_column
 from finrocket_sim.io.riglog.schema import (
     ATTITUDE_COLUMNS,
     FIN_COMMAND_COLUMNS,
@@ -115,9 +116,9 @@ class ModelBank:
         """The model columns, in :meth:`outputs` order."""
         cols: list[str] = []
         for p in self.prefixes:
-            cols += [f"{p}_{b}" for b in (*ATTITUDE_COLUMNS, *RATE_COLUMNS)]
+            cols += [model_column(p, b) for b in (*ATTITUDE_COLUMNS, *RATE_COLUMNS)]
             if p == "nonlinear":
-                cols += [f"nonlinear_{b}" for b in FIN_MEASURED_COLUMNS]
+                cols += [model_column(p, b) for b in FIN_MEASURED_COLUMNS]
         return cols
 
     def _ad_bd(self, n: int) -> tuple[np.ndarray, np.ndarray]:
