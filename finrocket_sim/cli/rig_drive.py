@@ -4,11 +4,12 @@ A closed-loop scenario puts its controller in the real-time loop
 (`finrocket_sim.rig.drive.closed_loop`); a non-finite or out-of-range controller output is a
 rig fault (exit 1).
 
-Exit codes: 0 completed; 1 a rig fault (IMU stalled, link lost, bad frames, rig watchdog;
-the fins were commanded to neutral where the link allowed, the log and its summary are
-complete up to the fault); 2 a user mistake (bad scenario, option, existing log); 130
-Ctrl-C or SIGTERM: while driving, SIGTERM is turned into KeyboardInterrupt so that it takes
-the same neutral-and-close path as Ctrl-C.
+Exit codes: 0 completed; 1 a rig fault (the rig's IMU_FAULT or SERVO_FAULT, telemetry out
+of range, a rig time that goes back, jumps ahead, is replayed or frozen, IMU stalled, link
+lost, bad frames, rig watchdog; the fins were commanded to neutral where the link allowed,
+the log and its summary are complete up to the fault); 2 a user mistake (bad scenario,
+option, existing log); 130 Ctrl-C or SIGTERM: while driving, SIGTERM is turned into
+KeyboardInterrupt so that it takes the same neutral-and-close path as Ctrl-C.
 """
 
 from __future__ import annotations
@@ -111,7 +112,7 @@ def register(subparsers):
         type=in_range(1, 10**6, integer=True),
         default=10,
         metavar="N",
-        help="fault after N bad frames without a valid TELEMETRY (default 10)",
+        help="fault when N of the last 10 N frames received are bad (default 10)",
     )
     sp.add_argument(
         "--max-deflection-deg",

@@ -26,7 +26,10 @@ RANGES = {"rate": (1, 5000, "Hz"), "latency_ms": (0, 10_000, "ms"),
           "jitter_ms": (0, 10_000, "ms"), "drop": (0, 1, ""), "corrupt": (0, 1, ""),
           "corrupt_commands": (0, 1, ""), "corrupt_after": (0, 86_400, "s"),
           "garbage_after": (0, 86_400, "s"), "disconnect_after": (0, 86_400, "s"),
-          "stall_imu_after": (0, 86_400, "s"), "duration": (0, 86_400, "s")}
+          "stall_imu_after": (0, 86_400, "s"), "imu_fault_after": (0, 86_400, "s"),
+          "servo_fault_after": (0, 86_400, "s"), "clock_back_after": (0, 86_400, "s"),
+          "freeze_telemetry_after": (0, 86_400, "s"), "replay_after": (0, 86_400, "s"),
+          "duration": (0, 86_400, "s")}
 
 
 def register(subparsers):
@@ -47,7 +50,8 @@ def register(subparsers):
     sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
     # the ranges of EmulatorOptions.validate, checked here before anything starts
     sp.add_argument("--rate", type=float, default=200.0,
-                    help="TELEMETRY rate, Hz (1 to 5000, default 200)")
+                    help="TELEMETRY rate, Hz (1 to 5000, default 200; at most one frame "
+                         "per physics step)")
     sp.add_argument("--latency-ms", type=float, default=0.0,
                     help="one-way delay, ms (0 to 10000)")
     sp.add_argument("--jitter-ms", type=float, default=0.0,
@@ -67,6 +71,19 @@ def register(subparsers):
                     help="close the link S s after the first COMMAND and exit")
     sp.add_argument("--stall-imu-after", type=float, default=None, metavar="S",
                     help="stop TELEMETRY S s after the first COMMAND")
+    sp.add_argument("--imu-fault-after", type=float, default=None, metavar="S",
+                    help="set IMU_FAULT in every TELEMETRY from S s after the first COMMAND")
+    sp.add_argument("--servo-fault-after", type=float, default=None, metavar="S",
+                    help="set SERVO_FAULT in every TELEMETRY from S s after the first "
+                         "COMMAND")
+    sp.add_argument("--clock-back-after", type=float, default=None, metavar="S",
+                    help="the rig's clock jumps back by 0.5 s at S s after the first "
+                         "COMMAND")
+    sp.add_argument("--freeze-telemetry-after", type=float, default=None, metavar="S",
+                    help="repeat one TELEMETRY frame from S s after the first COMMAND")
+    sp.add_argument("--replay-after", type=float, default=None, metavar="S",
+                    help="from S s after the first COMMAND, send the TELEMETRY of the "
+                         "second before again, in a loop")
     sp.add_argument("--duration", type=float, default=None, metavar="S",
                     help="exit by itself after S s")
     sp.add_argument("--stream-from-boot", action="store_true",
@@ -99,7 +116,11 @@ def run(args) -> int:
             jitter_s=args.jitter_ms / 1e3, drop=args.drop, corrupt=args.corrupt,
             corrupt_after_s=args.corrupt_after, corrupt_commands=args.corrupt_commands,
             garbage_after_s=args.garbage_after, disconnect_after_s=args.disconnect_after,
-            stall_imu_after_s=args.stall_imu_after, duration_s=args.duration,
+            stall_imu_after_s=args.stall_imu_after, imu_fault_after_s=args.imu_fault_after,
+            servo_fault_after_s=args.servo_fault_after,
+            clock_back_after_s=args.clock_back_after,
+            freeze_telemetry_after_s=args.freeze_telemetry_after,
+            replay_after_s=args.replay_after, duration_s=args.duration,
             stream_from_boot=args.stream_from_boot, seed=args.seed)
         options.validate()
         codec = load_codec(args.codec)

@@ -47,7 +47,13 @@ __all__ = [
     "Ack",
     "Message",
     "Frame",
+    "Rejected",
     "DecoderStats",
+    "TELEMETRY_TIME_MAX_S",
+    "ATTITUDE_RANGE_DEG",
+    "ATTITUDE_MARGIN_DEG",
+    "RATE_LIMIT_DEG_S",
+    "telemetry_range_error",
     "crc16_ccitt_false",
     "seq_delta",
     "seq_is_newer",
@@ -91,6 +97,28 @@ firmware clips valid commands to its own (smaller) limit and reports
 
 SEQ_MODULUS = 1 << 16
 """Sequence numbers are uint16: their arithmetic is modulo this."""
+
+# The ranges a host accepts in a TELEMETRY frame (PROTOCOL.md section 4.2, "Ranges"); a
+# frame with a value outside them is a rig fault, not data.
+TELEMETRY_TIME_MAX_S = 1e9
+"""Largest rig time [s]: about 32 years since boot, longer than any rig stays up; a
+larger value is a corrupt clock, not a time."""
+
+ATTITUDE_RANGE_DEG = ((-180.0, 180.0), (-90.0, 90.0), (-180.0, 180.0))
+"""(low, high) of phi, theta, psi [deg]: the ranges of the Z-Y-X Euler angles
+(PROTOCOL.md section 2.5)."""
+
+ATTITUDE_MARGIN_DEG = 1.0
+"""Allowance beyond each end of :data:`ATTITUDE_RANGE_DEG` [deg]: noise added after the
+angle was computed (the emulator's ``rig`` configuration adds 0.05 deg rms to theta and
+psi without wrapping them) may carry an angle a little past its end; 1 deg is 20 times
+that, and a corrupt field lies far beyond it."""
+
+RATE_LIMIT_DEG_S = 5000.0
+"""Largest |body rate| [deg/s]: the rig log's range (``finrocket_sim.io.riglog``), 2.5
+times the +-2000 deg/s at which the paper's IMU saturates (PROTOCOL.md section 2.5); an
+unsaturated emulated rig (``ideal``) spins up to about 2200 deg/s in the paper's roll
+step."""
 
 
 class MsgType(enum.IntEnum):
@@ -278,6 +306,23 @@ class Frame:
     raw: bytes = field(repr=False, default=b"")
 
 
+@dataclass(frozen=True)
+class Rejected:
+    """A frame the decoder found and refused, in the place of the frame in the stream.
+
+    Attributes:
+        reason: The :class:`DecoderStats` counter it was counted in (``crc_failures``,
+            ``bad_version``, ``bad_length``, ``bad_payload``, ``unknown_type`` or
+            ``truncated``).
+        msg_type: The message type byte of its header.
+        version: The version byte of its header.
+    """
+
+    reason: str
+    msg_type: int
+    version: int
+
+
 @dataclass
 class DecoderStats:
     """Counters kept by a decoder.  All are cumulative since creation/reset.
@@ -322,3 +367,27 @@ class DecoderStats:
             + self.unknown_type
             + self.truncated
         )
+
+
+def telemetry_range_error(tel: Telemetry) -> str | None:
+    """What in a TELEMETRY is out of the ranges a host accepts (None: nothing).
+
+    The ranges (PROTOCOL.md section 4.2): rig time 0 .. :data:`TELEMETRY_TIME_MAX_S`;
+    attitude within :data:`ATTITUDE_RANGE_DEG` plus :data:`ATTITUDE_MARGIN_DEG`; body
+    rates within +-:data:`RATE_LIMIT_DEG_S`; measured fins within
+    +-:data:`FIN_ANGLE_LIMIT_DEG`. ``status`` and ``cmd_seq`` have no value out of range
+    (reserved status bits are ignored).
+    """
+    if not 0.0 <= tel.t_s <= TELEMETRY_TIME_MAX_S:
+        return f"rig time {tel.t_s:.6g} s (allowed 0 to {TELEMETRY_TIME_MAX_S:g} s)"
+    for name, v, (lo, hi) in zip(("phi", "theta", "psi"), tel.attitude_deg,
+                                 ATTITUDE_RANGE_DEG, strict=True):
+        if not lo - ATTITUDE_MARGIN_DEG <= v <= hi + ATTITUDE_MARGIN_DEG:
+            return f"{name} {v:.6g} deg (allowed {lo:g} to {hi:g} deg)"
+    for name, v in zip(("p", "q", "r"), tel.rates_deg_s, strict=True):
+        if not abs(v) <= RATE_LIMIT_DEG_S:
+            return f"{name} {v:.6g} deg/s (allowed +-{RATE_LIMIT_DEG_S:g} deg/s)"
+    for i, v in enumerate(tel.fins_meas_deg, start=1):
+        if not abs(v) <= FIN_ANGLE_LIMIT_DEG:
+            return f"measured fin {i} {v:.6g} deg (allowed +-{FIN_ANGLE_LIMIT_DEG:g} deg)"
+    return None

@@ -380,7 +380,7 @@ def test_disconnect_mid_run(tmp_path, capsys) -> None:
 @pytest.mark.parametrize(
     "fault, message",
     [
-        (("--corrupt", "1.0", "--corrupt-after", "1"), "bad frames in a row"),
+        (("--corrupt", "1.0", "--corrupt-after", "1"), "bad frames among the last"),
         (("--garbage-after", "1"), "garbage bytes"),
         (("--stall-imu-after", "1"), "IMU stalled"),
     ],

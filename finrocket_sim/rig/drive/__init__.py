@@ -11,8 +11,10 @@ The public face is :func:`drive` with its :class:`DriveOptions`; the modules:
 ``clock``          the loop's clock: deadlines, SCHED_FIFO, one BLAS thread, a quiet GC
 ``options``        the settings (:class:`DriveOptions`), their checks, the error a bad one
                    raises (:class:`DriveConfigError`)
-``host_link``      the host's end of the link: handshake, commands out, telemetry in, the
-                   host-side watchdog checks (:class:`DriveFault`)
+``host_link``      the host's end of the link: handshake, the run's start, commands out,
+                   telemetry in, the checks that end a run (:class:`DriveFault`)
+``checks``         the per-frame rules of those checks: the bad-frame window, the rig
+                   clock (back, replayed, frozen, late)
 ``log``            a drive log's columns, metadata and rows
 ``summary``        the run's timing and link statistics (``LOG.summary.json``)
 ``closed_loop``    a scenario's controller in the loop, the models flying their own copies

@@ -60,7 +60,7 @@ class WorkCost:
         return self._margin * r[int(0.9 * (len(r) - 1))]
 
 
-def wait_until(deadline: float, wait: Callable[[float], None],
+def wait_until(deadline: float, wait: Callable[[float], object],
                work: Callable[[], bool] | None = None, cost: WorkCost | None = None) -> None:
     """Return at monotonic time ``deadline`` (as soon after it as the CPU allows).
 

@@ -22,11 +22,13 @@ The cycle's clock (:mod:`finrocket_sim.rig.drive.clock`): deadlines on the monot
 clock, a short spin before each, ``SCHED_FIFO`` where the OS allows it, BLAS on one
 thread, the garbage collector frozen after start-up and run only between cycles.
 
-Time base.  t = 0 is the first cycle, started right after the first TELEMETRY
-frame arrived.  ``t_s`` of a row is the measured time the cycle started; cycles
-are scheduled at k / rate, and a cycle that starts more than one period late
-skips the missed slots (counted as missed deadlines).  The models advance in
-whole physics steps of the preset (``simulation.timestep``) to
+Time base.  t = 0 is the arrival of the first TELEMETRY frame after the loop started
+(:meth:`~finrocket_sim.rig.drive.host_link.HostLink.start_run`: what the link held before
+is dropped, so a rig that streamed while the host was getting ready cannot hand it old
+frames), and the first cycle starts at once.  ``t_s`` of a row is the measured time
+the cycle started; cycles are scheduled at k / rate, and a cycle that starts more than
+one period late skips the missed slots (counted as missed deadlines).  The models
+advance in whole physics steps of the preset (``simulation.timestep``) to
 ``round(t_s / timestep)`` steps, so they stay on the log's time base and
 :func:`~finrocket_sim.rig.model_bank.replay_models` reproduces their columns.
 
@@ -141,7 +143,8 @@ class DriveCycles:
         """
         o, link, times = self.o, self.link, self.times
         limiter = self._limiter
-        self.t0 = time.monotonic()
+        self.t0 = time.monotonic()  # until t = 0 is known: a fault while waiting ends here
+        self.t0 = link.start_run()  # what the link buffered is dropped; the next frame: t = 0
         k = 0
         prev_start: float | None = None
         next_progress = o.progress_s if o.progress_s > 0 else math.inf

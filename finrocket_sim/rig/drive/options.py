@@ -26,8 +26,9 @@ class DriveOptions:
         rate_hz: Control loop rate [Hz] (>= 50 recommended by the protocol).
         duration_s: Run length [s]; None: the schedule's.
         telemetry_timeout_s: Fault when no valid TELEMETRY for this long [s].
-        max_bad_frames: Fault after this many bad frames without a valid
-            TELEMETRY in between.
+        max_bad_frames: Fault when this many of the last 10 x ``max_bad_frames``
+            frames received were bad (rejected by the decoder), counted in the order
+            of the bytes.
         rig_watchdog_fault: Fault when the rig reports its watchdog after it had
             accepted commands, or still reports it ``accept_timeout_s`` in.
         accept_timeout_s: See ``rig_watchdog_fault`` [s].

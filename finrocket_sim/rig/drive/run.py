@@ -8,15 +8,17 @@ and warms them up, shakes hands with the rig, opens the log and runs the cycles
 (:class:`~finrocket_sim.rig.drive.cycles.DriveCycles`) under the loop's clock; then it
 writes the summary and says how the run ended.
 
-Safety.  A fault ends the run: no valid TELEMETRY for ``telemetry_timeout_s``
-(default 0.2 s), the link going down (:class:`LinkDown`), ``max_bad_frames``
-(default 10) bad frames (CRC failures and other rejected frames) without a
-valid TELEMETRY in between, the rig's watchdog flag appearing after the rig had
-accepted our commands (or never clearing), a non-finite command, or a diverged
-model.  Then the fins are commanded to neutral (COMMAND with ``NEUTRAL`` and
-zero angles, sent ``neutral_repeats`` times, where the link still carries it),
-the queued rows and the cycle's row (with the neutral command) are written, the
-log and its summary are closed and :class:`RigFault` is raised (exit code 1 in the
+Safety.  A fault ends the run: the rig's own ``IMU_FAULT`` or ``SERVO_FAULT`` in a
+TELEMETRY, a TELEMETRY value out of its range, a rig time that goes back, jumps ahead or
+stops (a replayed or a frozen frame), no valid TELEMETRY for ``telemetry_timeout_s``
+(default 0.2 s), the link going down (:class:`LinkDown`), ``max_bad_frames`` (default 10)
+bad frames (CRC failures and other rejected frames) among the last 10 x
+``max_bad_frames`` frames received, the rig's watchdog flag appearing after the rig had
+accepted our commands (or never clearing), a non-finite command, or a diverged model
+(the rules: PROTOCOL.md section 5.1).  Then the fins are commanded to neutral (COMMAND
+with ``NEUTRAL`` and zero angles, sent ``neutral_repeats`` times, where the link still
+carries it), the queued rows and the cycle's row (with the neutral command) are written,
+the log and its summary are closed and :class:`RigFault` is raised (exit code 1 in the
 CLI).  Ctrl-C (``KeyboardInterrupt``) does the same and re-raises it (exit code
 130).  A normal end also sends NEUTRAL: the last row of every log is the stop
 cycle, with the neutral command.  A dead link cannot carry a command: the rig's

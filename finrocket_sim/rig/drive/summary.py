@@ -118,7 +118,6 @@ def build_summary(
         backlog_max: Most rows waiting for the models at once.
     """
     dur = t_last_s if rows else 0.0
-    tel_rate = link.tel_frames / dur if dur > 0 else None
     return {
         "format": SUMMARY_FORMAT,
         "outcome": outcome,
@@ -154,7 +153,15 @@ def build_summary(
         },
         "telemetry": {
             "frames": link.tel_frames,
-            "rate_hz": tel_rate,
+            "rate_hz": link.telemetry_rate_hz(),
+            "before_start": link.before_start,
+            "repeated": link.repeated,
+            "late": link.late,
+            "note": "frames: fresh TELEMETRY from t = 0 on; rate_hz: those frames per "
+            "second of the rig's own clock (rig time of the last minus the first); "
+            "before_start: frames received before t = 0, dropped; repeated: frames that "
+            "repeated the newest rig time (not fresh); late: UDP datagrams overtaken on "
+            "the way (dropped)",
             "age_ms": percentiles(times.telemetry_age),
             "round_trip_ms": percentiles(link.rtt),
             "flags_seen": [
@@ -219,7 +226,9 @@ def format_summary(summary: Mapping[str, Any]) -> list[str]:
             f"most waiting {tm['row_backlog_max']}; scheduling {tm['realtime']}"
         )
     d = tel["decoder"]
-    rate = f"{tel['rate_hz']:.1f} frames/s" if tel["rate_hz"] else "-"
+    rate = f"{tel['rate_hz']:.1f} frames/s of rig time" if tel["rate_hz"] else "-"
+    if tel.get("before_start"):
+        rate += f"; {tel['before_start']} before t = 0 dropped"
     rtt = tel["round_trip_ms"]
     rtt_s = f", round trip p50 {rtt['p50']:.2f} ms p99 {rtt['p99']:.2f} ms" if rtt else ""
     lines.append(

@@ -22,13 +22,17 @@ i.e. the host's start, so they do not depend on how long the host took to start 
 latency and jitter (one way, both directions, order preserved), dropped and corrupted
 outgoing frames, corrupted incoming commands, garbage instead of frames, a disconnect
 (the pty master is closed: the host's reads fail; over UDP the socket is closed: the
-host sees silence) and an IMU stall (no more TELEMETRY, commands still applied).  The
-pty link is POSIX only (``os.openpty``); the UDP link is portable.
+host sees silence) and an IMU stall (no more TELEMETRY, commands still applied); and the
+rig's own faults: ``IMU_FAULT`` or ``SERVO_FAULT`` raised from a given time, a clock that
+jumps back, a frozen TELEMETRY stream and replayed old frames.  It can stream from boot,
+without a handshake (``stream_from_boot``).  The pty link is POSIX only (``os.openpty``);
+the UDP link is portable.
 
 =============  ============================================================================
 ``options``    the settings (:class:`EmulatorOptions`) and the ident of the ACK
 ``physics``    the simulated rig in wall-clock time, its servo command and its watchdog
-``firmware``   the protocol state machine: HELLO/ACK, COMMAND, HEARTBEAT, TELEMETRY flags
+``firmware``   the protocol state machine: HELLO/ACK, COMMAND, HEARTBEAT, TELEMETRY flags,
+               the rig's own faults
 ``faults``     the injected link faults and the delay lines both ways
 ``run``        :class:`RigEmulator`: the parts wired together, the real-time loop, the
                exit record

@@ -14,8 +14,9 @@ All are off by default (:class:`~finrocket_sim.rig.emulator.options.EmulatorOpti
 
 The times count from the first valid COMMAND, the host's start (:meth:`LinkFaults.start_clock`),
 so they do not depend on how long the host took to start up; the emulator's loop asks the
-same clock for the disconnect and the IMU stall (:meth:`LinkFaults.active_after`). Every
-random draw comes from one generator, in the order the frames pass.
+same clock for the disconnect and the IMU stall, and the firmware for the rig's own faults
+(:meth:`LinkFaults.active_after`). Every random draw comes from one generator, in the
+order the frames pass.
 """
 
 from __future__ import annotations

@@ -16,7 +16,8 @@ class EmulatorOptions:
 
     Attributes:
         config: Simulator configuration, ``rig`` or ``ideal``.
-        rate_hz: TELEMETRY rate [Hz].
+        rate_hz: TELEMETRY rate [Hz]; at most one frame per physics step goes out (no
+            two with the same rig time), so 1 kHz at most with a 1 ms time step.
         latency_s: One-way delay added to every frame, both directions [s].
         jitter_s: Extra one-way delay, uniform in [0, jitter_s], order kept [s].
         drop: Probability that an outgoing frame (rig -> host) is lost.
@@ -32,6 +33,17 @@ class EmulatorOptions:
             exit; None: never.
         stall_imu_after_s: Stop sending TELEMETRY this long after the first
             COMMAND (commands are still applied); None: never.
+        imu_fault_after_s: Set ``IMU_FAULT`` in every TELEMETRY from this long after
+            the first COMMAND on; None: never.
+        servo_fault_after_s: Set ``SERVO_FAULT`` likewise; None: never.
+        clock_back_after_s: The rig's clock jumps back by
+            :data:`~finrocket_sim.rig.emulator.firmware.CLOCK_BACK_S` (never below 0)
+            this long after the first COMMAND and runs on from there; None: never.
+        freeze_telemetry_after_s: From this long after the first COMMAND on, send the
+            same TELEMETRY frame again and again (a frozen stream); None: never.
+        replay_after_s: From this long after the first COMMAND on, send the TELEMETRY
+            frames of the second before again, in a loop, instead of new ones; None:
+            never.
         duration_s: Stop by itself after this long since boot; None: run until
             a signal.
         stream_from_boot: Stream TELEMETRY before any HELLO (a rig without a
@@ -51,6 +63,11 @@ class EmulatorOptions:
     garbage_after_s: float | None = None
     disconnect_after_s: float | None = None
     stall_imu_after_s: float | None = None
+    imu_fault_after_s: float | None = None
+    servo_fault_after_s: float | None = None
+    clock_back_after_s: float | None = None
+    freeze_telemetry_after_s: float | None = None
+    replay_after_s: float | None = None
     duration_s: float | None = None
     stream_from_boot: bool = False
     seed: int = 0
@@ -71,7 +88,9 @@ class EmulatorOptions:
             if not (math.isfinite(v) and 0.0 <= v <= 1.0):
                 raise ValueError(f"--{name.replace('_', '-')} {v!r}: allowed 0 .. 1")
         times = ("corrupt_after_s", "garbage_after_s", "disconnect_after_s",
-                 "stall_imu_after_s", "duration_s")
+                 "stall_imu_after_s", "imu_fault_after_s", "servo_fault_after_s",
+                 "clock_back_after_s", "freeze_telemetry_after_s", "replay_after_s",
+                 "duration_s")
         for name in times:
             v = getattr(self, name)
             if v is not None and not (math.isfinite(v) and v >= 0.0):

@@ -30,7 +30,8 @@ __all__ = ["RigEmulator"]
 #: the exit record's counters, in the order it lists them
 COUNTS = ("hellos", "acks_sent", "commands_applied", "commands_neutral", "commands_stale",
           "commands_corrupted", "heartbeats", "telemetry_sent", "frames_dropped",
-          "frames_corrupted", "garbage_bytes_sent", "watchdog_trips", "tick_overruns")
+          "frames_corrupted", "garbage_bytes_sent", "watchdog_trips", "tick_overruns",
+          "telemetry_frozen", "telemetry_replayed", "clock_jumps_back")
 
 
 class RigEmulator:

@@ -29,6 +29,7 @@ from finrocket_sim.rig.protocol import (
     Hello,
     Message,
     MsgType,
+    Rejected,
     Telemetry,
 )
 
@@ -125,6 +126,20 @@ class Codec(abc.ABC):
         Must never raise on any input: garbage is skipped and counted in
         :attr:`stats`; partial frames are kept until the rest arrives.
         """
+
+    def feed_with_rejects(self, data: bytes) -> list[Frame | Rejected]:
+        """Like :meth:`feed`, with a :class:`Rejected` in the place of each frame the
+        decoder refused, in the order of the bytes (a host counts its bad frames in a
+        window of frames: the answer must depend on the bytes, not on how they were
+        split into reads).
+
+        This default cannot tell where in ``data`` the refused frames lay nor why: it
+        puts one ``Rejected("unknown", 0, 0)`` per rise of ``stats.bad_frames`` before
+        the frames. A codec that knows overrides it (the reference codec does).
+        """
+        before = self.stats.bad_frames
+        frames = self.feed(data)
+        return [Rejected("unknown", 0, 0)] * (self.stats.bad_frames - before) + frames
 
     @property
     @abc.abstractmethod

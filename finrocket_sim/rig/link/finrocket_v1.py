@@ -27,6 +27,7 @@ from finrocket_sim.rig.protocol import (
     DecoderStats,
     Frame,
     MsgType,
+    Rejected,
     Telemetry,
 )
 
@@ -95,3 +96,7 @@ class FinrocketCodecV1(Codec):
     def feed(self, data: bytes) -> list[Frame]:
         """Add received bytes; return the frames they complete (never raises)."""
         return self._decoder.feed(data)
+
+    def feed_with_rejects(self, data: bytes) -> list[Frame | Rejected]:
+        """Like :meth:`feed`, with a :class:`Rejected` in the place of each refused frame."""
+        return self._decoder.feed_with_rejects(data)

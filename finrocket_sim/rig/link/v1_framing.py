@@ -25,6 +25,7 @@ from finrocket_sim.rig.protocol import (
     DecoderStats,
     Frame,
     MsgType,
+    Rejected,
     crc16_ccitt_false,
     seq_delta,
 )
@@ -109,14 +110,18 @@ class FrameDecoder:
         lim = PAYLOAD_LENGTHS.get(buf[pos + 2])
         return lim is not None and lim[0] <= buf[pos + 3] <= lim[1]
 
-    def _try(self, buf: bytearray, pos: int, count: bool = True) -> tuple[int, int, Frame | None]:
+    def _try(
+        self, buf: bytearray, pos: int, count: bool = True
+    ) -> tuple[int, int, Frame | str | None]:
         """Examine the candidate frame starting at ``buf[pos] == START_BYTE``.
 
         ``count=False`` leaves the counters untouched (look-ahead).
 
         Returns:
-            (verdict, end, frame): verdict is _NEED, _BAD, _SKIP or _OK; for
-            _SKIP/_OK ``end`` is the index just past the frame.
+            (verdict, end, item): verdict is _NEED, _BAD, _SKIP or _OK; for
+            _SKIP/_OK ``end`` is the index just past the frame. ``item`` is the
+            frame (_OK), or the name of the counter that counted the candidate
+            (_SKIP, and _BAD when it counted a CRC failure), else None.
         """
         n = len(buf)
         if n - pos < HEADER_SIZE:
@@ -131,25 +136,25 @@ class FrameDecoder:
         if crc16_ccitt_false(bytes(buf[pos + 1 : end - CRC_SIZE])) != crc:
             if known_ok and count:
                 self._stats.crc_failures += 1
+                return _BAD, 0, "crc_failures"
             return _BAD, 0, None
         # From here on the CRC is valid: this is certainly a frame.
-        st = self._stats if count else DecoderStats()
         if version != PROTOCOL_VERSION:
-            st.bad_version += 1
-            return _SKIP, end, None
-        if msg_type not in PAYLOAD_LENGTHS:
-            st.unknown_type += 1
-            return _SKIP, end, None
-        if not known_ok:
-            st.bad_length += 1
-            return _SKIP, end, None
-        payload = bytes(buf[pos + HEADER_SIZE : end - CRC_SIZE])
-        message = decode_payload(msg_type, payload)
-        if message is None:
-            st.bad_payload += 1
-            return _SKIP, end, None
-        (seq,) = struct.unpack_from("<H", buf, pos + 4)
-        return _OK, end, Frame(MsgType(msg_type), seq, message, bytes(buf[pos:end]))
+            reason = "bad_version"
+        elif msg_type not in PAYLOAD_LENGTHS:
+            reason = "unknown_type"
+        elif not known_ok:
+            reason = "bad_length"
+        else:
+            payload = bytes(buf[pos + HEADER_SIZE : end - CRC_SIZE])
+            message = decode_payload(msg_type, payload)
+            if message is not None:
+                (seq,) = struct.unpack_from("<H", buf, pos + 4)
+                return _OK, end, Frame(MsgType(msg_type), seq, message, bytes(buf[pos:end]))
+            reason = "bad_payload"
+        if count:
+            setattr(self._stats, reason, getattr(self._stats, reason) + 1)
+        return _SKIP, end, reason
 
     def _complete_frame_after(self, buf: bytearray, pos: int) -> int:
         """Index of the first start byte after ``pos`` that begins a complete
@@ -164,9 +169,17 @@ class FrameDecoder:
 
     def feed(self, data: bytes) -> list[Frame]:
         """Add received bytes; return the frames they complete (never raises)."""
+        return [item for item in self._feed(data) if isinstance(item, Frame)]
+
+    def feed_with_rejects(self, data: bytes) -> list[Frame | Rejected]:
+        """Like :meth:`feed`, with a :class:`Rejected` in the place of each frame it
+        refused (each one counted in :attr:`stats`), in the order of the bytes."""
+        return self._feed(data)
+
+    def _feed(self, data: bytes) -> list[Frame | Rejected]:
         buf = self._buf
         buf += data
-        out: list[Frame] = []
+        out: list[Frame | Rejected] = []
         st = self._stats
         pos = 0
         while True:
@@ -177,21 +190,24 @@ class FrameDecoder:
                 break
             st.garbage_bytes += i - pos
             pos = i
-            verdict, end, frame = self._try(buf, pos)
+            verdict, end, item = self._try(buf, pos)
             if verdict == _OK:
-                assert frame is not None
+                assert isinstance(item, Frame)
                 if self._last_seq is not None:
-                    gap = seq_delta(self._last_seq, frame.seq)
+                    gap = seq_delta(self._last_seq, item.seq)
                     if 1 < gap < SEQ_MODULUS // 2:
                         st.missed_seq += gap - 1
-                self._last_seq = frame.seq
+                self._last_seq = item.seq
                 st.frames += 1
-                out.append(frame)
+                out.append(item)
                 pos = end
             elif verdict == _SKIP:
+                out.append(Rejected(str(item), buf[pos + 2], buf[pos + 1]))
                 st.garbage_bytes += end - pos
                 pos = end
             elif verdict == _BAD:
+                if item is not None:
+                    out.append(Rejected(str(item), buf[pos + 2], buf[pos + 1]))
                 st.garbage_bytes += 1
                 pos += 1
             else:  # _NEED
@@ -200,6 +216,7 @@ class FrameDecoder:
                     break  # wait for more bytes
                 if self._plausible(buf, pos):
                     st.truncated += 1
+                    out.append(Rejected("truncated", buf[pos + 2], buf[pos + 1]))
                 st.garbage_bytes += k - pos
                 pos = k
         del buf[:pos]
