@@ -64,6 +64,19 @@ def _degrees(n: int, limit: float):
     return parse
 
 
+def _check_point(args, params) -> None:
+    """The operating point's angles and fin commands in their physical ranges (short of the
+    gimbal lock, within the servo's range and, in ``rig``, the gimbal's travel), or a
+    UserError naming the option and the range."""
+    from finrocket_sim.nonlinear.linearize import operating_point_problem  # mujoco
+
+    problem = operating_point_problem(params, args.config, args.euler or (0.0, 0.0, 0.0),
+                                      args.command or (0.0, 0.0, 0.0, 0.0))
+    if problem is not None:
+        option = {"euler": "--euler", "command": "--command"}[problem[0]]
+        raise UserError(f"linearize {option}: {problem[1]} (config {args.config})")
+
+
 def _operating_point(args, params) -> dict:
     """euler, euler_rates, command [rad, rad/s] of the options (trim solved here)."""
     point = {"euler": args.euler or (0.0, 0.0, 0.0),
@@ -90,6 +103,7 @@ def run(args) -> int:
     from finrocket_sim.params import load_preset
 
     params = load_preset(args.preset)
+    _check_point(args, params)  # before the trim and the audit: one line with the range
     point = _operating_point(args, params)
     if args.json:
         print(jsonio.dumps(audit(params, args.config, eps=args.eps, dt=args.dt, **point)))

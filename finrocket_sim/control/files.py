@@ -3,7 +3,11 @@
 Every physical value is a leaf ``{value: ..., unit: ...}`` (an optional ``note``), as in
 the presets and scenarios; units are converted to SI here, at the edge. A bad file
 raises `ControllerError` (a `UserError`: exit code 2) naming the file, the key path and
-the fix. The schema is in docs/control.md; in short::
+the fix. Every number is checked against its range before anything is built: the rate or
+period (`MIN_PERIOD`, the preset's physics step, `MAX_PERIOD`), the delay (`MAX_DELAY`,
+and `MAX_LAW_STATES` for the states its delay line adds), gains and matrix entries
+(`MAX_GAIN`), limits (`MAX_LIMIT`), time constants and Bryson maxima (`BRYSON_RANGE`).
+The schema is in docs/control.md; in short::
 
     name: lqr                      # optional, default the file's stem
     type: lqr | pid | state_space
@@ -18,6 +22,7 @@ the fix. The schema is in docs/control.md; in short::
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -41,13 +46,87 @@ DIMENSIONS = {
 _TOP = {"name", "description", "type", "rate", "period", "delay_samples", "roll",
         "resolve_roll", "fin_limit", "channel_limits", "preset", *TYPES}
 
+#: shortest controller period [s] (10 kHz): ten times faster than the fastest servo
+#: update rates (digital servos take commands at up to 1 kHz); with a preset the period
+#: must also be at least one of its physics steps, since the plant reads a command per step
+MIN_PERIOD = 1e-4
+#: longest controller period [s] (0.1 Hz): the rig's attitude modes lie at 1-10 rad/s, so a
+#: loop sampled this slowly cannot hold them; also the bound of every time constant
+MAX_PERIOD = 10.0
+#: longest computation delay [s]: ten times the delay margins of the shipped designs
+#: (about 0.1 s, docs/control.md): no loop holds the rig through a delay this long
+MAX_DELAY = 1.0
+#: most states a law may have with its delay line (3 commands a sample of delay). The
+#: design's analysis (`finrocket_sim.control.design`) holds the loop's frequency response
+#: at 6000 frequencies: about 2 x 16 x 6000 n^2 bytes for the n states of law and plant
+#: (12), measured 0.5 GB at 39 law states and 1.2 GB at 69; 48 keeps it near 0.7 GB, and
+#: leaves the shipped laws (9 states) 13 samples of delay
+MAX_LAW_STATES = 48
+#: largest magnitude of a gain and of a state-space matrix entry [SI: rad of fin command
+#: per rad, per rad/s, per rad s]. A gain of 1e6 swings the fins across their whole range
+#: (+-35 deg, 0.6 rad) on a microradian of error, a hundred times below the IMU's
+#: resolution: no working controller comes near it, and products of such entries stay far
+#: from overflowing a double
+MAX_GAIN = 1e6
+#: largest fin or channel command limit [rad]: no servo turns a fin past 90 deg (a preset
+#: with a larger deflection range is refused)
+MAX_LIMIT = math.radians(90.0)
+#: range of a Bryson maximum [SI]: its weight 1 / max^2 then lies within 1e-8 .. 1e8, so the
+#: weights of one design differ by at most 1e16, what the Riccati solver resolves in double
+#: precision (and 1e-4 rad is 0.006 deg, below the IMU's resolution)
+BRYSON_RANGE = (1e-4, 1e4)
 
-def _quantity(rd: KeyReader, node: Any, key: str, kind: str, *, positive: bool = True) -> float:
-    """A ``{value, unit}`` leaf of a controller kind (`DIMENSIONS`) in SI; a leaf may carry a
-    ``note`` and a ``source`` as free text."""
+
+def _quantity(rd: KeyReader, node: Any, key: str, kind: str, *, positive: bool = True,
+              lo: float | None = None, hi: float | None = None, why: str = "") -> float:
+    """A ``{value, unit}`` leaf of a controller kind (`DIMENSIONS`) in SI, within lo .. hi
+    (why: the reason for the range, for the message); a leaf may carry a ``note`` and a
+    ``source`` as free text."""
     return parse_quantity(node, DIMENSIONS[kind], source=rd.source, key=key,
-                          check="positive" if positive else "any", error=rd.error,
-                          comment_keys=("note", "source"))
+                          check="positive" if positive else "any", lo=lo, hi=hi, reason=why,
+                          error=rd.error, comment_keys=("note", "source"))
+
+
+def _period(rd: KeyReader, raw: dict, params: Params | None) -> float:
+    """The controller period [s] of the file's ``rate`` or ``period``: at least one physics
+    step of the preset (when one is given) and `MIN_PERIOD`, at most `MAX_PERIOD`."""
+    if ("rate" in raw) == ("period" in raw):
+        raise rd.err("rate", "give exactly one of 'rate' {value, unit: Hz} and 'period' "
+                             "{value, unit: s|ms}")
+    shortest, why = MIN_PERIOD, f"{MIN_PERIOD * 1e3:g} ms"
+    if params is not None and params.simulation.timestep > MIN_PERIOD:
+        shortest = params.simulation.timestep
+        why = f"one physics step of preset {params.name}, {shortest * 1e3:g} ms,"
+    why = f"a period from {why} to {MAX_PERIOD:g} s"
+    if "rate" in raw:
+        return 1.0 / _quantity(rd, raw["rate"], "rate", "frequency", lo=1.0 / MAX_PERIOD,
+                               hi=1.0 / shortest, why=why)
+    return _quantity(rd, raw["period"], "period", "time", lo=shortest, hi=MAX_PERIOD, why=why)
+
+
+def _law_with_delay(rd: KeyReader, raw: dict, dt: float, build) -> Any:
+    """The law of `build(delay)` at the file's ``delay_samples``: at most `MAX_DELAY`
+    seconds at period dt (or one sample), and at most what keeps the law's states with its
+    delay line within `MAX_LAW_STATES`, checked before the law is built with it (a delay
+    line of 1e9 samples would take gigabytes)."""
+    delay = rd.integer(raw, "delay_samples", lo=0, default=1)
+    # one sample is always allowed: the default, a loop that writes at the next tick
+    by_time = max(1, math.floor(MAX_DELAY / dt * (1 + 1e-9)))
+    if delay <= min(by_time, MAX_LAW_STATES // 3):
+        law = build(delay)
+        if law.nx + 3 * delay <= MAX_LAW_STATES:
+            return law
+        nx = law.nx
+    else:  # the law's own states, for the bound: built without a delay line (cheap)
+        nx = build(0).nx
+    by_states = (MAX_LAW_STATES - nx) // 3
+    if by_time < by_states:
+        why = f"at most {MAX_DELAY:g} s, or one sample, at the {dt * 1e3:g} ms period"
+    else:
+        why = (f"the law's {nx} states and 3 a sample of delay make at most "
+               f"{MAX_LAW_STATES} states, what the design analyses in under 1 GB")
+    raise rd.err("delay_samples", f"is {delay}; it must be a whole number from 0 to "
+                                  f"{max(0, min(by_time, by_states))} ({why})")
 
 
 def read_controller_file(path: str | Path) -> tuple[dict, str]:
@@ -69,30 +148,28 @@ def controller_from_dict(raw: Any, *, source: str = "<dict>", params: Params | N
     rd = KeyReader(source, ControllerError)
     rd.document(raw, "controller file", _TOP)
     kind = rd.choice(raw, "type", TYPES)
-    if ("rate" in raw) == ("period" in raw):
-        raise rd.err("rate", "give exactly one of 'rate' {value, unit: Hz} and 'period' "
-                             "{value, unit: s|ms}")
-    dt = (1.0 / _quantity(rd, raw["rate"], "rate", "frequency") if "rate" in raw
-          else _quantity(rd, raw["period"], "period", "time"))
-    delay = rd.integer(raw, "delay_samples", lo=0, default=1)
+    dt = _period(rd, raw, params)
     roll_mode = rd.choice(raw, "roll", ROLL_MODES, default="rate")
     resolve = rd.boolean(raw, "resolve_roll", default=True)
-    fin_limit = (_quantity(rd, raw["fin_limit"], "fin_limit", "angle")
-                 if "fin_limit" in raw else None)
+    limit_why = "no servo turns a fin past 90 deg"
+    fin_limit = (_quantity(rd, raw["fin_limit"], "fin_limit", "angle", hi=MAX_LIMIT,
+                           why=limit_why) if "fin_limit" in raw else None)
     ch_lim = [None, None, None]
     if "channel_limits" in raw:
         node = rd.mapping(raw["channel_limits"], "channel_limits", CHANNEL_ORDER)
         for i, axis in enumerate(CHANNEL_ORDER):
             if axis in node:
-                ch_lim[i] = _quantity(rd, node[axis], f"channel_limits.{axis}", "angle")
+                ch_lim[i] = _quantity(rd, node[axis], f"channel_limits.{axis}", "angle",
+                                      hi=MAX_LIMIT, why=limit_why)
     if kind not in raw:
         raise rd.err(kind, f"is missing; a 'type: {kind}' file needs a '{kind}' section")
     other = [t for t in TYPES if t != kind and t in raw]
     if other:
         raise rd.err(other[0], f"does not belong in a 'type: {kind}' file; remove it")
     builder = {"lqr": _lqr, "pid": _pid, "state_space": _state_space}[kind]
-    law = builder(rd, raw[kind], dt=dt, delay=delay, roll_mode=roll_mode,
-                  params=params, preset=raw.get("preset", "paper"))
+    law = _law_with_delay(rd, raw, dt, lambda delay: builder(
+        rd, raw[kind], dt=dt, delay=delay, roll_mode=roll_mode, params=params,
+        preset=raw.get("preset", "paper")))
     name = raw.get("name", default_name)
     if not isinstance(name, str):
         raise rd.err("name", f"is {name!r}; it must be a string")
@@ -115,20 +192,25 @@ def _lqr(rd: KeyReader, node, *, dt, delay, roll_mode, params, preset):
         if "servo_time_constant" not in node:
             raise rd.err("lqr.servo_time_constant", "is missing; 'servo: first_order' needs "
                                                     "it ({value: 15, unit: ms})")
-        tau = _quantity(rd, node["servo_time_constant"], "lqr.servo_time_constant", "time")
+        tau = _quantity(rd, node["servo_time_constant"], "lqr.servo_time_constant", "time",
+                        hi=MAX_PERIOD, why=f"at most {MAX_PERIOD:g} s")
     ff = rd.boolean(node, "feedforward", at="lqr", default=True)
     allowed_states = set(lqr.plant_states(roll_mode)) | {
         f"int_{t}" for t in lqr.tracked_states(roll_mode)}
     states = rd.mapping(node.get("max_state", {}), "lqr.max_state", allowed_states)
-    max_state = {k: _quantity(rd, v, f"lqr.max_state.{k}", _STATE_DIMS[k])
-                 for k, v in states.items()}
+    lo, hi = BRYSON_RANGE
+    bryson = f"Bryson's weight 1/max^2 within {hi ** -2:g} .. {lo ** -2:g} in SI"
+    max_state = {k: _quantity(rd, v, f"lqr.max_state.{k}", _STATE_DIMS[k], lo=lo, hi=hi,
+                              why=bryson) for k, v in states.items()}
     inputs = rd.mapping(node.get("max_input", {}), "lqr.max_input", COMMAND_NAMES)
     missing = [c for c in COMMAND_NAMES if c not in inputs]
     if missing:
         raise rd.err(f"lqr.max_input.{missing[0]}", "is missing; give the largest acceptable "
                                                     "command of every channel "
                                                     "({value, unit: deg})")
-    max_input = {k: _quantity(rd, v, f"lqr.max_input.{k}", "angle")
+    max_input = {k: _quantity(rd, v, f"lqr.max_input.{k}", "angle", lo=lo,
+                              hi=min(hi, MAX_LIMIT), why=f"{bryson}; a command past 90 deg "
+                                                          "is past every servo")
                  for k, v in inputs.items()}
     if params is None:
         # reading a preset is heavy only for LQR files: load it where it is needed
@@ -144,6 +226,8 @@ def _lqr(rd: KeyReader, node, *, dt, delay, roll_mode, params, preset):
 
 
 _PID_KEYS = {"kp", "ki", "kd", "derivative_filter"}
+_GAIN_WHY = (f"a gain of {MAX_GAIN:.0e} swings the fins through their range on a microradian "
+             "of error").replace("e+0", "e")
 
 
 def _pid(rd: KeyReader, node, *, dt, delay, roll_mode, params, preset):
@@ -157,9 +241,11 @@ def _pid(rd: KeyReader, node, *, dt, delay, roll_mode, params, preset):
         dims = (("gain_s", "gain", "gain_s2") if rate else ("gain", "gain_per_s", "gain_s"))
         vals = {}
         for key, dim in zip(("kp", "ki", "kd"), dims, strict=True):
-            vals[key] = (_quantity(rd, ch[key], f"pid.{axis}.{key}", dim, positive=False)
+            vals[key] = (_quantity(rd, ch[key], f"pid.{axis}.{key}", dim, positive=False,
+                                   lo=-MAX_GAIN, hi=MAX_GAIN, why=_GAIN_WHY)
                          if key in ch else 0.0)
-        tf = (_quantity(rd, ch["derivative_filter"], f"pid.{axis}.derivative_filter", "time")
+        tf = (_quantity(rd, ch["derivative_filter"], f"pid.{axis}.derivative_filter", "time",
+                        hi=MAX_PERIOD, why=f"at most {MAX_PERIOD:g} s")
               if "derivative_filter" in ch else 0.0)
         gains[axis] = pid.PIDGains(kp=vals["kp"], ki=vals["ki"], kd=vals["kd"], filter_time=tf)
     return pid.pid_law(gains, dt=dt, delay=delay, roll_mode=roll_mode)
@@ -173,24 +259,19 @@ def _state_space(rd: KeyReader, node, *, dt, delay, roll_mode, params, preset):
     for key in ("C", "D", "inputs", "outputs"):
         if key not in node:
             raise rd.err(f"state_space.{key}", "is missing")
-
-    def matrix(key):
-        try:
-            m = np.array(node.get(key, []), dtype=float)
-        except (TypeError, ValueError):
-            raise rd.err(f"state_space.{key}", "must be a list of rows of numbers") from None
-        if m.size and m.ndim != 2:
-            raise rd.err(f"state_space.{key}", "must be a list of rows of numbers")
-        return m
-
-    ins, outs = node["inputs"], node["outputs"]
-    for key, names in (("inputs", ins), ("outputs", outs)):
-        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-            raise rd.err(f"state_space.{key}", "must be a list of names")
+    mats = {key: np.array(rd.matrix(node, key, at="state_space", max_abs=MAX_GAIN,
+                                    why=_GAIN_WHY, default=()), dtype=float)
+            for key in "ABCD"}
+    ins = rd.names(node, "inputs", state_space.input_names(roll_mode), at="state_space")
+    outs = rd.names(node, "outputs", COMMAND_NAMES, at="state_space")
+    nx = mats["A"].shape[0] if mats["A"].size else 0  # [] or [[]]: a static gain
+    if nx > MAX_LAW_STATES:
+        raise rd.err("state_space.A", f"has {nx} states; at most {MAX_LAW_STATES} (what the "
+                                      "design analyses in under 1 GB)")
+    integrators = rd.indices(node, "integrators", nx, at="state_space", default=())
     try:
         return state_space.state_space_law(
-            matrix("A"), matrix("B"), matrix("C"), matrix("D"), dt=dt, inputs=ins,
-            outputs=outs, delay=delay, roll_mode=roll_mode,
-            integrators=node.get("integrators", ()))
+            mats["A"], mats["B"], mats["C"], mats["D"], dt=dt, inputs=ins, outputs=outs,
+            delay=delay, roll_mode=roll_mode, integrators=integrators)
     except ControllerError as exc:
         raise ControllerError(f"{rd.source}: {exc}") from None

@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from finrocket_sim.core.errors import UserError
-from finrocket_sim.core.yamlio import REQUIRED, KeyReader
+from finrocket_sim.core.yamlio import REQUIRED, KeyReader, inside, span_text
 
 __all__ = ["UNITS", "dimension_of", "is_number", "parse_quantities", "parse_quantity",
            "read_unit", "to_si", "units_of"]
@@ -130,18 +130,42 @@ def _unpack(leaf: Any, dimension: str, *, source: str, key: str, error: type[Use
     return leaf["value"], unit, factor
 
 
+def _range(check: str, lo: float | None, hi: float | None) -> tuple:
+    """(lo, hi, lo_open, hi_open) [SI] of a check narrowed by the bounds lo, hi."""
+    if check == "positive" and (lo is None or lo <= 0):
+        return 0.0, hi, True, False
+    if check == "nonneg" and (lo is None or lo < 0):
+        return 0.0, hi, False, False
+    if check == "negative" and (hi is None or hi >= 0):
+        return lo, 0.0, False, True
+    if check == "unit_interval":
+        return max(0.0, lo or 0.0), min(1.0, 1.0 if hi is None else hi), False, False
+    return lo, hi, False, False
+
+
 def _checked(x: float, unit: str, factor: float, check: str, reason: str, *, source: str,
-             key: str, error: type[UserError]) -> float:
+             key: str, error: type[UserError], lo: float | None = None,
+             hi: float | None = None) -> float:
     si = float(x) * factor
-    if not _satisfies(si, check):
-        why = f" ({reason})" if reason else ""
-        raise KeyReader(source, error).err(key, f"is {float(x):g} {unit}; it must be "
-                                                f"{CHECKS[check]}{why}")
+    why = f" ({reason})" if reason else ""
+    if lo is None and hi is None:
+        if not _satisfies(si, check):
+            raise KeyReader(source, error).err(key, f"is {float(x):g} {unit}; it must be "
+                                                    f"{CHECKS[check]}{why}")
+        return si
+    a, b, a_open, b_open = _range(check, lo, hi)
+    if not (_satisfies(si, check) and inside(si, a, b, lo_open=a_open, hi_open=b_open)):
+        # the range in the file's unit, each closed end written so that it passes when
+        # typed back
+        span = span_text(a, b, lo_open=a_open, hi_open=b_open, unit=unit, scale=factor)
+        raise KeyReader(source, error).err(key, f"is {float(x):g} {unit}; it must be"
+                                                f"{span}{why}")
     return si
 
 
 def parse_quantity(leaf: Any, dimension: str, *, source: str, key: str, check: str = "any",
-                   reason: str = "", error: type[UserError] = UserError,
+                   reason: str = "", lo: float | None = None, hi: float | None = None,
+                   error: type[UserError] = UserError,
                    tags: Mapping[str, Sequence[str]] | None = None,
                    units: Sequence[str] | None = None,
                    comment_keys: Sequence[str] = ("note",)) -> float:
@@ -149,6 +173,8 @@ def parse_quantity(leaf: Any, dimension: str, *, source: str, key: str, check: s
 
     source: the file (for the message); key: the leaf's key path (``fins.area``);
     check: a name of `CHECKS` the SI value must satisfy (reason: why, for the message);
+    lo, hi: inclusive bounds of the SI value besides the check (None: none; the message
+    then states the whole range in the file's unit);
     tags: further required keys of the leaf and the values each allows
     (``{"source": ("paper", ...)}``); units: the spellings the leaf may use (default:
     every unit of `dimension`); comment_keys: keys the leaf may hold as free text;
@@ -160,12 +186,14 @@ def parse_quantity(leaf: Any, dimension: str, *, source: str, key: str, check: s
     if not is_number(value):
         raise KeyReader(source, error).err(f"{key}.value", f"must be a finite number, got "
                                                            f"{value!r}")
-    return _checked(value, unit, factor, check, reason, source=source, key=key, error=error)
+    return _checked(value, unit, factor, check, reason, source=source, key=key, error=error,
+                    lo=lo, hi=hi)
 
 
 def parse_quantities(leaf: Any, dimension: str, *, source: str, key: str,
                      size: int | None = None, broadcast: bool = False, check: str = "any",
-                     reason: str = "", error: type[UserError] = UserError,
+                     reason: str = "", lo: float | None = None, hi: float | None = None,
+                     error: type[UserError] = UserError,
                      tags: Mapping[str, Sequence[str]] | None = None,
                      units: Sequence[str] | None = None,
                      comment_keys: Sequence[str] = ("note",)) -> tuple[float, ...]:
@@ -186,4 +214,4 @@ def parse_quantities(leaf: Any, dimension: str, *, source: str, key: str,
         raise KeyReader(source, error).err(f"{key}.value", f"must be a list of {count}finite "
                                                            f"numbers{extra}, got {value!r}")
     return tuple(_checked(x, unit, factor, check, reason, source=source, key=f"{key}[{i}]",
-                          error=error) for i, x in enumerate(value))
+                          error=error, lo=lo, hi=hi) for i, x in enumerate(value))

@@ -60,6 +60,12 @@ OUTPUT_COLUMNS = (*LOG_ATTITUDE, *LOG_RATES)
 REST_WINDOW_S = 0.5
 #: slope t-statistic above which an axis counts as moving at the log's start (see above)
 MOVING_T = 5.0
+#: longest log identification takes [s], first row to last: every evaluation of the fit
+#: simulates each log once per free parameter through its whole span (6e5 physics steps at
+#: 1 ms), and a fit takes tens of evaluations; the rig's swing and step tests last about
+#: 15 s. (The reader's own bound, `finrocket_sim.io.riglog.reader.MAX_LOG_SPAN_S`, is for
+#: a replay's single pass.)
+MAX_SPAN_S = 600.0
 #: rows a moving start is judged and started from: 0.2 s, long enough for a slope from
 #: 20 rows (at 100 Hz), short enough that a coast's deceleration (0.6 deg/s^2 at most in a
 #: pitch swing) bends the line by only 0.01 deg
@@ -162,6 +168,10 @@ def load_log(path: str | os.PathLike) -> LogData:
     if n < 10:
         raise UserError(f"{path}: {n} data rows; identification needs at least 10")
     t = data[TIME] - data[TIME][0]
+    if t[-1] > MAX_SPAN_S:
+        raise UserError(f"{path}: the log spans {t[-1]:.6g} s; identification takes at most "
+                        f"{MAX_SPAN_S:g} s a log (each evaluation of the fit simulates all of "
+                        "it): cut the log into pieces of that length")
     cmd = np.radians(np.column_stack([data[c] for c in LOG_FIN_COMMANDS]))
     out = np.column_stack([data[c] for c in OUTPUT_COLUMNS]).astype(float)
     out[:, 0] = np.unwrap(out[:, 0], period=360.0)

@@ -22,12 +22,14 @@ to the fin angle, which equals the command.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
+from finrocket_sim.core.yamlio import shortest_text
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import CHANNELS, STATE_NAMES, SisoChannel
 from finrocket_sim.nonlinear.layout import RigLayout
@@ -144,6 +146,53 @@ def fd_jacobians(model: mujoco.MjModel, data: mujoco.MjData, *, eps: float = 1e-
     return dq, dv, du
 
 
+#: largest |theta| of an operating point [rad]: the 3-2-1 Euler kinematics are singular at
+#: theta = +-90 deg (gimbal lock: the roll and yaw axes align, tan and 1/cos theta blow
+#: up); a degree short of it the finite differences (a step of at most 0.01 rad, 0.57 deg)
+#: stay clear of the lock, where 1/cos theta is at most 134
+THETA_LIMIT = np.radians(89.0)
+
+
+def operating_point_problem(p: Params, config: str, euler, command) -> tuple[str, str] | None:
+    """What is wrong with an operating point, as (``euler`` or ``command``, the problem
+    with the allowed range in degrees), or None: theta short of the gimbal lock
+    (`THETA_LIMIT`), the fin commands within the servo's range and, in ``rig``, pitch and
+    yaw within the gimbal's travel (the joints' limits there)."""
+    euler = np.asarray(euler, dtype=float)
+    command = np.asarray(command, dtype=float)
+    if euler.shape != (3,) or command.shape != (4,):
+        return ("euler" if euler.shape != (3,) else "command",
+                "must be 3 angles (phi, theta, psi) and 4 fin commands")
+    if not (np.all(np.isfinite(euler)) and np.all(np.isfinite(command))):
+        return ("euler" if not np.all(np.isfinite(euler)) else "command",
+                "must be finite numbers")
+    theta = float(euler[1])
+    if abs(theta) > THETA_LIMIT:
+        return ("euler", f"theta {np.degrees(theta):g} deg is at or next to the 3-2-1 gimbal "
+                         "lock (+-90 deg, where roll and yaw align); allowed: theta from "
+                         f"{_degrees_range(THETA_LIMIT)}")
+    lim = p.servo.deflection_range
+    for i, c in enumerate(command, start=1):
+        if abs(c) > lim:
+            return ("command", f"fin {i} at {np.degrees(c):g} deg is beyond the servo range of "
+                               f"preset {p.name}; allowed: {_degrees_range(lim)}")
+    if config == "rig":
+        g = p.gimbal
+        for idx, travel, axis in ((1, g.pitch_limit, "pitch"), (2, g.yaw_limit, "yaw")):
+            if abs(euler[idx]) > travel:
+                return ("euler", f"{axis} {np.degrees(euler[idx]):g} deg is beyond the rig's "
+                                 f"{axis} travel of preset {p.name}; allowed: "
+                                 f"{_degrees_range(travel)}")
+    return None
+
+
+def _degrees_range(limit: float) -> str:
+    """``-L to L deg`` of a symmetric limit [rad], L written so that it passes when typed
+    back in degrees."""
+    shown = shortest_text(math.degrees(limit), lambda v: math.radians(v) <= limit)
+    return f"-{shown} to {shown} deg"
+
+
 def linearization_model(p: Params, config: str) -> mujoco.MjModel:
     """The rig with free CM, dry friction off in ``rig`` (see module docstring)."""
     return build_model(p, config, free_cm=True, dry_friction=False)
@@ -158,7 +207,11 @@ def linearize(p: Params, config: str = "ideal", *, euler=(0.0, 0.0, 0.0),
     euler: (phi, theta, psi) [rad]; euler_rates [rad/s]; command: fin command [rad] (also
     the fin angles in ``rig``). model: a linearization model to reuse (e.g. with edited
     inertias); drag_scale: override the plugin's drag scale (0 removes drag terms).
+    ValueError for a point outside `operating_point_problem`'s ranges.
     """
+    problem = operating_point_problem(p, config, euler, command)
+    if problem is not None:
+        raise ValueError(f"operating point: {problem[0]}: {problem[1]}")
     m = linearization_model(p, config) if model is None else model
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import pytest
 import yaml
@@ -79,3 +80,24 @@ def test_design_command_json(capsys, tmp_path):
 def test_design_command_missing_file_is_a_user_error(tmp_path, capsys):
     assert main(["design", str(tmp_path / "none.yaml"), "--plant", "analytic"]) == 2
     assert "no such controller file" in capsys.readouterr().err
+
+
+def test_a_state_space_file_reads_each_signal_once_and_bounds_its_entries(tmp_path):
+    doc = {"type": "state_space", "rate": {"value": 100, "unit": "Hz"},
+           "state_space": {"A": [[0.5]], "B": [[1.0, 0.0]], "C": [[1.0]], "D": [[-1.0, -0.1]],
+                           "inputs": ["e_theta", "thetadot"], "outputs": ["U_theta"],
+                           "integrators": [0]}}
+    path = tmp_path / "ss.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    ctl = load_controller(path)
+    assert ctl.law.integrators == (0,)
+    # a unit reference step through e_theta: D's first column, and nothing else
+    assert ctl.law.D[0, 6] == -1.0 and ctl.law.D[0, 4] == -0.1
+    for key, value, fragment in (("inputs", ["e_theta", "e_theta"], "again"),
+                                 ("integrators", [0, 0], "again"),
+                                 ("D", [[-1.0, -1e7]], "'state_space.D[0][1]' is -10000000.0"),
+                                 ("A", [[float("nan")]], "'state_space.A[0][0]' is nan")):
+        path.write_text(yaml.safe_dump({**doc, "state_space": {**doc["state_space"],
+                                                               key: value}}))
+        with pytest.raises(ControllerError, match=re.escape(fragment)):
+            load_controller(path)

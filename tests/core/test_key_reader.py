@@ -125,7 +125,7 @@ def test_whole_steps_counts_decimal_periods_in_binary():
      "'k' 0.105 s is not a whole multiple of the control step (0.01 s)"),
     (1 / 300, 0.001, {"rate": True, "unit": "ms"},
      "f.yaml: 'k' 300 Hz: its period 3.33333 ms is not a whole multiple of the physics step "
-     "(1 ms); choose a rate whose period is a multiple of 1 ms, e.g. 333.333 Hz"),
+     "(1 ms); choose a rate whose period is a multiple of 1 ms, e.g. 333.33333333 Hz"),
     # less than one step: the nearest that fits is one step
     (0.0004, 0.001, {}, "give a multiple of 0.001 s, e.g. 0.001 s"),
     (0.0075, 0.001, {"fix": "lower the rate"}, "(0.001 s); lower the rate"),
@@ -158,3 +158,88 @@ def test_read_unit():
 def test_required_is_a_named_sentinel():
     assert repr(REQUIRED) == "REQUIRED"
     assert READ.choice({}, "k", ("a",), default=None) is None  # None is a real default
+
+
+# ---------------------------------------------------------------------------------------
+# numbers, matrices, names and indices; suggestions that pass their own check
+# ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize("value, kw, text", [
+    (float("nan"), {}, "'x' is nan; it must be a finite number"),
+    (float("inf"), {"lo": 0.0}, "'x' is inf; it must be a finite number >= 0"),
+    (True, {}, "'x' is True; it must be a finite number"),
+    ("1", {}, "'x' is '1'; it must be a finite number"),
+    (-1, {"lo": 0.0, "hi": 5.0, "unit": "deg"}, "'x' is -1 deg; it must be a finite number "
+                                                 "from 0 to 5 deg"),
+    (0.0, {"lo": 0.0, "lo_open": True, "hi": 5.0}, "'x' is 0; it must be a finite number > 0 "
+                                                    "and <= 5"),
+    (1e9, {"hi": 1e6, "why": "a reason"}, "'x' is 1e+09; it must be a finite number <= "
+                                          "1e+06 (a reason)"),
+])
+def test_number_refusals(value, kw, text):
+    assert message(lambda: READ.number({"x": value}, "x", **kw)) == f"f.yaml: {text}"
+
+
+def test_number_accepts_its_range_ends_as_floats():
+    assert READ.number({"x": 5}, "x", lo=0.0, hi=5.0) == 5.0
+    assert isinstance(READ.number({"x": 5}, "x"), float)
+    assert READ.number({}, "x", default=None) is None
+
+
+def test_a_range_end_a_message_names_lies_inside_the_range():
+    # 1/3 at six digits is 0.333333, below the end: the end is rounded inwards
+    text = message(lambda: READ.number({"x": 0.0}, "x", lo=1 / 3, hi=2 / 3))
+    lo, hi = (float(v) for v in text.split("from ")[1].split(" to "))
+    assert 1 / 3 <= lo and hi <= 2 / 3
+    assert READ.number({"x": lo}, "x", lo=1 / 3, hi=2 / 3) == lo
+
+
+@pytest.mark.parametrize("rows, text", [
+    ("AB", "'m' is 'AB'; it must be a list of rows"),
+    ([1, 2], "'m' is [1, 2]; it must be a list of rows"),
+    ([[1, 2], [3]], "'m' has rows of 1, 2 numbers; every row must have as many"),
+    ([[1.0, float("nan")]], "'m[0][1]' is nan; every entry must be a finite number from -10 "
+                            "to 10"),
+    ([[1.0], [-11]], "'m[1][0]' is -11; every entry must be a finite number"),
+    ([[False]], "'m[0][0]' is False"),
+])
+def test_matrix_refusals(rows, text):
+    assert text in message(lambda: READ.matrix({"m": rows}, "m", max_abs=10.0))
+
+
+def test_matrix_reads_rows_of_floats_and_the_empty_matrix():
+    assert READ.matrix({"m": [[1, 2.5], [-10, 0]]}, "m", max_abs=10.0) == ((1.0, 2.5),
+                                                                          (-10.0, 0.0))
+    assert READ.matrix({"m": []}, "m", max_abs=1.0) == ()
+    assert READ.matrix({}, "m", max_abs=1.0, default=()) == ()
+
+
+def test_names_are_distinct_allowed_strings():
+    allowed = ("a", "b", "c")
+    assert READ.names({"n": ["b", "a"]}, "n", allowed) == ("b", "a")
+    assert message(lambda: READ.names({"n": ["a", "b", "a"]}, "n", allowed)) == (
+        "f.yaml: 'n[2]' is 'a' again (also at n[0]); give each name once")
+    assert "allowed: a, b, c" in message(lambda: READ.names({"n": ["d"]}, "n", allowed))
+    assert "must be a list" in message(lambda: READ.names({"n": "a"}, "n", allowed))
+
+
+def test_indices_are_distinct_whole_numbers_in_range():
+    assert READ.indices({"i": [2, 0]}, "i", 3) == (2, 0)
+    assert "from 0 to 2" in message(lambda: READ.indices({"i": [3]}, "i", 3))
+    assert "from 0 to 2" in message(lambda: READ.indices({"i": [0.5]}, "i", 3))
+    assert "again" in message(lambda: READ.indices({"i": [1, 1]}, "i", 3))
+    assert "nothing to index" in message(lambda: READ.indices({"i": [0]}, "i", 0))
+
+
+@pytest.mark.parametrize("period, step, kw", [
+    (1 / 300, 0.001, {"rate": True, "unit": "ms"}),  # 333.333 Hz would not pass
+    (1 / 170, 0.001, {"rate": True, "unit": "ms"}),
+    (1 / 7, 1e-3 / 3, {"rate": True, "unit": "ms"}),
+    (0.00123456789, 1e-5 / 3, {}),
+    (0.0025, 0.001, {}),
+    (float("nan"), 0.001, {"rate": True}),
+])
+def test_a_suggested_period_or_rate_passes_when_typed_back(period, step, kw):
+    text = message(lambda: READ.whole_steps(period, step, key="k", **kw))
+    shown = float(text.split("e.g. ")[1].split()[0])
+    typed = 1 / shown if kw.get("rate") else shown * (1e-3 if kw.get("unit") == "ms" else 1)
+    assert READ.whole_steps(typed, step, key="k") >= 1

@@ -141,3 +141,25 @@ def test_comment_keys_are_free_text_only_where_allowed():
         parse_quantity(leaf, "time", source="f", key="k")
     assert parse_quantity(leaf, "time", source="f", key="k",
                           comment_keys=("note", "source")) == 1.0
+
+
+def test_bounds_narrow_a_check_and_the_message_gives_the_range_in_the_files_unit():
+    kw = {"source": "f", "key": "x", "check": "positive", "hi": math.radians(90)}
+    assert parse_quantity({"value": 90, "unit": "deg"}, "angle", **kw) == math.radians(90)
+    with pytest.raises(UserError, match=r"'x' is 91 deg; it must be > 0 and <= 90 deg "
+                                        r"\(the servo\)"):
+        parse_quantity({"value": 91, "unit": "deg"}, "angle", reason="the servo", **kw)
+    with pytest.raises(UserError, match=r"'x' is 2 rad; it must be > 0 and <= 1.57079 rad"):
+        parse_quantity({"value": 2, "unit": "rad"}, "angle", **kw)
+    with pytest.raises(UserError, match=r"'x' is 0 deg; it must be > 0 and <= 90 deg"):
+        parse_quantity({"value": 0, "unit": "deg"}, "angle", **kw)
+    with pytest.raises(UserError, match=r"'x\[1\]' is 5 Hz; it must be from 0.1 to 1 Hz"):
+        parse_quantities({"value": [1, 5], "unit": "Hz"}, "frequency", source="f", key="x",
+                         lo=0.1, hi=1.0)
+    # the end the message names is accepted when typed back
+    with pytest.raises(UserError) as exc:
+        parse_quantity({"value": 0.1, "unit": "deg"}, "angle", source="f", key="x",
+                       lo=1 / 3)
+    shown = float(str(exc.value).split(">= ")[1].split()[0])
+    assert parse_quantity({"value": shown, "unit": "deg"}, "angle", source="f", key="x",
+                          lo=1 / 3) >= 1 / 3

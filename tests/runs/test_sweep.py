@@ -705,3 +705,18 @@ def test_a_bad_draw_in_a_worker_process_is_the_commands_one_line(tmp_path):
     err = done.stderr.strip().splitlines()
     assert len(err) == 1 and "not physical" in err[0], err
     assert any(f"run {r} " in err[0] for r in (1, 3))  # the odd runs draw 1 N m
+
+
+def test_a_truncated_normal_keeps_enough_of_its_mass_to_be_one(tmp_path):
+    # bounds 4 to 5 standard deviations above the mean keep 3.1e-5 of the normal: a real
+    # (if lopsided) distribution, drawn inside its bounds; 5 to 6 keep 2.9e-7, below the
+    # 1e-6 the file reader asks for: the draws would pile up at the lower bound
+    near = ("scale.fin_lift: {distribution: truncated_normal, mean: 1, std: 0.01, "
+            "low: 1.04, high: 1.05}\n")
+    sw = load_sweep(_files(tmp_path, near, runs=200))
+    x = sample(sw, load_scenario(sw.scenario_path).params)[:, 0]
+    assert np.all((x >= 1.04) & (x <= 1.05))
+    for low, high in (("1.05", "1.06"), ("0.94", "0.95")):  # either tail
+        far = near.replace("low: 1.04, high: 1.05", f"low: {low}, high: {high}")
+        with pytest.raises(UserError, match=r"keeps 2\.9e-07 of its normal"):
+            load_sweep(_files(tmp_path, far))

@@ -3,6 +3,11 @@
 See :mod:`finrocket_sim.io.riglog` for the format; the rules themselves are in
 :mod:`finrocket_sim.io.riglog.schema`.  Errors name the file, the line, the column and
 what is allowed, and always report the earliest offending line.
+
+What the reader takes is bounded before it reads: a regular file (not a device such as
+``/dev/zero``, a pipe or a folder) of at most `MAX_LOG_BYTES` bytes and `MAX_LOG_ROWS`
+rows, whose times span at most `MAX_LOG_SPAN_S` (a replay steps the models through the
+whole span, whatever the number of rows).
 """
 
 from __future__ import annotations
@@ -10,6 +15,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import stat
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,6 +40,21 @@ from finrocket_sim.io.riglog.schema import (
     meta_number_ok,
     meta_number_range,
 )
+
+#: largest rig log read [bytes]. Reading takes about 7 times a log's size in memory for
+#: the rig's rows of 16 columns (230 bytes), and up to about 1 kB a row for rows of short
+#: numbers (a Python float and its list slot for every value, each line as bytes and as
+#: text; measured): with `MAX_LOG_ROWS`, 32 MiB stays under 1 GB. A log of the rig's 16
+#: columns at 100 Hz fills it in about 25 minutes, at 1 kHz in 2.5
+MAX_LOG_BYTES = 32 * 2**20
+#: most data rows of a rig log: 83 minutes at 100 Hz, 8 at 1 kHz
+MAX_LOG_ROWS = 500_000
+#: lines a header may have besides the rows (metadata, notes, blank lines)
+MAX_HEADER_LINES = 10_000
+#: longest time a rig log may span [s], first row to last: a replay steps the models
+#: through all of it (3.6e6 physics steps at 1 ms), whatever the number of rows; a wind
+#: tunnel run of the rig lasts minutes
+MAX_LOG_SPAN_S = 3600.0
 
 _NUM_RE = re.compile(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\s*\Z")  # a plain decimal
 
@@ -151,6 +172,33 @@ def _parse_row(
     return None
 
 
+def _read_lines(path: Path) -> list[bytes]:
+    """The raw lines of a log file, refused before its bytes are read when it is not a
+    regular file or is larger than `MAX_LOG_BYTES`, and before they are parsed when they
+    hold more lines than `MAX_LOG_ROWS` and a header could."""
+    st = path.stat()  # OSError (a missing file): the caller's to report
+    if stat.S_ISDIR(st.st_mode):
+        raise RigLogError(path, None, None, "is a directory; allowed: a rig log file")
+    if not stat.S_ISREG(st.st_mode):
+        raise RigLogError(path, None, None, "is not a regular file (a device, a pipe or a "
+                                            "socket); allowed: a rig log file")
+    too_big = (f"allowed: at most {MAX_LOG_BYTES // 2**20} MiB, the largest log this reader "
+               "takes: cut the log into pieces")
+    if st.st_size > MAX_LOG_BYTES:
+        raise RigLogError(path, None, None, f"is {st.st_size / 2**20:.1f} MiB; {too_big}")
+    with open(path, "rb") as f:
+        data = f.read(MAX_LOG_BYTES + 1)  # a file that grew since: still bounded
+    if len(data) > MAX_LOG_BYTES:
+        raise RigLogError(path, None, None, f"is larger than {MAX_LOG_BYTES // 2**20} MiB; "
+                                            f"{too_big}")
+    lines = data.count(b"\n") + 1
+    if lines > MAX_LOG_ROWS + MAX_HEADER_LINES:
+        raise RigLogError(path, None, None, f"has {lines} lines; allowed: at most "
+                                            f"{MAX_LOG_ROWS} rows, the most this reader takes: "
+                                            "cut the log into pieces")
+    return data.split(b"\n")
+
+
 def read_rig_log(
     path: str | os.PathLike, *, allow_truncated_tail: bool = False, min_rows: int = 0
 ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -178,14 +226,13 @@ def read_rig_log(
 
     Raises:
         RigLogError: Any format violation; the message names the file, line,
-            column and what is allowed; also a folder or an empty file given as a log.
+            column and what is allowed; also a folder, a device, an empty file, a file
+            over `MAX_LOG_BYTES` or `MAX_LOG_ROWS`, or times spanning more than
+            `MAX_LOG_SPAN_S`, given as a log.
         OSError: The file cannot be read.
     """
     path = Path(path)
-    if path.is_dir():
-        raise RigLogError(path, None, None, "is a directory; allowed: a rig log file")
-    with open(path, "rb") as f:
-        raw_lines = f.read().split(b"\n")
+    raw_lines = _read_lines(path)
     # split() leaves "" after a final newline; a non-empty last piece has none.
     tail_unterminated = raw_lines[-1] != b""
     if not tail_unterminated:
@@ -226,6 +273,11 @@ def read_rig_log(
     check_units(path, units_line, columns, meta["units"])
     meta["columns"] = list(columns)
     ncol = len(columns)
+    body = sum(1 for _, text in lines[idx + 1:] if text.strip())
+    if body > MAX_LOG_ROWS:
+        raise RigLogError(path, header_no, None, f"{body} data rows after the header row; "
+                                                 f"allowed: at most {MAX_LOG_ROWS}, the most "
+                                                 "this reader takes: cut the log into pieces")
 
     rows: list[list[float]] = []
     row_lines: list[int] = []
@@ -288,6 +340,13 @@ def read_rig_log(
         )
     if pending is not None:
         raise pending
+    if t.size and t[-1] - t[0] > MAX_LOG_SPAN_S:
+        raise RigLogError(
+            path, row_lines[-1], TIME,
+            f"the log spans {float(t[-1] - t[0]):.6g} s (from {float(t[0])!r} s on line "
+            f"{row_lines[0]}); allowed: at most {MAX_LOG_SPAN_S:g} s from the first row to "
+            "the last, the longest log this reader takes: cut the log into pieces",
+        )
 
     if len(rows) < min_rows:
         raise RigLogError(

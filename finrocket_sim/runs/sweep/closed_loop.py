@@ -128,6 +128,10 @@ def parse_closed_loop(raw: dict, *, source: str, scenario,
     if ref.stop is not None:
         raise error(f"{source}: the scenario's reference step has a 'stop'; a sweep's step "
                     "figures need the step held to the end: remove it")
+    if ctl.dt > scenario.duration:
+        raise error(f"{source}: the scenario's controller has a period of {ctl.dt:g} s, longer "
+                    f"than the scenario ({scenario.duration:g} s): it would not update once; "
+                    "give the controller a faster rate or run the scenario longer")
     m = KeyReader(source, error).whole_steps(
         ctl.dt, scenario.sample_period, key="scenario.controller", rate=True, unit="ms",
         step_name="scenario's sample period",

@@ -24,10 +24,13 @@ import multiprocessing as mp
 import multiprocessing.connection
 import os
 import pickle
+import re
 import signal
 import sys
 import threading
 import time
+import zipfile
+import zlib
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
@@ -84,14 +87,30 @@ def _manifest(sweep: Sweep) -> dict:
 
 
 def prepare_out(sweep: Sweep, out: Path, *, resume: bool) -> set[int]:
-    """Create (or, resuming, check) the output folder; the chunks already finished."""
+    """Create (or, resuming, check) the output folder; the chunks already finished.
+
+    Finished chunks are never dropped unasked: beside a manifest that cannot be read, or
+    with --resume and no manifest, they cannot be checked to be this sweep's, and the
+    folder is refused (one line naming the file and the fix). Resuming, every finished
+    chunk is checked before it is used (`_check_resume`).
+    """
     out.mkdir(parents=True, exist_ok=True)
     (out / "chunks").mkdir(exist_ok=True)
     man = out / "manifest.json"
-    done = {int(p.stem.split("_")[1]) for p in (out / "chunks").glob("chunk_*.npz")
-            if not p.name.endswith(".tmp.npz")}
-    if man.is_file() and (done or resume):
-        old = jsonio.read_json(man)
+    names = [p for p in (out / "chunks").glob("chunk_*.npz")
+             if not p.name.endswith(".tmp.npz")]
+    old, problem = _read_manifest(man) if man.is_file() else (None, None)
+    if problem is not None and names:
+        raise UserError(f"{man}: {problem}; the {len(names)} finished chunk(s) beside it "
+                        "cannot be checked to be this sweep's: remove it to run the sweep "
+                        "anew in that folder (its chunks are then removed), or choose an "
+                        "empty --out folder")
+    if old is None and names and resume:
+        raise UserError(f"{man}: is missing, so the {len(names)} finished chunk(s) beside it "
+                        "cannot be checked to be this sweep's: run without --resume to run "
+                        "the sweep anew in that folder (its chunks are then removed), or "
+                        "choose an empty --out folder")
+    if old is not None and (names or resume):
         same = all(old.get(k) == _manifest(sweep)[k] for k in _MANIFEST_KEYS)
         if not resume:
             raise UserError(f"{out}: holds chunks of an earlier sweep; use --resume to finish "
@@ -99,11 +118,70 @@ def prepare_out(sweep: Sweep, out: Path, *, resume: bool) -> set[int]:
         if not same:
             raise UserError(f"{out}: the chunks there are of another sweep (file, runs, chunk "
                             "or seed differ); choose another --out folder")
-        return done
+        return _check_resume(sweep, out, names)
     for p in (out / "chunks").glob("chunk_*"):
         p.unlink()
     jsonio.write_json(man, _manifest(sweep))
     return set()
+
+
+def _read_manifest(man: Path) -> tuple[dict | None, str | None]:
+    """(the manifest, None), or (None, what is wrong with it)."""
+    try:
+        old = jsonio.read_json(man)
+    except (OSError, ValueError) as exc:  # unreadable, not UTF-8, not JSON
+        return None, f"is not a readable sweep manifest ({' '.join(str(exc).split())})"
+    if not isinstance(old, dict) or not all(k in old for k in _MANIFEST_KEYS):
+        return None, (f"is not a sweep manifest (a JSON mapping of {', '.join(_MANIFEST_KEYS)},"
+                      " as a sweep writes it)")
+    return old, None
+
+
+#: what reading a damaged .npz file raises (a cut zip, a cut member, a wrong header)
+_BAD_CHUNK = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
+
+
+def _check_resume(sweep: Sweep, out: Path, names: list[Path]) -> set[int]:
+    """The indices of the finished chunks, each checked to be what this sweep writes for
+    it: its name, its arrays and their shapes, its run indices. One line naming the first
+    file that is not."""
+    chunks = chunk_ranges(sweep)
+    ncol, nmet = len(sweep.columns()), len(metric_columns(sweep))
+    done = set()
+    for path in sorted(names):
+        fix = ("remove it (the sweep runs that chunk again) or choose an empty --out folder")
+        m = re.fullmatch(r"chunk_(\d{6})\.npz", path.name)
+        if m is None or int(m.group(1)) >= len(chunks):
+            raise UserError(f"{path}: is not a chunk of this sweep (its chunks are "
+                            f"chunk_000000.npz to chunk_{len(chunks) - 1:06d}.npz); {fix}")
+        k = int(m.group(1))
+        runs = chunks[k]
+        shapes = {"runs": (runs.size,), "samples": (runs.size, ncol),
+                  "metrics": (runs.size, nmet), "diverged": (runs.size,)}
+        try:
+            with np.load(path) as z:
+                missing = [a for a in (*shapes, *(("trajectories",) if sweep.keep ==
+                                                   "trajectories" else ())) if a not in z.files]
+                if missing:
+                    raise UserError(f"{path}: is not a finished chunk of this sweep (no "
+                                    f"'{missing[0]}' array); {fix}")
+                for name, shape in shapes.items():
+                    if z[name].shape != shape:
+                        raise UserError(f"{path}: is not a finished chunk of this sweep "
+                                        f"('{name}' has shape {z[name].shape}, not {shape}); "
+                                        f"{fix}")
+                if not np.array_equal(z["runs"], runs):
+                    raise UserError(f"{path}: holds other runs than chunk {k} of this sweep "
+                                    f"(runs {runs[0]} to {runs[-1]}); {fix}")
+                if sweep.keep == "trajectories" and z["trajectories"].shape[0] != runs.size:
+                    raise UserError(f"{path}: is not a finished chunk of this sweep (its "
+                                    f"trajectories are of {z['trajectories'].shape[0]} runs, "
+                                    f"not {runs.size}); {fix}")
+        except _BAD_CHUNK as exc:
+            raise UserError(f"{path}: is not a readable chunk ({type(exc).__name__}: "
+                            f"{' '.join(str(exc).split())[:80]}); {fix}") from None
+        done.add(k)
+    return done
 
 
 def execute(sweep: Sweep, scenario, out: Path, *, scheduler: str | None = None,

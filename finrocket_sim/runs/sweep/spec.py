@@ -20,20 +20,28 @@ What can vary:
 A sweep whose base scenario has a ``controller`` is closed-loop
 (`finrocket_sim.runs.sweep.closed_loop`); the base scenario is a file's path or the
 scenario mapping itself, inline.
+
+Every number of the file is checked before anything is drawn: the runs (`MAX_RUNS`, and
+`MAX_TABLE_VALUES` for the table every chunk draws), a grid's points, each distribution's
+parameters (finite, within `MAX_MAGNITUDE`; std >= 0, low < high, a lognormal's median > 0
+and sigma within `MAX_SIGMA`, a truncated normal that keeps at least `MIN_MASS` of its
+normal between its bounds) and the kept trajectories (`MAX_KEPT_BYTES`).
 """
 
 from __future__ import annotations
 
 import hashlib
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from finrocket_sim.core.columns import EULER_ANGLES, EULER_RATES
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import STEP_SIGNAL
-from finrocket_sim.core.units import dimension_of, is_number, read_unit, units_of
+from finrocket_sim.core.units import dimension_of, read_unit, units_of
 from finrocket_sim.core.yamlio import KeyReader, decode_text, parse_yaml, read_bytes
 from finrocket_sim.params.keys import quantity_at, with_value
 from finrocket_sim.params.schema import Params
@@ -59,6 +67,34 @@ FIGURES = ("peak", "peak_time_s", "steady_state", "overshoot_pct", "rise_time_s"
 _TOP_KEYS = {"name", "description", "scenario", "runs", "seed", "chunk", "vary", "metrics",
              "keep", "targets"}
 KEEP = ("metrics", "trajectories")
+
+#: most runs of a sweep (and points of a grid): at the engine's few hundred runs a second
+#: ten million runs take days
+MAX_RUNS = 10_000_000
+#: most values of the table of sampled parameters (runs x columns): each chunk draws the
+#: whole table (`sample`) to keep run i's draw independent of the chunks, so it must stay
+#: small beside a chunk's simulations: 2e7 doubles are 160 MB
+MAX_TABLE_VALUES = 20_000_000
+#: values a run records per sample (Euler angles and rates: the chunk's RECORDED)
+_RECORDED = len((*EULER_ANGLES, *EULER_RATES))
+#: most bytes of the kept trajectories (``keep: {what: trajectories}``), which the results
+#: hold in memory at once (runs x samples / downsample x 6 doubles)
+MAX_KEPT_BYTES = 2**30
+#: largest magnitude of a distribution's parameters [SI; a fraction where the unit is '%']:
+#: the largest preset quantity is below 100 in SI (the gyro's range, 35 rad/s), so 1e6
+#: leaves room for any rig and keeps every draw far from overflowing a double
+MAX_MAGNITUDE = 1e6
+#: largest magnitude of a ``controller.delay`` distribution's parameters [s]: the longest
+#: computation delay a controller file takes (`finrocket_sim.control.files.MAX_DELAY`); the
+#: loop holds a run's delay in a buffer of that many physics steps
+MAX_DELAY = 1.0
+#: largest sigma of a lognormal (of ln x): e^5, a factor of 148 a standard deviation, is
+#: wider than any rig's uncertainty; 1e6 e^(6 x 5) still fits a double with room to spare
+MAX_SIGMA = 5.0
+#: least probability of the untruncated normal that a truncated normal's [low, high] must
+#: hold: below it the bounds lie more than 4.7 standard deviations on one side of the mean,
+#: and the draws pile up at the nearer bound (a mean or std in the wrong unit, usually)
+MIN_MASS = 1e-6
 
 
 class SweepError(UserError, ValueError):
@@ -152,6 +188,8 @@ def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = 
     name = raw.get("name")
     if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
         raise rd.err("name", f"is {name!r}; it must be a name of letters, digits, '_' and '-'")
+    if not isinstance(raw.get("description", ""), str):
+        raise rd.err("description", f"is {raw['description']!r}; it must be a text")
     scen = raw.get("scenario")
     if not isinstance(scen, (str, dict)):
         raise rd.err("scenario", "must be the path of a scenario file, or a scenario "
@@ -160,7 +198,7 @@ def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = 
     scen_path = (None if inline is not None else
                  Path(scen) if Path(scen).is_absolute() else Path(base_dir) / scen)
     n = rd.integer({"runs": raw.get("runs", 100) if runs is None else runs}, "runs", lo=1,
-                   hi=10_000_000)
+                   hi=MAX_RUNS)
     seed = rd.integer(raw, "seed", lo=0, hi=2**63 - 1, default=0)
     chunk = rd.integer(raw, "chunk", lo=1, hi=100_000, default=64)
     from finrocket_sim.runs.scenario import load_scenario, scenario_from_dict  # its own checks
@@ -178,6 +216,11 @@ def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = 
         raise rd.err("vary", "cannot vary 'simulation.*': the runs of a batch share the "
                              "physics time step")
     variations = tuple(_variation(k, v, base.params, rd) for k, v in vary.items())
+    ncol = sum(len(v.columns) for v in variations)
+    if n * ncol > MAX_TABLE_VALUES:
+        raise rd.err("runs", f"is {n}: with {ncol} sampled columns its table holds {n * ncol:g} "
+                             f"values, more than {MAX_TABLE_VALUES:g} (every chunk draws the "
+                             f"whole table); give at most {MAX_TABLE_VALUES // ncol} runs")
     metrics = rd.mapping(raw.get("metrics", {}), "metrics", ("axes",))
     default_axes = [loop.axis] if loop else [a for a in STEP_SIGNAL if _excited(base, a)]
     axes = metrics.get("axes", default_axes)
@@ -187,6 +230,15 @@ def sweep_from_dict(raw: Any, *, source: str = "<dict>", base_dir: str | Path = 
     keep = rd.mapping(raw.get("keep", {}), "keep", ("what", "downsample"))
     what = rd.choice(keep, "what", KEEP, at="keep", default="metrics")
     down = rd.integer(keep, "downsample", at="keep", lo=1, hi=100_000, default=10)
+    row = _RECORDED * 8  # bytes a run keeps per sample
+    kept = n * -(-base.n_samples // down) * row
+    if what == "trajectories" and kept > MAX_KEPT_BYTES:
+        per_run = MAX_KEPT_BYTES // (n * row)  # samples a run may keep
+        fix = (f"raise 'keep.downsample' to at least {-(-base.n_samples // per_run)}, or"
+               if 0 < per_run and -(-base.n_samples // per_run) <= 100_000 else "give")
+        raise rd.err("keep", f"keeps {kept / 2**20:.0f} MiB of trajectories ({n} runs of "
+                             f"{base.n_samples} samples, one in {down} kept), more than "
+                             f"{MAX_KEPT_BYTES // 2**20} MiB; {fix} keep: {{what: metrics}}")
     return Sweep(name=name, description=str(raw.get("description", "")), source=source,
                  scenario_path=scen_path, runs=n, seed=seed, chunk=chunk,
                  variations=variations, axes=tuple(axes), keep=what, downsample=down,
@@ -234,28 +286,81 @@ def _variation(key: str, spec: Any, params: Params, rd: KeyReader) -> Variation:
     unit, f = read_unit(spec, dimension, source=rd.source, key=where, error=rd.error,
                         units=units, hint=hint, default=si_unit)
     relative = unit == "%" and key not in SCALE_KEYS
-    args = {}
-    for k in sorted(need):
-        v = spec[k]
-        if k == "values":
-            if not isinstance(v, list) or not v or not all(is_number(x) for x in v):
-                raise rd.err(f"{where}.values", f"is {v!r}; it must be a non-empty list of "
-                                                "numbers")
-            args[k] = tuple(float(x) * f for x in v)
-        elif k == "n":
-            args[k] = rd.integer(spec, "n", at=where, lo=1)
-        elif k == "sigma":
-            if not is_number(v) or v <= 0:
-                raise rd.err(f"{where}.sigma", f"is {v!r}; it must be a number > 0 (log-space)")
-            args[k] = float(v)
-        else:
-            if not is_number(v):
-                raise rd.err(f"{where}.{k}", f"is {v!r}; it must be a number")
-            args[k] = float(v) * f
-    if ("std" in args and args["std"] < 0) or ("low" in args and args["low"] > args["high"]):
-        raise rd.err(where, "needs std >= 0 and low <= high")
+    limit, why = ((MAX_DELAY, f"a delay of at most {MAX_DELAY:g} s") if key == DELAY_KEY
+                  else (MAX_MAGNITUDE, f"at most {MAX_MAGNITUDE:g} in SI"))
+    args = _distribution_args(rd, spec, where, dist, unit, f, limit, why)
     return Variation(key=key, distribution=dist, args=args, unit=unit, si_unit=si_unit,
                      relative=relative, per_fin=per_fin)
+
+
+def _distribution_args(rd: KeyReader, spec: dict, where: str, dist: str, unit: str,
+                       f: float, limit: float, why: str) -> dict:
+    """A distribution's parameters in SI (f: the factor of the file's unit), each checked
+    against its range before anything is drawn (the module docstring): a magnitude of at
+    most `limit` in SI (why: the reason, for the message)."""
+    big = limit / f  # the limit in the file's unit
+
+    def number(k, node=spec, at=where, **kw):
+        bounds = {"lo": -big, "hi": big, **kw}
+        return rd.number(node, k, at=at, unit=unit, why=why, **bounds)
+
+    args = {}
+    for k in sorted(DISTRIBUTIONS[dist]):
+        if k == "values":
+            v = spec[k]
+            if not isinstance(v, list) or not v:
+                raise rd.err(f"{where}.values", f"is {v!r}; it must be a non-empty list of "
+                                                "numbers")
+            items = dict(enumerate(v))
+            args[k] = tuple(number(i, items, f"{where}.values") * f for i in items)
+        elif k == "n":
+            args[k] = rd.integer(spec, "n", at=where, lo=1, hi=MAX_RUNS,
+                                 why="the runs walk the grid's points in order")
+        elif k == "sigma":  # of ln x: no unit
+            args[k] = rd.number(spec, "sigma", at=where, lo=0.0, lo_open=True, hi=MAX_SIGMA,
+                                why=f"of ln x; e^{MAX_SIGMA:g} is a factor of "
+                                    f"{math.exp(MAX_SIGMA):.0f} a standard deviation")
+        elif k == "std":
+            args[k] = number("std", lo=0.0) * f
+        elif k == "median":
+            args[k] = number("median", lo=0.0, lo_open=True) * f
+        else:
+            args[k] = number(k) * f
+    if "low" in args and not args["low"] < args["high"]:
+        raise rd.err(where, f"has low {spec['low']:g} and high {spec['high']:g} {unit}; it "
+                            f"needs low < high (not merely low <= high: for one value give "
+                            f"distribution: list, values: [{spec['low']:g}])")
+    if dist == "truncated_normal":
+        _check_truncated(rd, where, spec, args, unit)
+    return args
+
+
+def _check_truncated(rd: KeyReader, where: str, spec: dict, args: dict, unit: str) -> None:
+    """A truncated normal's bounds must keep `MIN_MASS` of its normal (std 0: the mean
+    itself must lie between them)."""
+    mean, std, lo, hi = args["mean"], args["std"], args["low"], args["high"]
+    if std == 0:
+        if not lo <= mean <= hi:
+            raise rd.err(where, f"has std 0 and mean {spec['mean']:g} {unit} outside [low, "
+                                "high]; give a mean between low and high")
+        return
+    a, b = (lo - mean) / std, (hi - mean) / std  # the bounds in standard deviations
+    mass = _normal_mass(a, b)
+    if mass < MIN_MASS:
+        raise rd.err(where, f"keeps {mass:.2g} of its normal between low and high (they lie "
+                            f"{a:.3g} and {b:.3g} standard deviations from the mean); at "
+                            f"least {MIN_MASS:g}: put the mean inside [low, high] or widen "
+                            "std (in the file's unit)")
+
+
+def _normal_mass(a: float, b: float) -> float:
+    """P(a <= z <= b) of a standard normal z, a < b, accurate in either tail."""
+    r = math.sqrt(2.0)
+    if a >= 0:
+        return 0.5 * (math.erfc(a / r) - math.erfc(b / r))
+    if b <= 0:
+        return 0.5 * (math.erfc(-b / r) - math.erfc(-a / r))
+    return 1.0 - 0.5 * (math.erfc(b / r) + math.erfc(-a / r))
 
 
 # ---------------------------------------------------------------------------------------
