@@ -202,7 +202,9 @@ def fly(plant: Plant, controller: Controller, timing: Timing, *, references: dic
             hist[:, k + 1] = np.where(plant.diverged[:, None] | ~np.isfinite(fins), 0.0, fins)
         until = instants[idx + 1] if step < total else step + 1
         steps = np.arange(step, until)
-        commands = hist[rows, (steps[None, :] - extra[:, None]) // cs + 1]
+        # the controller sample whose output drives each step; 0: the command held before
+        # the first (a delay longer than a period reaches back past it)
+        commands = hist[rows, np.maximum((steps[None, :] - extra[:, None]) // cs + 1, 0)]
         if actuator is not None:
             commands = np.stack([actuator(commands[:, j]) for j in range(steps.size)], axis=1)
         commands = commands + dist[:, steps // ss]

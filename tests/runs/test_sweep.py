@@ -224,31 +224,33 @@ def _reference_closed_loop(sw, scen, run: int):
             at_limit += bool(np.any(np.abs(fins) >= lim * (1 - 1e-12)))
         if k < t.size - 1:
             for s in range(k * per, (k + 1) * per):
-                sim.command(outputs[(s - e) // (m * per) + 1] + spec.bias)
+                sim.command(outputs[max((s - e) // (m * per) + 1, 0)] + spec.bias)
                 sim.advance(1)
     return np.degrees(theta), e, at_limit * loop.period
 
 
 def test_a_closed_loop_run_is_the_one_rig_loop_with_its_delay(tmp_path):
     """Run i of a closed-loop sweep (controller at half the sample rate, delays that fall
-    between samples, servo rate limit and gain varied) is the slow one-rig loop, bit for
-    bit in a chunk of its own and in a chunk with others."""
-    # delays of 0, 13 and 7 physics steps beyond the controller's own (one sample: 10 steps)
+    between samples or reach past a whole controller period, servo rate limit and gain
+    varied) is the slow one-rig loop, bit for bit in a chunk of its own and in a chunk with
+    others."""
+    # delays of 0, 13, 7 and 45 physics steps beyond the controller's own (one controller
+    # period: 20 steps; the last reaches back past the first sample for 45 steps)
     sw = load_sweep(_closed_files(tmp_path, amplitude_deg=28,
-                                  delay="distribution: list, values: [20, 33, 27]"))
+                                  delay="distribution: list, values: [20, 33, 27, 65]"))
     scen = sw.scenario()
     assert sw.closed_loop.samples_per_update == 2
-    together = run_chunk(sw, scen, np.array([0, 1, 2]), nthread=2)
+    runs = [0, 1, 2, 3]
+    together = run_chunk(sw, scen, np.array(runs), nthread=2)
     extras = []
-    for run in (0, 1, 2):
+    for run in runs:
         ref, e, sat = _reference_closed_loop(sw, scen, run)
         extras.append(e)
         alone = run_chunk(sw, scen, np.array([run]), nthread=1)
         np.testing.assert_array_equal(alone["trajectories"][0, :, 1], ref)
-        np.testing.assert_array_equal(together["trajectories"][[0, 1, 2].index(run), :, 1],
-                                      ref)
+        np.testing.assert_array_equal(together["trajectories"][runs.index(run), :, 1], ref)
         assert alone["metrics"][0, -1] == sat  # saturation time
-    assert extras == [0, 13, 7]
+    assert extras == [0, 13, 7, 45]
     assert together["metrics"][:, -1].max() > 0  # a 28 deg step saturates the fins
 
 
