@@ -99,7 +99,7 @@ ERROR_CASES = [
      ["unknown key 'duration.units'"]),
     ("rate not whole steps", dict(sample_rate={"value": 300, "unit": "Hz"}),
      ["'sample_rate' 300 Hz", "not a whole multiple of the physics step of preset paper (1 ms)",
-      "e.g. 333.333 Hz"]),
+      "e.g. 333.33333333 Hz"]),
     ("duration not whole samples", dict(duration={"value": 2.005, "unit": "s"}),
      ["'duration' 2.005 s is not a whole multiple of the sample period (0.01 s)",
       "give a multiple of 0.01 s, e.g. 2 s"]),
