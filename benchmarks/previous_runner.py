@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from finrocket_sim.nonlinear.batch import RigBatch
-from finrocket_sim.nonlinear.simulator import SimulationDiverged, quat_to_euler_zyx
+from finrocket_sim.nonlinear.readouts import SimulationDiverged, quat_to_euler_zyx
 
 
 class PreviousRig:

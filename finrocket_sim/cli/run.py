@@ -119,7 +119,7 @@ def run(args) -> int:
         _check_video(args, scenario, backends)
 
     # the engine and the backends: only once every input and output place is known good
-    from finrocket_sim.nonlinear.simulator import SimulationDiverged
+    from finrocket_sim.nonlinear.readouts import SimulationDiverged
     from finrocket_sim.runs import runner
 
     with out:  # a failure or Ctrl-C from here on keeps the previous output as it was

@@ -25,7 +25,7 @@ from dm_control.rl import control
 
 from finrocket_sim.core.names import GIMBAL_JOINTS
 from finrocket_sim.nonlinear.batch import RigBatch
-from finrocket_sim.nonlinear.simulator import SimulationDiverged
+from finrocket_sim.nonlinear.readouts import SimulationDiverged
 from finrocket_sim.params.schema import Params
 
 __all__ = ["RigPhysics", "min_friction_scale"]

@@ -41,14 +41,14 @@ from finrocket_sim.nonlinear.imperfections import (
 )
 from finrocket_sim.nonlinear.layout import RigLayout
 from finrocket_sim.nonlinear.model import build_model
-from finrocket_sim.nonlinear.sensors import ImuSensors
-from finrocket_sim.nonlinear.simulator import (
+from finrocket_sim.nonlinear.readouts import (
     STATE_SPEC,
     SimulationDiverged,
     imu_readings,
     state_fields,
     world_air,
 )
+from finrocket_sim.nonlinear.sensors import ImuSensors
 from finrocket_sim.params.schema import Params
 
 #: samples of IMU noise drawn per run at once (one Python call per run per block)

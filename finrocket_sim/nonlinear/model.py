@@ -15,7 +15,7 @@ Two configurations (see models/README.md):
   position servos, stall table, fin drag, drag along the local flow, IMU saturation;
   the body's viscous cross-flow only where ``body.crossflow_cdc`` > 0 (0 in the paper
   preset: the paper's body slope already holds it, docs/fidelity.md). The servo's frame
-  hold and deadband and the IMU's bias and delay act in the simulators, not the model
+  hold and deadband and the IMU's bias and delay act in the rig (`RigBatch`), not the model
   (finrocket_sim.nonlinear.imperfections).
 
 Every number comes from the preset; the XML only gives the structure and names.

@@ -90,7 +90,7 @@ class ModelBank:
         if nonlinear_config is not None:
             # MuJoCo: only a run with the nonlinear model loads it
             from finrocket_sim.nonlinear.batch import RigBatch
-            from finrocket_sim.nonlinear.simulator import SimulationDiverged
+            from finrocket_sim.nonlinear.readouts import SimulationDiverged
 
             self.sim = RigBatch(params, nonlinear_config, nthread=1, seeds=[seed])
             self.diverged = SimulationDiverged

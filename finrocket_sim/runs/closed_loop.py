@@ -90,7 +90,7 @@ def fly_scenario(scenario: Scenario, backend: str = "linear", *, fps: float | No
     same physics steps as without recording. Returns (trajectory, frames or None).
     """
     # MuJoCo's SimulationDiverged: the nonlinear backend imports the simulator anyway
-    from finrocket_sim.nonlinear.simulator import SimulationDiverged
+    from finrocket_sim.nonlinear.readouts import SimulationDiverged
 
     if backend not in ("linear", "nonlinear"):
         raise ValueError(f"backend must be linear or nonlinear, got {backend!r}")

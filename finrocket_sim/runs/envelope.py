@@ -35,7 +35,7 @@ from finrocket_sim.compare import metrics
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.columns import EULER_ANGLES, EULER_RATES
 from finrocket_sim.core.names import CONFIGS
-from finrocket_sim.nonlinear.simulator import SimulationDiverged
+from finrocket_sim.nonlinear.readouts import SimulationDiverged
 from finrocket_sim.runs.runner import run_scenario
 from finrocket_sim.runs.scenario import scenario_from_dict
 

@@ -95,7 +95,7 @@ def _oscillation(make: Callable[[], Controller], params: Params, config: str, ax
     """(peak-to-peak of channel `axis`'s command over the last window, 4 s earlier) [deg];
     (inf, inf) if the run diverged."""
     # MuJoCo's SimulationDiverged: the rig plant loads the simulator anyway
-    from finrocket_sim.nonlinear.simulator import SimulationDiverged
+    from finrocket_sim.nonlinear.readouts import SimulationDiverged
 
     ctl = make()
     try:

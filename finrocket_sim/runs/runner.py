@@ -148,7 +148,7 @@ class NonlinearBackend:
         """
         if scenario.closed_loop:
             return _closed_loop(scenario, "nonlinear", fps=fps, progress=progress)
-        from finrocket_sim.nonlinear.simulator import SimulationDiverged
+        from finrocket_sim.nonlinear.readouts import SimulationDiverged
         from finrocket_sim.runs.loop import RigPlant, RigRun, trajectory_columns
 
         p = scenario.params

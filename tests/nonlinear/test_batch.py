@@ -12,7 +12,7 @@ import pytest
 
 from finrocket_sim.nonlinear.batch import RigBatch
 from finrocket_sim.nonlinear.imperfections import slew_sequence
-from finrocket_sim.nonlinear.simulator import SimulationDiverged
+from finrocket_sim.nonlinear.readouts import SimulationDiverged
 from finrocket_sim.params import load_preset
 
 P = load_preset("paper")

@@ -12,7 +12,7 @@ import pytest
 from finrocket_sim.linear.model import linear_model
 from finrocket_sim.nonlinear.batch import RigBatch
 from finrocket_sim.nonlinear.model import build_model
-from finrocket_sim.nonlinear.simulator import SimulationDiverged
+from finrocket_sim.nonlinear.readouts import SimulationDiverged
 from finrocket_sim.params import load_preset
 
 P = load_preset("paper")

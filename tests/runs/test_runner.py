@@ -206,14 +206,14 @@ def test_trajectory_csv_round_trip(tmp_path):
 
 
 def test_diverged_run_exits_1(tmp_path, capsys, monkeypatch):
-    from finrocket_sim.nonlinear import batch, simulator
+    from finrocket_sim.nonlinear import batch, readouts
 
     real_advance = batch.RigBatch.advance
 
     def advance(self, nstep, **kw):  # every engine call of a run goes through here
         out = real_advance(self, nstep, **kw)
         if self.time > 0.5:
-            raise simulator.SimulationDiverged(f"non-finite state at t = {self.time:.4f} s")
+            raise readouts.SimulationDiverged(f"non-finite state at t = {self.time:.4f} s")
         return out
 
     monkeypatch.setattr(batch.RigBatch, "advance", advance)
@@ -443,10 +443,10 @@ def test_a_real_divergence_is_reported():
     scenario and backend named (the engine stops stepping at the first warning)."""
     import dataclasses
 
-    from finrocket_sim.nonlinear import simulator
+    from finrocket_sim.nonlinear import readouts
 
     s = load_scenario(SCENARIOS / "paper_pitch_step.yaml", overrides={"config": "ideal"})
     s = dataclasses.replace(s, aero_scales=(1e12, 1.0, 1.0))
-    with pytest.raises(simulator.SimulationDiverged,
+    with pytest.raises(readouts.SimulationDiverged,
                        match=r"'paper_pitch_step', nonlinear backend \(ideal\): .* t = "):
         run_scenario(s, "nonlinear")

@@ -213,7 +213,7 @@ class ClosedLoopBank:
                 fins = lc.update(t_s, self._measurement(p, out))
                 if not np.all(np.isfinite(fins)):
                     # the drive ends a run on a diverged model; MuJoCo is loaded by now
-                    from finrocket_sim.nonlinear.simulator import SimulationDiverged
+                    from finrocket_sim.nonlinear.readouts import SimulationDiverged
 
                     raise SimulationDiverged(f"the {p} model's controller gave a non-finite "
                                              f"fin command at t = {t_s:.4f} s")

@@ -111,7 +111,7 @@ class RigEmulator:
         Returns:
             The exit record (:meth:`record`).
         """
-        from finrocket_sim.nonlinear.simulator import SimulationDiverged
+        from finrocket_sim.nonlinear.readouts import SimulationDiverged
 
         o = self.options
         physics, faults, firmware = self.physics, self.faults, self.firmware
