@@ -7,7 +7,10 @@ import json
 import subprocess
 import sys
 
+import pytest
 
+
+@pytest.mark.slow
 def test_bench_json_keys():
     r = subprocess.run([sys.executable, "-m", "finrocket_sim", "bench", "--json", "--nstep",
                         "500", "--nsim", "64"], capture_output=True, text=True, timeout=300)

@@ -103,6 +103,7 @@ def test_linear_step_metrics_are_those_of_the_closed_loop(lqr_report):
 
 
 @pytest.mark.parametrize("name", ["lqr", "pid"])
+@pytest.mark.slow
 def test_shipped_controllers_meet_the_margin_targets_on_both_plants(name):
     """PM >= 45 deg and GM >= 6 dB for pitch and yaw, with the delay, on the paper's model
     and on the rig's finite-difference model (servo states included)."""

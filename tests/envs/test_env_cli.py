@@ -39,6 +39,7 @@ def test_controller_policy_runs_from_the_command_line(capsys):
     assert out["policy"] == "pid" and out["episodes"][0]["length"] == 500
 
 
+@pytest.mark.slow
 def test_video_of_one_episode(tmp_path, capsys):
     path = tmp_path / "ep.gif"
     code = _env("attitude_hold", "--config", "rig", "--video", str(path),

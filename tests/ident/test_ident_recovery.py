@@ -133,6 +133,7 @@ def test_lift_slope_from_a_pitch_step(truth_logs):
     assert res.logs[0].fit_after["pitch"] > res.logs[0].fit_before["pitch"]
 
 
+@pytest.mark.slow
 def test_joint_recovery_from_three_logs(truth_logs):
     """Lift slope and roll friction within their intervals and 5 %; the pitch damping
     within its interval, which is wide: the bearing's 3e-4 N m s/rad is 0.15 % of the pitch

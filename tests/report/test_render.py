@@ -23,6 +23,7 @@ def _count_frames(path: Path) -> int:
         return reader.count_frames()
 
 
+@pytest.mark.slow
 def test_video_of_paper_roll_step(tmp_path, capsys):
     """The shipped 30 s roll scenario at 10 fps: floor(30 * 10) + 1 = 301 frames."""
     video = tmp_path / "roll.mp4"

@@ -31,6 +31,7 @@ P = load_preset("paper")
 
 
 @posix_only
+@pytest.mark.slow
 def test_lqr_pitch_step_tracks_on_the_emulated_rig(tmp_path):
     log = tmp_path / "lqr.csv"
     schedule = schedule_from_scenario(PITCH)

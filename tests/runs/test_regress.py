@@ -17,6 +17,7 @@ from finrocket_sim.runs import regress as R
 CASE = "pitch_step_30deg"  # 13 s ideal run, ~0.5 s
 
 
+@pytest.mark.slow
 def test_shipped_baselines_pass_on_a_clean_checkout(capsys):
     assert R.default_baselines().is_file()
     assert main(["regress"]) == 0

@@ -432,6 +432,7 @@ def _stop(proc) -> None:
         pass
 
 
+@pytest.mark.slow
 def test_a_cluster_that_loses_a_worker_gives_the_same_table(tmp_path):
     """Scheduler and two workers on the loopback; one worker is killed once the first chunk
     has arrived; its chunk is run again on the other and the table is the local one."""
@@ -501,6 +502,7 @@ def test_a_cluster_that_loses_a_worker_gives_the_same_table(tmp_path):
             _stop(proc)
 
 
+@pytest.mark.slow
 def test_an_embedded_local_cluster_gives_the_same_table(tmp_path):
     pytest.importorskip("distributed")
     sw = load_sweep(_closed_files(tmp_path, runs=4, chunk=2))
@@ -642,6 +644,7 @@ def _start_sweep(tmp_path: Path, duration_s: float = 15):
 
 
 @pytest.mark.skipif(not _PROC_CHILDREN, reason="needs Linux /proc/<pid>/task/<tid>/children")
+@pytest.mark.slow
 def test_a_killed_worker_fails_the_sweep_with_its_chunk(tmp_path):
     """A worker process killed mid-chunk (the OOM killer, a crash) fails the sweep with one
     line naming the chunk (exit 1), instead of leaving it waiting for a result."""
@@ -662,6 +665,7 @@ def test_a_killed_worker_fails_the_sweep_with_its_chunk(tmp_path):
 
 
 @pytest.mark.skipif(not _PROC_CHILDREN, reason="needs Linux /proc/<pid>/task/<tid>/children")
+@pytest.mark.slow
 def test_sigterm_ends_the_worker_processes_and_resume_finishes(tmp_path):
     """SIGTERM to a sweep running its chunks in worker processes: exit 143 with one line,
     no worker left behind, the finished chunks kept; --resume then runs only the others
