@@ -31,8 +31,9 @@ import numpy as np
 from finrocket_sim.control import lqr, pid, state_space
 from finrocket_sim.control.interface import ROLL_MODES, Controller, ControllerError
 from finrocket_sim.control.mixing import CHANNEL_ORDER, COMMAND_NAMES
+from finrocket_sim.core.key_reader import KeyReader
 from finrocket_sim.core.units import parse_quantity
-from finrocket_sim.core.yamlio import KeyReader, read_yaml
+from finrocket_sim.core.yamlio import read_yaml
 from finrocket_sim.params.schema import Params
 
 TYPES = ("lqr", "pid", "state_space")

@@ -45,8 +45,8 @@ import numpy as np
 
 from finrocket_sim.control import mixing
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.key_reader import KeyReader
 from finrocket_sim.core.linalg import rows_times
-from finrocket_sim.core.yamlio import KeyReader
 
 #: columns of a measurement row (extra columns after these are allowed)
 MEASUREMENT_NAMES = ("phi", "theta", "psi", "p", "q", "r")

@@ -6,7 +6,7 @@ Every unit belongs to a dimension (``angle``, ``time``, ...); a key of a file ac
 the units of its dimension, and the parser multiplies the value by the unit's factor, so
 that everything past the file edge is SI (radians, seconds, metres). The messages of the
 parser name the file, the key path and the units the key accepts (they are those of
-`finrocket_sim.core.yamlio.KeyReader`, which checks a leaf's keys and its unit).
+`finrocket_sim.core.key_reader.KeyReader`, which checks a leaf's keys and its unit).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from finrocket_sim.core.errors import UserError
-from finrocket_sim.core.yamlio import REQUIRED, KeyReader, inside, span_text
+from finrocket_sim.core.key_reader import REQUIRED, KeyReader, inside, span_text
 
 __all__ = ["UNITS", "dimension_of", "is_number", "parse_quantities", "parse_quantity",
            "read_unit", "to_si", "units_of"]

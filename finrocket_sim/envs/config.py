@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.key_reader import KeyReader
 from finrocket_sim.core.units import parse_quantities, parse_quantity
-from finrocket_sim.core.yamlio import KeyReader, read_yaml
+from finrocket_sim.core.yamlio import read_yaml
 
 __all__ = ["RANDOMISE_KEYS", "Range", "TaskFile", "TaskFileError", "load_task_file",
            "task_file_path"]

@@ -14,8 +14,8 @@ from pathlib import Path
 
 from dm_control.rl import control
 
+from finrocket_sim.core.key_reader import KeyReader
 from finrocket_sim.core.names import CONFIGS
-from finrocket_sim.core.yamlio import KeyReader
 from finrocket_sim.envs.config import TaskFileError, load_task_file, task_file_path
 from finrocket_sim.envs.physics import RigPhysics
 from finrocket_sim.envs.randomise import check_ranges

@@ -25,7 +25,7 @@ from collections import deque
 
 import numpy as np
 
-from finrocket_sim.core.yamlio import KeyReader
+from finrocket_sim.core.key_reader import KeyReader
 from finrocket_sim.params.schema import ParamError, Params
 
 __all__ = ["ImuDelay", "ServoInput", "delay_steps", "frame_starts", "gyro_bias"]

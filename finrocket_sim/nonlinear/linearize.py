@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from finrocket_sim.core.yamlio import shortest_text
+from finrocket_sim.core.key_reader import shortest_text
 from finrocket_sim.linear.discrete import zoh
 from finrocket_sim.linear.model import CHANNELS, STATE_NAMES, SisoChannel
 from finrocket_sim.nonlinear.layout import RigLayout

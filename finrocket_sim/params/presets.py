@@ -22,8 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from finrocket_sim.core.key_reader import KeyReader
 from finrocket_sim.core.units import dimension_of, parse_quantities, parse_quantity
-from finrocket_sim.core.yamlio import KeyReader, decode_text, parse_yaml, read_bytes
+from finrocket_sim.core.yamlio import decode_text, parse_yaml, read_bytes
 from finrocket_sim.params.mass import mass_properties
 from finrocket_sim.params.schema import (
     SOURCES,

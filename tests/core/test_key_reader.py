@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.key_reader import REQUIRED, KeyReader
 from finrocket_sim.core.units import read_unit
-from finrocket_sim.core.yamlio import REQUIRED, KeyReader
 
 
 class FileError(UserError):

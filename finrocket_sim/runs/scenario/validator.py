@@ -1,6 +1,6 @@
 """The checks of a scenario mapping, key by key: each failure is a `ScenarioError` naming
 the file, the key path and the fix. Mappings, choices and whole numbers are read by the
-shared `finrocket_sim.core.yamlio.KeyReader`; every ``{value, unit}`` leaf goes through
+shared `finrocket_sim.core.key_reader.KeyReader`; every ``{value, unit}`` leaf goes through
 the one unit parser (`finrocket_sim.core.units`).
 """
 
@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.key_reader import KeyReader
 from finrocket_sim.core.names import CHANNELS
 from finrocket_sim.core.units import parse_quantities, parse_quantity, read_unit, units_of
-from finrocket_sim.core.yamlio import KeyReader
 from finrocket_sim.params import Params
 from finrocket_sim.runs.scenario.inputs import (
     INTERPOLATIONS,

@@ -88,7 +88,7 @@ class ClosedLoop:
 
 def reject_moved_keys(raw: dict, *, source: str, error: type[UserError] = _Err) -> None:
     """A sweep's own ``controller``/``reference`` keys: they belong to its base scenario."""
-    from finrocket_sim.core.yamlio import KeyReader
+    from finrocket_sim.core.key_reader import KeyReader
 
     rd = KeyReader(source, error)
     for key, moved in (("controller", "controller: ../controllers/lqr.yaml"),
@@ -104,7 +104,7 @@ def parse_closed_loop(raw: dict, *, source: str, scenario,
     """The closed loop of a sweep whose base scenario has a ``controller`` (None: open
     loop): that controller, the scenario's one step reference, and the sweep's
     ``targets``."""
-    from finrocket_sim.core.yamlio import KeyReader
+    from finrocket_sim.core.key_reader import KeyReader
 
     ctl = scenario.controller
     if ctl is None:
@@ -146,7 +146,7 @@ def parse_closed_loop(raw: dict, *, source: str, scenario,
 
 
 def _with_targets(loop: ClosedLoop, node: Any, source: str, error) -> ClosedLoop:
-    from finrocket_sim.core.yamlio import KeyReader
+    from finrocket_sim.core.key_reader import KeyReader
 
     if node is None:
         return loop

@@ -40,9 +40,10 @@ import numpy as np
 
 from finrocket_sim.core.columns import EULER_ANGLES, EULER_RATES
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.key_reader import KeyReader
 from finrocket_sim.core.names import STEP_SIGNAL
 from finrocket_sim.core.units import dimension_of, read_unit, units_of
-from finrocket_sim.core.yamlio import KeyReader, decode_text, parse_yaml, read_bytes
+from finrocket_sim.core.yamlio import decode_text, parse_yaml, read_bytes
 from finrocket_sim.params.keys import quantity_at, with_value
 from finrocket_sim.params.schema import Params
 from finrocket_sim.runs.sweep.closed_loop import (
