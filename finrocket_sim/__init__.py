@@ -6,8 +6,7 @@ that a process that needs only part of the package (the rig emulator, the log re
 does not pay for python-control and scipy at start-up.
 """
 
-from importlib import import_module
-
+from finrocket_sim.core.lazy import lazy_exports
 from finrocket_sim.core.version import __version__ as __version__
 
 _EXPORTS = {
@@ -31,11 +30,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        obj = getattr(import_module(_EXPORTS[name]), name)
-        # bind it: importing finrocket_sim.linear.model set the package attribute
-        # `linear_model` to the submodule, and the function must win
-        globals()[name] = obj
-        return obj
-    raise AttributeError(f"module 'finrocket_sim' has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, globals(), _EXPORTS)

@@ -25,7 +25,7 @@ sub-package (the options, say, for the schedule reader) does not load the loop, 
 the log writer with it.
 """
 
-from importlib import import_module
+from finrocket_sim.core.lazy import lazy_exports
 
 _EXPORTS = {
     "DriveResult": "finrocket_sim.rig.drive.run",
@@ -48,9 +48,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        obj = getattr(import_module(_EXPORTS[name]), name)
-        globals()[name] = obj
-        return obj
-    raise AttributeError(f"module 'finrocket_sim.rig.drive' has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, globals(), _EXPORTS)

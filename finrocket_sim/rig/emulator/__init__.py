@@ -42,7 +42,7 @@ the UDP link is portable.
 The names below are imported on first use.
 """
 
-from importlib import import_module
+from finrocket_sim.core.lazy import lazy_exports
 
 _EXPORTS = {
     "EMULATOR_IDENT": "finrocket_sim.rig.emulator.options",
@@ -54,9 +54,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        obj = getattr(import_module(_EXPORTS[name]), name)
-        globals()[name] = obj
-        return obj
-    raise AttributeError(f"module 'finrocket_sim.rig.emulator' has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, globals(), _EXPORTS)

@@ -21,7 +21,7 @@ The protocol's constants, message types and CRC are :mod:`finrocket_sim.rig.prot
 The names below are imported on first use.
 """
 
-from importlib import import_module
+from finrocket_sim.core.lazy import lazy_exports
 
 _EXPORTS = {
     "LinkDown": "finrocket_sim.rig.link.transport",
@@ -40,9 +40,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        obj = getattr(import_module(_EXPORTS[name]), name)
-        globals()[name] = obj
-        return obj
-    raise AttributeError(f"module 'finrocket_sim.rig.link' has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, globals(), _EXPORTS)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from finrocket_sim.core.lazy import lazy_exports
 from finrocket_sim.runs.sweep.closed_loop import DELAY_KEY, ClosedLoop
 from finrocket_sim.runs.sweep.spec import (
     BIAS_KEY,
@@ -43,8 +44,10 @@ if TYPE_CHECKING:
     from finrocket_sim.runs.sweep.execution import assemble, chunk_ranges, execute
 
 #: names of the engine's side, imported on first use (module __getattr__)
-_CHUNK = ("RECORDED", "dispersed_scenario", "metric_columns", "run_chunk")
-_EXECUTION = ("assemble", "chunk_ranges", "execute")
+_EXPORTS = {**dict.fromkeys(("RECORDED", "dispersed_scenario", "metric_columns", "run_chunk"),
+                            "finrocket_sim.runs.sweep.chunk"),
+            **dict.fromkeys(("assemble", "chunk_ranges", "execute"),
+                            "finrocket_sim.runs.sweep.execution")}
 
 __all__ = ["BIAS_KEY", "DELAY_KEY", "RECORDED", "SCALE_KEYS", "ClosedLoop", "RunSpec", "Sweep",
            "SweepError", "Variation", "assemble", "chunk_ranges", "dispersed_scenario",
@@ -52,13 +55,4 @@ __all__ = ["BIAS_KEY", "DELAY_KEY", "RECORDED", "SCALE_KEYS", "ClosedLoop", "Run
            "sample", "sweep_from_dict"]
 
 
-def __getattr__(name: str):
-    if name in _CHUNK:
-        from finrocket_sim.runs.sweep import chunk as module
-    elif name in _EXECUTION:
-        from finrocket_sim.runs.sweep import execution as module
-    else:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(module, name)
-    globals()[name] = value  # once: later look-ups find it without this function
-    return value
+__getattr__ = lazy_exports(__name__, globals(), _EXPORTS)
