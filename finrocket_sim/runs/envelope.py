@@ -175,7 +175,8 @@ def _nonlinear_batch(scenarios: list, signals: list[str], nthread: int):
                      air=np.stack([sc.air_velocity() for sc in scenarios]), nthread=nthread,
                      strict=False)
     n, per = first.n_samples, first.steps_per_sample
-    log = plant.play(np.stack([sc.fin_commands() for sc in scenarios]), per)
+    log = plant.play(np.stack([sc.fin_commands() for sc in scenarios]), per,
+                     gimbal_only=True)
     rec = np.concatenate([log["euler"], log["euler_rates"]], axis=2)
     cols = (*EULER_ANGLES, *EULER_RATES)
     out = []

@@ -378,25 +378,31 @@ class RigPlant:
             self.frames_qpos[:, here] = rec[0][:, self.frame_steps[here] - start - 1]
         return rec
 
-    def play(self, schedule: np.ndarray, sample_steps: int, *, progress=None) -> dict:
+    def play(self, schedule: np.ndarray, sample_steps: int, *, progress=None,
+             gimbal_only: bool = False) -> dict:
         """An open loop: the schedule (nsim, n, 4) [rad], sample i's command held for
         sample_steps physics steps, measured at every sample as `measure` would (the loop's
-        rule with no controller). Returns the log, each entry (nsim, n, ...).
+        rule with no controller). Returns the log, each entry (nsim, n, ...); gimbal_only:
+        only ``euler`` and ``euler_rates`` (the true gimbal state: no IMU, no noise drawn).
 
         One engine call a stretch of samples with the same air (a few calls for a steady
-        tunnel, one per progress report), the states recorded and read out at once
+        tunnel; with progress, one per report), the states recorded and read out at once
         (`RigBatch.outputs_of`); a delayed IMU is read sample by sample, as it is reached.
         """
         b, per = self.batch, sample_steps
         nsim, n = schedule.shape[0], schedule.shape[1]
-        if b.imu_delayed:
+        one_by_one = b.imu_delayed and not gimbal_only
+        if one_by_one:
             measured = [self.measure().log]
         qpos = np.empty((nsim, n, b.model.nq))
         qvel = np.empty((nsim, n, b.model.nv))
         reached = np.empty((nsim, n, 4))  # the command of the step that reached sample i
         qpos[:, 0], qvel[:, 0], reached[:, 0] = b.qpos(), b.qvel(), b.held_command()
-        longest = 1 if b.imu_delayed else max(1, min((n - 1) // _CALLS_PER_RUN,
-                                                     _STATES_PER_CALL // (per * nsim)))
+        longest = max(1, _STATES_PER_CALL // (per * nsim))
+        if progress is not None:
+            longest = min(longest, max(1, (n - 1) // _CALLS_PER_RUN))
+        if one_by_one:
+            longest = 1
         air = np.zeros((nsim, n, 3)) if self.air is None else self.air
         for i0, i1 in _stretches(air[:, :-1], longest):
             self.hold_sample(i0)
@@ -404,13 +410,18 @@ class RigPlant:
             q, v = self.advance(commands, record=True)
             qpos[:, i0 + 1:i1 + 1], qvel[:, i0 + 1:i1 + 1] = q[:, per - 1::per], v[:, per - 1::per]
             reached[:, i0 + 1:i1 + 1] = commands[:, per - 1::per]
-            if b.imu_delayed:
+            if one_by_one:
                 measured.append(self.measure().log)
             if progress is not None:
                 progress(i1 / max(n - 1, 1))
         self.hold_sample(n - 1)
-        log = b.outputs_of(qpos, qvel, reached) if not b.imu_delayed else {
-            k: np.stack([m[k] for m in measured], axis=1) for k in measured[0]}
+        if gimbal_only:
+            euler, euler_rates = b.gimbal_of(qpos, qvel)
+            log = {"euler": euler, "euler_rates": euler_rates}
+        elif one_by_one:
+            log = {k: np.stack([m[k] for m in measured], axis=1) for k in measured[0]}
+        else:
+            log = b.outputs_of(qpos, qvel, reached)
         return {**log, "fins": np.array(schedule)}
 
 
@@ -446,8 +457,9 @@ class RigPlant:
 #: engine calls per open-loop run when nothing else splits it: one progress report per
 #: call (each call costs ~0.1 ms of Python: 50 keep that near 3 % of the 13 s paper run)
 _CALLS_PER_RUN = 50
-#: most recorded states per engine call, over the batch (bounds their memory)
-_STATES_PER_CALL = 20_000
+#: most recorded physics steps per engine call, over the batch (bounds the memory of the
+#: recorded states: about 30 MB of qpos and qvel)
+_STATES_PER_CALL = 200_000
 
 
 def _stretches(air: np.ndarray, longest: int):

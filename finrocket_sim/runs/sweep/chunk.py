@@ -90,7 +90,7 @@ def run_chunk(sweep: Sweep, scenario: Scenario, runs: np.ndarray, *, nthread: in
                      strict=False)
     disturbance = np.stack([sc.fin_commands(times) + np.asarray(sc.fin_bias) for sc in each])
     if loop is None:
-        log = plant.play(disturbance, per)
+        log = plant.play(disturbance, per, gimbal_only=True)
         rec = np.concatenate([log["euler"], log["euler_rates"]], axis=2)
     else:
         rec, saturation = _fly_closed_loop(loop, scenario, each, plant, disturbance)
