@@ -1,5 +1,6 @@
 """What the host checks in the rig's frames during a run, beyond their CRC (PROTOCOL.md
-section 5.1): a line that corrupts frames, and a rig clock that does not move on.
+section 5.1): a line that corrupts frames, and a rig clock that does not move on; and how a
+rejected frame is named in a message (`rejected_label`).
 
 - :class:`BadFrameWindow` counts the rejected frames among the last frames the decoder
   delimited, accepted or rejected, in the order of the bytes: the same bytes give the
@@ -20,10 +21,10 @@ from collections import Counter, deque
 
 import numpy as np
 
-from finrocket_sim.rig.protocol import SEQ_MODULUS, seq_is_newer
+from finrocket_sim.rig.protocol import SEQ_MODULUS, MsgType, Rejected, seq_is_newer
 
-__all__ = ["BAD_WINDOW_FRAMES_PER_LIMIT", "FORWARD_JUMP_S", "LATE_WINDOW_S", "BadFrameWindow",
-           "RigClock", "fmt_s"]
+__all__ = ["BAD_WINDOW_FRAMES_PER_LIMIT", "FORWARD_JUMP_S", "LATE_WINDOW_S", "REJECT_REASONS",
+           "BadFrameWindow", "RigClock", "fmt_s", "rejected_label"]
 
 #: the bad-frame window holds this many frames per allowed bad frame: with the default
 #: --max-bad-frames 10 a run ends when 10 of the last 100 frames were rejected, a 10 %
@@ -156,3 +157,42 @@ class RigClock:
             return None
         span = self.t_last - self.t_first
         return (self.frames - 1) / span if span > 0 else None
+
+
+#: what a rejected frame's counter means, for the messages that name what was received
+REJECT_REASONS = {
+    "crc_failures": "CRC failure",
+    "bad_version": "other protocol version",
+    "bad_length": "wrong length for its type",
+    "bad_payload": "invalid payload",
+    "unknown_type": "unknown type",
+    "truncated": "truncated",
+    "unknown": "rejected",
+}
+#: what an invalid payload is, per message type (PROTOCOL.md section 7, rule 4)
+_BAD_PAYLOAD = {
+    MsgType.ACK: "an undefined status or a non-ASCII ident",
+    MsgType.HELLO: "a non-ASCII ident",
+    MsgType.TELEMETRY: "a NaN or an infinity",
+    MsgType.COMMAND: "a non-finite angle or one beyond 90 deg",
+    MsgType.HEARTBEAT: "a non-finite time",
+}
+
+
+def _type_name(msg_type: int) -> str:
+    try:
+        return MsgType(msg_type).name
+    except ValueError:
+        return f"type 0x{msg_type:02x}"
+
+
+def rejected_label(r: Rejected) -> str:
+    """A rejected frame as a message names it: its type and why it was rejected."""
+    if r.reason == "unknown":
+        return "rejected frame"
+    if r.reason == "bad_version":
+        return f"version-{r.version} frame"
+    what = REJECT_REASONS.get(r.reason, r.reason)
+    if r.reason == "bad_payload" and r.msg_type in _BAD_PAYLOAD:
+        what += f": {_BAD_PAYLOAD[MsgType(r.msg_type)]}"
+    return f"{_type_name(r.msg_type)} ({what})"

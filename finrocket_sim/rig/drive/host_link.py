@@ -26,10 +26,12 @@ from finrocket_sim.rig.drive.checks import (
     FAULT,
     FRESH,
     LATE,
+    REJECT_REASONS,
     REPEAT,
     BadFrameWindow,
     RigClock,
     fmt_s,
+    rejected_label,
 )
 from finrocket_sim.rig.drive.options import DriveConfigError, DriveOptions
 from finrocket_sim.rig.link.codec import Codec, load_codec
@@ -90,44 +92,6 @@ class LinkSnapshot:
     latest: Telemetry | None
     latest_seq: int
     latest_rx: float
-
-
-#: what a rejected frame's counter means, for the message of a failed handshake
-_REASONS = {
-    "crc_failures": "CRC failure",
-    "bad_version": "other protocol version",
-    "bad_length": "wrong length for its type",
-    "bad_payload": "invalid payload",
-    "unknown_type": "unknown type",
-    "truncated": "truncated",
-    "unknown": "rejected",
-}
-#: what an invalid payload is, per message type (PROTOCOL.md section 7, rule 4)
-_BAD_PAYLOAD = {
-    MsgType.ACK: "an undefined status or a non-ASCII ident",
-    MsgType.HELLO: "a non-ASCII ident",
-    MsgType.TELEMETRY: "a NaN or an infinity",
-    MsgType.COMMAND: "a non-finite angle or one beyond 90 deg",
-    MsgType.HEARTBEAT: "a non-finite time",
-}
-
-
-def _type_name(msg_type: int) -> str:
-    try:
-        return MsgType(msg_type).name
-    except ValueError:
-        return f"type 0x{msg_type:02x}"
-
-
-def _rejected_label(r: Rejected) -> str:
-    if r.reason == "unknown":
-        return "rejected frame"
-    if r.reason == "bad_version":
-        return f"version-{r.version} frame"
-    what = _REASONS.get(r.reason, r.reason)
-    if r.reason == "bad_payload" and r.msg_type in _BAD_PAYLOAD:
-        what += f": {_BAD_PAYLOAD[MsgType(r.msg_type)]}"
-    return f"{_type_name(r.msg_type)} ({what})"
 
 
 class HostLink:
@@ -250,7 +214,7 @@ class HostLink:
                 if bad >= self.o.max_bad_frames and self.fault is None:
                     self._fail(self._bad_frames_message())
             elif rejected:
-                self.heard[_rejected_label(item)] += 1
+                self.heard[rejected_label(item)] += 1
                 self._rejected_before += 1
                 self._rejected_acks += item.msg_type == MsgType.ACK
             if rejected:
@@ -319,7 +283,7 @@ class HostLink:
 
     def _bad_frames_message(self) -> str:
         w = self.window
-        why = ", ".join(f"{_REASONS.get(r, r)} {n}" for r, n in w.reasons().most_common())
+        why = ", ".join(f"{REJECT_REASONS.get(r, r)} {n}" for r, n in w.reasons().most_common())
         return (
             f"{w.bad} bad frames among the last {len(w)} frames received "
             f"(--max-bad-frames {self.o.max_bad_frames} in any {w.size}; {why}): the line "
