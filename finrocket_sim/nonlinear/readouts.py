@@ -20,10 +20,6 @@ import numpy as np
 from finrocket_sim.core.linalg import rows_times
 from finrocket_sim.nonlinear.layout import RigLayout
 
-PAPER_STATE = ("x", "y", "z", "xdot", "ydot", "zdot",
-               "phi", "theta", "psi", "phidot", "thetadot", "psidot")
-
-
 class SimulationDiverged(RuntimeError):
     """The physics produced non-finite numbers or MuJoCo raised a warning mid-run."""
 
