@@ -20,6 +20,7 @@ import numpy as np
 from finrocket_sim.core.linalg import rows_times
 from finrocket_sim.nonlinear.layout import RigLayout
 
+
 class SimulationDiverged(RuntimeError):
     """The physics produced non-finite numbers or MuJoCo raised a warning mid-run."""
 
