@@ -141,6 +141,11 @@ class OutputFolder:
         settings: JSON-ready options worth recording (the command's arguments).
     """
 
+    # Called as finisher(staging_folder, command) once the command's own files are written
+    # and before the manifest: what every output gets besides them (its report page).
+    # Registered by the layer above (the CLI), so this module imports nothing of it.
+    finishers: list = []
+
     def __init__(self, final: str | Path, command: str, *, inputs=(), settings=None) -> None:
         # a link to a folder: replace the folder it names, not the link
         self.final = Path(final).resolve() if Path(final).is_symlink() else Path(final)
@@ -252,7 +257,14 @@ class OutputFolder:
         os.replace(tmp, self.path / MANIFEST)
 
     def commit(self) -> Path:
-        """Write the manifest and swap the staging folder in for the previous output."""
+        """Run the finishers, write the manifest and swap the staging folder in for the
+        previous output (a finisher that fails discards the staging folder)."""
+        try:
+            for finish in self.finishers:
+                finish(self.path, self.command)
+        except BaseException:
+            self.discard()
+            raise
         self._write_manifest(complete=True)
         old = self.final.parent / f".{self.final.name}{_OLD}{os.getpid()}"
         with _signals_held():
