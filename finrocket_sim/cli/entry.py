@@ -36,6 +36,7 @@ from finrocket_sim.cli import (
     synth_log,
 )
 from finrocket_sim.cli.common import OneLineParser
+from finrocket_sim.cli.gl_setting import settle_gl_setting
 from finrocket_sim.core.errors import exit_code
 
 #: every sub-command, in the order `--help` lists them
@@ -121,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
     try:
+        settle_gl_setting(renders=bool(getattr(args, "video", None)))
         return args.run(args)
     except (Exception, KeyboardInterrupt) as exc:
         code = exit_status(exc)
