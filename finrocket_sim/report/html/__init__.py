@@ -1,0 +1,142 @@
+"""HTML pages of the outputs: ``report.html`` in every output folder and ``index.html``
+over an output tree, made from the files the commands wrote (docs/report.md).
+
+    write_page(folder, command)   the page of one output (also its staging folder)
+    rebuild(root)                 every page under an output tree, and its index
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+from pathlib import Path
+
+from finrocket_sim.core import jsonio
+from finrocket_sim.core.outputs import MANIFEST, read_manifest
+from finrocket_sim.report.html.assets import SCRIPT, install_script, tree_root
+from finrocket_sim.report.html.document import Page, cell, link_cell
+from finrocket_sim.report.html.pages import REPORT, build_page, output_kind, verdict
+
+__all__ = ["INDEX", "REPORT", "find_outputs", "rebuild", "write_index", "write_page"]
+
+#: the index's file name at the root of an output tree
+INDEX = "index.html"
+_PARTIAL = ".partial-"
+
+
+def _final_of(folder: Path) -> Path:
+    """The folder a staging folder (``.name.partial-PID``) becomes; others as they are."""
+    name = folder.name
+    if name.startswith(".") and _PARTIAL in name:
+        return folder.with_name(name[1:name.index(_PARTIAL)])
+    return folder
+
+
+def write_page(folder: str | Path, command: str | None = None, *,
+               root: Path | None = None) -> Path:
+    """Write ``report.html`` in an output folder (or its staging folder) and make sure the
+    plotting script is where the page looks for it: at the root of its output tree
+    (``root``, else the ``out`` folder above it, `assets.tree_root`), or in the folder
+    itself when it lies in no tree."""
+    folder = Path(folder)
+    final = _final_of(folder)
+    root = root if root is not None else tree_root(final)
+    if root is None:
+        install_script(folder)
+        href, index = SCRIPT, None
+    else:
+        install_script(root)
+        href = Path(os.path.relpath(root / SCRIPT, final)).as_posix()
+        index = (Path(os.path.relpath(root / INDEX, final)).as_posix()
+                 if (root / INDEX).is_file() else None)
+    page = build_page(folder, command, script_href=href)
+    links = [("all outputs", index)] if index else []
+    return page.write(folder / REPORT, href, links)
+
+
+def find_outputs(root: str | Path) -> list[tuple[Path, str]]:
+    """(folder, command) of every output under an output tree, up to three folders down
+    (``out/<command>/<name>``, ``out/<name>``, ``out/rig/<verb>/<name>``); hidden folders
+    (another command's staging) are left out."""
+    root = Path(root)
+    found = []
+    for folder in sorted([root, *root.glob("*"), *root.glob("*/*"), *root.glob("*/*/*")]):
+        rel = folder.relative_to(root).parts
+        if not folder.is_dir() or any(p.startswith(".") for p in rel):
+            continue
+        if not (folder / MANIFEST).is_file():
+            continue
+        command, _ = output_kind(folder)
+        if command:
+            found.append((folder, command))
+    return found
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _relist(folder: Path, name: str) -> None:
+    """Update the entry of ``name`` in a finished output's manifest (bytes, SHA-256),
+    leaving every other field as the command wrote it; a sweep's own manifest (chunks) is
+    not of that format and is left alone."""
+    man = read_manifest(folder)
+    if man is None or not man.get("complete"):
+        return
+    path = folder / name
+    entry = {"name": name, "bytes": path.stat().st_size, "sha256": _sha256(path)}
+    files = [f for f in man.get("files", []) if f.get("name") != name] + [entry]
+    man["files"] = sorted(files, key=lambda f: f["name"])
+    tmp = folder / f".{MANIFEST}.tmp"
+    tmp.write_text(jsonio.dumps(man, indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, folder / MANIFEST)
+
+
+def rebuild(root: str | Path) -> tuple[Path, list[Path]]:
+    """Rebuild every output's page under ``root`` (the script at the root) and the index;
+    (index path, page paths)."""
+    root = Path(root)
+    outputs = find_outputs(root)
+    install_script(root)
+    write_index(root, outputs)  # first: the pages link to it
+    pages = []
+    for folder, command in outputs:
+        pages.append(write_page(folder, command, root=root))
+        _relist(folder, REPORT)
+    return root / INDEX, pages
+
+
+def _date(folder: Path, man: dict | None) -> str:
+    if man and man.get("written_utc"):
+        return str(man["written_utc"])
+    try:
+        stamp = (folder / "summary.json").stat().st_mtime
+    except OSError:
+        return "-"
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(stamp))
+
+
+def write_index(root: str | Path, outputs: list[tuple[Path, str]]) -> Path:
+    """``index.html`` at the root of an output tree: one row per output (command, name,
+    date, inputs, a one-line verdict), linking each output's page."""
+    root = Path(root)
+    page = Page(f"Outputs under {root.resolve().name}/",
+                f"{len(outputs)} output{'s' if len(outputs) != 1 else ''}")
+    rows = []
+    for folder, command in outputs:
+        man = read_manifest(folder)
+        rel = folder.relative_to(root).as_posix()
+        inputs = [f"{Path(e.get('path', '')).name} ({e.get('sha256', '?')[:12]})"
+                  for e in (man or {}).get("inputs", [])]
+        rows.append([cell(command), link_cell(rel, f"{rel}/{REPORT}" if rel != "." else REPORT),
+                     cell(_date(folder, man)), cell("; ".join(inputs) or "-"),
+                     cell(verdict(folder, command))])
+    page.table(["command", "output", "written (UTC)", "inputs (SHA-256)", "verdict"], rows,
+               sortable=True)
+    page.text(f"Regenerate with: finrocket-sim report {root}", "note")
+    return page.write(root / INDEX, None)

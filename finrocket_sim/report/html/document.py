@@ -1,0 +1,232 @@
+"""One HTML page: sections of text, tables, figures and interactive plots, written as one
+self-standing file that needs nothing but the plotting script beside it.
+
+What a page may load is fixed by its Content-Security-Policy: scripts from the page itself
+and from ``file:`` (the plotting script of the output tree), images and videos from
+``file:``; no request to any network address can leave it, whatever a library tries.
+
+Every number a page shows that comes from a file carries where it came from, in
+``data-key`` (``summary.json:backends.linear.axes.pitch.peak``) and its exact value in
+``data-value`` (Python's shortest repr, which reads back to the same float), beside the
+rounded text a person reads: the browser tests compare the DOM with the files through
+these, and a reader can see which key a cell shows.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+import os
+from pathlib import Path
+
+__all__ = ["Page", "fmt", "number_cell"]
+
+#: what a page may load: itself and files (no network of any kind)
+CSP = ("default-src 'none'; script-src 'unsafe-inline' 'unsafe-eval' file:; "
+       "style-src 'unsafe-inline'; img-src file: data: blob:; media-src file:; "
+       "font-src data:; connect-src 'none'")
+
+STYLE = """
+body{font:14px/1.45 system-ui,-apple-system,"Segoe UI",sans-serif;margin:0;color:#1c1c1c;
+background:#fafafa}
+header{background:#1f3b57;color:#fff;padding:14px 24px}
+header h1{margin:0;font-size:20px}header .verdict{margin-top:4px;font-size:15px;opacity:.9}
+header a{color:#cfe3ff}
+main{padding:8px 24px 40px;max-width:1400px}
+section{margin:18px 0}h2{font-size:17px;border-bottom:1px solid #ccd;padding-bottom:3px}
+h3{font-size:15px;margin:12px 0 4px}
+table{border-collapse:collapse;margin:6px 0;font-size:13px;background:#fff}
+th,td{border:1px solid #d6d6de;padding:3px 7px;text-align:left;vertical-align:top}
+td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
+th{background:#eef1f6}th.sort{cursor:pointer}th.sort:after{content:" \\2195";color:#889}
+tr.off td{color:#999}
+.plot{width:100%;height:330px;background:#fff;border:1px solid #e0e0e8;margin:6px 0}
+.grid{display:grid;grid-template-columns:repeat(auto-fit,minmax(520px,1fr));gap:10px}
+img.fig{max-width:100%;border:1px solid #e0e0e8;background:#fff}
+video{max-width:100%}
+code,pre{font:12px ui-monospace,Menlo,Consolas,monospace;background:#f0f0f4;padding:1px 4px}
+pre{padding:6px;overflow-x:auto;white-space:pre-wrap}
+.note{color:#555}.bad{color:#a01010;font-weight:600}.good{color:#106010;font-weight:600}
+.scroll{max-height:560px;overflow:auto;border:1px solid #e0e0e8}
+"""
+
+# draws every plot of the page from its JSON (inline, small); sorts tables on a header
+# click; sets document.body.dataset.ready once every plot is drawn (the tests wait on it)
+BOOT = """
+(function(){
+function draw(){
+  var specs=document.querySelectorAll('script[type="application/json"].plot-spec');
+  var jobs=[];
+  specs.forEach(function(s){
+    var spec=JSON.parse(s.textContent), div=document.getElementById(s.dataset.target);
+    spec.layout.margin=spec.layout.margin||{l:60,r:20,t:36,b:44};
+    jobs.push(Plotly.newPlot(div,spec.data,spec.layout,
+      {responsive:true,displaylogo:false,scrollZoom:false}));
+  });
+  Promise.all(jobs).then(function(){document.body.dataset.ready="1";});
+}
+function sortable(){
+  document.querySelectorAll('table.sortable').forEach(function(tab){
+    tab.querySelectorAll('th').forEach(function(th,col){
+      th.classList.add('sort');
+      th.addEventListener('click',function(){
+        var body=tab.tBodies[0],rows=Array.prototype.slice.call(body.rows);
+        var up=th.dataset.dir!=="up";th.dataset.dir=up?"up":"down";
+        rows.sort(function(a,b){
+          var x=a.cells[col],y=b.cells[col];
+          var u=parseFloat(x.dataset.value),v=parseFloat(y.dataset.value);
+          var r=(isNaN(u)||isNaN(v))?x.textContent.localeCompare(y.textContent):u-v;
+          return up?r:-r;});
+        rows.forEach(function(r){body.appendChild(r);});
+      });
+    });
+  });
+}
+document.addEventListener('DOMContentLoaded',function(){
+  sortable();
+  if(typeof Plotly==="undefined"){
+    var n=document.querySelectorAll('.plot').length;
+    if(n){var p=document.getElementById('noscript');if(p){p.hidden=false;}}
+    document.body.dataset.ready="1";return;
+  }
+  draw();
+});
+})();
+"""
+
+
+def fmt(value, digits: int = 4) -> str:
+    """A number as a person reads it: ``digits`` significant digits, '-' for none, 'nan'."""
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def _json_value(value):
+    """JSON-ready: NaN and infinities (which JSON cannot hold) become null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_value(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_value(v) for v in value]
+    return value
+
+
+def _script_json(obj) -> str:
+    """JSON safe inside a <script> element (no '</' can end it early)."""
+    text = json.dumps(_json_value(obj), allow_nan=False, separators=(",", ":"))
+    return text.replace("</", "<\\/")
+
+
+def number_cell(value, key: str | None = None, *, digits: int = 4) -> str:
+    """A <td> for one number, with its source key and exact value for the tests."""
+    attrs = ' class="n"'
+    if key is not None:
+        attrs += f' data-key="{html.escape(key)}"'
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and value is not None:
+        attrs += f' data-value="{html.escape(repr(value))}"'
+    return f"<td{attrs}>{html.escape(fmt(value, digits))}</td>"
+
+
+class Page:
+    """A page under construction: ``add`` HTML pieces, then ``write``.
+
+    Args:
+        title: The heading (and the window's title).
+        verdict: One line under the heading (what the output says in a sentence).
+    """
+
+    def __init__(self, title: str, verdict: str = "") -> None:
+        self.title = title
+        self.verdict = verdict
+        self.parts: list[str] = []
+        self._plots = 0
+
+    # -- pieces ------------------------------------------------------------------------
+    def add(self, markup: str) -> None:
+        self.parts.append(markup)
+
+    def section(self, heading: str, anchor: str | None = None) -> None:
+        ident = f' id="{html.escape(anchor)}"' if anchor else ""
+        self.add(f"<h2{ident}>{html.escape(heading)}</h2>")
+
+    def text(self, text: str, cls: str = "") -> None:
+        c = f' class="{cls}"' if cls else ""
+        self.add(f"<p{c}>{html.escape(text)}</p>")
+
+    def table(self, header: list[str], rows: list[list[str]], *, sortable: bool = False,
+              row_class: list[str] | None = None, scroll: bool = False) -> None:
+        """rows: lists of ready <td> cells (see `cell`, `number_cell`)."""
+        cls = ' class="sortable"' if sortable else ""
+        head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+        body = []
+        for i, row in enumerate(rows):
+            rc = f' class="{row_class[i]}"' if row_class and row_class[i] else ""
+            body.append(f"<tr{rc}>{''.join(row)}</tr>")
+        markup = f"<table{cls}><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+        self.add(f'<div class="scroll">{markup}</div>' if scroll else markup)
+
+    def plot(self, data: list[dict], layout: dict, *, height: int | None = None) -> None:
+        """An interactive plot (plotly.js traces and layout, drawn in the browser)."""
+        self._plots += 1
+        ident = f"plot{self._plots}"
+        style = f' style="height:{height}px"' if height else ""
+        self.add(f'<div class="plot" id="{ident}"{style}></div>'
+                 f'<script type="application/json" class="plot-spec" data-target="{ident}">'
+                 f"{_script_json({'data': data, 'layout': layout})}</script>")
+
+    def image(self, src: str, alt: str) -> None:
+        self.add(f'<img class="fig" src="{html.escape(src)}" alt="{html.escape(alt)}" '
+                 'loading="lazy">')
+
+    def video(self, src: str) -> None:
+        self.add(f'<video src="{html.escape(src)}" controls preload="metadata"></video>')
+
+    # -- the file ----------------------------------------------------------------------
+    def html(self, script_href: str | None, links: list[tuple[str, str]] = ()) -> str:
+        """The page; ``script_href`` is where the plotting script is, relative to it."""
+        script = (f'<script src="{html.escape(script_href)}" charset="utf-8"></script>'
+                  if script_href and self._plots else "")
+        nav = " · ".join(f'<a href="{html.escape(h)}">{html.escape(t)}</a>' for t, h in links)
+        verdict = f'<div class="verdict">{html.escape(self.verdict)}</div>' if self.verdict else ""
+        missing = ('<p id="noscript" class="bad" hidden>The plotting script '
+                   f'{html.escape(script_href or "")} is missing: run '
+                   '<code>finrocket-sim report</code> on the output tree to put it back; '
+                   'the tables below are complete without it.</p>')
+        return ("<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+                f'<meta http-equiv="Content-Security-Policy" content="{CSP}">'
+                '<meta name="viewport" content="width=device-width,initial-scale=1">'
+                f"<title>{html.escape(self.title)}</title><style>{STYLE}</style>{script}"
+                f"<script>{BOOT}</script></head><body>"
+                f"<header><h1>{html.escape(self.title)}</h1>{verdict}"
+                f"{'<div>' + nav + '</div>' if nav else ''}</header>"
+                f"<main>{missing}{''.join(self.parts)}</main></body></html>\n")
+
+    def write(self, path: Path, script_href: str | None,
+              links: list[tuple[str, str]] = ()) -> Path:
+        """Write the page under a temporary name and rename it onto ``path``."""
+        path = Path(path)
+        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+        tmp.write_text(self.html(script_href, links), encoding="utf-8")
+        os.replace(tmp, path)
+        return path
+
+
+def cell(text, cls: str = "") -> str:
+    """A <td> of plain text."""
+    c = f' class="{cls}"' if cls else ""
+    return f"<td{c}>{html.escape(fmt(text) if not isinstance(text, str) else text)}</td>"
+
+
+def link_cell(text: str, href: str) -> str:
+    return f'<td><a href="{html.escape(href)}">{html.escape(text)}</a></td>'

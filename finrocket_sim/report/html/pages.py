@@ -1,0 +1,645 @@
+"""The page of one output folder, made from the files its command wrote.
+
+Every figure a page states is read from the folder's files (``summary.json``, the CSVs,
+the JSON reports, ``manifest.json``); nothing is recomputed. The plots are drawn from the
+CSVs (long records decimated for display, `series.decimate`, which keeps every peak); the
+PNG figures a command made are shown as they are where an interactive plot would add
+nothing.
+
+One builder per kind of output, chosen by the command named in the folder's manifest;
+every page ends with the inputs that made the output (paths and SHA-256), the version and
+the command line, and the list of files.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+import shlex
+from pathlib import Path
+
+import numpy as np
+
+from finrocket_sim.core.outputs import MANIFEST, read_manifest
+from finrocket_sim.report.html.document import Page, cell, fmt, link_cell, number_cell
+from finrocket_sim.report.html.series import decimate, read_columns
+
+__all__ = ["REPORT", "build_page", "output_kind", "verdict"]
+
+#: the page's file name in every output folder
+REPORT = "report.html"
+
+#: the columns of one axis in the run CSVs (runs/trajectory.py, runs/closed_loop.py)
+AXIS_COLUMNS = {
+    "pitch": {"angle": "theta_deg", "rate": "thetadot_deg_s", "body": "q_deg_s",
+              "ref": "ref_theta_deg", "err": "err_theta_deg", "cmd": "U_theta_deg",
+              "label": "θ", "rate_label": "θ̇"},
+    "yaw": {"angle": "psi_deg", "rate": "psidot_deg_s", "body": "r_deg_s",
+            "ref": "ref_psi_deg", "err": "err_psi_deg", "cmd": "U_psi_deg",
+            "label": "ψ", "rate_label": "ψ̇"},
+    "roll": {"angle": "phi_deg", "rate": "phidot_deg_s", "body": "p_deg_s",
+             "ref": "ref_phidot_deg_s", "err": "err_phidot_deg_s", "cmd": "U_phi_deg",
+             "label": "φ", "rate_label": "φ̇"},
+}
+FIN_COMMANDS = [f"delta{i}_deg" for i in range(1, 5)]
+FIN_ANGLES = [f"fin{i}_deg" for i in range(1, 5)]
+AIR = ["air_speed_m_s", "wind_v_m_s", "wind_w_m_s"]
+DIGITS = 6  # significant digits of a plotted sample (the tables carry the exact values)
+
+
+# -- what an output is -------------------------------------------------------------------
+def output_kind(folder: Path) -> tuple[str, dict | None]:
+    """(command, manifest) of an output folder: the command its manifest names; a sweep's
+    folder (its own manifest of chunks) is ``sweep``; '' for a folder of neither."""
+    man = read_manifest(folder)
+    if man is not None:
+        return str(man.get("command", "")), man
+    try:
+        doc = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "", None
+    if isinstance(doc, dict) and "sweep" in doc and (folder / "summary.json").is_file():
+        return "sweep", None
+    return "", None
+
+
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def verdict(folder: Path, command: str) -> str:
+    """One line saying what the output found (the index and the page's header)."""
+    try:
+        return _VERDICTS.get(command, _verdict_files)(folder)
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError):
+        return "(its summary could not be read)"
+
+
+def _fits(models: dict, reference: str) -> list[str]:
+    return [f"{model} vs {reference} {axis} fit {fmt(c.get('nrmse_fit_pct'), 3)} %"
+            for model, axes in models.items() for axis, c in axes.items()
+            if c.get("nrmse_fit_pct") is not None]
+
+
+def _verdict_run(folder: Path) -> str:
+    s = _read_json(folder / "summary.json")
+    comp = s.get("comparison")
+    if comp:
+        parts = []
+        for model, axes in comp["models"].items():
+            for axis, signals in axes.items():
+                signal = s["backends"][comp["reference"]]["axes"][axis]["signal"]
+                c = signals.get(signal, {})
+                if c.get("excited") and c.get("nrmse_fit_pct") is not None:
+                    parts.append(f"{model} vs {comp['reference']} {axis} fit "
+                                 f"{fmt(c['nrmse_fit_pct'], 3)} %")
+        if parts:
+            return "; ".join(parts)
+    for name, b in s["backends"].items():
+        for axis, a in b["axes"].items():
+            if a.get("excited"):
+                return f"{name} {axis} peak {fmt(a['peak'])} {a['unit']}"
+    return f"{', '.join(s['backends'])}: no axis excited"
+
+
+def _verdict_compare(folder: Path) -> str:
+    t = _read_json(folder / "table.json")
+    ref = t["reference"]["label"]
+    parts = [f"{m} vs {ref} {axis} fit {fmt(c.get('nrmse_fit_pct'), 3)} %"
+             for axis, a in t["axes"].items() for m, c in a["models"].items()
+             if c.get("nrmse_fit_pct") is not None]
+    return "; ".join(parts) or "no axis compared"
+
+
+def _verdict_paper(folder: Path) -> str:
+    t = _read_json(folder / "paper_table.json")
+    parts = []
+    for axis, a in t["experiment"]["axes"].items():
+        best = max(a["models"].items(), key=lambda kv: kv[1].get("peak_score_pct") or -1e9)
+        parts.append(f"{axis}: {best[0]} peak {fmt(best[1]['peak_score_pct'], 3)} % of "
+                     "the paper's")
+    return "; ".join(parts)
+
+
+def _verdict_sweep(folder: Path) -> str:
+    s = _read_json(folder / "summary.json")
+    targets = s.get("targets")
+    if targets:
+        return (f"{targets['met']} of {targets['runs']} rigs meet the targets "
+                f"({s['diverged']} diverged)")
+    return f"{s['runs']} runs, {s['diverged']} diverged"
+
+
+def _verdict_design(folder: Path) -> str:
+    d = _read_json(folder / "design.json")
+    worst = None
+    for plant, p in d["plants"].items():
+        for loop, m in p["loops"].items():
+            if m.get("pm_deg") is not None and (worst is None or m["pm_deg"] < worst[0]):
+                worst = (m["pm_deg"], m.get("gm_db"), plant, loop)
+    if worst is None:
+        return "no loop margins"
+    return (f"smallest phase margin {fmt(worst[0], 3)} deg ({worst[2]} {worst[3]}, gain "
+            f"margin {fmt(worst[1], 3)} dB)")
+
+
+def _verdict_files(folder: Path) -> str:
+    figures = sorted(p.name for p in folder.glob("*.png"))
+    reports = sorted(p.name for p in folder.glob("*.json") if p.name != MANIFEST)
+    what = ", ".join(reports + figures[:4]) or "no figures"
+    return what if len(what) < 120 else what[:117] + "..."
+
+
+_VERDICTS = {"run": _verdict_run, "compare": _verdict_compare, "rig replay": _verdict_compare,
+             "compare --paper": _verdict_paper, "sweep": _verdict_sweep,
+             "design": _verdict_design}
+
+
+# -- pieces every page has ---------------------------------------------------------------
+def _rounded(values) -> list:
+    out = []
+    for v in np.asarray(values, dtype=float).tolist():
+        out.append(None if not math.isfinite(v) else float(f"{v:.{DIGITS}g}"))
+    return out
+
+
+def _line(t, y, name: str, **style) -> dict:
+    td, yd = decimate(t, y)
+    trace = {"type": "scatter", "mode": "lines", "name": name, "x": _rounded(td),
+             "y": _rounded(yd)}
+    if style:
+        trace["line"] = style
+    return trace
+
+
+def _layout(title: str, ylabel: str, xlabel: str = "t [s]") -> dict:
+    return {"title": {"text": title, "font": {"size": 14}},
+            "xaxis": {"title": {"text": xlabel}}, "yaxis": {"title": {"text": ylabel}},
+            "hovermode": "x", "legend": {"orientation": "h", "y": -0.28},
+            "margin": {"l": 60, "r": 20, "t": 36, "b": 70}}
+
+
+def _inputs_section(page: Page, folder: Path, man: dict | None) -> None:
+    page.section("Inputs and version", "inputs")
+    if man is None:
+        page.text(f"No {MANIFEST} of the output format here: the inputs are not recorded.",
+                  "note")
+        return
+    argv = man.get("argv") or []
+    rows = [[cell("command"), cell(f"finrocket-sim {man.get('command', '')}")],
+            [cell("command line"), _code(shlex.join(["finrocket-sim", *argv]))],
+            [cell("version"), cell(str(man.get("version", "-")))],
+            [cell("written (UTC)"), cell(str(man.get("written_utc", "-")))]]
+    for k, v in (man.get("settings") or {}).items():
+        rows.append([cell(f"setting {k}"), cell(json.dumps(v))])
+    page.table(["what", "value"], rows)
+    inputs = man.get("inputs") or []
+    if inputs:
+        page.table(["input file", "SHA-256"],
+                   [[cell(str(e.get("path", ""))), _code(e.get("sha256", "unreadable"))]
+                    for e in inputs])
+
+
+def _code(text: str) -> str:
+    return f"<td><code>{html.escape(text)}</code></td>"
+
+
+def _files_section(page: Page, folder: Path, man: dict | None) -> None:
+    page.section("Files", "files")
+    listed = {e["name"]: e for e in (man or {}).get("files", []) if isinstance(e, dict)}
+    names = sorted(set(listed) | {p.relative_to(folder).as_posix() for p in folder.rglob("*")
+                                  if p.is_file() and not p.name.startswith(".")
+                                  and p.parent == folder})
+    rows = []
+    for name in names:
+        if name == REPORT:
+            continue
+        e = listed.get(name, {})
+        size = e.get("bytes")
+        if size is None and (folder / name).is_file():
+            size = (folder / name).stat().st_size
+        rows.append([link_cell(name, name), number_cell(size)])
+    page.table(["file", "bytes"], rows)
+
+
+def _figures(page: Page, folder: Path, names: list[str], heading: str | None = None) -> None:
+    present = [n for n in names if (folder / n).is_file()]
+    if not present:
+        return
+    if heading:
+        page.add(f"<h3>{html.escape(heading)}</h3>")
+    page.add('<div class="grid">')
+    for name in present:
+        page.image(name, name)
+    page.add("</div>")
+
+
+def _json_rows(doc, prefix: str, key_prefix: str, rows: list, limit: int = 600) -> None:
+    """Rows (key, value) of a JSON document's leaves; long lists and matrices summarised."""
+    if len(rows) >= limit:
+        return
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            _json_rows(v, f"{prefix}.{k}" if prefix else str(k), key_prefix, rows, limit)
+        return
+    if isinstance(doc, list):
+        if doc and all(isinstance(v, list) for v in doc):
+            rows.append([cell(prefix), cell(f"{len(doc)} x {len(doc[0])} matrix")])
+        elif len(doc) <= 8 and all(not isinstance(v, (dict, list)) for v in doc):
+            rows.append([cell(prefix), cell(", ".join(fmt(v) for v in doc) or "(none)")])
+        elif all(isinstance(v, dict) for v in doc) and len(doc) <= 20:
+            for i, v in enumerate(doc):
+                _json_rows(v, f"{prefix}[{i}]", key_prefix, rows, limit)
+        else:
+            rows.append([cell(prefix), cell(f"list of {len(doc)}")])
+        return
+    if isinstance(doc, (int, float)) and not isinstance(doc, bool):
+        rows.append([cell(prefix), number_cell(doc, f"{key_prefix}:{prefix}")])
+    else:
+        rows.append([cell(prefix), cell(fmt(doc) if doc is not None else "-")])
+
+
+def _json_section(page: Page, folder: Path, skip: tuple[str, ...] = ()) -> None:
+    for path in sorted(folder.glob("*.json")):
+        if path.name in (MANIFEST, *skip):
+            continue
+        doc = _read_json(path)
+        if doc is None:
+            continue
+        rows: list = []
+        _json_rows(doc, "", path.name, rows)
+        page.section(path.name, path.stem)
+        page.table(["key", "value"], rows, scroll=len(rows) > 40)
+
+
+# -- run ---------------------------------------------------------------------------------
+def _run_page(page: Page, folder: Path, man: dict | None) -> None:
+    s = _read_json(folder / "summary.json")
+    if s is None:
+        page.text("summary.json is missing or unreadable.", "bad")
+        return
+    page.section("The run", "run")
+    facts = [("scenario", s.get("scenario")), ("preset", s.get("preset")),
+             ("config", s.get("config")), ("duration [s]", s.get("duration_s")),
+             ("sample rate [Hz]", s.get("sample_rate_hz")), ("seed", s.get("seed")),
+             ("mean air speed [m/s]", s.get("mean_air_speed_m_s"))]
+    keys = ["scenario", "preset", "config", "duration_s", "sample_rate_hz", "seed",
+            "mean_air_speed_m_s"]
+    page.table(["what", "value"],
+               [[cell(k), number_cell(v, f"summary.json:{key}") if isinstance(v, (int, float))
+                 else cell(str(v))] for (k, v), key in zip(facts, keys, strict=True)])
+
+    page.section("Step figures per backend and axis", "metrics")
+    head = ["backend", "axis", "signal", "peak", "peak time [s]", "steady state",
+            "overshoot [%]", "rise time [s]", "settling time [s]"]
+    rows, classes = [], []
+    for name, b in s["backends"].items():
+        for axis, a in b["axes"].items():
+            k = f"summary.json:backends.{name}.axes.{axis}"
+            rows.append([cell(name), cell(axis), cell(f"{a['signal']}")]
+                        + [number_cell(a.get(f), f"{k}.{f}") for f in
+                           ("peak", "peak_time_s", "steady_state", "overshoot_pct",
+                            "rise_time_s", "settling_time_s")])
+            classes.append("" if a.get("excited") else "off")
+    page.table(head, rows, row_class=classes)
+    page.text("Grey rows: axes the run did not excite (no step figures).", "note")
+
+    comp = s.get("comparison")
+    if comp:
+        page.section(f"Differences against {comp['reference']}", "differences")
+        rows, classes = [], []
+        for model, axes in comp["models"].items():
+            for axis, signals in axes.items():
+                for col, c in signals.items():
+                    k = f"summary.json:comparison.models.{model}.{axis}.{col}"
+                    rows.append([cell(model), cell(axis), cell(col), cell(c.get("unit", ""))]
+                                + [number_cell(c.get(f), f"{k}.{f}") for f in
+                                   ("nrmse_fit_pct", "peak_error", "rms_error")])
+                    classes.append("" if c.get("excited") else "off")
+        page.table(["model", "axis", "signal", "unit", "NRMSE fit [%]", "peak error",
+                    "RMS error"], rows, row_class=classes)
+
+    tracking = {n: b["tracking"] for n, b in s["backends"].items() if b.get("tracking")}
+    if tracking:
+        page.section("Reference tracking (closed loop)", "tracking")
+        fields = ("reference_final", "steady_state", "steady_state_error", "max_abs_error",
+                  "rms_error", "overshoot_pct", "settling_time_s")
+        rows = []
+        for name, axes in tracking.items():
+            for axis, tr in axes.items():
+                k = f"summary.json:backends.{name}.tracking.{axis}"
+                rows.append([cell(name), cell(axis), cell(tr.get("unit", ""))]
+                            + [number_cell(tr.get(f), f"{k}.{f}") for f in fields])
+        page.table(["backend", "axis", "unit", "reference final", "steady state",
+                    "steady-state error", "max |error|", "RMS error", "overshoot [%]",
+                    "settling time [s]"], rows)
+
+    notes = [(n, note) for n, b in s["backends"].items() for note in b.get("notes", [])]
+    page.section("What each backend models and leaves out", "notes")
+    rows = []
+    for name, b in s["backends"].items():
+        for k, v in (b.get("meta") or {}).items():
+            rows.append([cell(name), cell(k), cell(json.dumps(v) if isinstance(v, (dict, list))
+                                                   else fmt(v))])
+    page.table(["backend", "setting", "value"], rows)
+    for name, note in notes:
+        page.text(f"{name}: {note}", "note")
+
+    _video_section(page, folder, s)
+    _run_plots(page, folder, list(s["backends"]), s)
+
+
+def _video_section(page: Page, folder: Path, s: dict) -> None:
+    video = s.get("video")
+    if not video:
+        return
+    page.section("Video", "video")
+    if video.get("error"):
+        page.text(f"The video was not made: {video['error']}", "bad")
+        return
+    path = Path(video["path"])
+    inside = next((c for c in (folder / path.name, folder / path) if c.is_file()), None)
+    if inside is None:
+        page.text(f"The video was written outside this folder: {video['path']}", "note")
+        return
+    page.video(inside.relative_to(folder).as_posix())
+    page.text(f"{video.get('frames')} frames, {video.get('width')}x{video.get('height')} at "
+              f"{fmt(video.get('fps'))} fps, camera {video.get('camera')}", "note")
+
+
+def _run_plots(page: Page, folder: Path, backends: list[str], s: dict) -> None:
+    data = {}
+    for name in backends:
+        try:
+            data[name] = read_columns(folder / f"{name}.csv")
+        except (OSError, ValueError) as exc:
+            page.text(f"{name}.csv could not be read: {exc}", "bad")
+    if not data:
+        return
+    for axis, cols in AXIS_COLUMNS.items():
+        excited = any(s["backends"][n]["axes"].get(axis, {}).get("excited") for n in data)
+        page.section(f"{axis.capitalize()}" + ("" if excited else " (not excited)"), axis)
+        page.add('<div class="grid">')
+        for what, label in (("angle", cols["label"]), ("rate", cols["rate_label"])):
+            col = cols[what]
+            unit = "deg/s" if col.endswith("_deg_s") else "deg"
+            traces = [_line(d["t_s"], d[col], name) for name, d in data.items() if col in d]
+            for name, d in data.items():
+                ref = cols["ref"]
+                if what == "angle" and ref in d and not ref.endswith("_deg_s"):
+                    traces.append(_line(d["t_s"], d[ref], f"reference ({name})", dash="dash"))
+                    break
+                if what == "rate" and ref in d and ref.endswith("_deg_s"):
+                    traces.append(_line(d["t_s"], d[ref], f"reference ({name})", dash="dash"))
+                    break
+            if traces:
+                page.plot(traces, _layout(f"{axis}: {col}", f"{label} [{unit}]"))
+        errors = [_line(d["t_s"], d[cols["err"]], f"error ({name})")
+                  for name, d in data.items() if cols["err"] in d]
+        errors += [_line(d["t_s"], d[cols["cmd"]], f"command {cols['cmd']} ({name})",
+                         dash="dot") for name, d in data.items() if cols["cmd"] in d]
+        if errors:
+            page.plot(errors, _layout(f"{axis}: tracking error and channel command", "[deg]"))
+        page.add("</div>")
+    page.section("Fins", "fins")
+    page.add('<div class="grid">')
+    traces = [_line(d["t_s"], d[c], f"{c} ({name})") for name, d in data.items()
+              for c in FIN_COMMANDS if c in d]
+    if traces:
+        page.plot(traces, _layout("fin commands δ1..δ4", "δ [deg]"))
+    traces = [_line(d["t_s"], d[c], f"{c} ({name})") for name, d in data.items()
+              for c in FIN_ANGLES if c in d]
+    if traces:
+        page.plot(traces, _layout("fin angles (servo output)", "fin [deg]"))
+    traces = [_line(d["t_s"], d[c], f"{c} ({name})") for name, d in data.items()
+              for c in AIR if c in d]
+    if traces:
+        page.plot(traces, _layout("air speed and wind", "[m/s]"))
+    page.add("</div>")
+
+
+# -- compare, rig replay -----------------------------------------------------------------
+TABLE_ROWS = (("Yhat_p", "model peak Ŷp"), ("Y_p", "reference peak Yp"),
+              ("Yhat_s", "model steady state Ŷs"), ("Y_s", "reference steady state Ys"),
+              ("e_p", "peak error ep"), ("e_m", "RMS error em"),
+              ("fit_mean_pct", "fit, mean [%]"), ("fit_low_pct", "fit, low [%]"),
+              ("nrmse_fit_pct", "NRMSE fit [%]"))
+
+
+def _compare_page(page: Page, folder: Path, man: dict | None) -> None:
+    t = _read_json(folder / "table.json")
+    if t is None:
+        page.text("table.json is missing or unreadable.", "bad")
+        return
+    ref = t["reference"]
+    page.section("Table 1", "table1")
+    page.text(f"Reference Y: {ref['label']} ({ref.get('kind')}, {ref.get('source')}); grid: "
+              f"{t['grid'].get('n_samples')} samples over [{fmt(t['grid'].get('t_start_s'))}, "
+              f"{fmt(t['grid'].get('t_end_s'))}] s.")
+    for axis, a in t["axes"].items():
+        models = list(a["models"])
+        page.add(f"<h3>{html.escape(axis)} ({html.escape(a['signal'])}, "
+                 f"{html.escape(a['unit'])})</h3>")
+        rows = [[cell(label)] + [number_cell(a["models"][m].get(key),
+                                             f"table.json:axes.{axis}.models.{m}.{key}")
+                                 for m in models] for key, label in TABLE_ROWS]
+        page.table(["quantity", *models], rows)
+        for note in a.get("notes", []):
+            page.text(note, "note")
+    for note in t.get("notes", []):
+        page.text(note, "note")
+    defs = t.get("definitions") or {}
+    if defs:
+        page.table(["symbol", "definition"], [[cell(k), cell(v)] for k, v in defs.items()])
+    page.section("Fig. 7: the models over the reference", "fig7")
+    _compare_overlays(page, folder, t)
+    _figures(page, folder, sorted(p.name for p in folder.glob("*.png")), "Figures")
+
+
+def _source(folder: Path, source: str | None) -> Path | None:
+    """A source file named in table.json, as given or from the tree above the output."""
+    if not source:
+        return None
+    p = Path(source)
+    for candidate in (p, *(base / p for base in folder.parents)):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _compare_overlays(page: Page, folder: Path, t: dict) -> None:
+    entries = [t["reference"], *t["models"]]
+    data = {}
+    for e in entries:
+        path = _source(folder, e.get("source"))
+        if path is None:
+            continue
+        try:
+            cols = read_columns(path)
+        except (OSError, ValueError):
+            continue
+        if "t_s" in cols:
+            data[e["label"]] = cols
+    if len(data) < 2:
+        page.text("The compared files are not beside this output any more: the figures "
+                  "below are the command's own.", "note")
+        return
+    page.add('<div class="grid">')
+    for axis, a in t["axes"].items():
+        col = a["signal"]
+        traces = [_line(d["t_s"], d[col], label, **({"dash": "dash"}
+                                                     if label == t["reference"]["label"] else {}))
+                  for label, d in data.items() if col in d]
+        if traces:
+            page.plot(traces, _layout(f"{axis}: {col}", f"[{a['unit']}]"))
+    page.add("</div>")
+
+
+# -- sweep -------------------------------------------------------------------------------
+def _sweep_page(page: Page, folder: Path, man: dict | None) -> None:
+    s = _read_json(folder / "summary.json")
+    if s is None:
+        page.text("summary.json is missing or unreadable.", "bad")
+        return
+    page.section("The sweep", "sweep")
+    facts = ["runs", "diverged", "wall_s", "runs_per_s", "steps_per_s", "where"]
+    page.table(["what", "value"],
+               [[cell(k), number_cell(s.get(k), f"summary.json:{k}")
+                 if isinstance(s.get(k), (int, float)) else cell(str(s.get(k)))]
+                for k in facts if k in s])
+    command = shlex.join(["finrocket-sim", "sweep", str(s.get("source", "")), "--runs",
+                          str(s.get("runs"))])
+    page.add(f"<p>Reproduce: <code id=\"reproduce\">{html.escape(command)}</code></p>")
+    page.text("Every run's values are drawn up front by one generator seeded in the sweep "
+              "file, per quantity over all runs: run k of the table is run k of this command "
+              "line (with the same --runs), bit for bit.", "note")
+    targets = (s.get("targets") or {}).get("targets")
+    if targets:
+        page.section("Targets", "targets")
+        rows = [[cell(m), number_cell(v.get("limit"), f"summary.json:targets.targets.{m}.limit"),
+                 cell("|value|" if v.get("absolute") else "value"),
+                 number_cell(v.get("met"), f"summary.json:targets.targets.{m}.met"),
+                 number_cell(v.get("fraction_met"),
+                             f"summary.json:targets.targets.{m}.fraction_met")]
+                for m, v in targets.items()]
+        page.table(["metric", "limit", "bounds", "runs meeting it", "fraction"], rows)
+    page.section("Metrics over the runs", "metrics")
+    stats = ("mean", "std", "p5", "p50", "p95", "n")
+    rows = [[cell(m)] + [number_cell((v or {}).get(f), f"summary.json:metrics.{m}.{f}")
+                         for f in stats] for m, v in s.get("metrics", {}).items()]
+    page.table(["metric", *stats], rows)
+    try:
+        cols = read_columns(folder / "results.csv")
+    except (OSError, ValueError) as exc:
+        page.text(f"results.csv could not be read: {exc}", "bad")
+        cols = {}
+    metrics = [m for m in s.get("metrics", {}) if m in cols]
+    if metrics:
+        page.section("Histograms", "histograms")
+        page.add('<div class="grid">')
+        for m in metrics:
+            layout = _layout(m, "runs", m)
+            limit = (targets or {}).get(m, {}).get("limit")
+            if limit is not None:
+                layout["shapes"] = [{"type": "line", "xref": "x", "yref": "paper",
+                                     "x0": limit, "x1": limit, "y0": 0, "y1": 1,
+                                     "line": {"color": "#a01010", "dash": "dash"}}]
+                layout["title"]["text"] = f"{m} (target {fmt(limit)})"
+            page.plot([{"type": "histogram", "x": _rounded(cols[m]), "name": m}], layout,
+                      height=280)
+        page.add("</div>")
+    _figures(page, folder, ["envelope.png", "scatter.png"], "Envelope and scatter")
+    sampled = s.get("sampled") or {}
+    if sampled:
+        page.section("What varied", "sampled")
+        page.table(["quantity", "mean", "std"],
+                   [[cell(k), number_cell(v.get("mean"), f"summary.json:sampled.{k}.mean"),
+                     number_cell(v.get("std"), f"summary.json:sampled.{k}.std")]
+                    for k, v in sampled.items()])
+    if cols:
+        page.section("Runs (click a heading to sort)", "runs")
+        names = list(cols)
+        n = len(cols[names[0]])
+        diverged = cols.get("diverged")
+        rows = [[number_cell(_plain(cols[c][i])) for c in names] for i in range(n)]
+        classes = ["bad" if diverged is not None and diverged[i] else "" for i in range(n)]
+        page.table(names, rows, sortable=True, row_class=classes, scroll=True)
+
+
+def _plain(v: float):
+    """A CSV number as an int when it is one (run index, a flag), else the float."""
+    return int(v) if float(v).is_integer() and abs(v) < 2**53 else float(v)
+
+
+# -- design ------------------------------------------------------------------------------
+MARGINS = (("pm_deg", "phase margin [deg]"), ("wc_rad_s", "crossover [rad/s]"),
+           ("gm_db", "gain margin [dB]"), ("wpc_rad_s", "phase crossover [rad/s]"),
+           ("dm_ms", "delay margin [ms]"), ("peak_sensitivity", "peak sensitivity"),
+           ("disk_alpha", "disk margin α"))
+
+
+def _design_page(page: Page, folder: Path, man: dict | None) -> None:
+    d = _read_json(folder / "design.json")
+    if d is None:
+        page.text("design.json is missing or unreadable.", "bad")
+        return
+    page.section("Margins per loop", "margins")
+    rows = []
+    for plant, p in d.get("plants", {}).items():
+        for loop, m in p.get("loops", {}).items():
+            k = f"design.json:plants.{plant}.loops.{loop}"
+            rows.append([cell(plant), cell(loop)]
+                        + [number_cell(m.get(f), f"{k}.{f}") for f, _ in MARGINS])
+    page.table(["plant", "loop", *(label for _, label in MARGINS)], rows)
+    for plant, p in d.get("plants", {}).items():
+        rest = {k: v for k, v in p.items() if k != "loops"}
+        prows: list = []
+        _json_rows(rest, "", f"design.json:plants.{plant}", prows)
+        if prows:
+            page.add(f"<h3>{html.escape(plant)}: plant, closed loop and poles</h3>")
+            page.table(["key", "value"], prows, scroll=len(prows) > 40)
+    page.section("Bode and Nyquist per plant", "bode")
+    _figures(page, folder, sorted(p.name for p in folder.glob("*.png")))
+
+
+# -- everything else ---------------------------------------------------------------------
+def _files_page(page: Page, folder: Path, man: dict | None) -> None:
+    _figures(page, folder, sorted(p.name for p in folder.glob("*.png")), "Figures")
+    _json_section(page, folder)
+
+
+_BUILDERS = {"run": _run_page, "compare": _compare_page, "rig replay": _compare_page,
+             "sweep": _sweep_page, "design": _design_page}
+
+TITLES = {"run": "Run", "compare": "Comparison", "rig replay": "Rig replay",
+          "compare --paper": "The paper's numbers against the models", "sweep": "Sweep",
+          "design": "Controller design", "identify": "Identification",
+          "envelope": "Fidelity envelope", "analyze": "Linear analysis",
+          "linearize": "Linearization of the rig"}
+
+
+def build_page(folder: Path, command: str | None = None, *,
+               script_href: str | None = None, index_href: str | None = None) -> Page:
+    """The page of an output folder (``command``: as its manifest will say; read from the
+    manifest when None)."""
+    folder = Path(folder)
+    man = read_manifest(folder)
+    if command is None:
+        command = output_kind(folder)[0]
+    title = f"{TITLES.get(command, command or 'Output')}: {_display_name(folder)}"
+    page = Page(title, verdict(folder, command))
+    _BUILDERS.get(command, _files_page)(page, folder, man)
+    _inputs_section(page, folder, man)
+    _files_section(page, folder, man)
+    return page
+
+
+def _display_name(folder: Path) -> str:
+    name = folder.name
+    if ".partial-" in name:  # a staging folder: the final name
+        name = name[1:name.index(".partial-")]
+    return name
