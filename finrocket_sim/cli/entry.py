@@ -30,6 +30,7 @@ from finrocket_sim.cli import (
     model,
     params,
     regress,
+    report,
     rig,
     run,
     sweep,
@@ -41,7 +42,7 @@ from finrocket_sim.core.errors import exit_code
 
 #: every sub-command, in the order `--help` lists them
 COMMANDS = (params, analyze, linearize, bench, run, design, compare, synth_log, envelope, sweep,
-            identify, env, model, regress, rig)
+            identify, env, model, regress, report, rig)
 
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
 EXIT_TERMINATED = 143  # 128 + SIGTERM
@@ -123,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
     try:
         settle_gl_setting(renders=bool(getattr(args, "video", None)))
-        return args.run(args)
+        with report.pages_for_outputs():  # every output folder gets its report.html
+            return args.run(args)
     except (Exception, KeyboardInterrupt) as exc:
         code = exit_status(exc)
         if code is None:
