@@ -8,7 +8,9 @@
 With logs: output-error identification of the named parameters (`finrocket_sim.ident`);
 writes DIR/identify.json, DIR/identified.yaml (the preset with the estimates, ``source:
 identified``), DIR/overlay_<log>.png and DIR/correlation.png, and prints the estimates
-with their 95 % intervals, the correlation warnings and the fits before and after.
+with their 95 % intervals (and the effective samples and the white-residual half-width
+beside them, the figures of identify.json's ``uncertainty``), the correlation warnings
+and the fits before and after.
 
 With ``--paper``: the best `rig` parameter set for the paper's published observations
 (`finrocket_sim.ident.consistency`); writes DIR/paper_consistency.json and prints the
@@ -133,10 +135,17 @@ def run(args) -> int:
 
 def format_result(result) -> str:
     """The estimates, warnings, costs and fits as text."""
-    lines = [f"{'parameter':<24} {'initial':>12} {'estimate':>12} {'95 % CI +-':>12} unit"]
+    lines = [f"{'parameter':<24} {'initial':>12} {'estimate':>12} {'95 % CI +-':>12} "
+             f"{'white +-':>10} {'eff. samples':>12} unit"]
     for e in result.estimates:
         lines.append(f"{e.key:<24} {e.initial:>12.6g} {e.value:>12.6g} {e.ci95:>12.3g} "
-                     f"{e.unit}")
+                     f"{e.white_ci95:>10.3g} {e.effective_samples:>12.0f} {e.unit}")
+    lags = ", ".join(f"{lf.log.name} {lf.bandwidth}" for lf in result.logs
+                     if lf.bandwidth is not None)
+    lines.append(f"intervals: {result.intervals} over {result.samples} samples"
+                 + (f" (lags per log: {lags})" if lags else "")
+                 + ", plus each log's start from its first rows; 'white +-': the "
+                   "independent-residual formula alone")
     lines.append(f"cost {result.cost_before:.6g} -> {result.cost_after:.6g} "
                  f"(s^2 = {result.s2:.3g}, {result.nfev} batch evaluations)")
     for lf in result.logs:

@@ -26,17 +26,23 @@ share.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from finrocket_sim.ident.logdata import LogData
+from finrocket_sim.ident.logdata import OUTPUT_NAMES, LogData, euler_rates_from_body
 from finrocket_sim.ident.parameters import FreeParameter, cases_for
 from finrocket_sim.ident.residuals import axis_fits, channel_weights, weighted_error
 from finrocket_sim.ident.simulate import IMU_LAG_STEPS, simulate_log
-from finrocket_sim.ident.statistics import correlation_warnings, uncertainty
+from finrocket_sim.ident.statistics import (
+    LogBlock,
+    channel_noise,
+    correlation_warnings,
+    uncertainty,
+)
 from finrocket_sim.params.schema import Params
 
 __all__ = ["DIFF_STEP", "Estimate", "IdentResult", "LogFit", "identify"]
@@ -61,6 +67,12 @@ class Estimate:
     ci95: float
     lower: float
     upper: float
+    #: the half-width the white-residual formula alone would give (a reference)
+    white_ci95: float = math.nan
+    #: independent samples its variance is worth (`statistics`)
+    effective_samples: float = math.nan
+    #: the logs' starting states' share of its variance (0 to 1)
+    start_share: float = 0.0
 
     @property
     def at_bound(self) -> bool:
@@ -83,6 +95,10 @@ class LogFit:
     initial: np.ndarray | None = None
     #: (2, 3) their 95 % half-widths where estimated (a moving axis), else NaN
     initial_ci95: np.ndarray | None = None
+    #: (6,) lag-1 autocorrelation of each output's residual after the fit
+    residual_lag1: np.ndarray | None = None
+    #: lags of the Newey-West window over this log's rows (None: white intervals)
+    bandwidth: int | None = None
 
 
 @dataclass(frozen=True)
@@ -102,6 +118,9 @@ class IdentResult:
     message: str
     logs: tuple
     warnings: tuple = field(default_factory=tuple)
+    #: how the intervals were made (`statistics.METHODS`) and from how many samples
+    intervals: str = "white"
+    samples: int = 0
 
     @property
     def keys(self) -> list[str]:
@@ -124,8 +143,21 @@ class IdentResult:
                                   "ci95_half_width": e.ci95,
                                   "change_pct": (100.0 * (e.value / e.initial - 1.0)
                                                  if e.initial else None),
-                                  "bounds": [e.lower, e.upper], "at_bound": e.at_bound}
+                                  "bounds": [e.lower, e.upper], "at_bound": e.at_bound,
+                                  "effective_samples": e.effective_samples,
+                                  "white_ci95_half_width": e.white_ci95,
+                                  "start_share": e.start_share}
                           for e in self.estimates},
+            "uncertainty": {
+                "method": self.intervals,
+                "starts": "propagated from the rows each log's start is the mean of",
+                "samples": self.samples,
+                "effective_samples": {e.key: e.effective_samples for e in self.estimates},
+                "per_log": {lf.log.name: {
+                    "bandwidth_rows": lf.bandwidth,
+                    "residual_lag1": dict(zip(OUTPUT_NAMES, lf.residual_lag1.tolist(),
+                                              strict=True))}
+                    for lf in self.logs}},
             "correlation": {"keys": self.keys, "matrix": self.correlation.tolist()},
             **per_axis,
             "cost_before": self.cost_before,
@@ -203,6 +235,33 @@ class _Evaluator:
         h = np.full(z.size, self.h)
         return np.where(z + h > self.upper, -h, h)
 
+    def fixed_start(self, log: LogData) -> list[tuple[int, int]]:
+        """The start values of a log that the fit takes from its rows: (0 angle or 1 rate,
+        axis) of every axis that is not moving (a moving axis's start is estimated)."""
+        return [(kind, a) for a in range(3) if a not in log.moving_axes for kind in (0, 1)]
+
+    def start_jacobians(self, z: np.ndarray) -> list[np.ndarray]:
+        """Per log, (rows * 6, k) forward-difference Jacobian of its residual at z with
+        respect to its k `fixed_start` values [rad, rad/s]: one batch of 1 + k runs."""
+        out = []
+        h = self.h * NUISANCE_SCALE
+        for log, w, off in zip(self.logs, self.w, self.offsets, strict=True):
+            fixed = self.fixed_start(log)
+            k = 2 * len(log.moving_axes)
+            init = np.repeat(self.initial_state(log, off, z[None, off:off + k]),
+                             1 + len(fixed), axis=0)
+            for j, (kind, a) in enumerate(fixed, start=1):
+                init[j, kind, a] += h
+            values = np.repeat(z[None, :self.ng] * self.scale[:self.ng], 1 + len(fixed), 0)
+            cases = cases_for(self.free, self.base, values, base_speed=log.air_speed)
+            sims = simulate_log(log, cases, self.base, self.config, imu_lag_steps=self.lag,
+                                nthread=self.nthread, initial=init)
+            r0 = weighted_error(sims[0], log, w)
+            out.append(np.column_stack([(weighted_error(s, log, w) - r0) / h
+                                        for s in sims[1:]]) if fixed
+                       else np.zeros((r0.size, 0)))
+        return out
+
     def evaluate(self, z: np.ndarray, *, jacobian: bool = True):
         key = np.asarray(z, dtype=float).tobytes()
         hit = self._cache.get(key)
@@ -237,11 +296,36 @@ class _Evaluator:
         return entry
 
 
+def start_covariance(log: LogData, fixed: Sequence[tuple[int, int]], noise: np.ndarray,
+                     lag1: np.ndarray) -> np.ndarray:
+    """(k, k) covariance of a log's `fixed` start values (0 angle or 1 rate, axis) as the
+    log gives them: the mean of its first rows (`LogData.euler0`, `euler_rates0`).
+
+    noise: (6,) each output's deviation [rad, rad/s] (the fit's residual), lag1: (6,)
+    its lag-1 autocorrelation rho. N rows averaged count as N (1 - rho) / (1 + rho)
+    independent ones (an AR(1) noise's variance of a long mean; never more than N, at
+    least one row); the rates are the gyro's mean turned into gimbal rates
+    (`euler_rates_from_body`, linear in the body rates)."""
+    rows = log.start_rows if log.moving_axes else log.rest_rows
+    rho = np.clip(lag1, 0.0, 0.97)
+    var = noise ** 2 / np.maximum(rows * (1 - rho) / (1 + rho), 1.0)
+    body = np.column_stack([euler_rates_from_body(log.euler0, e) for e in np.eye(3)])
+    cov = np.zeros((2, 3, 2, 3))
+    cov[0, :, 0, :] = np.diag(var[:3])
+    cov[1, :, 1, :] = body @ np.diag(var[3:]) @ body.T
+    idx = [kind * 3 + a for kind, a in fixed]
+    return cov.reshape(6, 6)[np.ix_(idx, idx)]
+
+
 def identify(logs: Sequence[LogData], free: Sequence[FreeParameter], base: Params, *,
              config: str = "rig", weights: str = "noise", diff_step: float = DIFF_STEP,
-             imu_lag_steps: int = IMU_LAG_STEPS, max_nfev: int = 40, nthread: int = 0
-             ) -> IdentResult:
-    """Identify the free parameters from the logs (see the module docstring)."""
+             imu_lag_steps: int = IMU_LAG_STEPS, max_nfev: int = 40, nthread: int = 0,
+             intervals: str = "newey-west") -> IdentResult:
+    """Identify the free parameters from the logs (see the module docstring).
+
+    intervals: the noise's share of the covariance, ``newey-west`` (residuals that may be
+    correlated in time) or ``white`` (`statistics`); the starts' share is added to
+    either."""
     ev = _Evaluator(free, base, list(logs), config, weights, diff_step, imu_lag_steps,
                     nthread)
     z0 = ev.z0()
@@ -252,14 +336,28 @@ def identify(logs: Sequence[LogData], free: Sequence[FreeParameter], base: Param
                         ftol=1e-8, gtol=1e-8, max_nfev=max_nfev)
     z = sol.x
     r1, j1, sims1 = ev.evaluate(z)
-    unc = uncertainty(j1, r1, ev.scale)
+    blocks, start = [], 0
+    for log, w, j0 in zip(ev.logs, ev.w, ev.start_jacobians(z), strict=True):
+        n = len(log) * 6
+        rms, lag1 = channel_noise(r1[start:start + n], 6)
+        blocks.append(LogBlock(first=start, rows=len(log), channels=6, start_jacobian=j0,
+                               start_covariance=start_covariance(log, ev.fixed_start(log),
+                                                                 rms / w, lag1)))
+        start += n
+    unc = uncertainty(j1, r1, ev.scale, method=intervals, logs=blocks)
     estimates = tuple(Estimate(key=fp.key, unit=fp.unit, initial=fp.initial,
                                value=float(z[i] * ev.scale[i]), ci95=float(unc.ci95[i]),
-                               lower=fp.lower, upper=fp.upper) for i, fp in enumerate(free))
+                               lower=fp.lower, upper=fp.upper,
+                               white_ci95=float(unc.white_ci95[i]),
+                               effective_samples=float(unc.effective_samples[i]),
+                               start_share=float(unc.start_share[i]))
+                      for i, fp in enumerate(free))
     ng = len(free)
     correlation = unc.correlation[:ng, :ng]
     fits, start = [], 0
-    for log, s0, s1, off in zip(ev.logs, sims0, sims1, ev.offsets, strict=True):
+    bandwidths = unc.bandwidths or (None,) * len(ev.logs)
+    for log, s0, s1, off, lags in zip(ev.logs, sims0, sims1, ev.offsets, bandwidths,
+                                      strict=True):
         k = 2 * len(log.moving_axes)
         init = ev.initial_state(log, off, z[None, off:off + k])[0]
         init_ci = np.full((2, 3), np.nan)
@@ -271,7 +369,9 @@ def identify(logs: Sequence[LogData], free: Sequence[FreeParameter], base: Param
         start += n
         fits.append(LogFit(log=log, before=s0, after=s1, fit_before=axis_fits(s0, log, base),
                            fit_after=axis_fits(s1, log, base), cost_before=c0,
-                           cost_after=c1, initial=init, initial_ci95=init_ci))
+                           cost_after=c1, initial=init, initial_ci95=init_ci,
+                           residual_lag1=channel_noise(r1[start - n:start], 6)[1],
+                           bandwidth=lags))
     warnings = correlation_warnings([fp.key for fp in free], correlation)
     warnings += [f"{e.key} ended at a bound ({e.value:.6g} {e.unit}): its interval is not "
                  "valid; widen the bounds" for e in estimates if e.at_bound]
@@ -285,4 +385,5 @@ def identify(logs: Sequence[LogData], free: Sequence[FreeParameter], base: Param
                        correlation=correlation, cost_before=0.5 * float(r0 @ r0),
                        cost_after=0.5 * float(r1 @ r1), s2=unc.s2, dof=unc.dof,
                        nfev=ev.nfev, success=bool(sol.success), message=str(sol.message),
-                       logs=tuple(fits), warnings=tuple(warnings))
+                       logs=tuple(fits), warnings=tuple(warnings), intervals=intervals,
+                       samples=unc.samples)
