@@ -9,6 +9,7 @@ import os
 from pathlib import Path
 
 from finrocket_sim.core.errors import CheckFailed, UserError
+from finrocket_sim.core.outputs import check_replaceable
 
 __all__ = ["AIR_SPEED_M_S", "SEED_MAX", "CheckFailed", "OneLineParser", "UserError",
            "check_range", "choice_list", "ensure_out_dir", "in_range", "positive_float",
@@ -82,9 +83,7 @@ def check_range(option: str, value, lo: float | None = None, hi: float | None = 
 def writable_file(path: str | Path, option: str) -> Path:
     """Check, before any work, that a file can be created at path (a video, a log): its
     folder exists or can be made, it is not a folder, and a file can be written there."""
-    path = Path(path)
-    if path.is_dir():
-        raise UserError(f"{option} {path} is a directory; give a file name")
+    path = check_replaceable(path, option)
     parent = path.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)

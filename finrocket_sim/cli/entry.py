@@ -38,7 +38,7 @@ from finrocket_sim.cli import (
 )
 from finrocket_sim.cli.common import OneLineParser
 from finrocket_sim.cli.gl_setting import settle_gl_setting
-from finrocket_sim.core.errors import exit_code
+from finrocket_sim.core.errors import describe_os_error, exit_code
 
 #: every sub-command, in the order `--help` lists them
 COMMANDS = (params, analyze, linearize, bench, run, design, compare, synth_log, envelope, sweep,
@@ -80,11 +80,9 @@ def exit_status(exc: BaseException) -> int | None:
     if code is not None:
         kind = "check failed" if code == 1 else "error"
         message = f"{kind}: {exc}"
-    elif isinstance(exc, OSError):  # an output path the user chose cannot be written
+    elif isinstance(exc, OSError):  # a file, a disk or a network the command needed failed
         code = 2
-        where = f" {exc.filename}" if exc.filename else ""
-        message = (f"error: cannot write{where}: {exc.strerror or exc}; choose a writable "
-                   "--out folder (or file) that is not an existing file")
+        message = f"error: {describe_os_error(exc)}"
     elif isinstance(exc, KeyboardInterrupt):
         code, message = EXIT_INTERRUPTED, "interrupted"
     elif isinstance(exc, Terminated):

@@ -20,6 +20,7 @@ import tempfile
 from pathlib import Path
 
 from finrocket_sim.cli.common import UserError
+from finrocket_sim.core.outputs import check_replaceable
 
 __all__ = ["register", "run", "write_atomically"]
 
@@ -51,6 +52,7 @@ def write_atomically(path: Path, text: str) -> None:
     """
     if path.is_dir():
         raise UserError(f"--out {path} is a folder; give the path of the .xml file to write")
+    check_replaceable(path)
     folder = path.parent
     try:
         folder.mkdir(parents=True, exist_ok=True)

@@ -18,6 +18,7 @@ from pathlib import Path
 from finrocket_sim.cli.common import ensure_out_dir, positive_int
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.outputs import read_manifest, writer_lock
 
 __all__ = ["register", "run"]
 
@@ -71,6 +72,20 @@ class Progress:
         self.stream.flush()
 
 
+def check_sweep_folder(out: Path) -> None:
+    """A sweep writes (and resumes) in place, so it takes an empty folder or one of its
+    own (its ``manifest.json`` or ``chunks/``), never the user's files or another
+    command's output (UserError before any work)."""
+    other = read_manifest(out)
+    if other is not None:
+        raise UserError(f"--out {out} holds the output of `finrocket-sim "
+                        f"{other.get('command')}`; choose another folder for `sweep`")
+    names = {p.name for p in out.iterdir()}
+    if names and not names & {"manifest.json", "chunks"}:
+        raise UserError(f"--out {out} already holds files that no finrocket-sim sweep wrote "
+                        "(no manifest.json or chunks/ there); choose a new or empty folder")
+
+
 def run(args) -> int:
     # mujoco and scipy: only a sweep that runs needs them
     from finrocket_sim.runs.sweep import execute, load_sweep
@@ -85,15 +100,18 @@ def run(args) -> int:
     sweep = load_sweep(args.file, runs=args.runs)
     scenario = sweep.scenario()
     out = Path(args.out) if args.out else Path("out") / "sweep" / sweep.name
-    ensure_out_dir(out)
-    summary = execute(sweep, scenario, out, scheduler=args.scheduler, workers=args.workers,
-                      nthread=args.threads or 0, resume=args.resume, progress=Progress())
-    if not args.no_plots:
-        # matplotlib: not with --no-plots
-        from finrocket_sim.report.sweep_plots import sweep_figures
+    with writer_lock(out, "sweep"):  # a second sweep into the same folder is refused
+        ensure_out_dir(out)
+        check_sweep_folder(out)
+        summary = execute(sweep, scenario, out, scheduler=args.scheduler,
+                          workers=args.workers, nthread=args.threads or 0,
+                          resume=args.resume, progress=Progress())
+        if not args.no_plots:
+            # matplotlib: not with --no-plots
+            from finrocket_sim.report.sweep_plots import sweep_figures
 
-        summary["plots"] = [str(p) for p in sweep_figures(sweep, out)]
-        jsonio.write_json(out / "summary.json", summary)
+            summary["plots"] = [str(p) for p in sweep_figures(sweep, out)]
+            jsonio.write_json(out / "summary.json", summary)
     if args.json:
         print(jsonio.dumps(summary, indent=2))
     else:

@@ -7,6 +7,14 @@ failed command leaves the previous output untouched and its staging folder remov
 folder that holds anything else (files without a ``manifest.json``, or another command's
 output) is never replaced: the command refuses it before doing any work.
 
+One writer at a time: a command holds ``out/run/.x.lock`` (an advisory ``flock``) from the
+moment it opens its staging folder to its swap, and a second command given the same
+folder is refused with one line naming the first (`writer_lock`). Only regular files are
+ever replaced (`check_replaceable`): a device, a FIFO or a folder at a file's path is
+refused before any work, so ``--out /dev/null`` never replaces ``/dev/null``. Temporary
+files of a killed command (``.name.partial-PID.mp4``) are removed by the next command that
+writes beside them (`staging_file`).
+
 ``manifest.json`` in every output folder says what was written (name, bytes, SHA-256),
 by which command and version, from which inputs, and whether it is complete; a reader
 (`read_manifest`, `check_input`) refuses an input its manifest calls incomplete.
@@ -15,6 +23,9 @@ by which command and version, from which inputs, and whether it is complete; a r
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
+import glob
 import hashlib
 import json
 import os
@@ -30,8 +41,9 @@ from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.version import __version__
 
-__all__ = ["MANIFEST", "OutputFolder", "check_input", "default_out", "read_manifest",
-           "replace_file", "safe_name", "staging_file"]
+__all__ = ["MANIFEST", "OutputFolder", "check_input", "check_replaceable", "default_out",
+           "read_manifest", "remove_dead_leftovers", "replace_file", "safe_name",
+           "staging_file", "writer_lock"]
 
 MANIFEST = "manifest.json"
 FORMAT = "finrocket-output-manifest"
@@ -91,6 +103,69 @@ def _signals_held():
     finally:
         if held:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+class writer_lock:  # noqa: N801  (used like a function: `with writer_lock(...)`)
+    """One writer per output folder: an exclusive ``flock`` on ``.NAME.lock`` beside it,
+    taken without waiting; a second writer gets a UserError naming the holder. The lock
+    ends with the process (a killed command holds nothing); the lock file is removed on
+    release (a writer that locked a file just removed retries on the new one)."""
+
+    def __init__(self, final: str | Path, command: str) -> None:
+        self.final = Path(final)
+        self.command = command
+        self.path = self.final.parent / f".{self.final.name}.lock"
+        self._fd: int | None = None
+
+    def acquire(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        while self._fd is None:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0),
+                         0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                holder = os.pread(fd, 200, 0).decode("utf-8", "replace").strip()
+                os.close(fd)
+                if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    raise
+                raise UserError(f"--out {self.final} is being written by another "
+                                f"finrocket-sim command ({holder or 'starting'}); wait for "
+                                "it to end or choose another --out folder") from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if not same:  # its holder removed it between our open and our lock
+                os.close(fd)
+                continue
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"pid {os.getpid()}, `{self.command}`\n".encode(), 0)
+            self._fd = fd
+
+    def release(self) -> None:
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                self.path.unlink()  # still locked: nobody holds the name meanwhile
+            os.close(self._fd)
+            self._fd = None
+
+    def __enter__(self) -> writer_lock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def check_replaceable(path: str | Path, what: str = "--out") -> Path:
+    """Refuse (UserError) a path that exists and is not a regular file: a device, a FIFO,
+    a socket or a folder is never replaced by a file (run as root, a rename would)."""
+    path = Path(path)
+    if path.exists() and not path.is_file():
+        kind = "a directory" if path.is_dir() else "not a regular file (a device, FIFO or socket)"
+        raise UserError(f"{what} {path} is {kind}; give the path of a regular file to write")
+    return path
 
 
 def read_manifest(folder: str | Path) -> dict | None:
@@ -154,6 +229,7 @@ class OutputFolder:
         self.settings = dict(settings or {})
         self.path: Path | None = None
         self.committed = False
+        self._lock = writer_lock(self.final, command)
         self._check_final()
 
     # -- before any work -------------------------------------------------------------
@@ -187,6 +263,8 @@ class OutputFolder:
         parent = self.final.parent
         try:
             parent.mkdir(parents=True, exist_ok=True)
+            self._lock.acquire()
+            self._check_final()  # again, under the lock: another writer may have finished
             self._recover(parent)
             self.path = parent / f".{self.final.name}{_PARTIAL}{os.getpid()}"
             if self.path.exists():
@@ -272,6 +350,7 @@ class OutputFolder:
                 os.replace(self.final, old)
             os.replace(self.path, self.final)
         shutil.rmtree(old, ignore_errors=True)
+        self._lock.release()
         self.committed = True
         return self.final
 
@@ -279,6 +358,7 @@ class OutputFolder:
         """Remove the staging folder; the previous output stays as it was."""
         if self.path is not None and self.path.exists():
             shutil.rmtree(self.path, ignore_errors=True)
+        self._lock.release()
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
@@ -289,13 +369,37 @@ class OutputFolder:
 
 def staging_file(final: str | Path) -> Path:
     """A temporary name beside ``final`` with the same suffix (an encoder may choose its
-    format by the suffix), for `replace_file` to rename into place."""
-    final = Path(final)
-    return final.with_name(f".{final.stem}{_PARTIAL}{os.getpid()}{final.suffix}")
+    format by the suffix), for `replace_file` to rename into place. Temporary files of the
+    same name left by a killed command (its PID no longer alive) are removed first."""
+    final = check_replaceable(final)
+    stem = f".{final.stem}{_PARTIAL}"
+    remove_dead_leftovers(final.parent, stem, final.suffix)
+    return final.with_name(f"{stem}{os.getpid()}{final.suffix}")
+
+
+def remove_dead_leftovers(folder: str | Path, prefix: str, suffix: str = "") -> None:
+    """Remove what killed processes left in ``folder`` under ``prefix`` + PID (+ anything
+    not starting with a digit) + ``suffix``: files and folders whose PID is not alive."""
+    with contextlib.suppress(OSError):
+        for p in Path(folder).glob(f"{glob.escape(prefix)}*{glob.escape(suffix)}"):
+            rest = p.name[len(prefix):len(p.name) - len(suffix)]
+            pid = re.match(r"\d+", rest)
+            if pid is None or _pid_alive(int(pid.group())) or p.is_symlink():
+                continue
+            if p.is_dir():
+                shutil.rmtree(p, ignore_errors=True)
+            else:
+                p.unlink(missing_ok=True)
 
 
 def replace_file(tmp: str | Path, final: str | Path) -> Path:
-    """Rename a finished temporary file onto its final name (atomic on one file system)."""
+    """Rename a finished temporary file onto its final name (atomic on one file system);
+    a final path that is not a regular file is refused and the temporary file removed."""
+    try:
+        check_replaceable(final)
+    except UserError:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     with _signals_held():
         os.replace(tmp, final)
     return Path(final)

@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from finrocket_sim.core.names import CONFIGS, FIN_NAMES, GIMBAL_JOINTS
+from finrocket_sim.nonlinear.engine_log import keep_engine_log_out_of_the_work_folder
 from finrocket_sim.nonlinear.plugins import AERO_PLUGIN, STRIBECK_PLUGIN, load_plugins
 from finrocket_sim.params.mass import FIN_SPAN_AXES, combine_parts, rocket_parts
 from finrocket_sim.params.schema import Params
@@ -41,6 +42,8 @@ MODELS_DIR = Path(__file__).resolve().parent / "models"  # package data
 _AXIS_JOINT = {"x": "roll", "y": "pitch", "z": "yaw"}
 _AXIS_VEC = {"x": [1.0, 0, 0], "y": [0, 1.0, 0], "z": [0, 0, 1.0]}
 FIN_THICKNESS = 0.003  # m, visual only: assumed (3 mm plate)
+
+keep_engine_log_out_of_the_work_folder()
 
 
 def model_path(scene: bool = False) -> Path:

@@ -30,6 +30,7 @@ configuration); the physics model and the scene model share their joints.
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -44,6 +45,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from finrocket_sim.core import jsonio
+from finrocket_sim.core.outputs import remove_dead_leftovers, staging_file
 
 if TYPE_CHECKING:  # the render child runs this file as a script, without the package
     from finrocket_sim.core.trajectory import FrameRecord
@@ -81,6 +83,9 @@ class VideoResult:
     def frames_per_second(self) -> float:
         """Rendering throughput (frames rendered and encoded per wall-clock second)."""
         return self.frames / self.seconds if self.seconds > 0 else math.inf
+
+
+_JOB_PREFIX = "finrocket_render_"  # + PID: a render's job folder in the temp folder
 
 
 def gl_candidates() -> list[str]:
@@ -157,11 +162,17 @@ def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str =
         qpos[:, j.qposadr[0]] = frames.qpos[:, k]
     path.parent.mkdir(parents=True, exist_ok=True)
     workers = max(1, min(int(workers or default_workers()), len(frames)))
-    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    partial = staging_file(path)
     errors = []
-    with tempfile.TemporaryDirectory(prefix="finrocket_render_") as tmp:
+    # job folders and partial videos of killed renders go at the next render
+    remove_dead_leftovers(tempfile.gettempdir(), _JOB_PREFIX)
+    with tempfile.TemporaryDirectory(prefix=f"{_JOB_PREFIX}{os.getpid()}_") as tmp:
         job = Path(tmp)
-        mujoco.mj_saveModel(model, str(job / "scene.mjb"), None)
+        scene = job / "scene.mjb"
+        mujoco.mj_saveModel(model, str(scene), None)
+        if not scene.is_file() or scene.stat().st_size == 0:  # MuJoCo only warns
+            raise OSError(errno.ENOSPC, "cannot write the scene for rendering (is the disk "
+                          "full?)", str(scene))
         np.save(job / "qpos.npy", qpos)
         (job / "job.json").write_text(jsonio.dumps({
             "camera": camera, "width": width, "height": height, "shadows": shadows,
@@ -172,6 +183,7 @@ def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str =
                 status, message, started = _render(job, gl, workers, partial, width, height,
                                                    frames.fps, len(frames), progress)
                 if status == 0:
+                    _check_video_file(partial, len(frames))
                     os.replace(partial, path)  # only a complete video replaces the old one
                     return VideoResult(path=path, frames=len(frames), gl_backend=gl,
                                        seconds=time.perf_counter() - t0, width=width,
@@ -186,6 +198,23 @@ def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str =
         "no OpenGL backend could render offscreen (" + "; ".join(errors) + "). Install "
         "Mesa's EGL (libegl1, libgl1-mesa-dri) or OSMesa (libosmesa6), or set MUJOCO_GL to "
         "a backend that works here")
+
+
+def _check_video_file(path: Path, frames: int) -> None:
+    """OSError unless the encoded file decodes to all its frames (an encoder that met a
+    full disk may exit cleanly with a cut file)."""
+    import imageio_ffmpeg
+
+    try:
+        decoded, _ = imageio_ffmpeg.count_frames_and_secs(str(path))
+    except (RuntimeError, OSError, ValueError) as exc:  # ffmpeg could not read it at all
+        decoded, why = 0, f" ({' '.join(str(exc).split())[:120]})"
+    else:
+        why = ""
+    if decoded != frames:
+        raise OSError(errno.EIO, f"the encoded video decodes to {decoded} of its {frames} "
+                      f"frames{why}; is the disk full? the earlier video, if any, is kept",
+                      str(path))
 
 
 def _worker_env(gl: str) -> dict:
@@ -220,7 +249,8 @@ def _render(job: Path, gl: str, workers: int, out: Path, width: int, height: int
         with (job / f"stderr_{gl}_{i}.txt").open("w") as err:
             procs.append(subprocess.Popen(
                 [sys.executable, "-c", boot, str(Path(__file__).resolve()), str(job), str(i),
-                 str(workers)], stdout=subprocess.PIPE, stderr=err, env=_worker_env(gl)))
+                 str(workers)], stdout=subprocess.PIPE, stderr=err, env=_worker_env(gl),
+                cwd=job))  # an engine log file, if any, lands in the job folder
     for p in procs:
         _grow_pipe(p.stdout)
     sink = None
