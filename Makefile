@@ -7,7 +7,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 BIN := $(VENV)/bin
 
-.PHONY: setup paper test test-slow clean
+.PHONY: setup paper test test-slow browser clean
 
 $(BIN)/finrocket-sim: pyproject.toml setup.py $(wildcard src/plugins/*.c src/plugins/*.h)
 	@echo "setup: creating the virtual environment $(VENV)"
@@ -33,12 +33,25 @@ paper: setup
 	    --out out/compare/paper_pitch_step
 	@echo "paper: our models next to the paper's published numbers -> out/compare/paper_table"
 	$(BIN)/finrocket-sim compare --paper
+	@echo "paper: the pages of every output and their index -> out/index.html"
+	$(BIN)/finrocket-sim report out
+	@echo "paper: open $(CURDIR)/out/index.html"
 
-test: setup
+# the report pages' browser tests use Debian's chromium: installed here when missing and
+# this is root with apt-get (under CI=true a failed install fails; elsewhere the tests skip)
+browser:
+	@if command -v chromium >/dev/null 2>&1; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "browser: installing Debian's chromium for the report pages' browser tests"; \
+	    { apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; } \
+	        >/dev/null || [ "$$CI" != true ]; \
+	else echo "browser: no chromium and not root: the browser tests will be skipped"; fi
+
+test: setup browser
 	$(BIN)/ruff check .
 	$(PY) -m pytest -m "not slow"
 
-test-slow: setup
+test-slow: setup browser
 	$(PY) -m pytest -m slow
 
 clean:

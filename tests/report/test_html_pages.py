@@ -1,0 +1,109 @@
+"""report.html in every output folder: written with the command's own files and listed in
+its manifest, showing the numbers of summary.json / table.json exactly, loading nothing but
+the one plotting script of its output tree; `finrocket-sim report` rebuilds them and the
+index. (The same pages in a real browser: test_html_browser.py.)"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+
+import pytest
+
+from finrocket_sim.cli.entry import main
+from finrocket_sim.report.html import INDEX, REPORT
+from finrocket_sim.report.html.assets import SCRIPT, plotly_js
+from tests.report.html_pages import make_outputs, page_cells, value_at
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory):
+    return make_outputs(tmp_path_factory.mktemp("pages"))
+
+
+def _sha(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.mark.parametrize("output", ["run/short_pitch", "compare/short_pitch"])
+def test_the_page_is_part_of_the_output_and_its_manifest(out, output):
+    folder = out / output
+    page = folder / REPORT
+    man = json.loads((folder / "manifest.json").read_text())
+    entry = {f["name"]: f for f in man["files"]}[REPORT]
+    assert entry["bytes"] == page.stat().st_size and entry["sha256"] == _sha(page)
+    assert man["complete"]
+
+
+@pytest.mark.parametrize("output, least", [("run/short_pitch", 30), ("compare/short_pitch", 9)])
+def test_every_number_shown_is_the_files_value(out, output, least):
+    folder = out / output
+    cells = [c for c in page_cells(folder / REPORT) if ":" in c[0]]
+    assert len(cells) >= least  # the tables are there (run: 2 backends x 3 axes x 6 figures)
+    for key, exact, shown in cells:
+        value = value_at(folder, key)
+        if value is None:
+            assert exact is None and shown == "-", key
+            continue
+        assert exact is not None and float(exact) == value, key  # the same float, exactly
+        # the text a person reads: the value to 4 significant digits (half a unit of the
+        # 4th digit apart at most)
+        if isinstance(value, float):
+            assert abs(float(shown) - value) <= 5e-4 * abs(value) + 1e-300, (key, shown)
+        else:
+            assert int(shown) == value
+
+
+def test_the_page_loads_only_the_trees_script(out):
+    # one copy of plotly.js per output tree, the installed plotly's bytes; the page names
+    # it relatively and names no other script, style sheet or network address
+    shared = out / SCRIPT
+    assert shared.read_bytes() == plotly_js().read_bytes()
+    for output in ("run/short_pitch", "compare/short_pitch"):
+        text = (out / output / REPORT).read_text()
+        sources = re.findall(r'<(?:script|img|video|link|iframe)[^>]*\b(?:src|href)="([^"]+)"',
+                             text)
+        assert sources[0] == f"../../{SCRIPT}"
+        assert all("://" not in s and not s.startswith("//") for s in sources), sources
+        assert not (out / output / SCRIPT).exists()
+
+
+def test_report_rebuilds_every_page_and_the_index(out, capsys):
+    page = out / "run" / "short_pitch" / REPORT
+    page.write_text("stale")
+    assert main(["report", str(out)]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == f"wrote {out / INDEX}"
+    assert page.read_text().startswith("<!doctype html>")
+    man = json.loads((page.parent / "manifest.json").read_text())
+    assert {f["name"]: f for f in man["files"]}[REPORT]["sha256"] == _sha(page)
+    index = (out / INDEX).read_text()
+    for output in ("run/short_pitch", "compare/short_pitch"):
+        assert f'href="{output}/{REPORT}"' in index
+    # the verdict of the run: the linear model's pitch fit from summary.json
+    fit = value_at(out / "run" / "short_pitch",
+                   "summary.json:comparison.models.linear.pitch.theta_deg.nrmse_fit_pct")
+    assert f"linear vs nonlinear pitch fit {fit:.3g} %" in index
+
+
+def test_a_page_that_cannot_be_built_costs_no_output(tmp_path, monkeypatch, capsys):
+    from finrocket_sim.report.html import pages
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no page today")
+
+    monkeypatch.setattr(pages, "build_page", broken)
+    monkeypatch.setattr("finrocket_sim.report.html.build_page", broken)
+    out = make_outputs(tmp_path, nonlinear=False)
+    folder = out / "run" / "short_pitch"
+    assert (folder / "linear.csv").is_file() and not (folder / REPORT).exists()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["finrocket-sim: warning: report.html not written (RuntimeError: no page "
+                   "today); the command's files are; `finrocket-sim report` builds it"]
+
+
+def test_report_refuses_a_tree_without_outputs(tmp_path, capsys):
+    assert main(["report", str(tmp_path)]) == 2
+    assert main(["report", str(tmp_path / "nowhere")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(line.startswith("finrocket-sim: error: ") for line in err)
