@@ -168,6 +168,10 @@ class LinearLaw:
 class Controller:
     """A `LinearLaw` behind the measurement, saturation, anti-windup and delay steps.
 
+    The rig's closed loops step it inside the engine (`engine_side`: the same steps in C,
+    src/plugins/controller.c, `finrocket_sim.runs.engine_loop`), other plants sample by
+    sample through `update`.
+
     fin_limit: per-fin command limit [rad] (None: none); channel_limits: (3,) limits of
     U_theta, U_psi, U_phi [rad] (None entries: none); resolve_roll: rotate the pitch and
     yaw commands into body axes by the measured roll (needed once the rocket rolls).
@@ -182,6 +186,9 @@ class Controller:
         self.channel_limits = np.array([math.inf if v is None else float(v) for v in lim])
         self.resolve_roll = bool(resolve_roll)
         self.reset()
+
+    #: the engine-side loop steps this law (a subclass that changes `update` must say False)
+    engine_side = True
 
     # --- timing ------------------------------------------------------------------------
     @property
@@ -223,14 +230,24 @@ class Controller:
         self.last = {}
 
     # --- stepping ----------------------------------------------------------------------
-    def _references(self, refs: dict | None, n: int) -> np.ndarray:
-        names = self.law.reference_names
-        refs = {} if refs is None else refs
+    @property
+    def reference_names(self) -> tuple:
+        """The references the controller tracks, in the order its law reads them."""
+        return self.law.reference_names
+
+    def check_references(self, refs) -> None:
+        """ControllerError unless every named reference is one the controller tracks."""
+        names = self.reference_names
         bad = [k for k in refs if k not in names]
         if bad:
             raise ControllerError(
                 f"controller '{self.name}' tracks {', '.join(names)}; it has no reference "
                 f"{', '.join(bad)} (roll mode '{self.law.roll_mode}')")
+
+    def _references(self, refs: dict | None, n: int) -> np.ndarray:
+        names = self.law.reference_names
+        refs = {} if refs is None else refs
+        self.check_references(refs)
         r = np.zeros((n, 3))
         for i, k in enumerate(names):
             if k in refs:

@@ -40,7 +40,8 @@ from finrocket_sim.nonlinear.imperfections import (
     slew_sequence,
 )
 from finrocket_sim.nonlinear.layout import RigLayout
-from finrocket_sim.nonlinear.model import build_model
+from finrocket_sim.nonlinear.model import build_model, build_spec
+from finrocket_sim.nonlinear.plugins import CONTROLLER_IO, CONTROLLER_PLUGIN
 from finrocket_sim.nonlinear.readouts import (
     STATE_SPEC,
     SimulationDiverged,
@@ -69,10 +70,20 @@ class BatchOutputs:
     imu_euler: np.ndarray  # (nsim, 3) IMU attitude (3-2-1) [rad], roll wrapped to +-pi
 
 
-def _engine_model(params: Params, config: str) -> mujoco.MjModel:
+def _engine_model(params: Params, config: str, law_state: int = 0) -> mujoco.MjModel:
     """The model a batch steps: the engine's sensors are off, since the read-outs come from
-    the returned state (`ImuSensors`); they do not act on the physics."""
-    m = build_model(params, config)
+    the returned state (`ImuSensors`); they do not act on the physics. law_state > 0: with
+    the engine-side loop (`CONTROLLER_PLUGIN`, that many plugin_state entries, and its
+    per-step user data)."""
+    if not law_state:
+        m = build_model(params, config)
+    else:
+        spec = build_spec(params, config)
+        spec.activate_plugin(CONTROLLER_PLUGIN)
+        law = spec.add_plugin(name="controller", plugin_name=CONTROLLER_PLUGIN, active=True)
+        law.config = {"nstate": str(int(law_state))}
+        spec.nuserdata = CONTROLLER_IO
+        m = spec.compile()
     m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     return m
 
@@ -130,11 +141,13 @@ class RigBatch:
             noise and range from its preset, and the model compiled from it, one per
             distinct preset object (runs given ``params`` itself run on the batch's model;
             see `Batch.set_models`). The physics time step must be the preset's.
+        law_state: plugin_state entries of the engine-side loop (0: none; see
+            `finrocket_sim.runs.engine_loop`): its models carry the controller plugin.
     """
 
     def __init__(self, params: Params, config: str = "ideal", nsim: int = 1, *,
                  nthread: int = 0, seeds=None, run_params=None, live: bool = False,
-                 scene: bool = False):
+                 scene: bool = False, law_state: int = 0):
         self.params = params
         self.config = config
         self.nsim = int(nsim)
@@ -142,8 +155,11 @@ class RigBatch:
             raise ValueError("a live rig is one simulation of its preset")
         # live: the engine's sensors stay on (a dm_control physics reads them) and the
         # scene (cameras, lights) can be built for rendering
+        if live and law_state:
+            raise ValueError("a live rig steps its controller from outside the engine")
+        self.law_state = int(law_state)
         self.model = (build_model(params, config, scene=scene) if live
-                      else _engine_model(params, config))
+                      else _engine_model(params, config, self.law_state))
         m = self.model
         runp = [params] * self.nsim if run_params is None else list(run_params)
         if len(runp) != self.nsim:
@@ -154,8 +170,8 @@ class RigBatch:
         if any(q is not params for q in runp):
             # one model per distinct preset: runs that share one share its model
             compiled = {id(params): self.model}
-            models = [compiled.get(id(q)) or compiled.setdefault(id(q), _engine_model(q, config))
-                      for q in runp]
+            models = [compiled.get(id(q)) or compiled.setdefault(
+                id(q), _engine_model(q, config, self.law_state)) for q in runp]
         # per-run models: one MjData per simulation (persistent). The plugins keep their
         # parsed configuration in the MjData, so a data shared across models parses it
         # again at every switch between runs; persistent data costs ~0.2 MB a run and
@@ -173,6 +189,11 @@ class RigBatch:
         self._qvel = self.batch.bind("qvel")
         self._ctrl = self.batch.bind("ctrl")
         self._plugin_state = self.batch.bind("plugin_state")
+        if self.law_state:
+            law = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_PLUGIN, "controller")
+            adr = int(m.plugin_stateadr[law])
+            self._law = slice(adr, adr + int(m.plugin_statenum[law]))
+            self._userdata = self.batch.bind("userdata")
         self.layout = lay = RigLayout.of(m)
         self._hinge_qpos, self._hinge_dof = lay.hinge_qpos, lay.hinge_dof
         self._act, self._fin_qpos = lay.actuators, lay.fin_qpos
@@ -325,8 +346,16 @@ class RigBatch:
                                     qvel.reshape(-1, qvel.shape[-1]))[0]
             self._imu_delay.record_sequence(sd.reshape(self.nsim, last, -1))
         self.steps += nstep
+        self._mark_diverged(rec[clock], strict)
+        if record:
+            return rec["qpos"], rec["qvel"]
+        return None
+
+    def _mark_diverged(self, clock: np.ndarray, strict: bool) -> None:
+        """After an engine call: mark the simulations that diverged (the recorded clock
+        (nsim, nstep, 1)); strict raises SimulationDiverged naming them."""
         # the engine stops a simulation whose warning counters rise: its clock falls behind
-        stopped = rec[clock][:, -1, 0] < self.time - 0.5 * self._dt
+        stopped = clock[:, -1, 0] < self.time - 0.5 * self._dt
         self.diverged |= stopped | ~self._finite() | self._warned()
         if strict and np.any(self.diverged):
             ids = np.flatnonzero(self.diverged)
@@ -334,9 +363,43 @@ class RigBatch:
                 f"simulation(s) {', '.join(map(str, ids[:10]))}"
                 f"{' ...' if ids.size > 10 else ''} diverged (non-finite state or a MuJoCo "
                 f"warning) by t = {self.time:.4f} s")
-        if record:
-            return rec["qpos"], rec["qvel"]
-        return None
+
+    # --- the engine-side loop --------------------------------------------------------
+    def start_law(self, state: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+        """Hand the engine-side loop its state ((nsim, law_state), `engine_loop` layout) and
+        the user data of the state now ((nsim, CONTROLLER_IO)); it acts at once (a forward
+        pass: no step). Returns the user data it wrote (nsim, CONTROLLER_IO)."""
+        self._plugin_state[:, self._law] = state
+        self._userdata[:] = inputs
+        self.batch.forward()
+        return self._userdata.copy()
+
+    def law_state_now(self) -> np.ndarray:
+        """(nsim, law_state) the engine-side loop's state now (a copy)."""
+        return self._plugin_state[:, self._law].copy()
+
+    def advance_law(self, inputs: np.ndarray, *, strict: bool = True) -> tuple:
+        """Advance every simulation inputs.shape[1] physics steps under the engine-side loop,
+        in one engine call: the (nsim, nstep, CONTROLLER_IO) user data of each step (the
+        draws and references of the state it reaches) set before it, the loop's commands
+        written by the loop. Returns the states after every step (qpos (nsim, nstep, nq),
+        qvel (nsim, nstep, nv)) and the user data the loop wrote (nsim, nstep, IO).
+        Divergence as in `advance`."""
+        nstep = inputs.shape[1]
+        self.diverged |= ~self._finite()
+        clock = mujoco.mjtState.mjSTATE_TIME
+        rec = self.batch.rollout(nstep, control=inputs,
+                                 control_spec=mujoco.mjtState.mjSTATE_USERDATA,
+                                 record=[clock, "qpos", "qvel", "userdata"])
+        self.steps += nstep
+        self._mark_diverged(rec[clock], strict)
+        return rec["qpos"], rec["qvel"], rec["userdata"]
+
+    def end_law(self, command: np.ndarray) -> None:
+        """The engine-side loop is over: the servos hold `command` (nsim, 4) [rad] and the
+        plugin stops acting (its state stays readable)."""
+        self._command = np.array(command, dtype=float)
+        self._plugin_state[:, self._law.start] = 0.0
 
     # --- read-outs -------------------------------------------------------------------
     def gimbal(self) -> tuple[np.ndarray, np.ndarray]:

@@ -2,7 +2,8 @@
 
 The plugins are implemented in C (``src/plugins/``: one file per plugin, their shared config
 code, the registration) and built by ``pip install`` into ``finrocket_sim/_plugins*.so``. Two
-passive-force plugins are registered:
+passive-force plugins are registered, and the engine-side controller (``finrocket.controller``,
+`finrocket_sim.runs.engine_loop`):
 
 ``finrocket.aero`` (:data:`AERO_PLUGIN`)
     Aerodynamics of the four-fin rocket. The instance is attached to the rocket body
@@ -34,6 +35,8 @@ import mujoco
 __all__ = [
     "AERO_PLUGIN",
     "STRIBECK_PLUGIN",
+    "CONTROLLER_PLUGIN",
+    "CONTROLLER_IO",
     "AERO_STATE",
     "AERO_NSTATE",
     "AERO_WIND",
@@ -53,6 +56,10 @@ __all__ = [
 
 AERO_PLUGIN = "finrocket.aero"
 STRIBECK_PLUGIN = "finrocket.stribeck"
+#: the engine-side sampled-data loop (src/plugins/controller.c; its layouts in controller.h,
+#: mirrored by finrocket_sim.runs.engine_loop); needs CONTROLLER_IO user data entries
+CONTROLLER_PLUGIN = "finrocket.controller"
+CONTROLLER_IO = 35
 
 #: plugin_state layout of one ``finrocket.aero`` instance (world-frame wind [m/s], then scales)
 AERO_STATE: tuple[str, ...] = (
@@ -168,7 +175,7 @@ def plugin_library_path() -> str:
 
 
 def load_plugins() -> str:
-    """Register ``finrocket.aero`` and ``finrocket.stribeck`` with MuJoCo (idempotent).
+    """Register the finrocket plugins with MuJoCo (idempotent).
 
     Returns the path of the loaded library. Raises RuntimeError if it is missing.
     """
@@ -181,7 +188,8 @@ def load_plugins() -> str:
                 # a model that declares both plugins (no instances) compiles only if registered
                 mujoco.MjModel.from_xml_string(
                     f'<mujoco><extension><plugin plugin="{AERO_PLUGIN}"/>'
-                    f'<plugin plugin="{STRIBECK_PLUGIN}"/></extension></mujoco>'
+                    f'<plugin plugin="{STRIBECK_PLUGIN}"/><plugin plugin="{CONTROLLER_PLUGIN}"/>'
+                    '</extension></mujoco>'
                 )
             except Exception as exc:
                 raise RuntimeError(

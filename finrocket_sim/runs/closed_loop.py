@@ -45,6 +45,7 @@ from finrocket_sim.core.columns import (
 )
 from finrocket_sim.core.trajectory import FrameRecord, Trajectory
 from finrocket_sim.params.schema import Params
+from finrocket_sim.runs.engine_loop import state_size
 from finrocket_sim.runs.loop import (
     Actuator,
     LinearPlant,
@@ -83,11 +84,12 @@ def run_closed_loop(controller: Controller, params: Params, plant: str = "linear
 
 
 def fly_scenario(scenario: Scenario, backend: str = "linear", *, fps: float | None = None,
-                 progress=None) -> tuple[Trajectory, FrameRecord | None]:
+                 progress=None, engine: bool = True) -> tuple[Trajectory, FrameRecord | None]:
     """Fly a closed-loop scenario on the ``linear`` or ``nonlinear`` backend.
 
     fps: also record the rig's pose at frame times k / fps (nonlinear only), between the
-    same physics steps as without recording. Returns (trajectory, frames or None).
+    same physics steps as without recording; engine: see `_fly`. Returns (trajectory,
+    frames or None).
     """
     # MuJoCo's SimulationDiverged: the nonlinear backend imports the simulator anyway
     from finrocket_sim.nonlinear.readouts import SimulationDiverged
@@ -107,7 +109,7 @@ def fly_scenario(scenario: Scenario, backend: str = "linear", *, fps: float | No
             disturbance=scenario.fin_commands(times) + np.asarray(scenario.fin_bias),
             air=air, seed=imu_seed,
             initial=scenario.initial, speed=scenario.mean_air_speed(), fps=fps,
-            progress=progress, scenario=scenario)
+            progress=progress, scenario=scenario, engine=engine)
     except SimulationDiverged as exc:
         raise SimulationDiverged(f"scenario '{scenario.name}', {backend} backend "
                                  f"({plant}), closed loop: {exc}") from exc
@@ -124,10 +126,11 @@ def _fly(controller: Controller, params: Params, plant: str, *, duration: float,
          sample_period: float, references=(), disturbance=None, air=None, seed: int = 0,
          initial: InitialState | None = None, speed: float | None = None,
          actuator: Actuator | None = None, fps: float | None = None, progress=None,
-         scenario: Scenario | None = None):
+         scenario: Scenario | None = None, engine: bool = True):
     """One closed-loop run through the one loop (`finrocket_sim.runs.loop`): (columns,
     meta, frames). scenario, when given, supplies the rig run (its draws: scales, fin bias,
-    computation delay, IMU seed)."""
+    computation delay, IMU seed). engine: on the rig, the loop inside the engine where the
+    controller allows it (`finrocket_sim.runs.engine_loop`); False: sample by sample."""
     initial = InitialState() if initial is None else initial
     ts = params.simulation.timestep
     timing = Timing(timestep=ts, controller_steps=controller.steps_per_sample(ts),
@@ -155,8 +158,11 @@ def _fly(controller: Controller, params: Params, plant: str, *, duration: float,
             if fps * ts > 1.0:
                 raise ValueError(f"fps {fps:g} exceeds the physics rate {1 / ts:g} Hz")
             fidx, fsteps = frame_steps(duration, fps, ts)
+        law_state = (state_size(controller, timing.controller_steps, int(extra[0]), params)
+                     if engine and actuator is None and controller.engine_side else 0)
         plant_ = RigPlant([run], config=plant, air=None if air is None else air[None],
-                          nthread=1, frame_steps=None if fps is None else fsteps)
+                          nthread=1, frame_steps=None if fps is None else fsteps,
+                          law_state=law_state)
     rec = fly(plant_, controller, timing, references=refs, disturbance=dist[None],
               transport_steps=extra, actuator=actuator, progress=progress)
     log = {k: v[0] for k, v in rec.log.items()}

@@ -57,7 +57,7 @@ from finrocket_sim.params.schema import Params
 from finrocket_sim.runs.scenario import InitialState, Scenario
 
 __all__ = ["ClockSampler", "LinearPlant", "LoopRecord", "Plant", "RigPlant", "RigRun",
-           "Timing", "fly", "trajectory_columns", "transport_steps"]
+           "Timing", "fly", "in_engine", "trajectory_columns", "transport_steps"]
 
 _S = {n: i for i, n in enumerate(STATE_NAMES)}
 _ANG = [_S["phi"], _S["theta"], _S["psi"]]
@@ -162,6 +162,8 @@ class LoopRecord:
     log: dict
     controller_fins: np.ndarray
     diverged: np.ndarray
+    #: (nsim,) runs whose compiled controller returned a bad command (fins neutral since)
+    faulted: np.ndarray | None = None
 
 
 def fly(plant: Plant, controller: Controller, timing: Timing, *, references: dict,
@@ -183,6 +185,11 @@ def fly(plant: Plant, controller: Controller, timing: Timing, *, references: dic
     dist = (np.zeros((1, n, 4)) if disturbance is None
             else np.asarray(disturbance, dtype=float).reshape(-1, n, 4))
     controller.reset(batch=nsim)
+    if actuator is None and in_engine(plant, controller, timing, extra):
+        from finrocket_sim.runs.engine_loop import fly_in_engine  # the rig's engine-side loop
+
+        return fly_in_engine(plant, controller, timing, references=references,
+                             disturbance=dist, extra=extra, progress=progress)
     hist = np.empty((nsim, timing.updates + 1, 4))  # controller outputs; [0]: before the first
     hist[:, 0] = plant.held_command()
     rows = np.arange(nsim)[:, None]
@@ -218,6 +225,21 @@ def fly(plant: Plant, controller: Controller, timing: Timing, *, references: dic
         progress(1.0)
     return LoopRecord(log={k: np.stack(v, axis=1) for k, v in log.items()},
                       controller_fins=hist[:, 1:].copy(), diverged=plant.diverged.copy())
+
+
+def in_engine(plant, controller, timing: Timing, extra: np.ndarray) -> bool:
+    """Whether `fly` runs the loop inside the engine (`finrocket_sim.runs.engine_loop`): a
+    rig built for it (`RigPlant` with ``law_state``, not stepped yet) and a controller the
+    engine can step (a linear law, or a compiled one); else the per-sample path."""
+    if not isinstance(plant, RigPlant) or not plant.batch.law_state or plant.batch.steps:
+        return False
+    if not getattr(controller, "engine_side", False):
+        return False
+    from finrocket_sim.runs.engine_loop import state_size
+
+    need = state_size(controller, timing.controller_steps, int(extra.max(initial=0)),
+                      plant.batch.params)
+    return need <= plant.batch.law_state
 
 
 def transport_steps(own_delay: float, delays, timestep: float) -> np.ndarray:
@@ -323,10 +345,12 @@ class RigPlant:
     controller reads the IMU (attitude, gyro) and the measured fin angles.
 
     frame_steps: physics steps whose full state (qpos) is kept for a video (`frames`).
+    law_state: the engine-side loop's state size (`finrocket_sim.runs.engine_loop.
+    state_size`; 0: the loop runs sample by sample from Python).
     """
 
     def __init__(self, runs: list[RigRun], *, config: str, air: np.ndarray | None,
-                 nthread: int = 0, strict: bool = True, frame_steps=None):
+                 nthread: int = 0, strict: bool = True, frame_steps=None, law_state: int = 0):
         # heavy (MuJoCo): only for the rig plants
         from finrocket_sim.nonlinear.batch import RigBatch
 
@@ -334,7 +358,7 @@ class RigPlant:
         self.nsim = len(runs)
         self.batch = RigBatch(first.params, config, nsim=self.nsim, nthread=nthread,
                               seeds=[r.imu_seed for r in runs],
-                              run_params=[r.params for r in runs])
+                              run_params=[r.params for r in runs], law_state=law_state)
         self.batch.reset(euler=np.array([r.initial.euler for r in runs]),
                          euler_rates=np.array([r.initial.euler_rates for r in runs]),
                          fins=np.array([r.initial.fins for r in runs]))
@@ -375,8 +399,13 @@ class RigPlant:
         rec = self.batch.advance(nstep, strict=self.strict, commands=commands,
                                  record=record or bool(here.any()))
         if rec is not None:
-            self.frames_qpos[:, here] = rec[0][:, self.frame_steps[here] - start - 1]
+            self.record_frames(start, rec[0])
         return rec
+
+    def record_frames(self, start: int, qpos: np.ndarray) -> None:
+        """Keep the frames among the states (nsim, nstep, nq) after steps start + 1 ..."""
+        here = (self.frame_steps > start) & (self.frame_steps <= start + qpos.shape[1])
+        self.frames_qpos[:, here] = qpos[:, self.frame_steps[here] - start - 1]
 
     def play(self, schedule: np.ndarray, sample_steps: int, *, progress=None,
              gimbal_only: bool = False) -> dict:

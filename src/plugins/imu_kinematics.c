@@ -11,6 +11,8 @@
 
 #include <math.h>
 
+#include "imu_kinematics.h"
+
 #define EXPORT __attribute__((visibility("default")))
 
 // a b (Hamilton product), quaternions w x y z

@@ -1,5 +1,5 @@
 // register.c - the library's registration: loading the finrocket plugin library
-// (mujoco.mj_loadPluginLibrary) registers both plugins.
+// (mujoco.mj_loadPluginLibrary) registers its three plugins (aero, stribeck, controller).
 //
 // Per-mjData memory: each instance keeps its parsed configuration (a pure function of the model)
 // in d->plugin_data, allocated in init, freed in destroy, duplicated in copy (config.h). compute
@@ -11,9 +11,11 @@
 #include <mujoco/mujoco.h>
 
 #include "aero.h"
+#include "controller.h"
 #include "stribeck.h"
 
 mjPLUGIN_LIB_INIT(finrocket_plugins) {
   aero_register();
   stribeck_register();
+  controller_register();
 }
