@@ -187,7 +187,7 @@ class Page:
 
     def image(self, src: str, alt: str) -> None:
         self.add(f'<img class="fig" src="{html.escape(src)}" alt="{html.escape(alt)}" '
-                 'loading="lazy">')
+                 '>')
 
     def video(self, src: str) -> None:
         self.add(f'<video src="{html.escape(src)}" controls preload="metadata"></video>')

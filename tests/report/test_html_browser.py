@@ -1,0 +1,136 @@
+"""The pages in a real browser (Debian's chromium, driven by playwright): each opens from
+file:// with no console error, no failed request and no request but files, every image
+loads, every plot is drawn, the runs table sorts, and the numbers in the live DOM are the
+ones in the output's files. Screenshots go to the test's tmp folder.
+
+Without chromium or playwright the tests are skipped with one line saying why (``make
+test`` installs chromium when it can); under CI (CI=true) they fail instead.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+
+import pytest
+
+from finrocket_sim.cli.entry import main
+from finrocket_sim.report.html import INDEX, REPORT
+from tests.report.html_pages import REPO, make_outputs, value_at
+
+pytestmark = pytest.mark.slow
+
+
+def _chromium() -> str | None:
+    return (os.environ.get("FINROCKET_CHROMIUM") or shutil.which("chromium")
+            or shutil.which("chromium-browser"))
+
+
+def _unavailable(reason: str):
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"browser tests must run under CI: {reason}")
+    pytest.skip(f"browser tests skipped: {reason}")
+
+
+@pytest.fixture(scope="module")
+def browser():
+    exe = _chromium()
+    if exe is None:
+        _unavailable("no chromium on PATH (apt-get install chromium, or make test as root)")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _unavailable("the playwright package is not installed (pip install -e '.[test]')")
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=exe, args=["--no-sandbox"])
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("browser")
+    out = make_outputs(tmp)
+    sweep = out / "sweep" / "lqr_pitch_robustness"
+    assert main(["sweep", str(REPO / "sweeps" / "lqr_pitch_robustness.yaml"), "--runs", "4",
+                 "--out", str(sweep)]) == 0
+    assert main(["report", str(out)]) == 0
+    return out
+
+
+def _open(browser, path, shots, name):
+    """Open a page; (the page, what went wrong while it loaded)."""
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    trouble, requests = [], []
+    page.on("console", lambda m: trouble.append(f"console {m.type}: {m.text}")
+            if m.type in ("error", "warning") else None)
+    page.on("pageerror", lambda e: trouble.append(f"page error: {e}"))
+    page.on("requestfailed", lambda r: trouble.append(f"request failed: {r.url}"))
+    page.on("request", requests.append)
+    page.goto(path.as_uri())
+    page.wait_for_function("document.body.dataset.ready === '1'", timeout=60_000)
+    trouble += [f"not a file: {r.url}" for r in requests if not r.url.startswith("file://")]
+    images = page.evaluate("Array.from(document.images).map(i => [i.src, i.complete && "
+                           "i.naturalWidth > 0])")
+    trouble += [f"image not loaded: {src}" for src, ok in images if not ok]
+    videos = page.evaluate("Array.from(document.querySelectorAll('video')).map(v => [v.src, "
+                           "v.readyState >= 1 && !v.error])")
+    trouble += [f"video not loaded: {src}" for src, ok in videos if not ok]
+    plots = page.evaluate("[document.querySelectorAll('div.plot').length, "
+                          "document.querySelectorAll('div.plot .main-svg').length > 0 ? "
+                          "Array.from(document.querySelectorAll('div.plot')).filter(d => "
+                          "d.querySelector('.main-svg')).length : 0]")
+    if plots[0] != plots[1]:
+        trouble.append(f"{plots[0] - plots[1]} of {plots[0]} plots not drawn")
+    shot = shots / f"{name}.png"
+    page.screenshot(path=str(shot))
+    assert shot.stat().st_size > 10_000  # a picture of the page, not an empty frame
+    return page, trouble
+
+
+def _dom_numbers(page):
+    return page.evaluate("Array.from(document.querySelectorAll('[data-key]')).map(e => "
+                         "[e.dataset.key, e.dataset.value === undefined ? null : "
+                         "e.dataset.value, e.textContent])")
+
+
+@pytest.mark.parametrize("output, least", [("run/short_pitch", 30), ("compare/short_pitch", 9),
+                                           ("sweep/lqr_pitch_robustness", 40)])
+def test_a_page_opens_clean_and_shows_the_files_numbers(browser, out, tmp_path, output,
+                                                         least):
+    folder = out / output
+    page, trouble = _open(browser, folder / REPORT, tmp_path, output.replace("/", "_"))
+    assert trouble == []
+    cells = [c for c in _dom_numbers(page) if ":" in c[0]]
+    assert len(cells) >= least
+    for key, exact, shown in cells:
+        value = value_at(folder, key)
+        if value is None:
+            assert exact is None and shown == "-", key
+        else:
+            assert float(exact) == value, key
+    page.close()
+
+
+def test_the_index_links_every_output_and_the_runs_table_sorts(browser, out, tmp_path):
+    page, trouble = _open(browser, out / INDEX, tmp_path, "index")
+    assert trouble == []
+    links = page.evaluate("Array.from(document.querySelectorAll('td a')).map(a => "
+                          "a.getAttribute('href'))")
+    assert sorted(links) == sorted(f"{o}/{REPORT}" for o in
+                                   ("run/short_pitch", "compare/short_pitch",
+                                    "sweep/lqr_pitch_robustness"))
+    page.close()
+    page, trouble = _open(browser, out / "sweep" / "lqr_pitch_robustness" / REPORT,
+                          tmp_path, "sweep_sorted")
+    column = "pitch_overshoot_pct"
+    header = page.locator("table.sortable th", has_text=column)
+    for order in (sorted, lambda v: sorted(v, reverse=True)):
+        header.click()
+        shown = page.evaluate(
+            "(col) => { const t = document.querySelector('table.sortable'); "
+            "const i = Array.from(t.tHead.rows[0].cells).findIndex(c => c.textContent === col);"
+            " return Array.from(t.tBodies[0].rows).map(r => parseFloat(r.cells[i].dataset"
+            ".value)); }", column)
+        assert len(shown) == 4 and shown == order(shown)
+    page.close()
