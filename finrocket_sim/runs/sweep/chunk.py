@@ -2,9 +2,10 @@
 run indices), so a chunk retried anywhere gives the same bytes.
 
 Every run of the chunk is one simulation of a `RigBatch` (its own model, servo limits,
-IMU noise and seed, aerodynamic scales and wind), advanced one engine call per scenario
-sample: open loop, the scenario's fin commands plus the run's fin bias; closed loop, the
-controller's commands, through the one loop (`finrocket_sim.runs.loop`). Run i is
+IMU noise and seed, aerodynamic scales and wind): open loop, the scenario's fin commands
+plus the run's fin bias, a few engine calls a chunk; closed loop, the controller's
+commands through the one loop (`finrocket_sim.runs.loop`), the law stepping inside the
+engine (`finrocket_sim.runs.engine_loop`: one engine call per stretch of steps). Run i is
 `dispersed_scenario` i flown alone: a run gives the same bits in any chunk.
 """
 
@@ -19,6 +20,7 @@ from finrocket_sim.core.names import STEP_SIGNAL
 from finrocket_sim.core.trajectory import Trajectory
 from finrocket_sim.params.presets import check_physics
 from finrocket_sim.params.schema import ParamError
+from finrocket_sim.runs.engine_loop import state_size
 from finrocket_sim.runs.loop import RigPlant, RigRun, Timing, fly, transport_steps
 from finrocket_sim.runs.scenario import Scenario
 from finrocket_sim.runs.sweep import closed_loop
@@ -61,8 +63,12 @@ def dispersed_scenario(sweep: Sweep, scenario: Scenario, run: int,
                                computation_delay=spec.delay, imu_seed=run_seed(sweep, run))
 
 
-def run_chunk(sweep: Sweep, scenario: Scenario, runs: np.ndarray, *, nthread: int = 0) -> dict:
+def run_chunk(sweep: Sweep, scenario: Scenario, runs: np.ndarray, *, nthread: int = 0,
+              engine: bool = True) -> dict:
     """Simulate the runs (indices) of one chunk together; pure in (sweep, scenario, runs).
+
+    engine: a closed loop runs inside the engine where its controller allows it
+    (`finrocket_sim.runs.engine_loop`; the same bits as False, sample by sample).
 
     Returns {"runs", "samples" (n, ncol), "metrics" (n, nmetric), "diverged" (n,),
     "trajectories" (n, nt, 6) or None, "steps"}.
@@ -85,9 +91,10 @@ def run_chunk(sweep: Sweep, scenario: Scenario, runs: np.ndarray, *, nthread: in
             for r, s in zip(runs, specs, strict=True)]
     times = scenario.times()
     n, per = times.size, scenario.steps_per_sample
+    law_state = 0 if loop is None else _law_state(scenario, each, engine)
     plant = RigPlant([RigRun.of(sc) for sc in each], config=scenario.config,
                      air=np.stack([sc.air_velocity(times) for sc in each]), nthread=nthread,
-                     strict=False)
+                     strict=False, law_state=law_state)
     disturbance = np.stack([sc.fin_commands(times) + np.asarray(sc.fin_bias) for sc in each])
     if loop is None:
         log = plant.play(disturbance, per, gimbal_only=True)
@@ -102,6 +109,16 @@ def run_chunk(sweep: Sweep, scenario: Scenario, runs: np.ndarray, *, nthread: in
     return {"runs": runs, "samples": table, "metrics": met,
             "diverged": plant.diverged.copy(), "trajectories": keep,
             "steps": runs.size * (n - 1) * per}
+
+
+def _law_state(scenario: Scenario, each: list, engine: bool) -> int:
+    """The engine-side loop's state size for the chunk's runs (0: sample by sample)."""
+    ctl = scenario.new_controller()
+    if not engine or not ctl.engine_side:
+        return 0
+    ts = scenario.timestep
+    extra = transport_steps(ctl.delay * ctl.dt, [sc.computation_delay for sc in each], ts)
+    return state_size(ctl, ctl.steps_per_sample(ts), int(extra.max()), scenario.params)
 
 
 def _fly_closed_loop(loop, scenario: Scenario, each: list, plant, disturbance):
