@@ -61,10 +61,18 @@ def print_table(report: dict) -> None:
     print(f"controller {c['name']} ({c['kind']}) at {c['rate_hz']:g} Hz, delay "
           f"{c['delay_samples']} sample(s), roll tracks the {c['roll_mode']}; preset "
           f"{report['preset']}")
+    unstable = {name for name, r in report["plants"].items() if not r["stable"]}
+    for name in unstable:  # first: every figure below is about a stable loop
+        print(f"  UNSTABLE on the {name} plant: the sampled closed loop has a pole of "
+              f"magnitude {report['plants'][name]['max_pole_magnitude']:.4g} > 1, so it has "
+              "no stability margins; its margins and steps are not shown")
     print("  loops broken at the plant input, one at a time (the others closed)")
     print(f"  {'plant':<9} {'loop':<6} {'PM deg':>7} {'wc rad/s':>9} {'GM dB':>7} "
           f"{'wpc rad/s':>10} {'DM ms':>7} {'|S|max':>7}")
     for name, r in report["plants"].items():
+        if name in unstable:
+            print(f"  {name:<9} {'all':<6} {'- (closed loop unstable)':>7}")
+            continue
         for axis, m in r["loops"].items():
             print(f"  {name:<9} {axis:<6} {_fmt(m['pm_deg'], '7.1f')} "
                   f"{_fmt(m['wc_rad_s'], '9.2f')} {_fmt(m['gm_db'], '7.1f')} "
@@ -74,6 +82,10 @@ def print_table(report: dict) -> None:
           f"{'disk PM deg':>12} {'|S_in|max':>10}")
     for name, r in report["plants"].items():
         d = r["disk"]
+        if name in unstable:
+            print(f"  {name:<9} {str(r['stable']):<7} {r['max_pole_magnitude']:7.4g} "
+                  f"{'-':>11} {'-':>11} {'-':>12} {'-':>10}")
+            continue
         print(f"  {name:<9} {str(r['stable']):<7} {r['max_pole_magnitude']:7.4f} "
               f"{d['alpha']:11.3f} {_fmt(d['gm_db'], '11.1f')} {d['pm_deg']:12.1f} "
               f"{r['peak_input_sensitivity']:10.2f}")
@@ -81,10 +93,14 @@ def print_table(report: dict) -> None:
     print(f"  {'plant':<9} {'axis':<6} {'signal':<8} {'overshoot %':>12} {'rise s':>7} "
           f"{'settle 2% s':>12} {'ss error':>9} {'peak |U| per unit':>18}")
     for name, r in report["plants"].items():
+        if name in unstable:
+            print(f"  {name:<9} {'all':<6} - (the closed loop is unstable: its steps grow "
+                  "without end)")
+            continue
         for axis, s in r["step"].items():
             print(f"  {name:<9} {axis:<6} {s['signal']:<8} {_fmt(s['overshoot_pct'], '12.1f')} "
                   f"{_fmt(s['rise_time_s'], '7.2f')} {_fmt(s['settling_time_s'], '12.2f')} "
-                  f"{s['steady_state_error']:9.1e} {s['peak_command']:18.2f}")
+                  f"{s['steady_state_error']:9.1e} {s['peak_command']:18.4g}")
 
 
 def run(args) -> int:

@@ -17,6 +17,11 @@ class CheckFailed(Exception):
     """A check that ran and failed (regression, divergence, rig fault): exit code 1."""
 
 
+class SimulationDiverged(CheckFailed, RuntimeError):
+    """A run left the range its model can mean: non-finite numbers or an engine warning
+    on the rig, states beyond physical bounds on the linear model (exit code 1)."""
+
+
 class NoDisplay(Exception):
     """No working OpenGL backend for offscreen rendering: exit code 3."""
 

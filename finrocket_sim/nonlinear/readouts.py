@@ -17,13 +17,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from finrocket_sim.core.errors import SimulationDiverged  # noqa: F401  (raised here)
 from finrocket_sim.core.linalg import rows_times
 from finrocket_sim.nonlinear.layout import RigLayout
-
-
-class SimulationDiverged(RuntimeError):
-    """The physics produced non-finite numbers or MuJoCo raised a warning mid-run."""
-
 
 #: the engine state a recorded step holds (time, qpos, qvel, act, plugin state, ...)
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS

@@ -31,18 +31,33 @@ def linear_notes(scenario: Scenario, speed: float) -> list[str]:
     if any(f != 0.0 for f in scenario.initial.fins):
         notes.append("initial_state.fins ignored: the linear model takes the commanded "
                      "deflection as the actual one")
+    notes += _beyond_servo_range(scenario, np.degrees(scenario.fin_commands()),
+                                 "the linear model")
     return notes
+
+
+def _beyond_servo_range(scenario: Scenario, commands_deg: np.ndarray, who: str) -> list[str]:
+    """A note when the fin commands flown [deg] ask for more than the servo's range, for
+    the models that fly a command as given (the rig clips it: `rig_notes`)."""
+    lim = math.degrees(scenario.params.servo.deflection_range)
+    peak = float(np.max(np.abs(commands_deg))) if commands_deg.size else 0.0
+    if peak <= lim:
+        return []
+    past = (" and past +-90 deg, where a fin faces the flow backwards and no fin model "
+            "means anything" if peak > 90.0 else "")
+    return [f"fin commands up to {peak:.4g} deg, beyond the servo range +-{lim:g} deg{past}: "
+            f"{who} flew them as given (the rig would clip them)"]
 
 
 def rig_notes(scenario: Scenario, cols: dict, meta: dict) -> list[str]:
     """What the ``rig`` configuration did to a run (columns in degrees): fin commands
     clipped to the servo's range, the IMU gyro saturated (its share of the samples goes
     into meta as ``gyro_saturated_pct``)."""
+    cmd = np.column_stack([cols[name] for name in FIN_COMMANDS])
     if scenario.config != "rig":
-        return []
+        return _beyond_servo_range(scenario, cmd, "the ideal rig")
     p, notes = scenario.params, []
     lim = math.degrees(p.servo.deflection_range)
-    cmd = np.column_stack([cols[name] for name in FIN_COMMANDS])
     if np.any(np.abs(cmd) > lim):
         notes.append(f"fin commands beyond the servo range +-{lim:g} deg were clipped "
                      "(delta*_deg is the command as given)")

@@ -37,7 +37,7 @@ from finrocket_sim.compare import metrics
 from finrocket_sim.compare.resample import to_common_grid
 from finrocket_sim.compare.stepinfo import step_info
 from finrocket_sim.core.columns import FIN_COMMANDS, TIME, state_column
-from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.errors import SimulationDiverged, UserError
 from finrocket_sim.core.names import AXES, STATE_NAMES, STEP_SIGNAL
 from finrocket_sim.core.trajectory import FrameRecord, Trajectory
 from finrocket_sim.linear.discrete import zoh
@@ -90,8 +90,12 @@ class LinearBackend:
         return linear_model(scenario.params, speed=speed, n_strips=self.n_strips)
 
     def run(self, scenario: Scenario, *, progress: ProgressFn | None = None) -> Trajectory:
-        if scenario.closed_loop:
-            return _closed_loop(scenario, self.name, progress=progress)[0]
+        traj = (_closed_loop(scenario, self.name, progress=progress)[0]
+                if scenario.closed_loop else self._open_loop(scenario, progress))
+        check_bounded(traj, scenario)
+        return traj
+
+    def _open_loop(self, scenario: Scenario, progress: ProgressFn | None) -> Trajectory:
         model = self.model(scenario)
         period = scenario.sample_period
         ad, bd = zoh(model.A, model.B, period)
@@ -123,6 +127,34 @@ class LinearBackend:
                 "discretisation": f"zero-order hold at {period:g} s"}
         return Trajectory(backend=self.name, scenario=scenario.name, columns=cols,
                           notes=tuple(notes), meta=meta)
+
+
+#: where a linear run has left any meaning [deg, deg/s]: the model has no stops, so an
+#: unstable loop grows without end (1e18 deg seen). 100 turns/s is ~25x the paper's
+#: fastest roll (~1480 deg/s); 10 turns of pitch or yaw is far past the gimbal's travel.
+RATE_BOUND_DEG_S = 36_000.0
+TILT_BOUND_DEG = 3_600.0
+
+
+def check_bounded(traj: Trajectory, scenario: Scenario) -> None:
+    """SimulationDiverged naming the first sample, axis and value where a run's states
+    are non-finite or beyond `RATE_BOUND_DEG_S` / `TILT_BOUND_DEG` (roll angle is free)."""
+    bounds = {state_column(s): RATE_BOUND_DEG_S for s in ("phidot", "thetadot", "psidot")}
+    bounds.update({state_column("theta"): TILT_BOUND_DEG, state_column("psi"): TILT_BOUND_DEG,
+                   state_column("phi"): math.inf})
+    first, where = None, None
+    for column, bound in bounds.items():
+        x = np.asarray(traj.columns[column])
+        bad = np.flatnonzero(~(np.abs(x) <= bound))  # NaN fails too
+        if bad.size and (first is None or bad[0] < first):
+            first, where = int(bad[0]), (column, x[bad[0]], bound)
+    if first is not None:
+        column, value, bound = where
+        t = np.asarray(traj.columns[TIME])[first]
+        raise SimulationDiverged(
+            f"scenario '{scenario.name}', {traj.backend} backend: {column} reached "
+            f"{value:.4g} at t = {t:.4g} s (beyond {bound:g}: the run left the range the "
+            "linear model can mean; is the loop unstable?)")
 
 
 # ---------------------------------------------------------------------------------------

@@ -500,11 +500,12 @@ def test_closed_loop_errors_name_file_key_and_fix(label, changes, expect):
 
 def test_references_use_the_input_signal_shapes(tmp_path):
     """A reference is the same shape as an input term: the same values at the same times."""
-    (tmp_path / "r.csv").write_text("t_s,r\n0,0\n1,30\n2,30\n")
+    (tmp_path / "r.csv").write_text("t_s,r\n0,0\n1,15\n2,15\n")
+    # the inputs' sum stays within the +-90 deg a fin command may ask for
     shapes = [
-        {"signal": "ramp", "amplitude": {"value": 90, "unit": "deg/s"},
+        {"signal": "ramp", "amplitude": {"value": 40, "unit": "deg/s"},
          "start": {"value": 0.5, "unit": "s"}, "duration": {"value": 1, "unit": "s"}},
-        {"signal": "doublet", "amplitude": {"value": 20, "unit": "deg/s"},
+        {"signal": "doublet", "amplitude": {"value": 10, "unit": "deg/s"},
          "start": {"value": 2, "unit": "s"}, "width": {"value": 0.5, "unit": "s"}},
         {"signal": "table", "file": "r.csv", "unit": "deg/s", "interpolation": "previous"},
     ]
@@ -521,7 +522,7 @@ def test_references_use_the_input_signal_shapes(tmp_path):
     # the roll pattern is [1 1 1 1]: fin 1 carries the summed input signals, in rad as the
     # rates are in rad/s; the same numbers
     np.testing.assert_allclose(r["phidot"], sc.fin_commands(t)[:, 0], rtol=0, atol=1e-15)
-    assert r["phidot"].max() == pytest.approx(math.radians(90 + 20 + 30))  # all three add
+    assert r["phidot"].max() == pytest.approx(math.radians(40 + 10 + 15))  # all three add
 
 
 def test_a_controller_file_is_read_relative_to_the_scenario(tmp_path):

@@ -72,6 +72,7 @@ def scenario_from_dict(raw: Any, *, source: str = "<dict>",
                   seed=seed, inputs=tuple(inputs), wind=wind, initial=initial,
                   controller=controller, references=tuple(refs), raw=raw)
     v.check_reference_travel(sc.references, sc.tracked, sc.times(), params, config)
+    v.check_fin_range(sc.fin_commands())
     return sc
 
 

@@ -52,6 +52,9 @@ class ScenarioError(UserError, ValueError):
     """A scenario is malformed; the message names the file, the key path and the fix."""
 
 
+#: the largest fin command any configuration takes [rad] (see `Validator.check_fin_range`)
+MAX_FIN_DEFLECTION = math.pi / 2
+
 class Validator(KeyReader):
     """The shared key readers, bound to one scenario file, and the scenario's own checks."""
 
@@ -253,6 +256,11 @@ class Validator(KeyReader):
         euler = self.quantity(d, "euler", path, "angle", size=3, default=(0.0, 0.0, 0.0))
         rates = self.quantity(d, "euler_rates", path, "rate", size=3, default=(0.0, 0.0, 0.0))
         fins = self.quantity(d, "fins", path, "angle", size=4, default=(0.0,) * 4)
+        if not abs(euler[1]) < math.pi / 2:  # every configuration: Z-Y-X angles end there
+            raise self.err(f"{path}.euler", f"pitch {math.degrees(euler[1]):g} deg is at or "
+                                            "past +-90 deg, where the Z-Y-X Euler angles "
+                                            "are singular; give a pitch within +-90 deg")
+        self.check_fin_range(np.asarray(fins))
         if config == "rig":
             g, s = p.gimbal, p.servo
             for idx, lim, axis in ((1, g.pitch_limit, "pitch"), (2, g.yaw_limit, "yaw")):
@@ -322,6 +330,17 @@ class Validator(KeyReader):
             out.append(ReferenceTerm(target=target,
                                      **self.shape(d, path, signal, rate, _TRACK_DIMS[target])))
         return out
+
+    def check_fin_range(self, commands: np.ndarray) -> None:
+        """Fin commands [rad] stay within +-90 deg on every configuration: past it a fin
+        faces the flow backwards and neither the aerodynamics nor a servo mean anything
+        (the rig clips to its servo range with a note; the ideal rig and the linear model
+        fly what they are given and note what lies beyond that range)."""
+        peak = float(np.max(np.abs(commands))) if commands.size else 0.0
+        if not peak <= MAX_FIN_DEFLECTION:
+            raise self.err("inputs", f"ask for a fin deflection of {math.degrees(peak):g} deg; "
+                                     "a fin command is within +-90 deg (the servo's range "
+                                     "is in the preset's servo.deflection_range)")
 
     def check_reference_travel(self, refs, tracked, times, p: Params, config: str) -> None:
         """On the rig, a pitch or yaw reference must stay inside the gimbal's travel."""
