@@ -17,9 +17,11 @@ before the intervals took correlated errors into account.
 
 Studies (each its own fit per seed):
 
-- ``lift``: ``fins.lift_slope`` from a pitch doublet (+-8 deg, 1 s a side, 4 s);
+- ``lift``: ``fins.lift_slope`` from a pitch doublet (+-8 deg, 1 s a side, 3 s);
 - ``roll``: ``gimbal.roll.coulomb`` from a roll step (-20 deg, which breaks the bearing
-  away, 2 s);
+  away, 1.5 s);
+- ``doublet_step``: both from one 10 s log, the doublet at 0.5 s and the roll step at 5 s
+  (the roll's start then shapes the pitch's last seconds too);
 - ``swing``: ``gimbal.pitch.damping`` and ``gimbal.pitch.coulomb`` from three wind-off
   swings (a slow coast to rest, 13 s, and pushes at 29 and 46 deg/s; each log's start
   fitted), docs/identification.md.
@@ -72,13 +74,19 @@ def _swing(theta0_deg: float, rate_deg_s: float, duration_s: float) -> dict:
 #: study -> (free keys, {log name: scenario keys})
 STUDIES = {
     "lift": (["fins.lift_slope"], {
-        "doublet": {"duration": _SEC(4.0), "inputs": [
+        "doublet": {"duration": _SEC(3.0), "inputs": [
             {"channel": "pitch", "signal": "doublet", "amplitude": _DEG(8.0),
-             "start": _SEC(0.5), "width": _SEC(1.0)}]}}),
+             "start": _SEC(0.3), "width": _SEC(1.0)}]}}),
     "roll": (["gimbal.roll.coulomb"], {
-        "roll_step": {"duration": _SEC(2.0), "inputs": [
+        "roll_step": {"duration": _SEC(1.5), "inputs": [
             {"channel": "roll", "signal": "step", "amplitude": _DEG(-20.0),
-             "start": _SEC(0.5)}]}}),
+             "start": _SEC(0.3)}]}}),
+    "doublet_step": (["fins.lift_slope", "gimbal.roll.coulomb"], {
+        "doublet_step": {"duration": _SEC(10.0), "inputs": [
+            {"channel": "pitch", "signal": "doublet", "amplitude": _DEG(8.0),
+             "start": _SEC(0.5), "width": _SEC(1.0)},
+            {"channel": "roll", "signal": "step", "amplitude": _DEG(-20.0),
+             "start": _SEC(5.0)}]}}),
     "swing": (["gimbal.pitch.damping", "gimbal.pitch.coulomb"], {
         "swing_slow": _swing(-28.0, 7.45, 13.0),
         "swing_29": _swing(28.0, -28.6, 1.8),
