@@ -36,7 +36,7 @@ from finrocket_sim.core.units import parse_quantity
 from finrocket_sim.core.yamlio import read_yaml
 from finrocket_sim.params.schema import Params
 
-TYPES = ("lqr", "pid", "state_space")
+TYPES = ("lqr", "pid", "state_space", "sil")
 #: the kind of each controller quantity -> its dimension in the units table (core/units.py)
 DIMENSIONS = {
     "angle": "angle", "rate": "rate", "angle_time": "angle time", "time": "time",
@@ -45,7 +45,10 @@ DIMENSIONS = {
     "gain_per_s": "per time", "gain_s": "time", "gain_s2": "time squared",
 }
 _TOP = {"name", "description", "type", "rate", "period", "delay_samples", "roll",
-        "resolve_roll", "fin_limit", "channel_limits", "preset", *TYPES}
+        "resolve_roll", "fin_limit", "channel_limits", "preset", "library", *TYPES}
+#: the keys of a compiled flight controller's file (type: sil; finrocket_sim/control/sil.py)
+_SIL_TOP = {"name", "description", "type", "rate", "period", "delay_samples", "roll",
+            "fin_limit", "library"}
 
 #: shortest controller period [s] (10 kHz): ten times faster than the fastest servo
 #: update rates (digital servos take commands at up to 1 kHz); with a preset the period
@@ -162,6 +165,14 @@ def controller_from_dict(raw: Any, *, source: str = "<dict>", params: Params | N
             if axis in node:
                 ch_lim[i] = _quantity(rd, node[axis], f"channel_limits.{axis}", "angle",
                                       hi=MAX_LIMIT, why=limit_why)
+    name = raw.get("name", default_name)
+    if not isinstance(name, str):
+        raise rd.err("name", f"is {name!r}; it must be a string")
+    if kind == "sil":
+        return _sil(rd, raw, dt=dt, roll_mode=roll_mode, fin_limit=fin_limit, name=name)
+    if "library" in raw:
+        raise rd.err("library", f"belongs to a 'type: sil' file, not a 'type: {kind}' one; "
+                                "remove it")
     if kind not in raw:
         raise rd.err(kind, f"is missing; a 'type: {kind}' file needs a '{kind}' section")
     other = [t for t in TYPES if t != kind and t in raw]
@@ -171,11 +182,35 @@ def controller_from_dict(raw: Any, *, source: str = "<dict>", params: Params | N
     law = _law_with_delay(rd, raw, dt, lambda delay: builder(
         rd, raw[kind], dt=dt, delay=delay, roll_mode=roll_mode, params=params,
         preset=raw.get("preset", "paper")))
-    name = raw.get("name", default_name)
-    if not isinstance(name, str):
-        raise rd.err("name", f"is {name!r}; it must be a string")
     return Controller(law, fin_limit=fin_limit, channel_limits=ch_lim, resolve_roll=resolve,
                       name=name)
+
+
+def _sil(rd: KeyReader, raw: dict, *, dt, roll_mode, fin_limit, name):
+    """A compiled flight controller (``type: sil``): its ``library`` relative to the file."""
+    from finrocket_sim.control.sil import SilController  # ctypes: only for these files
+
+    extra = sorted(set(raw) - _SIL_TOP)
+    if extra:
+        raise rd.err(extra[0], "does not belong in a 'type: sil' file (it takes "
+                               f"{', '.join(sorted(_SIL_TOP))}); remove it")
+    lib = raw.get("library")
+    if not isinstance(lib, str) or not lib:
+        raise rd.err("library", "is missing; give the path of the controller's shared library "
+                                "(relative to this file)")
+    path = Path(lib)
+    if not path.is_absolute():
+        path = Path(rd.source).parent / path if Path(rd.source).is_file() else path
+    if not path.is_file():
+        raise rd.err("library", f"names {path}, which does not exist; build the controller "
+                                "(docs/sil.md) or fix the path")
+    delay = rd.integer(raw, "delay_samples", lo=0, default=1)
+    by_time = max(1, math.floor(MAX_DELAY / dt * (1 + 1e-9)))
+    if delay > by_time:
+        raise rd.err("delay_samples", f"is {delay}; it must be a whole number from 0 to "
+                                      f"{by_time} (at most {MAX_DELAY:g} s, or one sample)")
+    return SilController(path, dt=dt, delay=delay, roll_mode=roll_mode, fin_limit=fin_limit,
+                         name=name, source=rd.source)
 
 
 # ---------------------------------------------------------------------------------------

@@ -136,7 +136,7 @@ def _fly(controller: Controller, params: Params, plant: str, *, duration: float,
     timing = Timing(timestep=ts, controller_steps=controller.steps_per_sample(ts),
                     sample_steps=int(round(sample_period / ts)),
                     samples=int(round(duration / sample_period)) + 1)
-    tracked = controller.law.reference_names
+    tracked = controller.reference_names
     refs = reference_values(references, tracked, timing.controller_times())
     n = timing.samples
     dist = np.zeros((n, 4)) if disturbance is None else np.asarray(disturbance, dtype=float)
@@ -175,7 +175,8 @@ def _fly(controller: Controller, params: Params, plant: str, *, duration: float,
     meta = {"closed_loop": {"controller": controller.name, "kind": controller.law.kind,
                             "controller_rate_hz": 1.0 / controller.dt,
                             "delay_samples": controller.delay, "tracked": list(tracked),
-                            "roll_mode": controller.law.roll_mode},
+                            "roll_mode": controller.law.roll_mode,
+                            "faulted": rec.faulted is not None and bool(rec.faulted[0])},
             "timestep_s": ts, "steps_per_sample": timing.sample_steps,
             "steps_per_controller_sample": timing.controller_steps, **plant_.meta}
     if plant != "linear" and fps is not None:

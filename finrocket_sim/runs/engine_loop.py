@@ -92,8 +92,8 @@ def _ring(controller_steps: int, max_extra: int) -> int:
 def state_size(controller, controller_steps: int, max_extra: int, params) -> int:
     """plugin_state entries a loop of `controller` needs on a rig of `params`: with a
     transport delay of at most max_extra physics steps."""
-    law = getattr(controller, "law", None)
-    nx, nint = (0, 0) if law is None else (law.nx, len(law.integrators))
+    law = controller.law
+    nx, nint = law.nx, len(law.integrators)
     sections = _sections(nx, controller.delay, nint, _ring(controller_steps, max_extra),
                          delay_steps(params), getattr(controller, "state_words", 0))
     return HEADER_SIZE + sum(size for _, size in sections)
@@ -103,10 +103,10 @@ def _pack(plant, controller, timing, extra: np.ndarray) -> tuple[np.ndarray, dic
     """(nsim, law_state) the loop's state at its start, and where its sections lie."""
     b = plant.batch
     nsim = plant.nsim
-    law = getattr(controller, "law", None)
-    sil = law is None
-    nx = 0 if sil else law.nx
-    ints = () if sil else tuple(law.integrators)
+    law = controller.law
+    sil = law.kind == "sil"  # a compiled controller (finrocket_sim.control.sil)
+    nx = law.nx
+    ints = tuple(law.integrators)
     ring = _ring(timing.controller_steps, int(extra.max()))
     imu_delay = b._imu_delay.steps if b.imu_delayed else 0
     sections = _sections(nx, controller.delay, len(ints), ring, imu_delay,

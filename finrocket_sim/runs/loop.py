@@ -223,8 +223,10 @@ def fly(plant: Plant, controller: Controller, timing: Timing, *, references: dic
             plant.advance(commands)
     if progress is not None:
         progress(1.0)
+    faulted = getattr(controller, "faulted", None)  # a compiled controller's
     return LoopRecord(log={k: np.stack(v, axis=1) for k, v in log.items()},
-                      controller_fins=hist[:, 1:].copy(), diverged=plant.diverged.copy())
+                      controller_fins=hist[:, 1:].copy(), diverged=plant.diverged.copy(),
+                      faulted=None if faulted is None else faulted.copy())
 
 
 def in_engine(plant, controller, timing: Timing, extra: np.ndarray) -> bool:

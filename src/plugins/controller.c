@@ -297,28 +297,28 @@ static void law_update(double* st, const double att[3], const double gyro[3],
 
 
 // one sample of a compiled flight controller: its fin commands, through the delay line; the
-// channel commands being applied are the least-squares ones of the fins applied
+// channel commands being applied are the least-squares ones of the fins applied. A failure, a
+// NaN or a command past the fin limit is the controller's fault: the fins go neutral (the
+// delay line emptied) and stay so
 static void sil_update(double* st, double* io, const double att[3], const double gyro[3],
                        const double ref[3], double applied[4]) {
-  double meas[6] = {att[0], att[1], att[2], gyro[0], gyro[1], gyro[2]};
+  int delay = (int)st[LAW_DELAY];
+  double* pending_fins = st + (long)st[LAW_AT_PENDING_FINS];
   double fins[4] = {0, 0, 0, 0};
-  int ok = sil_step((int)st[LAW_SIL] - 1, st + (long)st[LAW_AT_SIL], meas, ref, fins);
-  for (int f = 0; f < 4; f++) {
-    // a NaN, or a command past the fin limit, is the controller's fault: fins neutral
-    if (!ok || !(fabs(fins[f]) <= st[LAW_FIN_LIMIT])) {
-      ok = 0;
+  int ok = st[LAW_ARMED] != 2;
+  if (ok) {
+    double meas[6] = {att[0], att[1], att[2], gyro[0], gyro[1], gyro[2]};
+    ok = sil_step((int)st[LAW_SIL] - 1, st + (long)st[LAW_AT_SIL], meas, ref, fins);
+    for (int f = 0; f < 4; f++) {
+      ok = ok && fabs(fins[f]) <= st[LAW_FIN_LIMIT];  // false for a NaN
     }
   }
   if (!ok) {
     io[IO_FAULT] = 1;
-    st[LAW_ARMED] = 2;  // faulted: neutral from now on
-    for (int f = 0; f < 4; f++) {
-      fins[f] = 0;
-    }
+    st[LAW_ARMED] = 2;
+    memset(pending_fins, 0, 4 * delay * sizeof(double));
+    memset(fins, 0, sizeof(fins));
   }
-  int delay = (int)st[LAW_DELAY];
-  double* pending_fins = st + (long)st[LAW_AT_PENDING_FINS];
-  double* u_applied = st + LAW_U_APPLIED;
   if (delay == 0) {
     memcpy(applied, fins, 4 * sizeof(double));
   } else {
@@ -326,7 +326,7 @@ static void sil_update(double* st, double* io, const double att[3], const double
     memmove(pending_fins, pending_fins + 4, 4 * (delay - 1) * sizeof(double));
     memcpy(pending_fins + 4 * (delay - 1), fins, 4 * sizeof(double));
   }
-  unmix(st, applied, u_applied);
+  unmix(st, applied, st + LAW_U_APPLIED);
 }
 
 
@@ -351,13 +351,16 @@ static void act(const mjModel* m, mjData* d, double* st, long s) {
   long cs = (long)st[LAW_CS], ss = (long)st[LAW_SS];
   double* ring = st + (long)st[LAW_AT_RING];
   long nring = (long)st[LAW_RING];
-  int faulted = st[LAW_ARMED] == 2;
 
-  // the IMU's sensor values of this instant, and of the instant it reports (its delay)
-  double sd[7];
-  imu_sensors(m, d, st, sd);
-  const double* seen = sd;
+  // the IMU's sensor values of this instant (at an instant, or every state for the IMU's
+  // delay line), and of the instant it reports
+  int instant = s % cs == 0 || s % ss == 0;
   long delay = (long)st[LAW_IMU_DELAY];
+  double sd[7];
+  if (instant || delay > 0) {
+    imu_sensors(m, d, st, sd);
+  }
+  const double* seen = sd;
   if (delay > 0) {
     double* hist = st + (long)st[LAW_AT_IMU];
     memcpy(hist + 7 * (s % (delay + 1)), sd, 7 * sizeof(double));
@@ -369,7 +372,7 @@ static void act(const mjModel* m, mjData* d, double* st, long s) {
     act_id[f] = (int)st[LAW_ACTUATOR + f];
   }
 
-  if (s % cs == 0 || s % ss == 0) {
+  if (instant) {
     double att[3], gyro[3];
     imu_report(st, seen, io + IO_NOISE, att, gyro);
     memcpy(io + IO_IMU_EULER, att, 3 * sizeof(double));
@@ -379,10 +382,8 @@ static void act(const mjModel* m, mjData* d, double* st, long s) {
     }
     if (s % cs == 0) {
       double applied[4];
-      if (st[LAW_SIL] && !faulted) {
+      if (st[LAW_SIL]) {
         sil_update(st, io, att, gyro, io + IO_REF, applied);
-      } else if (st[LAW_SIL]) {
-        memset(applied, 0, sizeof(applied));
       } else {
         law_update(st, att, gyro, io + IO_REF, applied);
       }
@@ -393,6 +394,7 @@ static void act(const mjModel* m, mjData* d, double* st, long s) {
       memcpy(io + IO_CONTROLLER_FINS, slot, 4 * sizeof(double));
     }
     memcpy(io + IO_U_APPLIED, st + LAW_U_APPLIED, 3 * sizeof(double));
+    io[IO_FAULT] = st[LAW_ARMED] == 2;
   }
   // the command of the step from here: the output of sample floor((s - e) / cs), the one held
   // before the first while s < e, plus the disturbance

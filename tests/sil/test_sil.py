@@ -1,0 +1,121 @@
+"""Software in the loop: the shipped LQR written in C (finrocket_sim/sil/examples/lqr.c,
+built here against finrocket_sim/sil/controller.h) flies like controllers/lqr.yaml.
+
+The truth is the YAML law flown by the same loop: the same operations in the same order
+give the same bits (every column but the channel commands, which a compiled controller does
+not report: the loop shows the least-squares channels of its fins). Bad libraries and bad
+commands are refused or faulted with one line.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from finrocket_sim.control.files import load_controller
+from finrocket_sim.control.interface import ControllerError
+from finrocket_sim.control.sil import build_example
+from finrocket_sim.core.columns import CHANNEL_COMMANDS
+from finrocket_sim.params.presets import load_preset
+from finrocket_sim.runs.closed_loop import fly_scenario
+from finrocket_sim.runs.scenario import load_scenario
+
+REPO = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
+                                reason="building the example needs a C compiler")
+
+
+@pytest.fixture(scope="module")
+def sil_file(tmp_path_factory) -> Path:
+    """controllers/lqr.yaml's law compiled into the example, and its type: sil file."""
+    out = tmp_path_factory.mktemp("sil")
+    yaml_law = load_controller(REPO / "controllers" / "lqr.yaml", load_preset("paper"))
+    lib = build_example(yaml_law, out)
+    doc = {"name": "lqr_c", "type": "sil", "library": lib.name,
+           "rate": {"value": 100, "unit": "Hz"}, "delay_samples": 1, "roll": "rate",
+           "fin_limit": {"value": 25, "unit": "deg"}}
+    path = out / "lqr_sil.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def _scenario(controller: Path | None, duration: float = 2.0, config: str = "rig"):
+    overrides = {"duration": {"value": duration, "unit": "s"}, "config": config}
+    if controller is not None:
+        overrides["controller"] = str(controller)
+    return load_scenario(REPO / "scenarios" / "lqr_pitch_step.yaml", overrides=overrides)
+
+
+def _same_bits(a, b) -> None:
+    skip = set(CHANNEL_COMMANDS)
+    assert a.columns.keys() == b.columns.keys()
+    for k in a.columns:
+        if k not in skip:
+            assert np.asarray(a.columns[k]).tobytes() == np.asarray(b.columns[k]).tobytes(), k
+
+
+@pytest.mark.parametrize("config", ["rig", "ideal"])
+def test_the_compiled_lqr_flies_the_yaml_lqrs_bits_inside_the_engine(sil_file, config):
+    yaml_run, _ = fly_scenario(_scenario(None, config=config), "nonlinear", engine=False)
+    sil_run, _ = fly_scenario(_scenario(sil_file, config=config), "nonlinear", engine=True)
+    _same_bits(yaml_run, sil_run)
+    # and a step was tracked (not a run that stood still)
+    assert np.max(np.asarray(sil_run.columns["theta_deg"])) > 8.0
+
+
+def test_the_compiled_lqr_flies_the_linear_model_and_sample_by_sample_alike(sil_file):
+    yaml_run, _ = fly_scenario(_scenario(None), "linear")
+    sil_run, _ = fly_scenario(_scenario(sil_file), "linear")
+    _same_bits(yaml_run, sil_run)
+    per_sample, _ = fly_scenario(_scenario(sil_file), "nonlinear", engine=False)
+    in_engine, _ = fly_scenario(_scenario(sil_file), "nonlinear", engine=True)
+    for k in per_sample.columns:  # the same loop both ways: every column
+        assert (np.asarray(per_sample.columns[k]).tobytes()
+                == np.asarray(in_engine.columns[k]).tobytes()), k
+
+
+def test_a_missing_library_or_one_without_the_symbols_is_refused_in_one_line(tmp_path):
+    doc = {"type": "sil", "library": "nowhere.so", "rate": {"value": 100, "unit": "Hz"}}
+    path = tmp_path / "fc.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ControllerError, match=r"fc.yaml: 'library' names .*nowhere.so") as e:
+        load_controller(path)
+    assert "\n" not in str(e.value)
+    # a real shared library that is not a flight controller: the C library
+    doc["library"] = "libm.so.6"
+    Path(tmp_path / "libm.so.6").symlink_to(_libm())
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ControllerError, match=r"lacks fc_state_size, fc_init, fc_reset, fc_step"):
+        load_controller(path)
+
+
+def _libm() -> str:
+    import ctypes.util
+
+    found = ctypes.util.find_library("m")
+    for d in ("/lib/x86_64-linux-gnu", "/usr/lib/x86_64-linux-gnu", "/lib64", "/usr/lib64"):
+        if found and (Path(d) / found).exists():
+            return str(Path(d) / found)
+    pytest.skip("no libm.so found to stand in for a library without the symbols")
+
+
+def test_a_command_past_the_fin_limit_is_the_runs_fault_and_the_fins_go_neutral(
+        sil_file, tmp_path):
+    # the same library with a fin limit below what the 10 deg step asks for
+    doc = yaml.safe_load(sil_file.read_text())
+    doc["library"] = str(sil_file.parent / doc["library"])
+    doc["fin_limit"] = {"value": 1, "unit": "deg"}
+    path = tmp_path / "tight.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    for engine in (True, False):
+        run, _ = fly_scenario(_scenario(path), "nonlinear", engine=engine)
+        fins = np.column_stack([run.columns[f"delta{i}_deg"] for i in range(1, 5)])
+        t = np.asarray(run.columns["t_s"])
+        # neutral from the step (0.5 s) on: the fault empties the delay line
+        assert np.all(fins[t > 0.52] == 0.0)
+        assert np.any(fins[t <= 0.5] != 0.0)  # the controller flew until then
+        assert run.meta["closed_loop"]["faulted"] is True
