@@ -69,9 +69,11 @@ def page_cells(page: Path) -> list[tuple[str, str | None, str]]:
 
 
 def value_at(folder: Path, key: str):
-    """The value a data-key names: FILE:a.b.c in the output folder's FILE."""
-    name, path = key.split(":", 1)
+    """The value a data-key names: ``FILE#/a/b/0`` (a JSON Pointer, RFC 6901, into the
+    output folder's FILE)."""
+    name, path = key.split("#", 1)
     node = json.loads((folder / name).read_text())
-    for part in path.split("."):
-        node = node[part]
+    for part in path.split("/")[1:]:
+        part = part.replace("~1", "/").replace("~0", "~")
+        node = node[int(part)] if isinstance(node, list) else node[part]
     return node

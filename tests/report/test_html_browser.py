@@ -101,7 +101,7 @@ def test_a_page_opens_clean_and_shows_the_files_numbers(browser, out, tmp_path, 
     folder = out / output
     page, trouble = _open(browser, folder / REPORT, tmp_path, output.replace("/", "_"))
     assert trouble == []
-    cells = [c for c in _dom_numbers(page) if ":" in c[0]]
+    cells = [c for c in _dom_numbers(page) if "#" in c[0]]
     assert len(cells) >= least
     for key, exact, shown in cells:
         value = value_at(folder, key)

@@ -39,7 +39,7 @@ def test_the_page_is_part_of_the_output_and_its_manifest(out, output):
 @pytest.mark.parametrize("output, least", [("run/short_pitch", 30), ("compare/short_pitch", 9)])
 def test_every_number_shown_is_the_files_value(out, output, least):
     folder = out / output
-    cells = [c for c in page_cells(folder / REPORT) if ":" in c[0]]
+    cells = [c for c in page_cells(folder / REPORT) if "#" in c[0]]
     assert len(cells) >= least  # the tables are there (run: 2 backends x 3 axes x 6 figures)
     for key, exact, shown in cells:
         value = value_at(folder, key)
@@ -82,7 +82,7 @@ def test_report_rebuilds_every_page_and_the_index(out, capsys):
         assert f'href="{output}/{REPORT}"' in index
     # the verdict of the run: the linear model's pitch fit from summary.json
     fit = value_at(out / "run" / "short_pitch",
-                   "summary.json:comparison.models.linear.pitch.theta_deg.nrmse_fit_pct")
+                   "summary.json#/comparison/models/linear/pitch/theta_deg/nrmse_fit_pct")
     assert f"linear vs nonlinear pitch fit {fit:.3g} %" in index
 
 

@@ -6,7 +6,8 @@ and from ``file:`` (the plotting script of the output tree), images and videos f
 ``file:``; no request to any network address can leave it, whatever a library tries.
 
 Every number a page shows that comes from a file carries where it came from, in
-``data-key`` (``summary.json:backends.linear.axes.pitch.peak``) and its exact value in
+``data-key`` (``summary.json#/backends/linear/axes/pitch/peak``: the file and a JSON
+Pointer, RFC 6901, into it) and its exact value in
 ``data-value`` (Python's shortest repr, which reads back to the same float), beside the
 rounded text a person reads: the browser tests compare the DOM with the files through
 these, and a reader can see which key a cell shows.
@@ -20,7 +21,7 @@ import math
 import os
 from pathlib import Path
 
-__all__ = ["Page", "fmt", "number_cell"]
+__all__ = ["Page", "cell", "fmt", "link_cell", "number_cell", "pointer"]
 
 #: what a page may load: itself and files (no network of any kind)
 CSP = ("default-src 'none'; script-src 'unsafe-inline' 'unsafe-eval' file:; "
@@ -126,6 +127,13 @@ def _script_json(obj) -> str:
     """JSON safe inside a <script> element (no '</' can end it early)."""
     text = json.dumps(_json_value(obj), allow_nan=False, separators=(",", ":"))
     return text.replace("</", "<\\/")
+
+
+def pointer(base: str, *parts) -> str:
+    """``FILE#/a/b`` (a JSON Pointer into FILE: '~' and '/' in a name escaped as ~0, ~1);
+    ``base`` a file name or a pointer already, extended by ``parts``."""
+    text = base if "#" in base else f"{base}#"
+    return text + "".join("/" + str(p).replace("~", "~0").replace("/", "~1") for p in parts)
 
 
 def number_cell(value, key: str | None = None, *, digits: int = 4) -> str:

@@ -22,7 +22,14 @@ from pathlib import Path
 import numpy as np
 
 from finrocket_sim.core.outputs import MANIFEST, read_manifest
-from finrocket_sim.report.html.document import Page, cell, fmt, link_cell, number_cell
+from finrocket_sim.report.html.document import (
+    Page,
+    cell,
+    fmt,
+    link_cell,
+    number_cell,
+    pointer,
+)
 from finrocket_sim.report.html.series import decimate, read_columns
 
 __all__ = ["REPORT", "build_page", "output_kind", "verdict"]
@@ -147,6 +154,27 @@ def _verdict_design(folder: Path) -> str:
             f"margin {fmt(worst[1], 3)} dB)")
 
 
+def _verdict_envelope(folder: Path) -> str:
+    env = _read_json(folder / "envelope.json")
+    worst = min(((f, cfg, ch) for cfg, chans in env["results"].items()
+                 for ch, r in chans.items() for row in r["fit_pct"] for f in row
+                 if f is not None), default=None)
+    if worst is None:
+        return "no fit defined on the grid"
+    return (f"lowest linear-vs-nonlinear fit {fmt(worst[0], 3)} % ({worst[1]}, {worst[2]}) "
+            f"over {len(env['amplitudes_deg'])} amplitudes x {len(env['speeds_m_s'])} speeds")
+
+
+def _verdict_identify(folder: Path) -> str:
+    ident = _read_json(folder / "identify.json")
+    if ident is not None:
+        return (f"{len(ident['estimates'])} parameter(s) identified; cost "
+                f"{fmt(ident['cost_before'], 3)} -> {fmt(ident['cost_after'], 3)}")
+    obs = _read_json(folder / "paper_consistency.json")["observations"]
+    met = sum(1 for o in obs if o.get("within_10pct"))
+    return f"{met} of {len(obs)} of the paper's observations met within 10 %"
+
+
 def _verdict_files(folder: Path) -> str:
     figures = sorted(p.name for p in folder.glob("*.png"))
     reports = sorted(p.name for p in folder.glob("*.json") if p.name != MANIFEST)
@@ -156,7 +184,8 @@ def _verdict_files(folder: Path) -> str:
 
 _VERDICTS = {"run": _verdict_run, "compare": _verdict_compare, "rig replay": _verdict_compare,
              "compare --paper": _verdict_paper, "sweep": _verdict_sweep,
-             "design": _verdict_design}
+             "design": _verdict_design, "envelope": _verdict_envelope,
+             "identify": _verdict_identify}
 
 
 # -- pieces every page has ---------------------------------------------------------------
@@ -238,29 +267,30 @@ def _figures(page: Page, folder: Path, names: list[str], heading: str | None = N
     page.add("</div>")
 
 
-def _json_rows(doc, prefix: str, key_prefix: str, rows: list, limit: int = 600) -> None:
-    """Rows (key, value) of a JSON document's leaves; long lists and matrices summarised."""
+def _json_rows(doc, label: str, key: str, rows: list, limit: int = 600) -> None:
+    """Rows (key, value) of a JSON document's leaves; long lists and matrices summarised.
+    ``label``: the dotted name shown; ``key``: the pointer to the same place."""
     if len(rows) >= limit:
         return
     if isinstance(doc, dict):
         for k, v in doc.items():
-            _json_rows(v, f"{prefix}.{k}" if prefix else str(k), key_prefix, rows, limit)
+            _json_rows(v, f"{label}.{k}" if label else str(k), pointer(key, k), rows, limit)
         return
     if isinstance(doc, list):
         if doc and all(isinstance(v, list) for v in doc):
-            rows.append([cell(prefix), cell(f"{len(doc)} x {len(doc[0])} matrix")])
+            rows.append([cell(label), cell(f"{len(doc)} x {len(doc[0])} matrix")])
         elif len(doc) <= 8 and all(not isinstance(v, (dict, list)) for v in doc):
-            rows.append([cell(prefix), cell(", ".join(fmt(v) for v in doc) or "(none)")])
+            rows.append([cell(label), cell(", ".join(fmt(v) for v in doc) or "(none)")])
         elif all(isinstance(v, dict) for v in doc) and len(doc) <= 20:
             for i, v in enumerate(doc):
-                _json_rows(v, f"{prefix}[{i}]", key_prefix, rows, limit)
+                _json_rows(v, f"{label}[{i}]", pointer(key, i), rows, limit)
         else:
-            rows.append([cell(prefix), cell(f"list of {len(doc)}")])
+            rows.append([cell(label), cell(f"list of {len(doc)}")])
         return
     if isinstance(doc, (int, float)) and not isinstance(doc, bool):
-        rows.append([cell(prefix), number_cell(doc, f"{key_prefix}:{prefix}")])
+        rows.append([cell(label), number_cell(doc, key)])
     else:
-        rows.append([cell(prefix), cell(fmt(doc) if doc is not None else "-")])
+        rows.append([cell(label), cell(fmt(doc) if doc is not None else "-")])
 
 
 def _json_section(page: Page, folder: Path, skip: tuple[str, ...] = ()) -> None:
@@ -271,7 +301,7 @@ def _json_section(page: Page, folder: Path, skip: tuple[str, ...] = ()) -> None:
         if doc is None:
             continue
         rows: list = []
-        _json_rows(doc, "", path.name, rows)
+        _json_rows(doc, "", pointer(path.name), rows)
         page.section(path.name, path.stem)
         page.table(["key", "value"], rows, scroll=len(rows) > 40)
 
@@ -290,7 +320,8 @@ def _run_page(page: Page, folder: Path, man: dict | None) -> None:
     keys = ["scenario", "preset", "config", "duration_s", "sample_rate_hz", "seed",
             "mean_air_speed_m_s"]
     page.table(["what", "value"],
-               [[cell(k), number_cell(v, f"summary.json:{key}") if isinstance(v, (int, float))
+               [[cell(k), number_cell(v, pointer("summary.json", key))
+                 if isinstance(v, (int, float))
                  else cell(str(v))] for (k, v), key in zip(facts, keys, strict=True)])
 
     page.section("Step figures per backend and axis", "metrics")
@@ -299,9 +330,9 @@ def _run_page(page: Page, folder: Path, man: dict | None) -> None:
     rows, classes = [], []
     for name, b in s["backends"].items():
         for axis, a in b["axes"].items():
-            k = f"summary.json:backends.{name}.axes.{axis}"
+            k = pointer("summary.json", "backends", name, "axes", axis)
             rows.append([cell(name), cell(axis), cell(f"{a['signal']}")]
-                        + [number_cell(a.get(f), f"{k}.{f}") for f in
+                        + [number_cell(a.get(f), pointer(k, f)) for f in
                            ("peak", "peak_time_s", "steady_state", "overshoot_pct",
                             "rise_time_s", "settling_time_s")])
             classes.append("" if a.get("excited") else "off")
@@ -315,9 +346,9 @@ def _run_page(page: Page, folder: Path, man: dict | None) -> None:
         for model, axes in comp["models"].items():
             for axis, signals in axes.items():
                 for col, c in signals.items():
-                    k = f"summary.json:comparison.models.{model}.{axis}.{col}"
+                    k = pointer("summary.json", "comparison", "models", model, axis, col)
                     rows.append([cell(model), cell(axis), cell(col), cell(c.get("unit", ""))]
-                                + [number_cell(c.get(f), f"{k}.{f}") for f in
+                                + [number_cell(c.get(f), pointer(k, f)) for f in
                                    ("nrmse_fit_pct", "peak_error", "rms_error")])
                     classes.append("" if c.get("excited") else "off")
         page.table(["model", "axis", "signal", "unit", "NRMSE fit [%]", "peak error",
@@ -331,9 +362,9 @@ def _run_page(page: Page, folder: Path, man: dict | None) -> None:
         rows = []
         for name, axes in tracking.items():
             for axis, tr in axes.items():
-                k = f"summary.json:backends.{name}.tracking.{axis}"
+                k = pointer("summary.json", "backends", name, "tracking", axis)
                 rows.append([cell(name), cell(axis), cell(tr.get("unit", ""))]
-                            + [number_cell(tr.get(f), f"{k}.{f}") for f in fields])
+                            + [number_cell(tr.get(f), pointer(k, f)) for f in fields])
         page.table(["backend", "axis", "unit", "reference final", "steady state",
                     "steady-state error", "max |error|", "RMS error", "overshoot [%]",
                     "settling time [s]"], rows)
@@ -445,7 +476,7 @@ def _compare_page(page: Page, folder: Path, man: dict | None) -> None:
         page.add(f"<h3>{html.escape(axis)} ({html.escape(a['signal'])}, "
                  f"{html.escape(a['unit'])})</h3>")
         rows = [[cell(label)] + [number_cell(a["models"][m].get(key),
-                                             f"table.json:axes.{axis}.models.{m}.{key}")
+                                             pointer("table.json", "axes", axis, "models", m, key))
                                  for m in models] for key, label in TABLE_ROWS]
         page.table(["quantity", *models], rows)
         for note in a.get("notes", []):
@@ -508,7 +539,7 @@ def _sweep_page(page: Page, folder: Path, man: dict | None) -> None:
     page.section("The sweep", "sweep")
     facts = ["runs", "diverged", "wall_s", "runs_per_s", "steps_per_s", "where"]
     page.table(["what", "value"],
-               [[cell(k), number_cell(s.get(k), f"summary.json:{k}")
+               [[cell(k), number_cell(s.get(k), pointer("summary.json", k))
                  if isinstance(s.get(k), (int, float)) else cell(str(s.get(k)))]
                 for k in facts if k in s])
     command = shlex.join(["finrocket-sim", "sweep", str(s.get("source", "")), "--runs",
@@ -520,16 +551,16 @@ def _sweep_page(page: Page, folder: Path, man: dict | None) -> None:
     targets = (s.get("targets") or {}).get("targets")
     if targets:
         page.section("Targets", "targets")
-        rows = [[cell(m), number_cell(v.get("limit"), f"summary.json:targets.targets.{m}.limit"),
+        at = pointer("summary.json", "targets", "targets")
+        rows = [[cell(m), number_cell(v.get("limit"), pointer(at, m, "limit")),
                  cell("|value|" if v.get("absolute") else "value"),
-                 number_cell(v.get("met"), f"summary.json:targets.targets.{m}.met"),
-                 number_cell(v.get("fraction_met"),
-                             f"summary.json:targets.targets.{m}.fraction_met")]
+                 number_cell(v.get("met"), pointer(at, m, "met")),
+                 number_cell(v.get("fraction_met"), pointer(at, m, "fraction_met"))]
                 for m, v in targets.items()]
         page.table(["metric", "limit", "bounds", "runs meeting it", "fraction"], rows)
     page.section("Metrics over the runs", "metrics")
     stats = ("mean", "std", "p5", "p50", "p95", "n")
-    rows = [[cell(m)] + [number_cell((v or {}).get(f), f"summary.json:metrics.{m}.{f}")
+    rows = [[cell(m)] + [number_cell((v or {}).get(f), pointer("summary.json", "metrics", m, f))
                          for f in stats] for m, v in s.get("metrics", {}).items()]
     page.table(["metric", *stats], rows)
     try:
@@ -557,8 +588,9 @@ def _sweep_page(page: Page, folder: Path, man: dict | None) -> None:
     if sampled:
         page.section("What varied", "sampled")
         page.table(["quantity", "mean", "std"],
-                   [[cell(k), number_cell(v.get("mean"), f"summary.json:sampled.{k}.mean"),
-                     number_cell(v.get("std"), f"summary.json:sampled.{k}.std")]
+                   [[cell(k), number_cell(v.get("mean"), pointer("summary.json", "sampled", k,
+                                                                 "mean")),
+                     number_cell(v.get("std"), pointer("summary.json", "sampled", k, "std"))]
                     for k, v in sampled.items()])
     if cols:
         page.section("Runs (click a heading to sort)", "runs")
@@ -591,19 +623,107 @@ def _design_page(page: Page, folder: Path, man: dict | None) -> None:
     rows = []
     for plant, p in d.get("plants", {}).items():
         for loop, m in p.get("loops", {}).items():
-            k = f"design.json:plants.{plant}.loops.{loop}"
+            k = pointer("design.json", "plants", plant, "loops", loop)
             rows.append([cell(plant), cell(loop)]
-                        + [number_cell(m.get(f), f"{k}.{f}") for f, _ in MARGINS])
+                        + [number_cell(m.get(f), pointer(k, f)) for f, _ in MARGINS])
     page.table(["plant", "loop", *(label for _, label in MARGINS)], rows)
     for plant, p in d.get("plants", {}).items():
         rest = {k: v for k, v in p.items() if k != "loops"}
         prows: list = []
-        _json_rows(rest, "", f"design.json:plants.{plant}", prows)
+        _json_rows(rest, "", pointer("design.json", "plants", plant), prows)
         if prows:
             page.add(f"<h3>{html.escape(plant)}: plant, closed loop and poles</h3>")
             page.table(["key", "value"], prows, scroll=len(prows) > 40)
     page.section("Bode and Nyquist per plant", "bode")
     _figures(page, folder, sorted(p.name for p in folder.glob("*.png")))
+
+
+# -- envelope ----------------------------------------------------------------------------
+def _envelope_page(page: Page, folder: Path, man: dict | None) -> None:
+    env = _read_json(folder / "envelope.json")
+    if env is None:
+        page.text("envelope.json is missing or unreadable.", "bad")
+        return
+    page.section("NRMSE fit of linear against nonlinear over the grid", "heatmaps")
+    page.text(env.get("score", ""), "note")
+    amps, speeds = env["amplitudes_deg"], env["speeds_m_s"]
+    page.add('<div class="grid">')
+    for cfg, chans in env["results"].items():
+        for ch, r in chans.items():
+            layout = _layout(f"{cfg}, {ch} ({r.get('signal')}): fit [%]", "air speed [m/s]",
+                             "step amplitude [deg]")
+            layout["xaxis"]["type"] = layout["yaxis"]["type"] = "category"
+            page.plot([{"type": "heatmap", "x": amps, "y": speeds, "z": r["fit_pct"],
+                        "zmin": 0, "zmax": 100, "colorscale": "Viridis",
+                        "texttemplate": "%{z:.1f}", "hovertemplate":
+                        "amplitude %{x} deg, speed %{y} m/s: fit %{z:.2f} %<extra></extra>"}],
+                      layout, height=300)
+    page.add("</div>")
+    for cfg, chans in env["results"].items():
+        for ch, r in chans.items():
+            page.add(f"<h3>{html.escape(cfg)}, {html.escape(ch)}: fit [%] per air speed "
+                     "(rows) and amplitude (columns)</h3>")
+            rows = [[cell(f"{fmt(v)} m/s")]
+                    + [number_cell(r["fit_pct"][i][j],
+                                   pointer("envelope.json", "results", cfg, ch, "fit_pct", i, j))
+                       for j in range(len(amps))] for i, v in enumerate(speeds)]
+            page.table(["speed", *(f"{fmt(a)} deg" for a in amps)], rows)
+    _figures(page, folder, ["envelope.png"], "The command's figure")
+
+
+# -- identify ----------------------------------------------------------------------------
+ESTIMATE_FIELDS = ("initial", "value", "ci95_half_width", "change_pct", "effective_samples")
+
+
+def _identify_page(page: Page, folder: Path, man: dict | None) -> None:
+    ident = _read_json(folder / "identify.json")
+    if ident is None:
+        _files_page(page, folder, man)
+        return
+    page.section("Estimates with their 95 % intervals", "estimates")
+    rows = []
+    for key, e in ident["estimates"].items():
+        k = pointer("identify.json", "estimates", key)
+        lo, hi = e["ci95"]
+        rows.append([cell(key), cell(e.get("unit", ""))]
+                    + [number_cell(e.get(f), pointer(k, f)) for f in ESTIMATE_FIELDS[:2]]
+                    + [number_cell(lo, pointer(k, "ci95", 0)),
+                       number_cell(hi, pointer(k, "ci95", 1))]
+                    + [number_cell(e.get(f), pointer(k, f)) for f in ESTIMATE_FIELDS[2:]]
+                    + [cell("yes" if e.get("at_bound") else "no",
+                            "bad" if e.get("at_bound") else "")])
+    page.table(["parameter", "unit", "initial", "estimate", "95 % low", "95 % high",
+                "half width", "change [%]", "effective samples", "at a bound"], rows)
+    keys, matrix = ident["correlation"]["keys"], ident["correlation"]["matrix"]
+    if keys:
+        page.section("Correlation of the estimates", "correlation")
+        layout = _layout("correlation", "", "")
+        layout["yaxis"]["autorange"] = "reversed"
+        page.plot([{"type": "heatmap", "x": keys, "y": keys, "z": matrix, "zmin": -1,
+                    "zmax": 1, "colorscale": "RdBu", "texttemplate": "%{z:.2f}"}], layout,
+                  height=120 + 60 * len(keys))
+        at = pointer("identify.json", "correlation", "matrix")
+        page.table(["", *keys], [[cell(a)] + [number_cell(matrix[i][j], pointer(at, i, j))
+                                              for j in range(len(keys))]
+                                 for i, a in enumerate(keys)])
+    page.section("Fits before and after", "fits")
+    rows = []
+    for log, before in (ident.get("fit_before") or {}).items():
+        after = (ident.get("fit_after") or {}).get(log, {})
+        for axis in before:
+            rows.append([cell(log), cell(axis),
+                         number_cell(before[axis],
+                                     pointer("identify.json", "fit_before", log, axis)),
+                         number_cell(after.get(axis),
+                                     pointer("identify.json", "fit_after", log, axis))])
+    page.table(["log", "axis", "fit before [%]", "fit after [%]"], rows)
+    page.table(["", "cost before", "cost after"],
+               [[cell("all logs"), number_cell(ident.get("cost_before"),
+                                               "identify.json:cost_before"),
+                 number_cell(ident.get("cost_after"), "identify.json:cost_after")]])
+    for w in ident.get("warnings", []):
+        page.text(w, "bad")
+    _figures(page, folder, sorted(p.name for p in folder.glob("*.png")), "Overlays")
 
 
 # -- everything else ---------------------------------------------------------------------
@@ -613,7 +733,8 @@ def _files_page(page: Page, folder: Path, man: dict | None) -> None:
 
 
 _BUILDERS = {"run": _run_page, "compare": _compare_page, "rig replay": _compare_page,
-             "sweep": _sweep_page, "design": _design_page}
+             "sweep": _sweep_page, "design": _design_page, "envelope": _envelope_page,
+             "identify": _identify_page}
 
 TITLES = {"run": "Run", "compare": "Comparison", "rig replay": "Rig replay",
           "compare --paper": "The paper's numbers against the models", "sweep": "Sweep",

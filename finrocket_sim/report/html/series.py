@@ -23,8 +23,8 @@ DISPLAY_POINTS = 4000
 
 
 def read_columns(path: str | Path) -> dict[str, np.ndarray]:
-    """The numeric columns of a CSV with a header row, by name (a column with any text that
-    is not a number is left out). Raises OSError or ValueError for an unreadable file."""
+    """The columns of a CSV of numbers with a header row, by name (an empty cell or text
+    reads as NaN). Raises OSError or ValueError for an unreadable file."""
     path = Path(path)
     with path.open(newline="") as fh:
         header = next(csv.reader(fh), None)
