@@ -67,8 +67,12 @@ class CommandLimiter:
         c = np.clip(u, -lim, lim)
         if np.any(c != u):
             self.clipped += 1
-        s = self.last + np.clip(c - self.last, -self.max_step_rad, self.max_step_rad)
-        if np.any(s != c):
+        # only a step past the limit is changed: last + (c - last) is not always c in
+        # floating point, and a command within the limit is sent exactly as asked
+        step = c - self.last
+        over = np.abs(step) > self.max_step_rad
+        s = np.where(over, self.last + np.copysign(self.max_step_rad, step), c)
+        if np.any(over):
             self.slewed += 1
         self.last = s
         return s.copy()

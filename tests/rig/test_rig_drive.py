@@ -211,6 +211,16 @@ def test_schedule_from_scenario_file() -> None:
         resolve_schedule(str(REPO / "scenarios" / "no_such_file.yaml"))
 
 
+def test_a_command_within_the_slew_limit_is_sent_exactly_and_not_counted() -> None:
+    lim = CommandLimiter(math.radians(35), math.radians(600), 0.005)  # 3 deg per cycle
+    t = np.arange(400) * 0.005
+    # a 2 Hz sine of 10 deg moves at most 126 deg/s, 0.63 deg per cycle: never limited
+    asked = np.radians(10) * np.sin(2 * np.pi * 2 * t)[:, None] * np.array([1, -0.3, 0.7, 0.1])
+    sent = np.array([lim(u) for u in asked])
+    np.testing.assert_array_equal(sent, asked)  # the same bits: rounding is no limit
+    assert lim.slewed == 0 and lim.clipped == 0
+
+
 def test_command_limiter_clips_and_slews() -> None:
     lim = CommandLimiter(math.radians(35), math.radians(600), 0.005)  # 3 deg per cycle
     out = [np.degrees(lim(np.radians([8, 0, -40, 1]))) for _ in range(4)]
@@ -221,9 +231,9 @@ def test_command_limiter_clips_and_slews() -> None:
     for _ in range(20):
         last = np.degrees(lim(np.radians([8, 0, -40, 1])))
     np.testing.assert_allclose(last, [8, 0, -35, 1])  # clipped to the deflection range
-    # all 24 calls asked for -40 deg, beyond the 35 deg range: each one clipped; the first
-    # three could not reach 8 deg within 3 deg per cycle: slewed
-    assert lim.clipped == 24 and lim.slewed >= 3
+    # all 24 calls asked for -40 deg, beyond the 35 deg range: each one clipped; the third
+    # fin needs 11 calls of 3 deg to reach -33 deg (the 12th moves 2 deg): 11 slewed
+    assert lim.clipped == 24 and lim.slewed == 11
     np.testing.assert_array_equal(lim.neutral(), np.zeros(4))
     for bad in ([math.nan, 0, 0, 0], [0, 0, 0]):
         with pytest.raises(ValueError):
