@@ -173,8 +173,11 @@ class SilController:
         self.last = {}
 
     def update(self, measurement, references: dict | None = None) -> np.ndarray:
-        """One sample of every run (N, nmeas): the fin commands (N, 4) to apply now [rad]."""
-        meas = np.ascontiguousarray(np.atleast_2d(np.asarray(measurement, dtype=float))[:, :6])
+        """One sample of every run (N, nmeas), or of one (nmeas,): the fin commands (N, 4),
+        or (4,), to apply now [rad]; a run whose controller faulted gets zeros."""
+        meas = np.asarray(measurement, dtype=float)
+        single = meas.ndim == 1
+        meas = np.ascontiguousarray(np.atleast_2d(meas)[:, :6])
         n = meas.shape[0]
         if self._batch is None and n != self._states.shape[0]:
             self.reset(batch=n)
@@ -200,7 +203,7 @@ class SilController:
             applied = self._pending[:, 0].copy()
             self._pending = np.concatenate([self._pending[:, 1:], fins[:, None]], axis=1)
         self.last = {"U": mixing.unmix(applied), "U_applied": mixing.unmix(applied)}
-        return applied
+        return applied[0] if single else applied
 
 
 # ---------------------------------------------------------------------------------------

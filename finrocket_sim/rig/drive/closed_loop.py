@@ -117,6 +117,10 @@ class RigLoop:
 
     def check(self, fins: np.ndarray, t: float, who: str) -> None:
         name = self.rig.ctl.name
+        faulted = getattr(self.rig.ctl, "faulted", None)  # a compiled flight controller's
+        if faulted is not None and faulted.any():
+            raise ValueError(f"{who} '{name}' faulted at t = {t:.4f} s (its step failed, or "
+                             "gave a NaN or a command past its fin_limit)")
         if not np.all(np.isfinite(fins)):
             raise ValueError(f"{who} '{name}' gave a non-finite fin command "
                              f"{np.degrees(fins).tolist()} deg at t = {t:.4f} s")
