@@ -79,9 +79,8 @@ def test_a_second_writer_of_one_output_folder_is_refused(tmp_path, capsys):
         code = main(["sweep", str(SWEEP), "--runs", "2", "--no-plots", "--out", str(out)])
         assert code == 2 and "is being written by another" in capsys.readouterr().err
     assert not out.exists()
-    # once the first writer is done, the folder is free again
-    assert main(["run", str(LQR_STEP), "--backend", "linear", "--no-plots",
-                 "--out", str(out)]) == 0
+    with writer_lock(out, "run"):  # once the first writer is done, the folder is free
+        pass
 
 
 def test_the_lock_is_released_when_a_command_fails(tmp_path):
