@@ -9,6 +9,7 @@ commands are refused or faulted with one line.
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -119,3 +120,39 @@ def test_a_command_past_the_fin_limit_is_the_runs_fault_and_the_fins_go_neutral(
         assert np.all(fins[t > 0.52] == 0.0)
         assert np.any(fins[t <= 0.5] != 0.0)  # the controller flew until then
         assert run.meta["closed_loop"]["faulted"] is True
+
+
+@pytest.mark.skipif(os.name != "posix", reason="the emulator's pty link is POSIX only")
+def test_rig_drive_flies_the_compiled_controller_and_a_fault_ends_it_neutral(
+        sil_file, tmp_path, capsys):
+    """`rig drive` samples the compiled LQR on its clock; with a fin limit below what the
+    10 deg step asks for, the step at 0.5 s faults it: exit 1, one line, fins neutral."""
+    from finrocket_sim.cli import main
+    from tests.rig.test_rig_drive import (
+        ROBUST_ARGS,
+        _check_log,
+        _last_row_neutral,
+        emulator_process,
+    )
+
+    doc = yaml.safe_load(sil_file.read_text())
+    doc["library"] = str(sil_file.parent / doc["library"])
+    doc["fin_limit"] = {"value": 1, "unit": "deg"}
+    ctl = tmp_path / "tight.yaml"
+    ctl.write_text(yaml.safe_dump(doc))
+    scen = yaml.safe_load((REPO / "scenarios" / "lqr_pitch_step.yaml").read_text())
+    scen.update(controller=str(ctl), config="ideal")
+    path = tmp_path / "pitch.yaml"
+    path.write_text(yaml.safe_dump(scen))
+    log = tmp_path / "sil.csv"
+    with emulator_process(tmp_path, "--config", "ideal") as emu:
+        rc = main(["rig", "drive", str(path), "--device", emu.device(), "--log", str(log),
+                   "--quiet", "--no-nonlinear", *ROBUST_ARGS])
+        emu.stop()
+    assert rc == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert any("'lqr_c' faulted" in line for line in err), err
+    data, _, _ = _check_log(log, nonlinear=False)
+    _last_row_neutral(data)
+    # it flew until the step: the fault came with the step, not at the start
+    assert 0.45 < data["t_s"][-1] < 2.5
