@@ -231,7 +231,19 @@ def _fmt(x, unit="") -> str:
 
 
 def _print_summary(summary: dict) -> None:
+    """The figures of summary.json, under its names: a closed loop's tracking figures
+    (settling counted from the reference's change), else each axis's step figures."""
     for name, b in summary["backends"].items():
+        if b.get("tracking"):
+            for axis, a in b["tracking"].items():
+                if a.get("change_time_s") is None:
+                    continue  # a held reference: its error is in summary.json
+                print(f"  {name:>9} {axis:<5} {a['signal']:<15} tracking: reference "
+                      f"{_fmt(a['reference_final'])} steady {_fmt(a['steady_state'])} "
+                      f"overshoot {_fmt(a['overshoot_pct'], ' %')} settling "
+                      f"{_fmt(a['settling_time_s'], ' s')} after the change at "
+                      f"{_fmt(a['change_time_s'], ' s')}")
+            continue
         for axis, a in b["axes"].items():
             if not a["excited"]:
                 continue

@@ -37,15 +37,16 @@ def test_channel_perturbation_delays_and_scales_one_channel_only():
 
 
 @pytest.mark.slow
-def test_nonlinear_margins_match_the_linear_design_within_25_percent():
+def test_nonlinear_margins_match_the_linear_design_within_8_percent_and_1_5_db():
     """About 80 s: three axes, two bisections each, 12 s of closed loop per trial."""
     checks = check_margins(lambda: load_controller(ROOT / "controllers" / "lqr.yaml", P), P,
                            rel_tol=0.02)
     for c in checks:
         print(f"{c.axis}: DM {c.nonlinear_dm_s * 1e3:.0f} ms (linear {c.linear_dm_s * 1e3:.0f}),"
               f" GM {c.nonlinear_gm_db:.1f} dB (linear {c.linear_gm_db:.1f})")
-        # the linear rig model leaves out friction, slew and stall: the brief's 25 %
-        assert c.dm_ratio == pytest.approx(1.0, abs=0.25), c
-        assert c.gm_ratio == pytest.approx(1.0, abs=0.25), c
+        # the linear rig model leaves out friction, slew and stall; measured within 5.1 %
+        # and 1.1 dB: 8 % and 1.5 dB hold that with the bisection's 2 % resolution on top
+        assert c.dm_ratio == pytest.approx(1.0, abs=0.08), c
+        assert abs(c.nonlinear_gm_db - c.linear_gm_db) <= 1.5, c
         # a margin below the perturbation resolution would be no measurement at all
         assert c.nonlinear_dm_s > 50 * P.simulation.timestep and math.isfinite(c.gm_ratio)
