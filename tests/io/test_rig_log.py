@@ -531,3 +531,57 @@ def test_crlf_and_blank_lines_are_accepted(tmp_path: Path) -> None:
     path.write_bytes(("\r\n".join(lines) + "\r\n\r\n").encode())
     data, _ = read_rig_log(path)
     assert len(data["t_s"]) == 4
+
+
+# -- reading in columns ------------------------------------------------------------
+
+
+def _long_log(path: Path, rows: int, odd: dict[int, str] | None = None) -> list[str]:
+    """A log of `rows` rows of random numbers written as text by hand (the header of the
+    writer), with some data lines replaced by `odd` ({row: line}); its data lines."""
+    cols = rig_log_columns(measured_fins=True, seq=True)
+    with RigLogWriter(path, META, cols):
+        pass
+    rng = np.random.default_rng(4)
+    vals = rng.uniform(-80.0, 80.0, (rows, len(cols)))
+    vals[:, 0] = np.arange(rows) * 0.001
+    lines = [",".join([*(repr(float(v)) for v in row[:-1]), str(i)])
+             for i, row in enumerate(vals)]
+    for k, text in (odd or {}).items():
+        lines[k] = text
+    with open(path, "a", newline="") as f:
+        f.write("\n".join(lines) + "\n")
+    return lines
+
+
+def test_a_long_log_reads_to_the_same_doubles_as_python_float(tmp_path: Path) -> None:
+    """Rows parsed a piece of text at a time, most in one go by numpy and the pieces with
+    an odd line (a blank line, a CR LF, a non-breaking space the format's blanks allow,
+    a number with an exponent and no fraction) line by line: every value is the double
+    Python's float reads from its text, in file order, in pieces of any length."""
+    path = tmp_path / "long.csv"
+    n = 30_000  # about 8 MB: several pieces
+    t = lambda k: repr(k * 0.001)  # noqa: E731
+    odd = {17_000: "", 17_001: f"{t(17_001)},1e1,\u00a02.5,-3.,+.5," + ",".join(["0"] * 10)
+           + ",17001\r", 25_000: "   "}
+    lines = _long_log(path, n, odd)
+    data, meta = read_rig_log(path)
+    want = [[float(f) for f in line.split(",")] for line in lines if line.strip()]
+    got = np.column_stack([data[c] for c in meta["columns"]])
+    assert got.shape == (n - 2, len(meta["columns"]))
+    assert np.array_equal(got, np.array(want))
+    assert data["seq"].dtype == np.int64
+
+
+def test_an_error_deep_in_a_long_log_names_its_line(tmp_path: Path) -> None:
+    """A value out of range in a later piece and a row of too few values after it: the
+    earlier one is reported, by its line in the file."""
+    path = tmp_path / "bad.csv"
+    # 9999 is out of range from the attitude on (360 deg; the commands before it in range)
+    lines = _long_log(path, 20_000, {12_345: ",".join(["0.5"] * 5 + ["9999"] * 10 + ["1"]),
+                                     15_000: "1,2,3"})
+    first_row_line = path.read_text().splitlines().index(lines[0]) + 1
+    with pytest.raises(RigLogError) as info:
+        read_rig_log(path)
+    assert info.value.line == first_row_line + 12_345
+    assert info.value.column == "phi_deg"

@@ -12,6 +12,7 @@ whole span, whatever the number of rows).
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import re
@@ -55,6 +56,10 @@ MAX_HEADER_LINES = 10_000
 #: through all of it (3.6e6 physics steps at 1 ms), whatever the number of rows; a wind
 #: tunnel run of the rig lasts minutes
 MAX_LOG_SPAN_S = 3600.0
+
+#: bytes of text parsed at a time (into the columns): what the reader holds besides the
+#: file's bytes and the columns themselves
+_PIECE_BYTES = 2**20
 
 _NUM_RE = re.compile(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\s*\Z")  # a plain decimal
 
@@ -130,6 +135,26 @@ def _parse_meta(path: Path, lines: list[tuple[int, str]]) -> dict[str, Any]:
     return meta
 
 
+def _row_into(path: Path, lineno: int, raw: bytes, columns: Sequence[str],
+              values: np.ndarray, row_lines: np.ndarray, nrow: int, *, is_tail: bool
+              ) -> tuple[int, RigLogError | None]:
+    """One data line checked (`_parse_row`) and, when it is a row, stored as column
+    values[:, nrow]: the rows it leaves stored, and its error (None: none; a blank line
+    is skipped)."""
+    try:
+        text = _decode(path, lineno, raw)
+    except RigLogError as exc:
+        return nrow, exc
+    if not text.strip():
+        return nrow, None
+    error = _parse_row(path, lineno, text, columns, is_tail)
+    if error is None:
+        values[:, nrow] = [float(f) for f in text.split(",")]
+        row_lines[nrow] = lineno
+        nrow += 1
+    return nrow, error
+
+
 _NONFINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
 
 
@@ -172,10 +197,10 @@ def _parse_row(
     return None
 
 
-def _read_lines(path: Path) -> list[bytes]:
-    """The raw lines of a log file, refused before its bytes are read when it is not a
-    regular file or is larger than `MAX_LOG_BYTES`, and before they are parsed when they
-    hold more lines than `MAX_LOG_ROWS` and a header could."""
+def _read_bytes(path: Path) -> bytes:
+    """The bytes of a log file, refused before they are read when it is not a regular file
+    or is larger than `MAX_LOG_BYTES`, and before they are parsed when they hold more
+    lines than `MAX_LOG_ROWS` and a header could."""
     st = path.stat()  # OSError (a missing file): the caller's to report
     if stat.S_ISDIR(st.st_mode):
         raise RigLogError(path, None, None, "is a directory; allowed: a rig log file")
@@ -196,7 +221,38 @@ def _read_lines(path: Path) -> list[bytes]:
         raise RigLogError(path, None, None, f"has {lines} lines; allowed: at most "
                                             f"{MAX_LOG_ROWS} rows, the most this reader takes: "
                                             "cut the log into pieces")
-    return data.split(b"\n")
+    return data
+
+
+def _decode(path: Path, lineno: int, raw: bytes) -> str:
+    try:
+        return raw.decode("utf-8").rstrip("\r")
+    except UnicodeDecodeError as exc:
+        raise RigLogError(path, lineno, None, f"not valid UTF-8 ({exc.reason})") from None
+
+
+#: the bytes of lines of plain decimals (digits, signs, points, exponents, commas, blanks)
+_PLAIN_BYTES = b"0123456789+-.eE,\t\r\n "
+
+
+def _plain_rows(piece: bytes, ncol: int) -> np.ndarray | None:
+    """(n, ncol) values of a piece of text of n whole lines when every line is ncol
+    numbers that `_parse_row` accepts, parsed in one go (numpy's parser reads a plain
+    decimal to the same double as Python's float); None when a line is anything else
+    (blank, another count of values, other bytes, a field that is no number), which then
+    goes line by line."""
+    if piece.translate(None, _PLAIN_BYTES):
+        return None  # a byte no plain number has
+    chars = np.frombuffer(piece, dtype=np.uint8)
+    commas = np.cumsum(chars == ord(","))[chars == ord("\n")]
+    if np.any(np.diff(commas, prepend=0) != ncol - 1):
+        return None
+    try:
+        values = np.loadtxt(io.BytesIO(piece), delimiter=",", dtype=np.float64, ndmin=2,
+                            comments=None)
+    except ValueError:
+        return None
+    return values if values.shape == (commas.size, ncol) else None
 
 
 def read_rig_log(
@@ -232,19 +288,19 @@ def read_rig_log(
         OSError: The file cannot be read.
     """
     path = Path(path)
-    raw_lines = _read_lines(path)
-    # split() leaves "" after a final newline; a non-empty last piece has none.
-    tail_unterminated = raw_lines[-1] != b""
-    if not tail_unterminated:
-        raw_lines.pop()
+    data = _read_bytes(path)
+    # the header: the format line, metadata, blank lines, then the header row
     lines: list[tuple[int, str]] = []
-    for i, raw in enumerate(raw_lines, start=1):
-        try:
-            text = raw.decode("utf-8").rstrip("\r")
-        except UnicodeDecodeError as exc:
-            raise RigLogError(path, i, None, f"not valid UTF-8 ({exc.reason})") from None
-        lines.append((i, text))
-
+    pos, lineno = 0, 0
+    while pos < len(data):
+        cut = data.find(b"\n", pos)
+        stop = len(data) if cut < 0 else cut
+        lineno += 1
+        text = _decode(path, lineno, data[pos:stop])
+        pos = stop + 1
+        lines.append((lineno, text))
+        if lineno > 1 and text.strip() and not text.startswith("#"):
+            break  # the header row
     if not lines or lines[0][1].strip() != FORMAT_LINE:
         got = lines[0][1] if lines else "<empty file>"
         m = re.match(r"#\s*format:\s*(\S+)\s+(\S+)", got)
@@ -253,61 +309,79 @@ def read_rig_log(
         else:
             msg = f"first line is {got!r}; allowed: {FORMAT_LINE!r}"
         raise RigLogError(path, 1, "format", msg)
-
-    idx = 0
-    meta_lines: list[tuple[int, str]] = []
-    while idx < len(lines) and (lines[idx][1].startswith("#") or not lines[idx][1].strip()):
-        if lines[idx][1].strip():
-            meta_lines.append(lines[idx])
-        idx += 1
+    has_header = len(lines) > 1 and lines[-1][1].strip() and not lines[-1][1].startswith("#")
+    meta_lines = [ln for ln in (lines[:-1] if has_header else lines) if ln[1].strip()]
     meta = _parse_meta(path, meta_lines)
     units_line = meta.pop("_units_line")
     meta = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, **meta}
-    if idx >= len(lines):
+    if not has_header:
         raise RigLogError(
             path, lines[-1][0], None, "no header row; allowed: a line of comma-separated names"
         )
-    header_no, header = lines[idx]
+    header_no, header = lines[-1]
     columns = [c.strip() for c in header.split(",")]
     check_columns(path, header_no, columns)
     check_units(path, units_line, columns, meta["units"])
     meta["columns"] = list(columns)
     ncol = len(columns)
-    body = sum(1 for _, text in lines[idx + 1:] if text.strip())
-    if body > MAX_LOG_ROWS:
-        raise RigLogError(path, header_no, None, f"{body} data rows after the header row; "
-                                                 f"allowed: at most {MAX_LOG_ROWS}, the most "
-                                                 "this reader takes: cut the log into pieces")
-
-    rows: list[list[float]] = []
-    row_lines: list[int] = []
-    last_no = lines[-1][0]
+    # the rows, read into columns: the text is parsed a piece at a time, no Python object
+    # per value or per row is kept
+    body = min(pos, len(data))
+    # where the last line starts when it has no newline (else the end)
+    tail_start = (len(data) if data.endswith(b"\n") or body == len(data)
+                  else max(data.rfind(b"\n", body) + 1, body))
+    capacity = data.count(b"\n", body) + (tail_start < len(data))
+    if capacity > MAX_LOG_ROWS:
+        given = data[body:].split(b"\n")
+        if tail_start == len(data):
+            given.pop()  # what follows the last newline is no line
+        rows_given = sum(1 for raw in given if raw.strip())
+        del given
+        if rows_given > MAX_LOG_ROWS:
+            raise RigLogError(path, header_no, None,
+                              f"{rows_given} data rows after the header row; allowed: at "
+                              f"most {MAX_LOG_ROWS}, the most this reader takes: cut the log "
+                              "into pieces")
+    values = np.empty((ncol, capacity), dtype=np.float64)
+    row_lines = np.empty(capacity, dtype=np.int64)
+    nrow = 0
     # A structural/parse error stops parsing; it is raised after the range checks
     # of the rows before it, so the error reported is always the earliest line.
     pending: RigLogError | None = None
-    for lineno, text in lines[idx + 1 :]:
-        if not text.strip():
-            continue
-        is_tail = tail_unterminated and lineno == last_no
-        pending = _parse_row(path, lineno, text, columns, is_tail)
-        if pending is not None and is_tail and allow_truncated_tail:
-            n = len(text.split(","))
+    while body < tail_start and pending is None:
+        stop = data.rfind(b"\n", body, body + _PIECE_BYTES) + 1 or data.find(b"\n", body) + 1
+        piece = data[body:stop]
+        plain = _plain_rows(piece, ncol)
+        if plain is not None:
+            n = plain.shape[0]
+            values[:, nrow:nrow + n] = plain.T
+            row_lines[nrow:nrow + n] = np.arange(lineno + 1, lineno + n + 1)
+            nrow, lineno = nrow + n, lineno + n
+        else:
+            for raw in piece.split(b"\n")[:-1]:
+                lineno += 1
+                nrow, pending = _row_into(path, lineno, raw, columns, values, row_lines,
+                                          nrow, is_tail=False)
+                if pending is not None:
+                    break
+        body = stop
+    if pending is None and tail_start < len(data):
+        # the last line has no newline: cut off by a crash, or written by another tool
+        lineno += 1
+        nrow, pending = _row_into(path, lineno, data[tail_start:], columns, values,
+                                  row_lines, nrow, is_tail=True)
+        if pending is not None and allow_truncated_tail:
+            n = len(data[tail_start:].split(b","))
             warnings.warn(RigLogWarning(
                 f"{path}, line {lineno}: the last row is cut off ({n} of {ncol} values, no "
                 "newline); skipped"), stacklevel=2)
             pending = None
-            break
-        if pending is None:
-            rows.append([float(f) for f in text.split(",")])
-            row_lines.append(lineno)
-            continue
-        break
-
-    arr = np.asarray(rows, dtype=np.float64).reshape(len(rows), ncol)
+    arr = values[:, :nrow]  # (column, row)
+    row_lines = row_lines[:nrow]
     # Vectorised checks; report the earliest offending line.
     first_bad: tuple[int, int] | None = None  # (row index, column index)
     for j, col in enumerate(columns):
-        v = arr[:, j]
+        v = arr[j]
         _, lim = column_spec(col)
         bad = ~np.isfinite(v)
         if lim is not None:
@@ -317,13 +391,13 @@ def read_rig_log(
         hits = np.flatnonzero(bad)
         if hits.size and (first_bad is None or hits[0] < first_bad[0]):
             first_bad = (int(hits[0]), j)
-    t = arr[:, columns.index(TIME)]
+    t = arr[columns.index(TIME)]
     nonincr = np.flatnonzero(np.diff(t) <= 0)
     if nonincr.size and (first_bad is None or nonincr[0] + 1 < first_bad[0]):
         k = int(nonincr[0]) + 1
         raise RigLogError(
             path,
-            row_lines[k],
+            int(row_lines[k]),
             TIME,
             f"time {float(t[k])!r} s is not after {float(t[k - 1])!r} s on line "
             f"{row_lines[k - 1]}; "
@@ -334,27 +408,25 @@ def read_rig_log(
         col = columns[j]
         raise RigLogError(
             path,
-            row_lines[i],
+            int(row_lines[i]),
             col,
-            f"value {float(arr[i, j])!r} not allowed; allowed: {allowed_values(col)}",
+            f"value {float(arr[j, i])!r} not allowed; allowed: {allowed_values(col)}",
         )
     if pending is not None:
         raise pending
     if t.size and t[-1] - t[0] > MAX_LOG_SPAN_S:
         raise RigLogError(
-            path, row_lines[-1], TIME,
+            path, int(row_lines[-1]), TIME,
             f"the log spans {float(t[-1] - t[0]):.6g} s (from {float(t[0])!r} s on line "
             f"{row_lines[0]}); allowed: at most {MAX_LOG_SPAN_S:g} s from the first row to "
             "the last, the longest log this reader takes: cut the log into pieces",
         )
 
-    if len(rows) < min_rows:
+    if nrow < min_rows:
         raise RigLogError(
             path, header_no, None,
-            f"{len(rows)} data row(s) after the header row; allowed: at least {min_rows}",
+            f"{nrow} data row(s) after the header row; allowed: at least {min_rows}",
         )
-    data: dict[str, np.ndarray] = {}
-    for j, col in enumerate(columns):
-        v = arr[:, j].copy()
-        data[col] = v.astype(np.int64) if col in INTEGER_COLUMNS else v
-    return data, meta
+    # each column a contiguous row of the values (no copy), the integer ones as int64
+    return {col: arr[j].astype(np.int64) if col in INTEGER_COLUMNS else arr[j]
+            for j, col in enumerate(columns)}, meta
