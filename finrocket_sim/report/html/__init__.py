@@ -8,6 +8,7 @@ over an output tree, made from the files the commands wrote (docs/report.md).
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import time
 from pathlib import Path
@@ -121,6 +122,13 @@ def _date(folder: Path, man: dict | None) -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(stamp))
 
 
+def _source_of(folder: Path) -> str | None:
+    try:
+        return json.loads((folder / "summary.json").read_text(encoding="utf-8")).get("source")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
 def write_index(root: str | Path, outputs: list[tuple[Path, str]]) -> Path:
     """``index.html`` at the root of an output tree: one row per output (command, name,
     date, inputs, a one-line verdict), linking each output's page."""
@@ -133,6 +141,9 @@ def write_index(root: str | Path, outputs: list[tuple[Path, str]]) -> Path:
         rel = folder.relative_to(root).as_posix()
         inputs = [f"{Path(e.get('path', '')).name} ({e.get('sha256', '?')[:12]})"
                   for e in (man or {}).get("inputs", [])]
+        if man is None:  # a sweep's folder: its summary names the sweep file
+            source = _source_of(folder)
+            inputs = [Path(source).name] if source else []
         rows.append([cell(command), link_cell(rel, f"{rel}/{REPORT}" if rel != "." else REPORT),
                      cell(_date(folder, man)), cell("; ".join(inputs) or "-"),
                      cell(verdict(folder, command))])

@@ -52,20 +52,26 @@ pre{padding:6px;overflow-x:auto;white-space:pre-wrap}
 .scroll{max-height:560px;overflow:auto;border:1px solid #e0e0e8}
 """
 
-# draws every plot of the page from its JSON (inline, small); sorts tables on a header
-# click; sets document.body.dataset.ready once every plot is drawn (the tests wait on it)
+# draws every plot of the page from its JSON (inline, small), one at a time in page order so
+# that the page stays responsive while they come; sorts tables on a header click; sets
+# document.body.dataset.ready once every plot is drawn (the tests and the benchmark wait
+# on it). The plotting script is deferred: the text and tables are shown before it runs.
 BOOT = """
 (function(){
 function draw(){
-  var specs=document.querySelectorAll('script[type="application/json"].plot-spec');
-  var jobs=[];
-  specs.forEach(function(s){
-    var spec=JSON.parse(s.textContent), div=document.getElementById(s.dataset.target);
-    spec.layout.margin=spec.layout.margin||{l:60,r:20,t:36,b:44};
-    jobs.push(Plotly.newPlot(div,spec.data,spec.layout,
-      {responsive:true,displaylogo:false,scrollZoom:false}));
-  });
-  Promise.all(jobs).then(function(){document.body.dataset.ready="1";});
+  var specs=Array.prototype.slice.call(
+    document.querySelectorAll('script[type="application/json"].plot-spec'));
+  var config={responsive:true,displaylogo:false,scrollZoom:false};
+  function next(){
+    var s=specs.shift();
+    if(!s){document.body.dataset.ready="1";return;}
+    var spec=JSON.parse(s.textContent);
+    Plotly.newPlot(document.getElementById(s.dataset.target),spec.data,spec.layout,config)
+      .then(function(){
+        if(!performance.getEntriesByName("first-plot").length){performance.mark("first-plot");}
+        setTimeout(next,0);});
+  }
+  next();
 }
 function sortable(){
   document.querySelectorAll('table.sortable').forEach(function(tab){
@@ -79,7 +85,9 @@ function sortable(){
           var u=parseFloat(x.dataset.value),v=parseFloat(y.dataset.value);
           var r=(isNaN(u)||isNaN(v))?x.textContent.localeCompare(y.textContent):u-v;
           return up?r:-r;});
-        rows.forEach(function(r){body.appendChild(r);});
+        var frag=document.createDocumentFragment();
+        rows.forEach(function(r){frag.appendChild(r);});
+        body.appendChild(frag);
       });
     });
   });
@@ -87,8 +95,7 @@ function sortable(){
 document.addEventListener('DOMContentLoaded',function(){
   sortable();
   if(typeof Plotly==="undefined"){
-    var n=document.querySelectorAll('.plot').length;
-    if(n){var p=document.getElementById('noscript');if(p){p.hidden=false;}}
+    if(document.querySelector('.plot')){document.getElementById('noscript').hidden=false;}
     document.body.dataset.ready="1";return;
   }
   draw();
@@ -203,7 +210,7 @@ class Page:
     # -- the file ----------------------------------------------------------------------
     def html(self, script_href: str | None, links: list[tuple[str, str]] = ()) -> str:
         """The page; ``script_href`` is where the plotting script is, relative to it."""
-        script = (f'<script src="{html.escape(script_href)}" charset="utf-8"></script>'
+        script = (f'<script defer src="{html.escape(script_href)}" charset="utf-8"></script>'
                   if script_href and self._plots else "")
         nav = " · ".join(f'<a href="{html.escape(h)}">{html.escape(t)}</a>' for t, h in links)
         verdict = f'<div class="verdict">{html.escape(self.verdict)}</div>' if self.verdict else ""

@@ -175,6 +175,12 @@ def _verdict_identify(folder: Path) -> str:
     return f"{met} of {len(obs)} of the paper's observations met within 10 %"
 
 
+def _verdict_analyze(folder: Path) -> str:
+    preset = (read_manifest(folder) or {}).get("settings", {}).get("preset") or folder.name
+    figures = [p.stem.replace("_", " ") for p in sorted(folder.glob("*.png"))]
+    return f"preset {preset}: {', '.join(figures) or 'no figures'}"
+
+
 def _verdict_files(folder: Path) -> str:
     figures = sorted(p.name for p in folder.glob("*.png"))
     reports = sorted(p.name for p in folder.glob("*.json") if p.name != MANIFEST)
@@ -185,7 +191,7 @@ def _verdict_files(folder: Path) -> str:
 _VERDICTS = {"run": _verdict_run, "compare": _verdict_compare, "rig replay": _verdict_compare,
              "compare --paper": _verdict_paper, "sweep": _verdict_sweep,
              "design": _verdict_design, "envelope": _verdict_envelope,
-             "identify": _verdict_identify}
+             "identify": _verdict_identify, "analyze": _verdict_analyze}
 
 
 # -- pieces every page has ---------------------------------------------------------------
