@@ -9,18 +9,26 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from finrocket_sim.cli.common import PRESET_HELP, with_examples
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.outputs import OutputFolder, default_out
 from finrocket_sim.params import paper
 
 
 def register(subparsers):
-    sp = subparsers.add_parser("analyze", help="margins, step responses, Bode and Nyquist plots")
-    sp.add_argument("--preset", default="paper")
+    sp = subparsers.add_parser(
+        "analyze", help="margins, step responses, Bode and Nyquist plots",
+        description="The paper's linear model of a preset: its open-loop margins per axis, "
+                    "step responses, Bode and Nyquist plots, and the paper's published "
+                    "figures beside them.")
+    sp.add_argument("--preset", default="paper", help=PRESET_HELP)
     sp.add_argument("--out", default=None,
                     help="folder for the PNG plots (default out/analyze/<preset name>)")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim analyze --preset paper",
+        "finrocket-sim analyze --json")
 
 
 def _finite_or_none(x):

@@ -6,15 +6,20 @@
 
 from __future__ import annotations
 
-from finrocket_sim.cli.common import in_range
+from finrocket_sim.cli.common import PRESET_HELP, config_help, in_range, with_examples
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.names import CONFIGS
 
 
 def register(subparsers):
-    sp = subparsers.add_parser("bench", help="step rates: bare engine, aerodynamics, batch")
-    sp.add_argument("--preset", default="paper")
-    sp.add_argument("--config", default="ideal", choices=CONFIGS)
+    sp = subparsers.add_parser(
+        "bench", help="step rates: bare engine, aerodynamics, batch",
+        description="Physics steps per second of the bare engine, of the rig with its "
+                    "aerodynamics plugin, and of a batch of rigs on the thread pool, "
+                    "measured in one process.")
+    sp.add_argument("--preset", default="paper", help=PRESET_HELP)
+    sp.add_argument("--config", default="ideal", choices=CONFIGS,
+                    help=config_help("ideal"))
     # a rate needs at least one step; the upper bounds keep a typo from running for hours
     sp.add_argument("--nstep", type=in_range(1, 10**8, integer=True), default=20000,
                     help="steps of each single-run timing (1 to 1e8, default 20000)")
@@ -23,7 +28,10 @@ def register(subparsers):
     sp.add_argument("--nthread", type=in_range(1, 256, integer=True), default=None,
                     help="batch threads (1 to 256, default min(2, CPUs))")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim bench",
+        "finrocket-sim bench --config rig --nsim 256 --nthread 2")
 
 
 def run(args) -> int:

@@ -22,6 +22,32 @@ AIR_SPEED_M_S = (0.0, 100.0)
 SEED_MAX = 2**32 - 1
 
 
+#: the --preset and --config help every command that takes them shows
+PRESET_HELP = "parameter preset: a name (paper) or a .yaml path (default paper)"
+
+
+def config_help(default: str) -> str:
+    return ("rig configuration: ideal (the linear model's assumptions) or rig (friction, "
+            f"servos, IMU) (default {default})")
+
+
+class _ExamplesFormatter(argparse.HelpFormatter):
+    """argparse's formatter, but the examples block is printed line for line."""
+
+    def _fill_text(self, text, width, indent):
+        if text.startswith("examples:"):
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
+
+
+def with_examples(parser: argparse.ArgumentParser, *commands: str) -> argparse.ArgumentParser:
+    """End a sub-command's --help with command lines that work from the repository root
+    (each is parsed by tests/cli/test_cli_help.py)."""
+    parser.formatter_class = _ExamplesFormatter
+    parser.epilog = "examples:\n" + "\n".join(f"  {c}" for c in commands)
+    return parser
+
+
 class OneLineParser(argparse.ArgumentParser):
     """argparse, but a usage mistake is one line on stderr (exit 2), like every other
     user error of the command line, naming where the full usage is."""

@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from finrocket_sim.cli.common import AIR_SPEED_M_S, choice_list, in_range
+from finrocket_sim.cli.common import AIR_SPEED_M_S, choice_list, in_range, with_examples
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.outputs import OutputFolder, check_input, default_out
@@ -61,7 +61,11 @@ def register(subparsers):
                     default=None, help="air speed of the analytic Bode [m/s] (> 0 and <= "
                                        f"{AIR_SPEED_M_S[1]:g}; default: the reference's)")
     sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim compare --paper",
+        "finrocket-sim compare out/run/paper_pitch_step/linear.csv "
+        "out/run/paper_pitch_step/nonlinear.csv --reference nonlinear")
 
 
 def run(args) -> int:

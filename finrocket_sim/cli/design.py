@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 
+from finrocket_sim.cli.common import with_examples
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.outputs import OutputFolder
 
@@ -31,7 +32,10 @@ def register(subparsers) -> argparse.ArgumentParser:
                         "finite-difference model, or both (default)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--out", default=None, help="folder for design.json and the figures")
-    return p
+    return with_examples(
+        p,
+        "finrocket-sim design controllers/lqr.yaml",
+        "finrocket-sim design controllers/pid.yaml --plant rig --out out/design/pid")
 
 
 def design_report(controller_path: str, preset: str | None, plant: str) -> dict:

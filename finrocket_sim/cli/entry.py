@@ -39,6 +39,7 @@ from finrocket_sim.cli import (
 from finrocket_sim.cli.common import OneLineParser
 from finrocket_sim.cli.gl_setting import settle_gl_setting
 from finrocket_sim.core.errors import describe_os_error, exit_code
+from finrocket_sim.core.version import __version__
 
 #: every sub-command, in the order `--help` lists them
 COMMANDS = (params, analyze, linearize, bench, run, design, compare, synth_log, envelope, sweep,
@@ -56,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = OneLineParser(
         prog="finrocket-sim",
         description="Cross-check simulator for a four-fin rocket on a 3-axis gimbal.")
+    ap.add_argument("--version", action="version", version=f"finrocket-sim {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:
         command.register(sub).set_defaults(run=command.run)

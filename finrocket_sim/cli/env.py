@@ -17,7 +17,13 @@ from __future__ import annotations
 
 import sys
 
-from finrocket_sim.cli.common import CheckFailed, UserError, positive_int
+from finrocket_sim.cli.common import (
+    CheckFailed,
+    UserError,
+    config_help,
+    positive_int,
+    with_examples,
+)
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import NoDisplay
 
@@ -31,11 +37,13 @@ def register(subparsers) -> None:
         description="Run episodes of a rig task (pitch_track, attitude_hold, "
                     "roll_rate_track) with a policy; print returns and lengths.")
     sp.add_argument("task", help="pitch_track, attitude_hold or roll_rate_track")
-    sp.add_argument("--config", default="rig", choices=("ideal", "rig"))
+    sp.add_argument("--config", default="rig", choices=("ideal", "rig"),
+                    help=config_help("rig"))
     sp.add_argument("--policy", default="zero",
                     help="zero, random, lqr or pid (default: zero); lqr and pid are the "
                          "controllers of controllers/lqr.yaml and pid.yaml, for --preset")
-    sp.add_argument("--episodes", type=positive_int, default=1)
+    sp.add_argument("--episodes", type=positive_int, default=1,
+                    help="episodes to run (default 1); the returns' mean and spread are printed")
     sp.add_argument("--seed", type=int, default=0, help="seed of the task and the policy")
     sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
     sp.add_argument("--video", default=None, help="render the first episode (.mp4 or .gif)")
@@ -44,7 +52,10 @@ def register(subparsers) -> None:
     sp.add_argument("--height", type=positive_int, default=240, help="video height [px]")
     sp.add_argument("--fps", type=float, default=25.0, help="video frame rate [1/s]")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim env pitch_track --policy lqr --episodes 20",
+        "finrocket-sim env roll_rate_track --policy pid --video roll.mp4")
 
 
 def run(args) -> int:

@@ -25,7 +25,7 @@ import math
 import sys
 from pathlib import Path
 
-from finrocket_sim.cli.common import UserError
+from finrocket_sim.cli.common import UserError, with_examples
 from finrocket_sim.core.outputs import OutputFolder, default_out
 
 __all__ = ["register", "run"]
@@ -37,7 +37,7 @@ def register(subparsers) -> None:
         "identify", help="identify rig parameters from rig logs (or the paper's numbers)",
         description="Fit named preset parameters (fins.lift_slope, gimbal.roll.coulomb, "
                     "scale.drag, ...) to rig logs by simulating the nonlinear model over "
-                    "each log's commands; estimates with 95 %% intervals, correlations, "
+                    "each log's commands; estimates with 95 % intervals, correlations, "
                     "fits before and after, and the identified preset.")
     sp.add_argument("logs", nargs="*", metavar="LOG", help="rig log files")
     sp.add_argument("--params", default=None,
@@ -55,7 +55,11 @@ def register(subparsers) -> None:
     sp.add_argument("--out", default=None, help="output folder (default out/identify)")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim identify --paper",
+        "finrocket-sim identify logs/yaw.csv --params "
+        "fins.lift_slope,gimbal.roll.coulomb")
 
 
 def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:

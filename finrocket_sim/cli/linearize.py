@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from finrocket_sim.cli.common import in_range
+from finrocket_sim.cli.common import PRESET_HELP, config_help, in_range, with_examples
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CONFIGS
@@ -24,10 +24,15 @@ from finrocket_sim.params import paper
 
 
 def register(subparsers):
-    sp = subparsers.add_parser("linearize", help="finite-difference A, B of the MuJoCo rig, "
-                                                 "audited against the analytic model")
-    sp.add_argument("--preset", default="paper")
-    sp.add_argument("--config", default="ideal", choices=CONFIGS)
+    sp = subparsers.add_parser(
+        "linearize", help="finite-difference A, B of the MuJoCo rig, audited against the "
+                          "analytic model",
+        description="Central differences of the MuJoCo rig's accelerations about an "
+                    "operating point give continuous-time A and B; each entry is audited "
+                    "against the paper's analytic model.")
+    sp.add_argument("--preset", default="paper", help=PRESET_HELP)
+    sp.add_argument("--config", default="ideal", choices=CONFIGS,
+                    help=config_help("ideal"))
     # below 1e-10 round-off swamps the difference; above 1e-2 it is no longer local
     sp.add_argument("--eps", type=in_range(1e-10, 1e-2, unit="rad, rad/s"), default=1e-6,
                     help="finite-difference step [rad, rad/s] (1e-10 to 0.01, default 1e-6)")
@@ -47,7 +52,10 @@ def register(subparsers):
     sp.add_argument("--out", default=None, help="folder for the Bode overlay (default "
                                                 "out/linearize/<preset name>-<config>)")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim linearize --config rig",
+        "finrocket-sim linearize --trim-roll-rate 720 --json")
 
 
 def _degrees(n: int, limit: float):

@@ -10,15 +10,24 @@ values and rewrites the shipped presets/paper.yaml.
 
 from __future__ import annotations
 
+from finrocket_sim.cli.common import with_examples
+
 
 def register(subparsers):
-    sp = subparsers.add_parser("params", help="print the resolved parameters with units")
+    sp = subparsers.add_parser(
+        "params", help="print the resolved parameters with units",
+        description="Print every parameter of a preset with its unit and source, or "
+                    "identify the paper's missing nomenclature from its published margins "
+                    "and rewrite the paper preset.")
     which = sp.add_mutually_exclusive_group()
     which.add_argument("--preset", default="paper", help="preset name or .yaml path")
     which.add_argument("--regenerate-paper", action="store_true",
                        help="identify the paper's missing nomenclature from its published "
                             "margins, print it and rewrite presets/paper.yaml")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim params --preset paper",
+        "finrocket-sim params --regenerate-paper")
 
 
 def run(args) -> int:

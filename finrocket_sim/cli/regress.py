@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 
+from finrocket_sim.cli.common import with_examples
 from finrocket_sim.core.errors import CheckFailed, UserError
 
 
@@ -27,7 +28,10 @@ def register(subparsers):
                     help="comma-separated case names (a subset of the suite)")
     sp.add_argument("--scenarios", default=None,
                     help="folder of the suite's scenario files (default: the checkout's)")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim regress",
+        "finrocket-sim regress --baselines baselines/regress.json --only lqr_pitch_step")
 
 
 def run(args) -> int:

@@ -19,6 +19,7 @@ import contextlib
 import sys
 from pathlib import Path
 
+from finrocket_sim.cli.common import with_examples
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.outputs import OutputFolder
 
@@ -33,7 +34,10 @@ def register(subparsers):
                     "OUT/index.html linking them (command, name, date, inputs, verdict).")
     sp.add_argument("out", nargs="?", default="out",
                     help="the output tree (default: out)")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim report",
+        "finrocket-sim report out/run")
 
 
 def run(args) -> int:

@@ -11,6 +11,7 @@ adding one is that module plus one entry in `VERBS`.
 from __future__ import annotations
 
 from finrocket_sim.cli import rig_drive, rig_emulate, rig_replay
+from finrocket_sim.cli.common import with_examples
 
 #: every ``rig`` verb, in the order ``rig --help`` lists them
 VERBS = {"drive": rig_drive, "emulate": rig_emulate, "replay": rig_replay}
@@ -26,7 +27,10 @@ def register(subparsers):
     verbs = rig.add_subparsers(dest="rig_command", required=True, metavar="VERB")
     for verb in VERBS.values():
         verb.register(verbs)
-    return rig
+    return with_examples(
+        rig,
+        "finrocket-sim rig emulate --link pty",
+        "finrocket-sim rig drive scenarios/paper_pitch_step.yaml --device /dev/ttyUSB0")
 
 
 def run(args) -> int:

@@ -19,7 +19,7 @@ import signal
 import time
 from pathlib import Path
 
-from finrocket_sim.cli.common import AIR_SPEED_M_S, SEED_MAX, in_range, writable_file
+from finrocket_sim.cli.common import AIR_SPEED_M_S, SEED_MAX, in_range, with_examples, writable_file
 from finrocket_sim.core.errors import CheckFailed, UserError
 from finrocket_sim.core.names import CONFIGS
 from finrocket_sim.core.outputs import safe_name
@@ -136,7 +136,11 @@ def register(subparsers):
     )
     sp.add_argument("--rig-id", default=None, help="log rig_id (default: the rig's ACK ident)")
     sp.add_argument("--quiet", action="store_true", help="no progress lines")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim rig drive scenarios/paper_pitch_step.yaml --device /dev/ttyUSB0",
+        "finrocket-sim rig drive scenarios/lqr_pitch_step.yaml --device "
+        "udp://127.0.0.1:9000 --rate 200")
 
 
 def run(args) -> int:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import signal
 import sys
 
-from finrocket_sim.cli.common import SEED_MAX, check_range, in_range, writable_file
+from finrocket_sim.cli.common import SEED_MAX, check_range, in_range, with_examples, writable_file
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import CheckFailed, UserError
 from finrocket_sim.core.names import CONFIGS
@@ -94,12 +94,16 @@ def register(subparsers):
     sp.add_argument("--record", default=None, metavar="FILE",
                     help="also write the JSON exit record to FILE")
     sp.add_argument("--quiet", action="store_true", help="no messages on stderr")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim rig emulate",
+        "finrocket-sim rig emulate --link udp --port 9000 --drop 0.01 --imu-fault-after 5")
 
 
 def run(args) -> int:
-    """Serve the link until the duration, a signal or a disconnect; SIGTERM and SIGINT
-    stop it cleanly (exit record, exit code 0)."""
+    """Serve the link until the duration, a signal or a disconnect; SIGINT and SIGTERM
+    stop it cleanly (exit record printed and recorded) with exit code 130 / 143, as for
+    every command."""
     # the emulator, its protocol and the preset reader: not needed to build the parser
     from finrocket_sim.params import ParamError, load_preset
     from finrocket_sim.rig.emulator import EmulatorOptions, RigEmulator, open_emulator_link
@@ -128,10 +132,10 @@ def run(args) -> int:
     except (ValueError, ParamError) as exc:
         raise UserError(str(exc)) from exc
     log = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
-    stop = {"flag": False}
+    stop = {"flag": False, "signal": None}
 
     def _on_signal(signum, _frame):
-        stop["flag"] = True
+        stop["flag"], stop["signal"] = True, signum
 
     old = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
@@ -163,4 +167,6 @@ def run(args) -> int:
             signal.signal(s, h)
     if rec["reason"] in ("link-down", "diverged"):
         raise CheckFailed(f"the emulator stopped: {rec['reason']}")
+    if stop["signal"] is not None:
+        return 128 + int(stop["signal"])  # 130 Ctrl-C, 143 SIGTERM
     return 0

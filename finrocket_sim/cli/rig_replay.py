@@ -9,7 +9,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from finrocket_sim.cli.common import SEED_MAX, in_range
+from finrocket_sim.cli.common import SEED_MAX, in_range, with_examples
 from finrocket_sim.cli.compare import write_comparison
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CONFIGS
@@ -33,8 +33,11 @@ def register(subparsers):
     sp.add_argument("--seed", type=in_range(0, SEED_MAX, integer=True), default=None,
                     help=f"IMU noise seed of the model (0 to {SEED_MAX})")
     sp.add_argument("--axes", default=None, help="comma-separated axes (default: commanded)")
-    sp.add_argument("--no-plots", action="store_true")
-    return sp
+    sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    return with_examples(
+        sp,
+        "finrocket-sim rig replay logs/yaw.csv",
+        "finrocket-sim rig replay logs/yaw.csv --config rig --axes pitch,yaw")
 
 
 def run(args) -> int:

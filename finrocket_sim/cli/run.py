@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-from finrocket_sim.cli.common import choice_list, in_range, writable_file
+from finrocket_sim.cli.common import choice_list, in_range, with_examples, writable_file
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import CheckFailed, NoDisplay, UserError
 from finrocket_sim.core.names import CONFIGS
@@ -96,7 +96,11 @@ def register(subparsers):
     sp.add_argument("--shadows", action="store_true",
                     help="render shadows and reflections (about 10x slower in software GL)")
     sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim run scenarios/lqr_pitch_step.yaml",
+        "finrocket-sim run scenarios/paper_roll_step.yaml --backend nonlinear --video "
+        "roll.mp4")
 
 
 def run(args) -> int:

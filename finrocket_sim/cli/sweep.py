@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from finrocket_sim.cli.common import ensure_out_dir, positive_int
+from finrocket_sim.cli.common import ensure_out_dir, positive_int, with_examples
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.outputs import read_manifest, writer_lock
@@ -44,7 +44,11 @@ def register(subparsers):
                     help="finish an interrupted sweep in --out, keeping its finished chunks")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")
     sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim sweep sweeps/lqr_pitch_robustness.yaml --runs 64",
+        "finrocket-sim sweep sweeps/paper_pitch_dispersion.yaml --out out/sweep/d "
+        "--resume")
 
 
 class Progress:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from finrocket_sim.cli.common import SEED_MAX, in_range, writable_file
+from finrocket_sim.cli.common import SEED_MAX, in_range, with_examples, writable_file
 from finrocket_sim.core.columns import LOG_SEQ, SIMULATED_RIG_LOG
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.names import CONFIGS
@@ -26,7 +26,10 @@ def register(subparsers):
     sp.add_argument("--seed", type=in_range(0, SEED_MAX, integer=True), default=None,
                     help=f"override the scenario's seed (0 to {SEED_MAX})")
     sp.add_argument("--overwrite", action="store_true", help="replace an existing file")
-    return sp
+    return with_examples(
+        sp,
+        "finrocket-sim synth-log scenarios/yaw_doublet.yaml --out logs/yaw.csv "
+        "--seed 1")
 
 
 def run(args) -> int:

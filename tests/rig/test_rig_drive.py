@@ -315,7 +315,7 @@ def test_drive_paper_pitch_against_emulator(tmp_path, params, record_property) -
     # normal end: NEUTRAL, on the wire and in the last row
     _last_row_neutral(data)
     assert summary["commands"]["neutral_sent"] >= 1
-    assert emu.returncode == 0 and rec["reason"] == "signal"
+    assert emu.returncode == 143 and rec["reason"] == "signal"  # 128 + SIGTERM
     assert rec["last_command"]["neutral"] is True
     assert rec["last_command"]["fins_deg"] == [0.0, 0.0, 0.0, 0.0]
     assert rec["counts"]["commands_applied"] >= result.rows - 1
