@@ -4,7 +4,8 @@
 
 (Re)builds ``report.html`` in every output folder under OUT (default ``out``), puts the
 plotting script at OUT/plotly.min.js and writes OUT/index.html: one row per output with
-its command, name, date, inputs and a one-line verdict (docs/report.md).
+its command, name, date, inputs and a one-line verdict (docs/report.md). OUT may be one
+output folder: its page alone is rebuilt.
 
 Every command that writes an output folder gets its page in the same staging folder and
 the same swap (`finrocket_sim.core.outputs.OutputFolder.finishers`): `pages_for_outputs`
@@ -46,15 +47,16 @@ def run(args) -> int:
         raise UserError(f"{root}: no such folder; give the folder the commands wrote "
                         "their outputs under (default out)")
     # the page builder (numpy): only when the command runs
-    from finrocket_sim.report.html import find_outputs, rebuild
+    from finrocket_sim.report.html import find_outputs, output_kind, rebuild
 
-    if not find_outputs(root):
+    if not output_kind(root)[0] and not find_outputs(root):
         raise UserError(f"{root}: holds no output of finrocket-sim (no folder with a "
                         "manifest.json); run a command first, e.g. `make paper`")
     index, pages = rebuild(root)
     for page in pages:
         print(f"wrote {page}")
-    print(f"wrote {index}")
+    if index is not None:
+        print(f"wrote {index}")
     return 0
 
 

@@ -107,3 +107,13 @@ def test_report_refuses_a_tree_without_outputs(tmp_path, capsys):
     assert main(["report", str(tmp_path / "nowhere")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith("finrocket-sim: error: ") for line in err)
+
+
+def test_report_on_one_output_rebuilds_its_page_alone(out, capsys):
+    folder = out / "run" / "short_pitch"
+    before = sorted(p.name for p in folder.iterdir())
+    assert main(["report", str(folder)]) == 0
+    assert capsys.readouterr().out.strip().splitlines() == [f"wrote {folder / REPORT}"]
+    assert sorted(p.name for p in folder.iterdir()) == before  # no index, no script copy
+    man = json.loads((folder / "manifest.json").read_text())
+    assert {f["name"]: f for f in man["files"]}[REPORT]["sha256"] == _sha(folder / REPORT)

@@ -62,7 +62,7 @@ def find_outputs(root: str | Path) -> list[tuple[Path, str]]:
     (another command's staging) are left out."""
     root = Path(root)
     found = []
-    for folder in sorted([root, *root.glob("*"), *root.glob("*/*"), *root.glob("*/*/*")]):
+    for folder in sorted([*root.glob("*"), *root.glob("*/*"), *root.glob("*/*/*")]):
         rel = folder.relative_to(root).parts
         if not folder.is_dir() or any(p.startswith(".") for p in rel):
             continue
@@ -98,10 +98,17 @@ def _relist(folder: Path, name: str) -> None:
     os.replace(tmp, folder / MANIFEST)
 
 
-def rebuild(root: str | Path) -> tuple[Path, list[Path]]:
+def rebuild(root: str | Path) -> tuple[Path | None, list[Path]]:
     """Rebuild every output's page under ``root`` (the script at the root) and the index;
-    (index path, page paths)."""
+    (index path, page paths). A root that is one output itself gets its page alone, its
+    script where a command would put it (no index: it is no tree)."""
     root = Path(root)
+    if output_kind(root)[0]:
+        page = write_page(root)
+        _relist(root, REPORT)
+        if (root / SCRIPT).is_file():
+            _relist(root, SCRIPT)
+        return None, [page]
     outputs = find_outputs(root)
     install_script(root)
     write_index(root, outputs)  # first: the pages link to it
