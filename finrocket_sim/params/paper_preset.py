@@ -240,8 +240,17 @@ def _fake(chord, span, length, x_nose, race, ballast, tube) -> Identified:
                       roll_coulomb=0.05)
 
 
+#: significant digits an identified value is written with: the solver's last bits differ
+#: between machines (libm, numpy) by ~1e-15 relative, so full digits would make every
+#: regeneration elsewhere rewrite the shipped file; 12 digits are far below any use
+IDENTIFIED_DIGITS = 12
+
+
 def _q(value, unit, source, note=None):
     value = [float(v) for v in value] if isinstance(value, list) else float(value)
+    if source == "identified":
+        value = ([float(f"{v:.{IDENTIFIED_DIGITS}g}") for v in value]
+                 if isinstance(value, list) else float(f"{value:.{IDENTIFIED_DIGITS}g}"))
     d = {"value": value, "unit": unit, "source": source}
     if note:
         d["note"] = note

@@ -32,6 +32,13 @@ def test_rerun_reproduces_shipped_preset():
         assert shipped_leaves[key]["unit"] == leaf["unit"], key
 
 
+def test_regeneration_is_idempotent():
+    # the shipped file is exactly what a regeneration writes (identified values rounded to
+    # their 12 significant digits, so a solver's last-bit difference elsewhere changes
+    # nothing)
+    assert identify.paper_preset_yaml() == preset_path("paper").read_text()
+
+
 def test_identified_channel_shapes():
     idf = identify.identify()
     # docs/model.md section 6: wn ~ 2.83 rad/s, zeta ~ 0.097, DC gain ~ -0.91 per unit input
@@ -77,6 +84,7 @@ def test_friction_fit_uses_the_plugins_fin_model():
     closed = identify.fin_roll_moment(omega, delta, area=p.fins.area, q=p.q, v=p.air.speed)
     assert plugin == pytest.approx(closed, rel=1e-9)
     # and the breakaway is the fins' moment at rest at 15 deg
+    # (the preset's q is made of values written to 12 digits: agreement to ~1e-11)
     idf = identify.identify()
     assert identify.fin_roll_moment(0.0, -math.radians(15.0), area=idf.area, q=p.q,
-                                    v=idf.speed) == pytest.approx(idf.roll_static, rel=1e-12)
+                                    v=idf.speed) == pytest.approx(idf.roll_static, rel=1e-10)

@@ -10,7 +10,7 @@ air:
     source: assumed
     note: dry air at 20 C and 101.325 kPa; the paper gives no rho
   speed:
-    value: 13.207229649445384
+    value: 13.2072296494
     unit: m/s
     source: identified
     note: v = L_y K_r/p from the roll margins (steady roll rate per unit input is v/L_y)
@@ -26,12 +26,12 @@ fins:
     source: paper
     note: Eq. (13)
   area:
-    value: 0.006166618401709096
+    value: 0.00616661840171
     unit: m^2
     source: identified
     note: S = span x chord of the rectangular fin
   chord:
-    value: 0.04404727429792211
+    value: 0.0440472742979
     unit: m
     source: identified
     note: CP at quarter chord, trailing edge flush with the tail
@@ -108,12 +108,12 @@ fins:
     note: linear to 20 deg, soft stall, flat-plate sin(2 alpha) beyond
 body:
   x_nose:
-    value: 0.5855373102950846
+    value: 0.585537310295
     unit: m
     source: identified
     note: L_xm, from L1 and L2
   length:
-    value: 1.2385727660185262
+    value: 1.23857276602
     unit: m
     source: identified
     note: L_hb, from L1 and L2
@@ -146,7 +146,7 @@ body:
       top; rig config only'
   n_strips: 16
   tube_mass:
-    value: 1.0858744546703492
+    value: 1.08587445466
     unit: kg
     source: identified
     note: 'solved with the race and ballast masses: J_yy and the CM (about 0.9 kg/m: a 1.5 mm aluminium
@@ -168,7 +168,7 @@ parts:
     source: assumed
     note: servos inside the tube, near the wall
   race_mass:
-    value: 2.8028578905565538
+    value: 2.80285789056
     unit: kg
     source: identified
     note: solved so that J_xx matches the roll margins
@@ -178,7 +178,7 @@ parts:
     source: assumed
     note: the roll bearing is larger than the rocket (Sec. V-A)
   ballast_mass:
-    value: 0.3603738418393616
+    value: 0.360373841841
     unit: kg
     source: identified
     note: 'solved with the tube and race masses: CM on the pivot'
@@ -221,12 +221,12 @@ gimbal:
     note: nacelle stop
   roll:
     static:
-      value: 0.2432423142592157
+      value: 0.243242314259
       unit: N m
       source: identified
       note: 'fitted: roll stops below 15 deg average deflection (Sec. V-A)'
     coulomb:
-      value: 0.12203327780570468
+      value: 0.122033277806
       unit: N m
       source: identified
       note: 'fitted: 1483 deg/s peak rate at 20 deg (Sec. V-B)'
