@@ -63,3 +63,23 @@ def test_columns_read_as_written(tmp_path):
     cols = read_columns(path)
     assert list(cols) == ["t_s", "x", "y"]
     assert np.array_equal(np.column_stack(list(cols.values())), rows)
+
+
+def test_plotted_samples_keep_six_significant_digits():
+    # what a page's plot holds: each sample within half a unit of its 6th significant
+    # digit of the record's value, NaN as null, and text that JSON reads back
+    import json
+
+    from finrocket_sim.report.html.document import SAMPLE_DIGITS, _array_text
+
+    rng = np.random.default_rng(7)
+    values = rng.standard_normal(5000) * 10.0 ** rng.integers(-12, 12, 5000)
+    values[::97] = np.nan
+    values[5] = 0.0
+    back = np.array([np.nan if x is None else x for x in json.loads(_array_text(values))])
+    finite = np.isfinite(values)
+    assert np.array_equal(np.isfinite(back), finite)
+    unit = 10.0 ** (np.floor(np.log10(np.abs(np.where(values[finite] == 0, 1,
+                                                          values[finite])))) - SAMPLE_DIGITS + 1)
+    # half a unit, plus the last bit of the division that brings the decimal back
+    assert np.all(np.abs(back[finite] - values[finite]) <= 0.5 * unit * (1 + 1e-9))

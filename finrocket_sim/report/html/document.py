@@ -21,7 +21,13 @@ import math
 import os
 from pathlib import Path
 
-__all__ = ["Page", "cell", "fmt", "link_cell", "number_cell", "pointer"]
+import numpy as np
+
+__all__ = ["SAMPLE_DIGITS", "Page", "cell", "fmt", "link_cell", "number_cell", "pointer"]
+
+#: significant digits of a plotted sample (a plot's resolution is far coarser; the tables
+#: carry the exact values)
+SAMPLE_DIGITS = 6
 
 #: what a page may load: itself and files (no network of any kind)
 CSP = ("default-src 'none'; script-src 'unsafe-inline' 'unsafe-eval' file:; "
@@ -130,9 +136,52 @@ def _json_value(value):
     return value
 
 
+def _array_text(values: np.ndarray) -> str:
+    """A JSON array of numbers rounded to SAMPLE_DIGITS significant digits (null for NaN).
+
+    Rounded in floating point (x·10^k rounded, divided by the exact power of ten: the
+    double nearest the short decimal, whose repr is that decimal) and written by the
+    json module's C encoder: about 20 times faster than formatting each number."""
+    v = np.asarray(values, dtype=float)
+    finite = np.isfinite(v)
+    exponent = np.zeros_like(v)
+    nonzero = finite & (v != 0)
+    exponent[nonzero] = np.floor(np.log10(np.abs(v[nonzero])))
+    k = np.clip(SAMPLE_DIGITS - 1 - exponent, -300, 300)
+    scale = 10.0 ** np.abs(k)
+    with np.errstate(over="ignore", invalid="ignore"):
+        rounded = np.where(k >= 0, np.round(v * scale) / scale, np.round(v / scale) * scale)
+    rounded = np.where(np.isfinite(rounded), rounded, v)
+    if finite.all():
+        return json.dumps(rounded.tolist(), separators=(",", ":"))
+    return json.dumps([x if ok else None for x, ok in zip(rounded.tolist(), finite.tolist(),
+                                                          strict=True)],
+                      separators=(",", ":"))
+
+
 def _script_json(obj) -> str:
-    """JSON safe inside a <script> element (no '</' can end it early)."""
-    text = json.dumps(_json_value(obj), allow_nan=False, separators=(",", ":"))
+    """JSON safe inside a <script> element (no '</' can end it early); numpy arrays in
+    obj are written as number arrays (rounded, `_array_text`) without a Python loop."""
+    arrays: list[np.ndarray] = []
+
+    def lift(value):
+        if isinstance(value, np.ndarray):
+            arrays.append(value)
+            return f"\x00{len(arrays) - 1}\x00"
+        if isinstance(value, dict):
+            return {k: lift(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [lift(v) for v in value]
+        return value
+
+    text = json.dumps(_json_value(lift(obj)), allow_nan=False, separators=(",", ":"))
+    if arrays:
+        pieces = text.split('"\\u0000')
+        out = [pieces[0]]
+        for piece in pieces[1:]:
+            index, rest = piece.split('\\u0000"', 1)
+            out.append(_array_text(arrays[int(index)]) + rest)
+        text = "".join(out)
     return text.replace("</", "<\\/")
 
 

@@ -15,11 +15,8 @@ from __future__ import annotations
 
 import html
 import json
-import math
 import shlex
 from pathlib import Path
-
-import numpy as np
 
 from finrocket_sim.core.outputs import MANIFEST, read_manifest
 from finrocket_sim.report.html.document import (
@@ -52,7 +49,6 @@ AXIS_COLUMNS = {
 FIN_COMMANDS = [f"delta{i}_deg" for i in range(1, 5)]
 FIN_ANGLES = [f"fin{i}_deg" for i in range(1, 5)]
 AIR = ["air_speed_m_s", "wind_v_m_s", "wind_w_m_s"]
-DIGITS = 6  # significant digits of a plotted sample (the tables carry the exact values)
 
 
 # -- what an output is -------------------------------------------------------------------
@@ -195,17 +191,9 @@ _VERDICTS = {"run": _verdict_run, "compare": _verdict_compare, "rig replay": _ve
 
 
 # -- pieces every page has ---------------------------------------------------------------
-def _rounded(values) -> list:
-    out = []
-    for v in np.asarray(values, dtype=float).tolist():
-        out.append(None if not math.isfinite(v) else float(f"{v:.{DIGITS}g}"))
-    return out
-
-
 def _line(t, y, name: str, **style) -> dict:
     td, yd = decimate(t, y)
-    trace = {"type": "scatter", "mode": "lines", "name": name, "x": _rounded(td),
-             "y": _rounded(yd)}
+    trace = {"type": "scatter", "mode": "lines", "name": name, "x": td, "y": yd}
     if style:
         trace["line"] = style
     return trace
@@ -586,7 +574,7 @@ def _sweep_page(page: Page, folder: Path, man: dict | None) -> None:
                                      "x0": limit, "x1": limit, "y0": 0, "y1": 1,
                                      "line": {"color": "#a01010", "dash": "dash"}}]
                 layout["title"]["text"] = f"{m} (target {fmt(limit)})"
-            page.plot([{"type": "histogram", "x": _rounded(cols[m]), "name": m}], layout,
+            page.plot([{"type": "histogram", "x": cols[m], "name": m}], layout,
                       height=280)
         page.add("</div>")
     _figures(page, folder, ["envelope.png", "scatter.png"], "Envelope and scatter")
