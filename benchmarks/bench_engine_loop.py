@@ -8,7 +8,9 @@ of each is kept, and the load average is printed with the figures):
 
 - ``bench``: `finrocket_sim.nonlinear.bench.run_bench` on the ``rig`` model: its batch rate
   (64 simulations, 1000 steps per engine call, nothing else) and its single-run rate (one
-  simulation stepping alone): the baselines;
+  simulation stepping alone): the baselines; and the engine alone on 64 simulations with
+  a model each (a sweep's runs: their own compiled model and persistent data), held
+  commands, to tell the loop's cost from the per-run models';
 - ``chunk N``: one closed-loop chunk of N runs of sweeps/lqr_pitch_robustness.yaml
   (`run_chunk`, every run with its own compiled model, as the sweep gives them), simulated
   physics steps per second of wall time, and without the time its model compiles take
@@ -26,6 +28,7 @@ Each rate is printed over its baseline; the targets: >= 0.9 of the batch rate fo
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import time
@@ -97,6 +100,20 @@ def _single(engine: bool, controller: str | None) -> float:
     return _timed(lambda: fly_scenario(sc, "nonlinear", engine=engine))
 
 
+def _own_models_rate(nsim: int, steps: int, nthread: int) -> float:
+    """The engine alone on nsim simulations with a model each (as a sweep's runs have,
+    with their persistent data): held commands, 1000 steps a call, steps/s."""
+    from finrocket_sim.nonlinear.batch import RigBatch
+
+    p = load_preset("paper")
+    own = [dataclasses.replace(p) for _ in range(nsim)]  # distinct objects: a model each
+    b = RigBatch(p, "rig", nsim=nsim, nthread=nthread, run_params=own)
+    t0 = time.perf_counter()
+    for _ in range(steps // 1000):
+        b.advance(1000, strict=False)
+    return nsim * (steps // 1000) * 1000 / (time.perf_counter() - t0)
+
+
 def bench(runs: list[int], repeats: int, nthread: int, sil: str | None) -> dict:
     p = load_preset("paper")
     sc = load_scenario(SCENARIO)
@@ -106,6 +123,8 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None) -> dict:
             for _ in range(repeats)]
     out["batch_steps_per_s"] = max(b["batch_steps_per_s"] for b in base)
     out["single_engine_steps_per_s"] = max(b["aero_steps_per_s"] for b in base)
+    out["own_models_steps_per_s"] = max(_own_models_rate(64, steps, nthread)
+                                        for _ in range(repeats))
     cases = [("lqr", None)] + ([("sil", sil)] if sil else [])
     for name, ctl in cases:
         single = _best(lambda c=ctl: _single(True, c), repeats)
@@ -136,7 +155,9 @@ def main() -> None:
     batch, single = r["batch_steps_per_s"], r["single_engine_steps_per_s"]
     print(f"engine threads {r['nthread']}, {r['cpu_count']} CPUs, load average "
           f"{r['loadavg'][0]:.2f}")
-    print(f"bench: batch {batch:,.0f} steps/s (64 sims), single run {single:,.0f} steps/s")
+    own = r["own_models_steps_per_s"]
+    print(f"bench: batch {batch:,.0f} steps/s (64 sims), single run {single:,.0f} steps/s; "
+          f"64 sims with a model each {own:,.0f} = {own / batch:.2f} x the batch")
     for name in ("lqr", "sil"):
         if f"{name}_single_steps_per_s" not in r:
             continue

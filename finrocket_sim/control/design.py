@@ -34,7 +34,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from finrocket_sim.control import mixing
-from finrocket_sim.control.interface import ATTITUDE_NAMES, Controller
+from finrocket_sim.control.interface import ATTITUDE_NAMES, Controller, ControllerError
 from finrocket_sim.core.names import STATE_NAMES
 from finrocket_sim.core.step_figures import step_figures
 from finrocket_sim.linear.discrete import zoh
@@ -263,6 +263,10 @@ def ss_from_dict(d: dict) -> control.StateSpace:
 def analyse(controller: Controller, p: Params, plant: str = "analytic") -> dict:
     """The design report of a controller on one plant, JSON-ready (module docstring)."""
     law = controller.law
+    if law.kind == "sil":
+        raise ControllerError(f"controller '{controller.name}' is compiled flight code "
+                              "(type: sil): its law is not known to the design analysis; "
+                              "analyse the YAML law it was written from")
     dt = law.dt
     a, b, c, names = plant_model(p, plant, roll_mode=law.roll_mode)
     ad, bd = zoh(a, b, dt)

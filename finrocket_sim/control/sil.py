@@ -254,3 +254,23 @@ def build_example(controller, out_dir: Path) -> Path:
                     f"-I{SIL_DIR}", f"-I{out_dir}", str(EXAMPLE), "-lm", "-o", str(lib)],
                    check=True, capture_output=True, text=True)
     return lib
+
+
+def main(argv=None) -> int:
+    """``python -m finrocket_sim.control.sil [FOLDER]``: build the worked example from
+    controllers/lqr.yaml into FOLDER (default build/sil), where controllers/lqr_sil.yaml
+    looks for it."""
+    import sys
+
+    from finrocket_sim.control.files import load_controller
+
+    args = sys.argv[1:] if argv is None else argv
+    out = Path(args[0]) if args else Path("build") / "sil"
+    repo = SIL_DIR.parents[1]
+    lib = build_example(load_controller(repo / "controllers" / "lqr.yaml"), out)
+    print(lib)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -156,3 +156,26 @@ def test_rig_drive_flies_the_compiled_controller_and_a_fault_ends_it_neutral(
     _last_row_neutral(data)
     # it flew until the step: the fault came with the step, not at the start
     assert 0.45 < data["t_s"][-1] < 2.5
+
+
+def test_design_refuses_a_compiled_controller_in_one_line(sil_file, capsys):
+    from finrocket_sim.cli import main
+
+    assert main(["design", str(sil_file)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "compiled flight code" in err[0]
+
+
+def test_the_shipped_sil_file_flies_the_example_where_the_build_puts_it(tmp_path):
+    """controllers/lqr_sil.yaml names build/sil/liblqr_fc.so beside controllers/, where
+    `python -m finrocket_sim.control.sil` builds the example."""
+    from finrocket_sim.control.sil import main
+
+    (tmp_path / "controllers").mkdir()
+    shipped = REPO / "controllers" / "lqr_sil.yaml"
+    (tmp_path / "controllers" / "lqr_sil.yaml").write_text(shipped.read_text())
+    with pytest.raises(ControllerError, match=r"'library' names .*liblqr_fc.so"):
+        load_controller(tmp_path / "controllers" / "lqr_sil.yaml")  # not built yet
+    assert main([str(tmp_path / "build" / "sil")]) == 0
+    ctl = load_controller(tmp_path / "controllers" / "lqr_sil.yaml")
+    assert ctl.law.kind == "sil" and ctl.dt == 0.01 and ctl.delay == 1
