@@ -5,9 +5,10 @@
 
 Writes logs of the rig's 16 columns (as synth-log writes them: the fin commands and
 measured angles, the IMU's attitude and rates, ``seq``) at 1 kHz, numbers with 9
-significant digits, and measures each case in a fresh Python process: its wall time and
-its peak resident memory (VmHWM), next to the same process's peak after its imports (the
-baseline: what the case itself adds is the difference). Cases:
+significant digits, and measures each case in a fresh Python process: its wall and CPU
+time (the CPU time is the figure to compare on a shared machine) and its peak resident
+memory (VmHWM), next to the same process's peak after its imports (the baseline: what the
+case itself adds is the difference). Cases:
 
 - the reader (`read_rig_log`) on the largest log it takes (as many rows as fit in
   `MAX_LOG_BYTES`), today's reader and the previous one (REF's ``io/riglog/reader.py``,
@@ -59,7 +60,7 @@ if case == "previous":
     mod = importlib.util.module_from_spec(spec); spec.loader.exec_module(mod)
     read_rig_log = mod.read_rig_log
 base = peak_kib()
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 if case in ("read", "previous"):
     data, meta = read_rig_log(arg[0]); result = {"rows": int(data["t_s"].size)}
 else:
@@ -68,7 +69,8 @@ else:
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         code = cli_main(["identify", *arg])
     result = {"exit": code, "stderr": err.getvalue().strip()}
-result.update(wall_s=time.perf_counter() - t0, base_mib=base / 1024,
+result.update(wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
+              base_mib=base / 1024,
               peak_mib=peak_kib() / 1024)
 print(json.dumps(result))
 """
@@ -125,7 +127,8 @@ def measure(case: str, *args) -> dict:
 
 def _show(name: str, r: dict) -> None:
     extra = f", rows {r['rows']}" if "rows" in r else f", exit {r['exit']}"
-    print(f"{name:<52} wall {r['wall_s']:8.3f} s, peak {r['peak_mib']:7.0f} MiB "
+    print(f"{name:<52} wall {r['wall_s']:8.3f} s (CPU {r['cpu_s']:.3f} s), "
+          f"peak {r['peak_mib']:7.0f} MiB "
           f"(after imports {r['base_mib']:.0f} MiB: +{r['peak_mib'] - r['base_mib']:.0f})"
           f"{extra}", flush=True)
     if r.get("stderr"):
