@@ -1,4 +1,5 @@
-"""The pages in a real browser (Debian's chromium, driven by playwright): each opens from
+"""The pages in a real browser (Debian's chromium, driven by playwright): a run, its
+comparison, a sweep, a rig drive against the emulator and the index, each opened from
 file:// with no console error, no failed request and no request but files, every image
 loads, every plot is drawn, the runs table sorts, and the numbers in the live DOM are the
 ones in the output's files. Screenshots go to the test's tmp folder.
@@ -17,6 +18,7 @@ import pytest
 from finrocket_sim.cli.entry import main
 from finrocket_sim.report.html import INDEX, REPORT
 from tests.report.html_pages import REPO, make_outputs, value_at
+from tests.rig.test_rig_drive import ROBUST_ARGS, EmulatorThread
 
 pytestmark = pytest.mark.slow
 
@@ -54,6 +56,17 @@ def out(tmp_path_factory):
     sweep = out / "sweep" / "lqr_pitch_robustness"
     assert main(["sweep", str(REPO / "sweeps" / "lqr_pitch_robustness.yaml"), "--runs", "4",
                  "--out", str(sweep)]) == 0
+    # a drive run against the emulator (in a thread, on a pty): its log and summary
+    from finrocket_sim.params import load_preset
+    from finrocket_sim.rig.emulator import EmulatorOptions
+
+    emu = EmulatorThread(load_preset("paper"), EmulatorOptions())
+    try:
+        assert main(["rig", "drive", "paper:pitch", "--device", emu.device, "--log",
+                     str(out / "rig-drive" / "pitch.csv"), "--duration", "2", "--quiet",
+                     "--no-nonlinear", *ROBUST_ARGS]) == 0
+    finally:
+        emu.stop()
     assert main(["report", str(out)]) == 0
     return out
 
@@ -94,12 +107,14 @@ def _dom_numbers(page):
                          "e.dataset.value, e.textContent])")
 
 
-@pytest.mark.parametrize("output, least", [("run/short_pitch", 30), ("compare/short_pitch", 9),
-                                           ("sweep/lqr_pitch_robustness", 40)])
+@pytest.mark.parametrize("output, least", [("run/short_pitch/report.html", 30),
+                                           ("compare/short_pitch/report.html", 9),
+                                           ("sweep/lqr_pitch_robustness/report.html", 40),
+                                           ("rig-drive/pitch.csv.report.html", 20)])
 def test_a_page_opens_clean_and_shows_the_files_numbers(browser, out, tmp_path, output,
                                                          least):
-    folder = out / output
-    page, trouble = _open(browser, folder / REPORT, tmp_path, output.replace("/", "_"))
+    folder = (out / output).parent
+    page, trouble = _open(browser, out / output, tmp_path, output.replace("/", "_"))
     assert trouble == []
     cells = [c for c in _dom_numbers(page) if "#" in c[0]]
     assert len(cells) >= least
@@ -117,9 +132,10 @@ def test_the_index_links_every_output_and_the_runs_table_sorts(browser, out, tmp
     assert trouble == []
     links = page.evaluate("Array.from(document.querySelectorAll('td a')).map(a => "
                           "a.getAttribute('href'))")
-    assert sorted(links) == sorted(f"{o}/{REPORT}" for o in
-                                   ("run/short_pitch", "compare/short_pitch",
-                                    "sweep/lqr_pitch_robustness"))
+    assert sorted(links) == sorted([*(f"{o}/{REPORT}" for o in
+                                      ("run/short_pitch", "compare/short_pitch",
+                                       "sweep/lqr_pitch_robustness")),
+                                    "rig-drive/pitch.csv.report.html"])
     page.close()
     page, trouble = _open(browser, out / "sweep" / "lqr_pitch_robustness" / REPORT,
                           tmp_path, "sweep_sorted")

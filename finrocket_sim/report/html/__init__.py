@@ -17,7 +17,15 @@ from finrocket_sim.core import jsonio
 from finrocket_sim.core.outputs import MANIFEST, read_manifest
 from finrocket_sim.report.html.assets import SCRIPT, install_script, tree_root
 from finrocket_sim.report.html.document import Page, cell, link_cell
-from finrocket_sim.report.html.pages import REPORT, build_page, output_kind, verdict
+from finrocket_sim.report.html.pages import (
+    DRIVE_FORMAT,
+    REPORT,
+    build_drive_page,
+    build_page,
+    drive_log_of,
+    output_kind,
+    verdict,
+)
 
 __all__ = ["INDEX", "REPORT", "find_outputs", "rebuild", "write_index", "write_page"]
 
@@ -58,20 +66,46 @@ def write_page(folder: str | Path, command: str | None = None, *,
 
 def find_outputs(root: str | Path) -> list[tuple[Path, str]]:
     """(folder, command) of every output under an output tree, up to three folders down
-    (``out/<command>/<name>``, ``out/<name>``, ``out/rig/<verb>/<name>``); hidden folders
+    (``out/<command>/<name>``, ``out/<name>``, ``out/rig/<verb>/<name>``), and (summary
+    file, ``rig drive``) of every drive run's ``LOG.summary.json`` there; hidden folders
     (another command's staging) are left out."""
     root = Path(root)
     found = []
-    for folder in sorted([*root.glob("*"), *root.glob("*/*"), *root.glob("*/*/*")]):
-        rel = folder.relative_to(root).parts
-        if not folder.is_dir() or any(p.startswith(".") for p in rel):
+    for path in sorted([*root.glob("*"), *root.glob("*/*"), *root.glob("*/*/*")]):
+        rel = path.relative_to(root).parts
+        if any(p.startswith(".") for p in rel):
             continue
-        if not (folder / MANIFEST).is_file():
+        if path.is_file() and path.name.endswith(".summary.json"):
+            doc = _read_json(path)
+            if isinstance(doc, dict) and doc.get("format") == DRIVE_FORMAT:
+                found.append((path, "rig drive"))
             continue
-        command, _ = output_kind(folder)
+        if not path.is_dir() or not (path / MANIFEST).is_file():
+            continue
+        command, _ = output_kind(path)
         if command:
-            found.append((folder, command))
+            found.append((path, command))
     return found
+
+
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def drive_page_path(summary_file: Path) -> Path:
+    """Where a drive run's page goes: ``LOG.report.html`` beside the log."""
+    return summary_file.with_name(drive_log_of(summary_file).name + ".report.html")
+
+
+def write_drive_page(summary_file: Path, root: Path) -> Path:
+    """The page of a ``rig drive`` run beside its log (the script at the tree's root)."""
+    href = Path(os.path.relpath(root / SCRIPT, summary_file.parent)).as_posix()
+    index = Path(os.path.relpath(root / INDEX, summary_file.parent)).as_posix()
+    return build_drive_page(summary_file).write(drive_page_path(summary_file), href,
+                                                [("all outputs", index)])
 
 
 def _sha256(path: Path) -> str:
@@ -114,6 +148,9 @@ def rebuild(root: str | Path) -> tuple[Path | None, list[Path]]:
     write_index(root, outputs)  # first: the pages link to it
     pages = []
     for folder, command in outputs:
+        if command == "rig drive":
+            pages.append(write_drive_page(folder, root))
+            continue
         pages.append(write_page(folder, command, root=root))
         _relist(folder, REPORT)
     return root / INDEX, pages
@@ -144,6 +181,14 @@ def write_index(root: str | Path, outputs: list[tuple[Path, str]]) -> Path:
                 f"{len(outputs)} output{'s' if len(outputs) != 1 else ''}")
     rows = []
     for folder, command in outputs:
+        if command == "rig drive":
+            doc = _read_json(folder) or {}
+            rel = drive_page_path(folder).relative_to(root).as_posix()
+            rows.append([cell(command), link_cell(drive_log_of(folder).name, rel),
+                         cell(str(doc.get("started_utc", "-"))),
+                         cell(Path(str(doc.get("scenario", "-"))).name),
+                         cell(verdict(folder, command))])
+            continue
         man = read_manifest(folder)
         rel = folder.relative_to(root).as_posix()
         inputs = [f"{Path(e.get('path', '')).name} ({e.get('sha256', '?')[:12]})"
@@ -151,7 +196,7 @@ def write_index(root: str | Path, outputs: list[tuple[Path, str]]) -> Path:
         if man is None:  # a sweep's folder: its summary names the sweep file
             source = _source_of(folder)
             inputs = [Path(source).name] if source else []
-        rows.append([cell(command), link_cell(rel, f"{rel}/{REPORT}" if rel != "." else REPORT),
+        rows.append([cell(command), link_cell(rel, f"{rel}/{REPORT}"),
                      cell(_date(folder, man)), cell("; ".join(inputs) or "-"),
                      cell(verdict(folder, command))])
     page.table(["command", "output", "written (UTC)", "inputs (SHA-256)", "verdict"], rows,

@@ -29,7 +29,8 @@ from finrocket_sim.report.html.document import (
 )
 from finrocket_sim.report.html.series import decimate, read_columns
 
-__all__ = ["REPORT", "build_page", "output_kind", "verdict"]
+__all__ = ["DRIVE_FORMAT", "REPORT", "build_drive_page", "build_page", "drive_log_of",
+           "output_kind", "verdict"]
 
 #: the page's file name in every output folder
 REPORT = "report.html"
@@ -77,6 +78,8 @@ def _read_json(path: Path):
 def verdict(folder: Path, command: str) -> str:
     """One line saying what the output found (the index and the page's header)."""
     try:
+        if command == "rig drive":
+            return _verdict_drive(folder)
         return _VERDICTS.get(command, _verdict_files)(folder)
     except (KeyError, TypeError, ValueError, AttributeError, IndexError):
         return "(its summary could not be read)"
@@ -720,6 +723,76 @@ def _identify_page(page: Page, folder: Path, man: dict | None) -> None:
     _figures(page, folder, sorted(p.name for p in folder.glob("*.png")), "Overlays")
 
 
+# -- rig drive ---------------------------------------------------------------------------
+#: the format line of a drive run's summary (rig/drive/summary.py)
+DRIVE_FORMAT = "finrocket-rig-drive-summary 1"
+TIMING = ("period_ms", "start_late_ms", "work_ms", "work_cpu_ms", "row_cpu_ms")
+LINK = (("telemetry", "age_ms"), ("telemetry", "round_trip_ms"))
+
+
+def drive_log_of(summary_file: Path) -> Path:
+    """The rig log a drive summary (``LOG.summary.json``) belongs to."""
+    return summary_file.with_name(summary_file.name.removesuffix(".summary.json"))
+
+
+def _verdict_drive(summary_file: Path) -> str:
+    s = _read_json(summary_file)
+    late = ((s.get("timing") or {}).get("start_late_ms") or {}).get("p99")
+    return (f"{s['outcome']}: {s['rows']} cycles at {fmt(s.get('rate_hz'))} Hz, start late "
+            f"p99 {fmt(late, 3)} ms, {s['timing'].get('missed_deadlines')} missed deadlines")
+
+
+def _drive_page(page: Page, summary_file: Path) -> None:
+    s = _read_json(summary_file)
+    name = summary_file.name
+    page.section("The run", "run")
+    facts = ("outcome", "message", "scenario", "device", "codec", "started_utc", "rate_hz",
+             "duration_s", "rows", "t_last_s", "values_clipped_rows", "link_alive_at_end")
+    page.table(["what", "value"],
+               [[cell(k), number_cell(s.get(k), pointer(name, k))
+                 if isinstance(s.get(k), (int, float)) and not isinstance(s.get(k), bool)
+                 else cell(str(s.get(k)))] for k in facts if k in s])
+    page.section("Loop timing [ms]", "timing")
+    stats = ("p50", "p99", "min", "max", "mean")
+    timing = s.get("timing") or {}
+    rows = [[cell(k)] + [number_cell((timing.get(k) or {}).get(f), pointer(name, "timing", k, f))
+                         for f in stats] for k in TIMING if timing.get(k)]
+    rows += [[cell(f"{a}.{k}")] + [number_cell(((s.get(a) or {}).get(k) or {}).get(f),
+                                               pointer(name, a, k, f)) for f in stats]
+             for a, k in LINK if (s.get(a) or {}).get(k)]
+    page.table(["figure", *stats], rows)
+    page.text(timing.get("note", ""), "note")
+    page.text(f"missed deadlines {timing.get('missed_deadlines')}; scheduling: "
+              f"{timing.get('realtime')}", "note")
+    for part in ("telemetry", "commands"):
+        prow: list = []
+        _json_rows({k: v for k, v in (s.get(part) or {}).items()
+                    if k not in ("age_ms", "round_trip_ms")}, part, pointer(name, part), prow)
+        page.add(f"<h3>{html.escape(part)}</h3>")
+        page.table(["key", "value"], prow)
+    log = drive_log_of(summary_file)
+    try:
+        cols = read_columns(log)
+    except (OSError, ValueError) as exc:
+        page.text(f"The rig log {log.name} could not be read: {exc}", "bad")
+        return
+    if "t_s" not in cols:
+        return
+    t = cols["t_s"]
+    page.section("The rig and the models per axis", "axes")
+    page.add('<div class="grid">')
+    for axis, c in AXIS_COLUMNS.items():
+        for base, unit in ((c["angle"], "deg"), (c["body"], "deg/s")):
+            names = [n for n in cols if n == base or n.endswith("_" + base)]
+            if names:
+                page.plot([_line(t, cols[n], n, **({} if n == base else {"dash": "dash"}))
+                           for n in names], _layout(f"{axis}: {base}", f"[{unit}]"))
+    fins = [n for n in cols if n.startswith("delta")]
+    if fins:
+        page.plot([_line(t, cols[n], n) for n in fins], _layout("fins", "δ [deg]"))
+    page.add("</div>")
+
+
 # -- everything else ---------------------------------------------------------------------
 def _files_page(page: Page, folder: Path, man: dict | None) -> None:
     _figures(page, folder, sorted(p.name for p in folder.glob("*.png")), "Figures")
@@ -735,6 +808,13 @@ TITLES = {"run": "Run", "compare": "Comparison", "rig replay": "Rig replay",
           "design": "Controller design", "identify": "Identification",
           "envelope": "Fidelity envelope", "analyze": "Linear analysis",
           "linearize": "Linearization of the rig"}
+
+
+def build_drive_page(summary_file: Path) -> Page:
+    """The page of a ``rig drive`` run: its summary (timing, link) and its log."""
+    page = Page(f"Rig drive: {drive_log_of(summary_file).name}", _verdict_drive(summary_file))
+    _drive_page(page, summary_file)
+    return page
 
 
 def build_page(folder: Path, command: str | None = None, *,

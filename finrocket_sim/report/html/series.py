@@ -24,16 +24,24 @@ DISPLAY_POINTS = 4000
 
 def read_columns(path: str | Path) -> dict[str, np.ndarray]:
     """The columns of a CSV of numbers with a header row, by name (an empty cell or text
-    reads as NaN). Raises OSError or ValueError for an unreadable file."""
+    reads as NaN); ``#`` lines before the header (a rig log's metadata) are skipped.
+    Raises OSError or ValueError for an unreadable file."""
     path = Path(path)
+    skip = 0
     with path.open(newline="") as fh:
-        header = next(csv.reader(fh), None)
+        for line in fh:
+            skip += 1
+            if not line.startswith("#"):
+                header = next(csv.reader([line]), None)
+                break
+        else:
+            header = None
     if not header:
         raise ValueError(f"{path}: no header row")
     try:  # numpy's C reader; genfromtxt (slower) only for a file with empty cells
-        rows = np.loadtxt(path, delimiter=",", skiprows=1, dtype=float, ndmin=2)
+        rows = np.loadtxt(path, delimiter=",", skiprows=skip, dtype=float, ndmin=2)
     except ValueError:
-        rows = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float, ndmin=2)
+        rows = np.genfromtxt(path, delimiter=",", skip_header=skip, dtype=float, ndmin=2)
     if rows.size == 0:
         return {name: np.empty(0) for name in header}
     if rows.shape[1] != len(header):
