@@ -21,7 +21,10 @@ put that error into the model's parameters with intervals that do not know it.
 
 The uncertainty is `statistics.uncertainty` at the optimum, over all unknowns: the
 intervals and correlations of the model's parameters include the nuisance parameters'
-share.
+share, the rows' noise as it is correlated in time (Newey-West, by default) and the error
+of every start value the fit takes from a log's rows rather than estimating it (the mean
+of the rest rows: one more batch per log at the optimum, `_Evaluator.start_jacobians`,
+its covariance `start_covariance`).
 """
 
 from __future__ import annotations
