@@ -3,14 +3,16 @@
     python benchmarks/bench_engine_loop.py [--runs 64 1024] [--repeats 2] [--threads 2]
                                            [--sil path/to/controller.yaml] [--json]
 
-Measured in this process, interleaved repeat by repeat (the machine may be shared: the best
-of each is kept, and the load average is printed with the figures):
+Measured in this process; the machine may be shared and its load moves from minute to
+minute, so every case is bracketed by its baselines, measured just before and just after
+it, and reported as a ratio to their mean (the best ratio of the repeats is kept; the
+load average is printed):
 
-- ``bench``: `finrocket_sim.nonlinear.bench.run_bench` on the ``rig`` model: its batch rate
-  (64 simulations, 1000 steps per engine call, nothing else) and its single-run rate (one
-  simulation stepping alone): the baselines; and the engine alone on 64 simulations with
-  a model each (a sweep's runs: their own compiled model and persistent data), held
-  commands, to tell the loop's cost from the per-run models';
+- the baselines, `finrocket_sim.nonlinear.bench`'s on the ``rig`` model: the batch rate
+  (64 simulations, 1000 steps per engine call, nothing else: ``bench``'s) and the
+  single-run rate (one simulation stepping alone); and once the engine alone on 64
+  simulations with a model each (a sweep's runs: their own compiled model and persistent
+  data), held commands, to tell the loop's cost from the per-run models';
 - ``chunk N``: one closed-loop chunk of N runs of sweeps/lqr_pitch_robustness.yaml
   (`run_chunk`, every run with its own compiled model, as the sweep gives them), simulated
   physics steps per second of wall time, and without the time its model compiles take
@@ -37,7 +39,8 @@ from pathlib import Path
 import numpy as np
 
 from finrocket_sim.nonlinear import batch as batch_module
-from finrocket_sim.nonlinear.bench import run_bench
+from finrocket_sim.nonlinear.bench import _batch_steps_per_s, _steps_per_s
+from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.params import load_preset
 from finrocket_sim.runs.closed_loop import fly_scenario
 from finrocket_sim.runs.scenario import load_scenario
@@ -46,10 +49,6 @@ from finrocket_sim.runs.sweep import load_sweep, run_chunk
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ROOT / "sweeps" / "lqr_pitch_robustness.yaml"
 SCENARIO = ROOT / "scenarios" / "lqr_pitch_step.yaml"
-
-
-def _best(f, repeats: int) -> float:
-    return min(f() for _ in range(repeats))
 
 
 def _timed(f) -> float:
@@ -114,29 +113,59 @@ def _own_models_rate(nsim: int, steps: int, nthread: int) -> float:
     return nsim * (steps // 1000) * 1000 / (time.perf_counter() - t0)
 
 
+class Baseline:
+    """The engine's own rates on the rig model, measured just before and just after each
+    case (the machine's load moves between minutes; a ratio to its own brackets holds):
+    bench's batch rate (64 simulations, 1000 steps a call) and its single-run rate."""
+
+    def __init__(self, nthread: int, steps: int):
+        p = load_preset("paper")
+        self.model = build_model(p, "rig")
+        self.nthread, self.steps = nthread, steps
+
+    def rates(self) -> tuple[float, float]:
+        return (_batch_steps_per_s(self.model, 64, 1000, self.nthread, repeats=1),
+                _steps_per_s(self.model, self.steps, repeats=1))
+
+    def around(self, f):
+        """f()'s result and the mean (batch, single) baseline rates around it."""
+        b0 = self.rates()
+        value = f()
+        b1 = self.rates()
+        return value, (0.5 * (b0[0] + b1[0]), 0.5 * (b0[1] + b1[1]))
+
+
 def bench(runs: list[int], repeats: int, nthread: int, sil: str | None) -> dict:
     p = load_preset("paper")
     sc = load_scenario(SCENARIO)
     steps = int(round(sc.duration / p.simulation.timestep))
-    out: dict = {"nthread": nthread, "cpu_count": os.cpu_count(), "single_steps": steps}
-    base = [run_bench(p, "rig", nstep=steps, nsim=64, batch_nstep=1000, nthread=nthread)
-            for _ in range(repeats)]
-    out["batch_steps_per_s"] = max(b["batch_steps_per_s"] for b in base)
-    out["single_engine_steps_per_s"] = max(b["aero_steps_per_s"] for b in base)
-    out["own_models_steps_per_s"] = max(_own_models_rate(64, steps, nthread)
-                                        for _ in range(repeats))
+    base = Baseline(nthread, steps)
+    out: dict = {"nthread": nthread, "cpu_count": os.cpu_count(), "single_steps": steps,
+                 "loadavg_start": os.getloadavg()}
+    own, (batch, _) = base.around(lambda: _own_models_rate(64, steps, nthread))
+    out["own_models"] = {"steps_per_s": own, "over_batch": own / batch}
     cases = [("lqr", None)] + ([("sil", sil)] if sil else [])
     for name, ctl in cases:
-        single = _best(lambda c=ctl: _single(True, c), repeats)
-        out[f"{name}_single_steps_per_s"] = steps / single
-        out[f"{name}_single_per_sample_steps_per_s"] = steps / _single(False, ctl)
+        for engine in (True, False):
+            best = None
+            for _ in range(repeats):
+                wall, (_, single) = base.around(lambda c=ctl, e=engine: _single(e, c))
+                ratio = steps / wall / single
+                if best is None or ratio > best["over_single_engine"]:
+                    best = {"steps_per_s": steps / wall, "over_single_engine": ratio}
+            out[f"{name}_single{'' if engine else '_per_sample'}"] = best
         for n in runs:
-            best = max((_chunk(n, nthread, engine=True, controller=ctl)
-                        for _ in range(repeats)), key=lambda r: r["steps_per_s"])
-            out[f"{name}_chunk{n}"] = best
-        slow = _chunk(runs[0], nthread, engine=False, controller=ctl)
-        out[f"{name}_chunk{runs[0]}_per_sample"] = slow
-    out["loadavg"] = os.getloadavg()
+            for engine in ((True, False) if n == runs[0] else (True,)):
+                best = None
+                for _ in range(repeats if engine else 1):
+                    c, (batch, _) = base.around(
+                        lambda n=n, c=ctl, e=engine: _chunk(n, nthread, engine=e, controller=c))
+                    c["over_batch"] = c["steps_per_s"] / batch
+                    c["without_compiles_over_batch"] = c["steps_per_s_without_compiles"] / batch
+                    if best is None or c["over_batch"] > best["over_batch"]:
+                        best = c
+                out[f"{name}_chunk{n}{'' if engine else '_per_sample'}"] = best
+    out["loadavg_end"] = os.getloadavg()
     return out
 
 
@@ -152,30 +181,29 @@ def main() -> None:
     if a.json:
         print(json.dumps(r, indent=2))
         return
-    batch, single = r["batch_steps_per_s"], r["single_engine_steps_per_s"]
     print(f"engine threads {r['nthread']}, {r['cpu_count']} CPUs, load average "
-          f"{r['loadavg'][0]:.2f}")
-    own = r["own_models_steps_per_s"]
-    print(f"bench: batch {batch:,.0f} steps/s (64 sims), single run {single:,.0f} steps/s; "
-          f"64 sims with a model each {own:,.0f} = {own / batch:.2f} x the batch")
+          f"{r['loadavg_start'][0]:.2f} -> {r['loadavg_end'][0]:.2f}; every ratio is to the "
+          "baselines measured just before and after it")
+    print(f"64 simulations with a model each, engine alone: "
+          f"{r['own_models']['over_batch']:.2f} x bench's batch")
     for name in ("lqr", "sil"):
-        if f"{name}_single_steps_per_s" not in r:
+        if f"{name}_single" not in r:
             continue
-        s = r[f"{name}_single_steps_per_s"]
-        ps = r[f"{name}_single_per_sample_steps_per_s"]
-        print(f"[{name}] single closed-loop run ({r['single_steps']} steps): {s:,.0f} steps/s "
-              f"= {s / single:.2f} x the bare engine (target >= 0.85); per sample "
-              f"{ps:,.0f} = {ps / single:.2f}")
+        for key, what in (("single", "inside the engine"), ("single_per_sample",
+                                                             "sample by sample")):
+            x = r[f"{name}_{key}"]
+            print(f"[{name}] single closed-loop run ({r['single_steps']} steps), {what}: "
+                  f"{x['steps_per_s']:,.0f} steps/s = {x['over_single_engine']:.2f} x the bare "
+                  "engine (target >= 0.85)")
         for n in a.runs:
-            c = r[f"{name}_chunk{n}"]
-            e = c["steps_per_s_without_compiles"]
-            print(f"[{name}] closed-loop chunk of {n}: {c['steps_per_s']:,.0f} steps/s = "
-                  f"{c['steps_per_s'] / batch:.2f} x bench's batch, {c['wall_s']:.1f} s; "
-                  f"without its {c['compile_s']:.1f} s of model compiles {e:,.0f} = "
-                  f"{e / batch:.2f} x (target >= 0.9)")
-        c = r[f"{name}_chunk{a.runs[0]}_per_sample"]
-        print(f"[{name}] the chunk of {a.runs[0]} sample by sample: {c['steps_per_s']:,.0f} "
-              f"steps/s = {c['steps_per_s'] / batch:.2f} x bench's batch")
+            for suffix, what in (("", "inside the engine"), ("_per_sample", "sample by sample")):
+                c = r.get(f"{name}_chunk{n}{suffix}")
+                if c is None:
+                    continue
+                print(f"[{name}] closed-loop chunk of {n}, {what}: {c['steps_per_s']:,.0f} "
+                      f"steps/s = {c['over_batch']:.2f} x bench's batch (target >= 0.9), "
+                      f"{c['wall_s']:.1f} s; without its {c['compile_s']:.1f} s of model "
+                      f"compiles {c['without_compiles_over_batch']:.2f} x")
 
 
 if __name__ == "__main__":

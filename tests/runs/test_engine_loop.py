@@ -86,8 +86,9 @@ def _fly(controller, config: str, *, engine: bool):
     refs = {"theta": np.where(t >= 0.1, 8 * DEG, 0.0)}
     if "phidot" in controller.reference_names:
         refs["phidot"] = np.full(t.size, 2.0)  # [rad/s]: a roll through +-180 deg
+    # progress reports cut the engine-side loop into many engine calls (in rig)
     return fly(plant, controller, timing, references=refs, disturbance=dist,
-               transport_steps=extra)
+               transport_steps=extra, progress=(lambda f: None) if config == "rig" else None)
 
 
 CASES = [(kind, config) for kind in ("lqr", "pid", "state_space") for config in ("ideal", "rig")]
