@@ -185,7 +185,7 @@ def write_index(root: str | Path, outputs: list[tuple[Path, str]]) -> Path:
             doc = _read_json(folder) or {}
             rel = drive_page_path(folder).relative_to(root).as_posix()
             rows.append([cell(command), link_cell(drive_log_of(folder).name, rel),
-                         cell(str(doc.get("started_utc", "-"))),
+                         cell(str(doc.get("started_utc", "-")), "n"),
                          cell(Path(str(doc.get("scenario", "-"))).name),
                          cell(verdict(folder, command))])
             continue
@@ -197,7 +197,7 @@ def write_index(root: str | Path, outputs: list[tuple[Path, str]]) -> Path:
             source = _source_of(folder)
             inputs = [Path(source).name] if source else []
         rows.append([cell(command), link_cell(rel, f"{rel}/{REPORT}"),
-                     cell(_date(folder, man)), cell("; ".join(inputs) or "-"),
+                     cell(_date(folder, man), "n"), cell("; ".join(inputs) or "-"),
                      cell(verdict(folder, command))])
     page.table(["command", "output", "written (UTC)", "inputs (SHA-256)", "verdict"], rows,
                sortable=True)

@@ -190,7 +190,8 @@ def _verdict_files(folder: Path) -> str:
 _VERDICTS = {"run": _verdict_run, "compare": _verdict_compare, "rig replay": _verdict_compare,
              "compare --paper": _verdict_paper, "sweep": _verdict_sweep,
              "design": _verdict_design, "envelope": _verdict_envelope,
-             "identify": _verdict_identify, "analyze": _verdict_analyze}
+             "identify": _verdict_identify, "analyze": _verdict_analyze,
+             "linearize": _verdict_analyze}
 
 
 # -- pieces every page has ---------------------------------------------------------------
@@ -696,6 +697,7 @@ def _identify_page(page: Page, folder: Path, man: dict | None) -> None:
         page.section("Correlation of the estimates", "correlation")
         layout = _layout("correlation", "", "")
         layout["yaxis"]["autorange"] = "reversed"
+        layout["margin"] = {**layout["margin"], "l": 40 + 8 * max(len(k) for k in keys)}
         page.plot([{"type": "heatmap", "x": keys, "y": keys, "z": matrix, "zmin": -1,
                     "zmax": 1, "colorscale": "RdBu", "texttemplate": "%{z:.2f}"}], layout,
                   height=120 + 60 * len(keys))
