@@ -97,9 +97,10 @@ def test_a_page_that_cannot_be_built_costs_no_output(tmp_path, monkeypatch, caps
     out = make_outputs(tmp_path, nonlinear=False)
     folder = out / "run" / "short_pitch"
     assert (folder / "linear.csv").is_file() and not (folder / REPORT).exists()
-    err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["finrocket-sim: warning: report.html not written (RuntimeError: no page "
-                   "today); the command's files are; `finrocket-sim report` builds it"]
+    err = capsys.readouterr().err.strip().splitlines()  # progress lines may come too
+    assert [line for line in err if "report.html" in line] == [
+        "finrocket-sim: warning: report.html not written (RuntimeError: no page today); "
+        "the command's files are; `finrocket-sim report` builds it"]
 
 
 def test_report_refuses_a_tree_without_outputs(tmp_path, capsys):
