@@ -352,6 +352,9 @@ def _run_page(page: Page, folder: Path, man: dict | None) -> None:
         page.table(["model", "axis", "signal", "unit", "NRMSE fit [%]", "peak error",
                     "RMS error"], rows, row_class=classes)
 
+    _video_section(page, folder, s)
+    _run_plots(page, folder, list(s["backends"]), s)
+
     tracking = {n: b["tracking"] for n, b in s["backends"].items() if b.get("tracking")}
     if tracking:
         page.section("Reference tracking (closed loop)", "tracking")
@@ -377,9 +380,6 @@ def _run_page(page: Page, folder: Path, man: dict | None) -> None:
     page.table(["backend", "setting", "value"], rows)
     for name, note in notes:
         page.text(f"{name}: {note}", "note")
-
-    _video_section(page, folder, s)
-    _run_plots(page, folder, list(s["backends"]), s)
 
 
 def _video_section(page: Page, folder: Path, s: dict) -> None:
