@@ -177,7 +177,7 @@ def main() -> None:
     ap.add_argument("--sil", default=None, help="a kind: sil controller file")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
-    r = bench(a.runs, a.repeats, a.threads, a.sil)
+    r = bench(a.runs, a.repeats, a.threads, None if a.sil is None else str(Path(a.sil).resolve()))
     if a.json:
         print(json.dumps(r, indent=2))
         return
