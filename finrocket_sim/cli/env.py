@@ -15,6 +15,7 @@ first).
 
 from __future__ import annotations
 
+import math
 import sys
 
 from finrocket_sim.cli.common import (
@@ -24,6 +25,7 @@ from finrocket_sim.cli.common import (
     positive_int,
     with_examples,
 )
+from finrocket_sim.cli.progress import Progress
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import NoDisplay
 
@@ -82,20 +84,31 @@ def run(args) -> int:
         raise UserError(f"--camera {args.camera!r} is not in the scene; choose one of "
                         f"{', '.join(video.camera_names(env))}")
     policy = envs.make_policy(args.policy, env, args.seed)
+    progress = Progress(f"env {args.task}", unit="episodes")
+    results = []
     try:
-        results = [envs.run_episode(env, policy) for _ in range(args.episodes)]
+        for k in range(args.episodes):
+            results.append(envs.run_episode(env, policy))
+            progress.count(k + 1, args.episodes)
     except PhysicsError as exc:
         raise CheckFailed(f"the physics diverged: {exc}") from exc
+    finally:
+        progress.close()
     episodes = [{"return": r.total_reward, "length": r.length, "clipped": r.clipped}
                 for r in results]
-    mean = sum(e["return"] for e in episodes) / len(episodes)
+    returns = [e["return"] for e in episodes]
+    mean = sum(returns) / len(returns)
+    # the spread of the returns over the episodes (population std: the docs' table form)
+    std = math.sqrt(sum((r - mean) ** 2 for r in returns) / len(returns))
     report = {"task": args.task, "config": args.config, "policy": args.policy,
-              "seed": args.seed, "episodes": episodes, "mean_return": mean}
+              "seed": args.seed, "episodes": episodes, "mean_return": mean,
+              "std_return": std}
     if not args.json:
         for k, e in enumerate(episodes):
             print(f"episode {k}: return {e['return']:.3f} over {e['length']} steps"
                   + (f" ({e['clipped']} action components clipped)" if e["clipped"] else ""))
-        print(f"mean return {mean:.3f} ({args.task}, {args.config}, policy {args.policy})")
+        print(f"mean_return {mean:.3f} std_return {std:.3f} over {len(returns)} episodes "
+              f"({args.task}, {args.config}, policy {args.policy})")
     code = 0
     if args.video:
         # the same seed again: the video shows episode 0

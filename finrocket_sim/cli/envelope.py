@@ -8,10 +8,10 @@ otherwise, and replaces the previous envelope there as a whole.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from finrocket_sim.cli.common import PRESET_HELP, in_range, with_examples
+from finrocket_sim.cli.progress import Progress
 from finrocket_sim.core.outputs import OutputFolder, default_out
 
 
@@ -46,12 +46,7 @@ def run(args) -> int:
         kw = dict(amplitudes=E.DEFAULT_AMPLITUDES_DEG, speeds=E.DEFAULT_SPEEDS_M_S,
                   duration_s=E.DEFAULT_DURATION_S)
 
-    def progress(done, total):
-        if sys.stderr.isatty():
-            sys.stderr.write(f"\r  envelope {done}/{total}")
-            if done == total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+    progress = Progress("envelope", says_start=True)
 
     name = Path(args.preset).stem + ("-quick" if args.quick else "")
     out = OutputFolder(args.out or default_out("envelope", name), "envelope",

@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 
 from finrocket_sim.cli.common import with_examples
+from finrocket_sim.cli.progress import Progress
 from finrocket_sim.core.errors import CheckFailed, UserError
 
 
@@ -46,8 +47,11 @@ def run(args) -> int:
     except R.BaselineError as exc:
         raise UserError(str(exc)) from None
 
+    left = Progress("regress", unit="cases")
+
     def progress(case, seconds):
         print(f"  {case:<28} {seconds:6.2f} s")
+        left.count(cases.index(case) + 1 if case in cases else 0, len(cases))
 
     t0 = time.perf_counter()
     try:

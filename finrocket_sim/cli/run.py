@@ -13,54 +13,24 @@ scenario file or option); 3 the environment cannot render the requested video (n
 backend works, or the encoder failed): that is neither a mistake in the input nor a failed
 check, and the CSVs, summary and plots are already written when it happens.
 
-A plain-text progress bar goes to stderr while a run lasts longer than half a second,
-only when stderr is a terminal.
+Progress goes to stderr once a run has lasted a second (`finrocket_sim.cli.progress`): a
+bar on a terminal, plain lines every few seconds otherwise.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 import time
 from pathlib import Path
 
 from finrocket_sim.cli.common import choice_list, in_range, with_examples, writable_file
+from finrocket_sim.cli.progress import Progress
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import CheckFailed, NoDisplay, UserError
 from finrocket_sim.core.names import CONFIGS
 from finrocket_sim.core.outputs import OutputFolder, default_out, replace_file, staging_file
 
-__all__ = ["ProgressBar", "register", "run"]
-
-
-class ProgressBar:
-    """``label [#####.....]  45%`` on a terminal's stderr; silent otherwise."""
-
-    def __init__(self, label: str, *, stream=None, width: int = 30, delay_s: float = 0.5):
-        self.stream = sys.stderr if stream is None else stream
-        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.label, self.width, self.delay = label, width, delay_s
-        self.t0 = time.monotonic()
-        self.last = -1.0
-        self.drawn = False
-
-    def __call__(self, fraction: float) -> None:
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if now - self.t0 < self.delay or (now - self.last < 0.1 and fraction < 1.0):
-            return
-        self.last = now
-        f = min(max(fraction, 0.0), 1.0)
-        n = int(round(f * self.width))
-        self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {100 * f:3.0f}%")
-        self.stream.flush()
-        self.drawn = True
-
-    def close(self) -> None:
-        if self.drawn:
-            self.stream.write("\n")
-            self.stream.flush()
+__all__ = ["register", "run"]
 
 
 def _backend_list(text: str) -> list[str]:
@@ -129,7 +99,7 @@ def run(args) -> int:
     with out:  # a failure or Ctrl-C from here on keeps the previous output as it was
         trajectories, frames = {}, None
         for name in backends:
-            bar = ProgressBar(f"{name:>9}")
+            bar = Progress(f"run {name}")
             t0 = time.perf_counter()
             try:
                 b = runner.backend(name)
@@ -195,7 +165,7 @@ def _video(args, scenario, frames, out: OutputFolder, summary: dict) -> str | No
     inside = _inside(final, out.final)
     tmp = out.file(inside.as_posix()) if inside is not None else staging_file(final)
     tmp.parent.mkdir(parents=True, exist_ok=True)
-    bar = ProgressBar("    video")
+    bar = Progress("run video")
     try:
         res = render.render_video(frames, scenario.params, tmp, camera=args.camera,
                                   width=args.width, height=args.height,

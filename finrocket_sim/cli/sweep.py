@@ -11,11 +11,10 @@ terminal, a line every few seconds otherwise.
 
 from __future__ import annotations
 
-import sys
-import time
 from pathlib import Path
 
 from finrocket_sim.cli.common import ensure_out_dir, positive_int, with_examples
+from finrocket_sim.cli.progress import Progress
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.outputs import read_manifest, writer_lock
@@ -51,31 +50,6 @@ def register(subparsers):
         "--resume")
 
 
-class Progress:
-    """Runs done, rate and time left: a redrawn line on a terminal, else a line every 5 s."""
-
-    def __init__(self, stream=None, every_s: float = 5.0):
-        self.stream = sys.stderr if stream is None else stream
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.every = every_s
-        self.last = -1e9
-
-    def __call__(self, done: int, total: int, elapsed: float) -> None:
-        now = time.monotonic()
-        if done < total and now - self.last < (0.2 if self.tty else self.every):
-            return
-        self.last = now
-        rate = done / elapsed if elapsed > 0 else 0.0
-        left = (total - done) / rate if rate > 0 else float("nan")
-        text = (f"sweep {done}/{total} runs, {rate:.2f} runs/s, "
-                f"{'done' if done == total else f'about {left:.0f} s left'}")
-        if self.tty:
-            self.stream.write("\r" + text + ("\n" if done == total else ""))
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
-
-
 def check_sweep_folder(out: Path) -> None:
     """A sweep writes (and resumes) in place, so it takes an empty folder or one of its
     own (its ``manifest.json`` or ``chunks/``), never the user's files or another
@@ -107,9 +81,10 @@ def run(args) -> int:
     with writer_lock(out, "sweep"):  # a second sweep into the same folder is refused
         ensure_out_dir(out)
         check_sweep_folder(out)
+        progress = Progress("sweep", unit="runs")
         summary = execute(sweep, scenario, out, scheduler=args.scheduler,
                           workers=args.workers, nthread=args.threads or 0,
-                          resume=args.resume, progress=Progress())
+                          resume=args.resume, progress=progress.count)
         if not args.no_plots:
             # matplotlib: not with --no-plots
             from finrocket_sim.report.sweep_plots import sweep_figures
@@ -126,5 +101,11 @@ def run(args) -> int:
             if s is not None:
                 print(f"  {name:<28} mean {s['mean']:.4g}  std {s['std']:.3g}  "
                       f"p5 {s['p5']:.4g}  p50 {s['p50']:.4g}  p95 {s['p95']:.4g}")
+        t = summary.get("targets")
+        if t:  # a closed-loop sweep: how many rigs met every target, and each target
+            print(f"  targets: {t['met']} of {t['runs']} runs meet every target")
+            for col, c in t["targets"].items():
+                bound = f"|x| <= {c['limit']:g}" if c["absolute"] else f"<= {c['limit']:g}"
+                print(f"    {col:<26} {bound:<12} met by {c['met']} of {t['runs']}")
         print(f"wrote {out / 'results.csv'} and {out / 'summary.json'}")
     return 0

@@ -115,7 +115,7 @@ def run_envelope(*, amplitudes=DEFAULT_AMPLITUDES_DEG, speeds=DEFAULT_SPEEDS_M_S
     ``results[config][channel]``: ``fit_pct`` and ``stuck`` as [speed][amplitude] lists, and
     the peaks; ``boundary[config][channel]``: per speed the smallest amplitude whose fit is
     below THRESHOLD_PCT (None: none); ``findings``: the same in words. jobs: engine
-    threads (default: the CPU count); progress(done, total) after each point.
+    threads (default: the CPU count); progress(fraction) as the grid is simulated.
     """
     amplitudes = [float(a) for a in amplitudes]
     speeds = [float(v) for v in speeds]
@@ -125,16 +125,22 @@ def run_envelope(*, amplitudes=DEFAULT_AMPLITUDES_DEG, speeds=DEFAULT_SPEEDS_M_S
     t0 = time.perf_counter()
     points = []
     steps = 0
+    if progress:
+        progress(0.0)
     for cfg in configs:
         part = [job for job in grid if job[3] == cfg]
         scenarios = [step_scenario(ch, a, v, c, duration_s=d, preset=pr)
                      for ch, a, v, c, d, pr in part]
-        signals, n = _nonlinear_batch(scenarios, [SIGNAL[job[0]] for job in part], jobs)
+        done = len(points)  # the share of the work is the share of the grid simulated
+        share = (None if progress is None else
+                 lambda f, done=done, k=len(part): progress((done + f * k) / len(grid)))
+        signals, n = _nonlinear_batch(scenarios, [SIGNAL[job[0]] for job in part], jobs,
+                                      share)
         steps += n
         for job, sc, y in zip(part, scenarios, signals, strict=True):
             points.append(_score(job, sc, y))
-            if progress:
-                progress(len(points), len(grid))
+    if progress:
+        progress(1.0)
     elapsed = time.perf_counter() - t0
     results: dict = {}
     idx = {(p["config"], p["channel"], p["speed_m_s"], p["amplitude_deg"]): p for p in points}
@@ -160,7 +166,7 @@ def run_envelope(*, amplitudes=DEFAULT_AMPLITUDES_DEG, speeds=DEFAULT_SPEEDS_M_S
     return env
 
 
-def _nonlinear_batch(scenarios: list, signals: list[str], nthread: int):
+def _nonlinear_batch(scenarios: list, signals: list[str], nthread: int, progress=None):
     """The nonlinear runs of one configuration's scenarios as one batch.
 
     Does what `NonlinearBackend.run` does for each scenario (its wind and fin command
@@ -176,7 +182,7 @@ def _nonlinear_batch(scenarios: list, signals: list[str], nthread: int):
                      strict=False)
     n, per = first.n_samples, first.steps_per_sample
     log = plant.play(np.stack([sc.fin_commands() for sc in scenarios]), per,
-                     gimbal_only=True)
+                     gimbal_only=True, progress=progress)
     rec = np.concatenate([log["euler"], log["euler_rates"]], axis=2)
     cols = (*EULER_ANGLES, *EULER_RATES)
     out = []

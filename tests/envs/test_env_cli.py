@@ -25,7 +25,7 @@ def test_json_episodes(capsys):
 
 def test_text_output_and_bad_names(capsys):
     assert _env("pitch_track", "--config", "ideal") == 0
-    assert "mean return" in capsys.readouterr().out
+    assert "mean_return" in capsys.readouterr().out
     assert _env("pitch_hold") == 2
     assert "choose one of pitch_track" in capsys.readouterr().err
     assert _env("pitch_track", "--policy", "no_such_policy") == 2

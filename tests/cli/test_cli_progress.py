@@ -1,0 +1,133 @@
+"""Long commands say they are alive and how long is left, also when piped; and what a
+command prints is what its files hold, under the same names."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from finrocket_sim.cli import main
+from finrocket_sim.cli.progress import Progress, duration_text
+
+REPO = Path(__file__).resolve().parents[2]
+PROGRESS_LINE = re.compile(r"^[\w -]+: +\d+ %.*(left|done|starting)")
+
+
+class _Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_piped_progress_is_plain_lines_at_most_every_few_seconds(monkeypatch):
+    clock = _Clock()
+    monkeypatch.setattr(time, "monotonic", clock)
+    out = io.StringIO()  # not a terminal
+    p = Progress("sweep", unit="runs", stream=out, every_s=5.0, first_s=1.0)
+    for k in range(1, 101):  # 100 runs, one every 0.2 s: 20 s in all
+        clock.t = 0.2 * k
+        p.count(k, 100)
+    lines = out.getvalue().splitlines()
+    # the first line once 1 s has passed, then one per 5 s, and the last: 1, 6, 11, 16, 20 s
+    assert len(lines) == 5 and all(PROGRESS_LINE.match(x) for x in lines), lines
+    assert "\r" not in out.getvalue()
+    assert lines[0].startswith("sweep:   5 %  5/100 runs, about 19 s left")
+    assert lines[-1].startswith("sweep: 100 %  100/100 runs, done")
+
+
+def test_quick_work_prints_no_progress(monkeypatch):
+    clock = _Clock()
+    monkeypatch.setattr(time, "monotonic", clock)
+    out = io.StringIO()
+    p = Progress("run linear", stream=out)
+    for f in (0.25, 0.5, 1.0):
+        clock.t += 0.1
+        p(f)
+    assert out.getvalue() == ""
+
+
+def test_durations_read_as_a_person_reads_them():
+    assert [duration_text(s) for s in (12.4, 200, 7200)] == ["12 s", "3.3 min", "2.0 h"]
+
+
+def _first_progress_line(args, deadline_s: float = 10.0) -> tuple[str | None, float]:
+    """Start a command with stderr piped; its first progress line and when it came."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    t0 = time.monotonic()
+    proc = subprocess.Popen([sys.executable, "-m", "finrocket_sim", *map(str, args)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            cwd=REPO, env=env)
+    try:
+        for line in proc.stderr:
+            if PROGRESS_LINE.match(line):
+                return line.strip(), time.monotonic() - t0
+            if time.monotonic() - t0 > deadline_s:
+                break
+        return None, time.monotonic() - t0
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+@pytest.mark.slow  # each command runs until its first progress line (up to 10 s each)
+@pytest.mark.parametrize("args", [
+    ("run", "scenarios/paper_roll_step.yaml", "--no-plots"),
+    ("sweep", "sweeps/lqr_pitch_robustness.yaml", "--runs", "256", "--no-plots"),
+    ("envelope",),
+    ("regress",),
+    ("env", "pitch_track", "--policy", "lqr", "--episodes", "40"),
+], ids=lambda a: a[0])
+def test_a_long_command_piped_shows_progress_within_10_s(tmp_path, args):
+    out = ("--out", tmp_path / "o") if args[0] in ("run", "sweep", "envelope") else ()
+    line, seconds = _first_progress_line((*args, *out))
+    assert line is not None and seconds < 10.0, (line, seconds)
+
+
+def test_run_prints_the_tracking_figures_of_its_summary(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["run", str(REPO / "scenarios" / "lqr_pitch_step.yaml"), "--backend",
+                 "linear", "--no-plots", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    figures = json.loads((out / "summary.json").read_text())["backends"]["linear"]
+    pitch = figures["tracking"]["pitch"]
+    m = re.search(r"linear pitch .*tracking: .*steady (\S+) overshoot (\S+) % settling "
+                  r"(\S+) s after the change at (\S+) s", text)
+    assert m is not None, text
+    # printed with 4 significant digits: the same number as the file's
+    for printed, key in zip(m.groups(), ("steady_state", "overshoot_pct", "settling_time_s",
+                                         "change_time_s"), strict=True):
+        assert float(printed) == pytest.approx(pitch[key], rel=5e-4), key
+
+
+def test_env_prints_the_figures_of_its_json(capsys):
+    args = ["env", "attitude_hold", "--config", "ideal", "--policy", "random",
+            "--episodes", "2", "--seed", "3"]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert main([*args, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    m = re.search(r"mean_return (\S+) std_return (\S+) over 2 episodes", text)
+    assert m is not None, text
+    assert float(m.group(1)) == pytest.approx(doc["mean_return"], abs=5e-4)
+    assert float(m.group(2)) == pytest.approx(doc["std_return"], abs=5e-4)
+
+
+def test_a_closed_loop_sweep_prints_how_many_runs_meet_the_targets(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["sweep", str(REPO / "sweeps" / "lqr_pitch_robustness.yaml"), "--runs", "4",
+                 "--no-plots", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    t = json.loads((out / "summary.json").read_text())["targets"]
+    assert f"targets: {t['met']} of {t['runs']} runs meet every target" in text
+    for col, c in t["targets"].items():
+        assert re.search(rf"{col}\s+.*met by {c['met']} of {t['runs']}", text), col
