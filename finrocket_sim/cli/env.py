@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import sys
+from pathlib import Path
 
 from finrocket_sim.cli.common import (
     CheckFailed,
@@ -44,6 +45,9 @@ def register(subparsers) -> None:
     sp.add_argument("--policy", default="zero",
                     help="zero, random, lqr or pid (default: zero); lqr and pid are the "
                          "controllers of controllers/lqr.yaml and pid.yaml, for --preset")
+    sp.add_argument("--controller", default=None, metavar="FILE",
+                    help="fly this controller file (controllers/*.yaml or your own) as the "
+                         "policy, designed for --preset; instead of --policy")
     sp.add_argument("--episodes", type=positive_int, default=1,
                     help="episodes to run (default 1); the returns' mean and spread are printed")
     sp.add_argument("--seed", type=int, default=0, help="seed of the task and the policy")
@@ -57,7 +61,22 @@ def register(subparsers) -> None:
     return with_examples(
         sp,
         "finrocket-sim env pitch_track --policy lqr --episodes 20",
+        "finrocket-sim env pitch_track --controller controllers/lqr.yaml",
         "finrocket-sim env roll_rate_track --policy pid --video roll.mp4")
+
+
+def _policy(args, env):
+    """The policy of --controller FILE or of --policy NAME for an environment."""
+    from finrocket_sim import envs
+    from finrocket_sim.control.interface import ControllerError
+    from finrocket_sim.envs.controllers import controller_factory
+
+    if args.controller is None:
+        return envs.make_policy(args.policy, env, args.seed)
+    try:
+        return controller_factory(args.controller)(env, args.seed)
+    except ControllerError as exc:
+        raise UserError(f"--controller {args.controller}: {exc}") from None
 
 
 def run(args) -> int:
@@ -70,7 +89,15 @@ def run(args) -> int:
 
     if args.task not in envs.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(envs.TASKS)}")
-    if args.policy not in envs.POLICIES:
+    if args.controller is not None:
+        if args.policy != "zero":
+            raise UserError("--controller and --policy exclude each other: the controller "
+                            "file is the policy")
+        if not Path(args.controller).is_file():
+            raise UserError(f"--controller {args.controller}: no such controller file; give "
+                            "a controller file (see controllers/README.md)")
+        args.policy = f"controller {args.controller}"
+    elif args.policy not in envs.POLICIES:
         raise UserError(f"unknown policy {args.policy!r}; choose one of "
                         f"{', '.join(envs.POLICIES)}")
     if args.video:
@@ -83,7 +110,7 @@ def run(args) -> int:
     if args.video and args.camera not in video.camera_names(env):
         raise UserError(f"--camera {args.camera!r} is not in the scene; choose one of "
                         f"{', '.join(video.camera_names(env))}")
-    policy = envs.make_policy(args.policy, env, args.seed)
+    policy = _policy(args, env)
     progress = Progress(f"env {args.task}", unit="episodes")
     results = []
     try:
@@ -113,7 +140,7 @@ def run(args) -> int:
     if args.video:
         # the same seed again: the video shows episode 0
         env = envs.load(args.task, args.config, seed=args.seed, preset=args.preset)
-        policy = envs.make_policy(args.policy, env, args.seed)
+        policy = _policy(args, env)
         try:
             res = video.record_episode(env, policy, args.video, camera=args.camera,
                                        width=args.width, height=args.height, fps=args.fps)

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
 from finrocket_sim.cli import main
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _env(*argv) -> int:
@@ -50,3 +53,19 @@ def test_video_of_one_episode(tmp_path, capsys):
     assert code == 0 and path.stat().st_size > 0
     # 5 s at 10 frames/s (every 10th control step), the initial frame included
     assert out["video"]["frames"] == 51 and out["video"]["fps"] == pytest.approx(10.0)
+
+
+def test_a_controller_file_flies_as_its_named_policy(capsys):
+    """--controller controllers/lqr.yaml is the lqr policy: the same returns, bit for bit."""
+    args = ("pitch_track", "--config", "ideal", "--seed", "2", "--json")
+    assert _env(*args, "--policy", "lqr") == 0
+    named = json.loads(capsys.readouterr().out)
+    assert _env(*args, "--controller", str(REPO / "controllers" / "lqr.yaml")) == 0
+    from_file = json.loads(capsys.readouterr().out)
+    assert [e["return"] for e in from_file["episodes"]] == [e["return"] for e in
+                                                             named["episodes"]]
+    assert _env("pitch_track", "--controller", "no_such.yaml") == 2
+    assert "no such controller file" in capsys.readouterr().err
+    assert _env("pitch_track", "--controller", str(REPO / "controllers" / "lqr.yaml"),
+                "--policy", "pid") == 2
+    assert "exclude each other" in capsys.readouterr().err
