@@ -40,6 +40,9 @@ def run(args) -> int:
     from finrocket_sim.runs import regress as R
 
     path = R.baseline_file(args.baselines)
+    if args.update and args.baselines is None and not R.in_checkout():
+        raise UserError(f"--update would write into the installed package ({path}); "
+                        + R.OUTSIDE_CHECKOUT.split(": ", 1)[1])
     only = [s.strip() for s in args.only.split(",") if s.strip()] if args.only else None
     try:
         cases = [R.case_name(s, c) for s, c in R.suite_cases(only)]

@@ -118,6 +118,20 @@ def default_root() -> Path:
     return Path(__file__).resolve().parents[2]
 
 
+def in_checkout() -> bool:
+    """Whether the package runs from a source checkout (its baselines are there), not
+    from an installed copy in site-packages."""
+    root = default_root()
+    return (root / "pyproject.toml").is_file() and (root / "baselines").is_dir()
+
+
+#: what to do outside a checkout, for the messages that would otherwise say --update
+OUTSIDE_CHECKOUT = ("finrocket-sim runs from an installed package, not a source checkout, "
+                    "so it has no baselines of its own: pass --baselines PATH (a checkout's "
+                    "baselines/regress.json, or a file of your own made with --update "
+                    "--baselines PATH)")
+
+
 def default_baselines() -> Path:
     return default_root() / "baselines" / "regress.json"
 
@@ -289,6 +303,8 @@ def load_baselines(path: str | Path) -> dict:
     """The metrics of a baseline file; BaselineError when missing or malformed."""
     path = Path(path)
     hint = "run `finrocket-sim regress --update` to create it"
+    if path == default_baselines() and not in_checkout():
+        raise BaselineError(OUTSIDE_CHECKOUT)
     if not path.is_file():
         raise BaselineError(f"{path}: no baseline file; {hint}")
     try:
