@@ -1,7 +1,8 @@
 """Figures of scenario runs (Agg backend, PNG). Presentation only: no physics here.
 
 `axis_figure` is the paper's Fig. 7 layout for one axis: the angle and its rate against
-time, every backend overlaid. `input_figure` shows the commanded (and, where a backend
+time, every backend overlaid (a closed loop adds its reference and the tracking error).
+`input_figure` shows the commanded (and, where a backend
 has servos, actual) fin deflections.
 """
 
@@ -14,7 +15,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from finrocket_sim.core.columns import FIN_ANGLES, FIN_COMMANDS  # noqa: E402
+from finrocket_sim.core.columns import (  # noqa: E402
+    FIN_ANGLES,
+    FIN_COMMANDS,
+    error_column,
+    reference_column,
+)
 from finrocket_sim.core.names import AXES  # noqa: E402
 from finrocket_sim.core.trajectory import Trajectory  # noqa: E402
 from finrocket_sim.report.figures import save_figure  # noqa: E402
@@ -43,16 +49,29 @@ def _save(fig, path: Path) -> Path:
 
 def axis_figure(trajectories: dict[str, Trajectory], axis: str, path: str | Path, *,
                 title: str = "") -> Path:
-    """Angle [deg] and rate [deg/s] of one axis, every backend overlaid (Fig. 7 style)."""
+    """Angle [deg] and rate [deg/s] of one axis, every backend overlaid (Fig. 7 style);
+    in closed loop also the reference of the tracked signal and, below, its error."""
     angle, rate, sym, rate_name = AXIS_COLUMNS[axis]
-    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    first = next(iter(trajectories.values()))
+    tracked = next((c for c in (angle, rate) if reference_column(c) in first), None)
+    fig, ax = plt.subplots(3 if tracked else 2, 1, figsize=(8, 8 if tracked else 6),
+                           sharex=True)
     for name, tr in trajectories.items():
         style = _STYLE.get(name, dict(ls="-.", lw=1.0))
         ax[0].plot(tr.t, tr[angle], label=name, **style)
         ax[1].plot(tr.t, tr[rate], label=name, **style)
+        if tracked and error_column(tracked) in tr:
+            ax[2].plot(tr.t, tr[error_column(tracked)], label=name, **style)
     ax[0].set_ylabel(f"{sym} [deg]")
     ax[1].set_ylabel(f"{rate_name} [deg/s]")
-    ax[1].set_xlabel("t [s]")
+    if tracked:
+        row = 0 if tracked == angle else 1
+        ax[row].plot(first.t, first[reference_column(tracked)], "k:", lw=1.2,
+                     label="reference")
+        unit = "deg" if tracked == angle else "deg/s"
+        label = sym if tracked == angle else rate_name
+        ax[2].set_ylabel(f"{label} error [{unit}]\n(reference - value)")
+    ax[-1].set_xlabel("t [s]")
     ax[0].set_title(f"{title}: {axis}" if title else axis)
     for a in ax:
         a.grid(True)
