@@ -68,10 +68,13 @@ def make_outputs(work: Path, runs: int) -> dict[str, Path]:
     (base / "empty.html").write_text("<!doctype html><html><head><meta charset='utf-8'>"
                                      "</head><body><p>empty</p><script>document.body."
                                      "dataset.ready='1'</script></body></html>\n")
+    # loaded as the pages load it (deferred), ready once it has run
     (base / "script_only.html").write_text(
-        "<!doctype html><html><head><meta charset='utf-8'><script src='../plotly.min.js'>"
-        "</script></head><body><p>plotly.js only</p><script>document.body.dataset.ready="
-        "String(typeof Plotly === 'object' ? 1 : 0)</script></body></html>\n")
+        "<!doctype html><html><head><meta charset='utf-8'><script defer "
+        "src='../plotly.min.js'></script><script>document.addEventListener("
+        "'DOMContentLoaded', () => { document.body.dataset.ready = String(typeof Plotly "
+        "=== 'object' ? 1 : 0); });</script></head><body><p>plotly.js only</p></body>"
+        "</html>\n")
     return {"empty page (baseline)": base / "empty.html",
             "plotly.js alone (baseline)": base / "script_only.html",
             "run, 13 s at 1 kHz, 2 backends": run / "report.html",
