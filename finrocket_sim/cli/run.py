@@ -127,7 +127,8 @@ def run(args) -> int:
                                                         title=scenario.name):
                 print(f"wrote {out.shown(path)}")
         _print_summary(summary)
-        render_failure = _video(args, scenario, frames, out, summary) if args.video else None
+        render_failure = (_video(args, scenario, frames, trajectories["nonlinear"].columns,
+                                 out, summary) if args.video else None)
         spath = jsonio.write_json(out.file("summary.json"), summary)
         print(f"wrote {out.shown(spath)}")
     if render_failure is not None:  # the data are written: report the video last
@@ -156,7 +157,8 @@ def _check_video(args, scenario, backends) -> None:
                         f"{', '.join(cams)}")
 
 
-def _video(args, scenario, frames, out: OutputFolder, summary: dict) -> str | None:
+def _video(args, scenario, frames, traj_columns: dict, out: OutputFolder,
+           summary: dict) -> str | None:
     """Render the video under a temporary name and rename it into place; the render
     failure's message (None when it worked). A video inside --out goes with the folder."""
     from finrocket_sim.report import render  # mujoco: the renderer
@@ -169,7 +171,8 @@ def _video(args, scenario, frames, out: OutputFolder, summary: dict) -> str | No
     try:
         res = render.render_video(frames, scenario.params, tmp, camera=args.camera,
                                   width=args.width, height=args.height,
-                                  shadows=args.shadows, progress=bar)
+                                  shadows=args.shadows, progress=bar,
+                                  captions=render.frame_captions(traj_columns, frames.times))
     except (render.RenderUnavailable, render.RenderError) as exc:
         bar.close()
         if inside is None:

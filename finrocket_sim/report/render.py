@@ -134,12 +134,14 @@ def default_workers() -> int:
 
 def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str = "oblique",
                  width: int = 640, height: int = 480, shadows: bool = False,
-                 progress=None, workers: int | None = None) -> VideoResult:
+                 progress=None, workers: int | None = None,
+                 captions: list[str] | None = None) -> VideoResult:
     """Render the recorded poses to `path` (.mp4 or .gif) from a scene camera.
 
     frames: from `NonlinearBackend.run_recording`; params: the preset of that run.
     progress(fraction) is called as frames are written. workers: render processes
-    (default `default_workers`).
+    (default `default_workers`). captions: one text per frame, drawn in its top-left
+    corner (`frame_captions`).
     """
     import mujoco
 
@@ -148,6 +150,7 @@ def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str =
     path = Path(path)
     check_video_options(path, width=width, height=height, fps=frames.fps)
     model = _scene_spec(params, frames.config).compile()
+    _mark_fin_one(model)
     cams = tuple(model.camera(i).name for i in range(model.ncam))
     if camera not in cams:
         raise ValueError(f"camera {camera!r} is not in the scene; choose one of "
@@ -181,7 +184,8 @@ def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str =
             t0 = time.perf_counter()
             try:
                 status, message, started = _render(job, gl, workers, partial, width, height,
-                                                   frames.fps, len(frames), progress)
+                                                   frames.fps, len(frames), progress,
+                                                   captions)
                 if status == 0:
                     _check_video_file(partial, len(frames))
                     os.replace(partial, path)  # only a complete video replaces the old one
@@ -198,6 +202,66 @@ def render_video(frames: FrameRecord, params, path: str | Path, *, camera: str =
         "no OpenGL backend could render offscreen (" + "; ".join(errors) + "). Install "
         "Mesa's EGL (libegl1, libgl1-mesa-dri) or OSMesa (libosmesa6), or set MUJOCO_GL to "
         "a backend that works here")
+
+
+#: the colour of fin 1 in a video: the four fins look alike, so a spin of more than 45 deg
+#: per frame (1350 deg/s at 30 frames/s) would seem slow or backwards; with one fin marked
+#: the spin reads correctly up to 180 deg per frame (5400 deg/s at 30 frames/s)
+MARKED_FIN_RGBA = (0.98, 0.82, 0.1, 1.0)
+
+
+def _mark_fin_one(model) -> None:
+    """Paint fin 1's geoms in `MARKED_FIN_RGBA` (the scene's other fins stay red)."""
+    import mujoco
+
+    for g in range(model.ngeom):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        if name == "fin1" or name.startswith("fin1_"):
+            model.geom_rgba[g] = MARKED_FIN_RGBA
+
+
+def frame_captions(columns: dict, times: np.ndarray) -> list[str]:
+    """What each frame says: time, wind, attitude and body rates at the frame's time (the
+    last sample at or before it), from a run's columns (deg, deg/s, m/s)."""
+    t = np.asarray(columns["t_s"])
+    idx = np.clip(np.searchsorted(t, np.asarray(times) + 1e-9, side="right") - 1, 0,
+                  t.size - 1)
+
+    def at(name):
+        return np.asarray(columns[name])[idx] if name in columns else np.full(idx.size, np.nan)
+
+    phi, theta, psi = at("phi_deg"), at("theta_deg"), at("psi_deg")
+    phi = (phi + 180.0) % 360.0 - 180.0  # the run's roll angle counts whole turns
+    p, q, r, wind = at("p_deg_s"), at("q_deg_s"), at("r_deg_s"), at("air_speed_m_s")
+    return [f"t {tk:6.2f} s   wind {wk:5.1f} m/s\n"
+            f"phi {a:7.1f}  theta {b:6.1f}  psi {c:6.1f} deg\n"
+            f"p {pk:7.0f}  q {qk:6.1f}  r {rk:6.1f} deg/s"
+            for tk, wk, a, b, c, pk, qk, rk in zip(np.asarray(times), wind, phi, theta, psi,
+                                                     p, q, r, strict=True)]
+
+
+def _captioned(frame: bytes, width: int, height: int, text: str) -> bytes:
+    """The frame with `text` in a dark box in its top-left corner."""
+    from PIL import Image, ImageDraw  # imageio's own image library
+
+    image = Image.frombytes("RGB", (width, height), frame)
+    draw = ImageDraw.Draw(image, "RGBA")
+    font = _caption_font(max(9, height // 36))
+    box = draw.multiline_textbbox((6, 4), text, font=font, spacing=2)
+    draw.rectangle((box[0] - 4, box[1] - 3, box[2] + 4, box[3] + 3), fill=(0, 0, 0, 150))
+    draw.multiline_text((6, 4), text, font=font, fill=(255, 255, 255, 255), spacing=2)
+    return image.tobytes()
+
+
+_FONTS: dict = {}
+
+
+def _caption_font(size: int):
+    from PIL import ImageFont
+
+    if size not in _FONTS:
+        _FONTS[size] = ImageFont.load_default(size=size)
+    return _FONTS[size]
 
 
 def _check_video_file(path: Path, frames: int) -> None:
@@ -239,7 +303,7 @@ def _read_frame(stream, nbytes: int) -> bytes | None:
 
 
 def _render(job: Path, gl: str, workers: int, out: Path, width: int, height: int,
-            fps: float, n: int, progress) -> tuple[int, str, bool]:
+            fps: float, n: int, progress, captions=None) -> tuple[int, str, bool]:
     """Render n frames with MUJOCO_GL=gl on `workers` processes into `out`:
     (exit status, message, drew a frame)."""
     boot = ("import runpy, sys; sys.argv = sys.argv[1:]; "
@@ -265,7 +329,8 @@ def _render(job: Path, gl: str, workers: int, out: Path, width: int, height: int
                 return status or 1, _worker_message(job, gl, i, status), k >= workers
             if sink is None:
                 sink = _encoder(out, width, height, fps)
-            sink.send(frame)
+            sink.send(frame if captions is None else _captioned(frame, width, height,
+                                                                captions[k]))
             if progress is not None and k % every == 0:
                 progress(k / max(n - 1, 1))
         sink.close()

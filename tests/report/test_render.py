@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from finrocket_sim.cli import main
+from finrocket_sim.params import load_preset
 from finrocket_sim.report import render
 from finrocket_sim.runs.runner import NonlinearBackend
 from finrocket_sim.runs.scenario import load_scenario
@@ -141,3 +142,38 @@ def test_workers_give_the_same_video_and_a_failed_render_keeps_the_old_file(tmp_
         render.render_video(frames, s.params, one, width=64, height=48, workers=2)
     assert one.read_bytes() == good
     assert sorted(p.name for p in tmp_path.iterdir()) == ["one.mp4", "two.mp4"]
+
+
+def test_frame_captions_read_the_sample_at_each_frames_time():
+    from finrocket_sim.report.render import frame_captions
+
+    t = np.arange(0.0, 1.0, 0.01)  # 100 Hz samples
+    cols = {"t_s": t, "phi_deg": 400.0 * t + 170.0, "theta_deg": 2.0 * t,
+            "psi_deg": -t, "p_deg_s": np.full_like(t, 1482.0), "q_deg_s": 0 * t,
+            "r_deg_s": 0 * t, "air_speed_m_s": np.full_like(t, 13.2)}
+    times = np.array([0.0, 1 / 30, 0.5])  # frames at 30 frames/s fall between samples
+    caps = frame_captions(cols, times)
+    # frame 1 at 33.3 ms shows the sample of 30 ms (the last at or before it)
+    assert caps[1].startswith("t   0.03 s   wind  13.2 m/s")
+    # roll 170 + 400 * 0.5 = 370 deg is shown wrapped to 10 deg
+    assert "phi    10.0" in caps[2] and "p    1482" in caps[2]
+
+
+def test_a_caption_is_drawn_in_the_corner_only():
+    from finrocket_sim.report.render import _captioned
+
+    w, h = 160, 120
+    frame = bytes(np.full((h, w, 3), 90, np.uint8))
+    out = np.frombuffer(_captioned(frame, w, h, "t 1.00 s"), np.uint8).reshape(h, w, 3)
+    changed = np.argwhere(np.any(out != 90, axis=2))
+    assert changed.size and changed[:, 0].max() < h // 3 and changed[:, 1].max() < w // 2
+
+
+def test_fin_one_is_marked_so_a_spin_cannot_alias():
+    from finrocket_sim.report.render import MARKED_FIN_RGBA, _mark_fin_one, _scene_spec
+
+    model = _scene_spec(load_preset("paper"), "rig").compile()
+    _mark_fin_one(model)
+    rgba = {model.geom(g).name: tuple(model.geom_rgba[g]) for g in range(model.ngeom)}
+    assert rgba["fin1"] == pytest.approx(MARKED_FIN_RGBA)
+    assert all(rgba[f"fin{i}"] != pytest.approx(MARKED_FIN_RGBA) for i in (2, 3, 4))
