@@ -1,5 +1,6 @@
 """The pages in a real browser (Debian's chromium, driven by playwright): a run, its
-comparison, a sweep, a rig drive against the emulator and the index, each opened from
+comparison, a sweep, the quick envelope, a controller design, a rig drive against the
+emulator and the index, each opened from
 file:// with no console error, no failed request and no request but files, every image
 loads, every plot is drawn, the runs table sorts, and the numbers in the live DOM are the
 ones in the output's files. Screenshots go to the test's tmp folder.
@@ -56,6 +57,10 @@ def out(tmp_path_factory):
     sweep = out / "sweep" / "lqr_pitch_robustness"
     assert main(["sweep", str(REPO / "sweeps" / "lqr_pitch_robustness.yaml"), "--runs", "4",
                  "--out", str(sweep)]) == 0
+    assert main(["envelope", "--quick", "--jobs", "2", "--out",
+                 str(out / "envelope" / "quick")]) == 0
+    assert main(["design", str(REPO / "controllers" / "lqr.yaml"), "--plant", "analytic",
+                 "--out", str(out / "design" / "lqr")]) == 0
     # a drive run against the emulator (in a thread, on a pty): its log and summary
     from finrocket_sim.params import load_preset
     from finrocket_sim.rig.emulator import EmulatorOptions
@@ -110,6 +115,8 @@ def _dom_numbers(page):
 @pytest.mark.parametrize("output, least", [("run/short_pitch/report.html", 30),
                                            ("compare/short_pitch/report.html", 9),
                                            ("sweep/lqr_pitch_robustness/report.html", 40),
+                                           ("envelope/quick/report.html", 8),
+                                           ("design/lqr/report.html", 30),
                                            ("rig-drive/pitch.csv.report.html", 20)])
 def test_a_page_opens_clean_and_shows_the_files_numbers(browser, out, tmp_path, output,
                                                          least):
@@ -134,7 +141,8 @@ def test_the_index_links_every_output_and_the_runs_table_sorts(browser, out, tmp
                           "a.getAttribute('href'))")
     assert sorted(links) == sorted([*(f"{o}/{REPORT}" for o in
                                       ("run/short_pitch", "compare/short_pitch",
-                                       "sweep/lqr_pitch_robustness")),
+                                       "sweep/lqr_pitch_robustness", "envelope/quick",
+                                       "design/lqr")),
                                     "rig-drive/pitch.csv.report.html"])
     page.close()
     page, trouble = _open(browser, out / "sweep" / "lqr_pitch_robustness" / REPORT,

@@ -18,6 +18,8 @@ import json
 import shlex
 from pathlib import Path
 
+import numpy as np
+
 from finrocket_sim.core.outputs import MANIFEST, read_manifest
 from finrocket_sim.report.html.document import (
     Page,
@@ -625,13 +627,46 @@ def _design_page(page: Page, folder: Path, man: dict | None) -> None:
             rows.append([cell(plant), cell(loop)]
                         + [number_cell(m.get(f), pointer(k, f)) for f, _ in MARGINS])
     page.table(["plant", "loop", *(label for _, label in MARGINS)], rows)
-    for plant, p in d.get("plants", {}).items():
-        rest = {k: v for k, v in p.items() if k != "loops"}
-        prows: list = []
-        _json_rows(rest, "", pointer("design.json", "plants", plant), prows)
-        if prows:
-            page.add(f"<h3>{html.escape(plant)}: plant, closed loop and poles</h3>")
-            page.table(["key", "value"], prows, scroll=len(prows) > 40)
+    plants = d.get("plants", {})
+    disks = {n: p["disk"] for n, p in plants.items() if isinstance(p.get("disk"), dict)}
+    if disks:
+        page.section("Disk margins (all loops at once)", "disk")
+        fields = (("alpha", "α"), ("gm_db", "gain margin [dB]"), ("pm_deg", "phase margin [deg]"),
+                  ("w_rad_s", "at [rad/s]"))
+        page.table(["plant", *(label for _, label in fields), "peak input sensitivity",
+                    "stable", "largest |pole|"],
+                   [[cell(n)] + [number_cell(m.get(f), pointer("design.json", "plants", n, "disk",
+                                                               f)) for f, _ in fields]
+                    + [number_cell(plants[n].get("peak_input_sensitivity"),
+                                   pointer("design.json", "plants", n, "peak_input_sensitivity")),
+                       cell("yes" if plants[n].get("stable") else "no",
+                            "" if plants[n].get("stable") else "bad"),
+                       number_cell(plants[n].get("max_pole_magnitude"),
+                                   pointer("design.json", "plants", n, "max_pole_magnitude"))]
+                    for n, m in disks.items()])
+    poles = {n: p["closed_loop_poles"] for n, p in plants.items() if p.get("closed_loop_poles")}
+    if poles:
+        page.section("Closed-loop poles (z-plane)", "poles")
+        circle = np.linspace(0, 2 * np.pi, 361)
+        traces = [{"type": "scatter", "mode": "lines", "name": "unit circle",
+                   "x": np.cos(circle), "y": np.sin(circle),
+                   "line": {"color": "#999", "width": 1}}]
+        traces += [{"type": "scatter", "mode": "markers", "name": n,
+                    "x": np.array([z[0] for z in zs]), "y": np.array([z[1] for z in zs]),
+                    "marker": {"symbol": "x", "size": 8}} for n, zs in poles.items()]
+        layout = _layout("closed-loop poles", "Im z", "Re z")
+        layout["yaxis"]["scaleanchor"] = "x"
+        page.plot(traces, layout, height=420)
+    steps = [(n, axis, st) for n, p in plants.items() for axis, st in (p.get("step") or {}).items()]
+    if steps:
+        page.section("Linear closed-loop unit reference steps", "steps")
+        fields = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error",
+                  "peak_command")
+        page.table(["plant", "axis", "signal", "overshoot [%]", "rise time [s]",
+                    "settling time [s]", "steady-state error", "peak |U| per unit"],
+                   [[cell(n), cell(axis), cell(str(st.get("signal")))]
+                    + [number_cell(st.get(f), pointer("design.json", "plants", n, "step", axis, f))
+                       for f in fields] for n, axis, st in steps])
     page.section("Bode and Nyquist per plant", "bode")
     _figures(page, folder, sorted(p.name for p in folder.glob("*.png")))
 
