@@ -5,8 +5,9 @@
 
 Measured in this process; the machine may be shared and its load moves from minute to
 minute, so every case is bracketed by its baselines, measured just before and just after
-it, and reported as a ratio to their mean (the best ratio of the repeats is kept; the
-load average is printed):
+it, and reported as a ratio to their mean, of steps per wall second and of steps per CPU
+second of this process (which the machine's other users do not add to; the best ratio of
+the repeats is kept; the load average is printed):
 
 - the baselines, `finrocket_sim.nonlinear.bench`'s on the ``rig`` model: the batch rate
   (64 simulations, 1000 steps per engine call, nothing else: ``bench``'s) and the
@@ -36,10 +37,11 @@ import os
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
+from mujoco import batch as mj_batch
 
 from finrocket_sim.nonlinear import batch as batch_module
-from finrocket_sim.nonlinear.bench import _batch_steps_per_s, _steps_per_s
 from finrocket_sim.nonlinear.model import build_model
 from finrocket_sim.params import load_preset
 from finrocket_sim.runs.closed_loop import fly_scenario
@@ -51,10 +53,22 @@ SWEEP = ROOT / "sweeps" / "lqr_pitch_robustness.yaml"
 SCENARIO = ROOT / "scenarios" / "lqr_pitch_step.yaml"
 
 
-def _timed(f) -> float:
-    t0 = time.perf_counter()
-    f()
-    return time.perf_counter() - t0
+class Clock:
+    """Wall and CPU seconds (this process's, all its threads: what the other users of a
+    shared machine do not add to) of a block."""
+
+    def __enter__(self):
+        self._w, self._c = time.perf_counter(), time.process_time()
+        return self
+
+    def __exit__(self, *exc):
+        self.wall = time.perf_counter() - self._w
+        self.cpu = time.process_time() - self._c
+
+
+def _rates(steps: int, clock: Clock) -> dict:
+    return {"steps_per_s": steps / clock.wall, "steps_per_cpu_s": steps / clock.cpu,
+            "wall_s": clock.wall, "cpu_s": clock.cpu}
 
 
 def _chunk(runs: int, nthread: int, *, engine: bool, controller: str | None) -> dict:
@@ -62,13 +76,9 @@ def _chunk(runs: int, nthread: int, *, engine: bool, controller: str | None) -> 
     scen = sw.scenario()
     if controller is not None:
         scen = load_scenario(SCENARIO, overrides={"controller": str(controller)})
-    with CompileClock() as compiles:
-        t0 = time.perf_counter()
+    with CompileClock() as compiles, Clock() as clock:
         res = run_chunk(sw, scen, np.arange(runs), nthread=nthread, engine=engine)
-        wall = time.perf_counter() - t0
-    return {"steps": int(res["steps"]), "wall_s": wall, "steps_per_s": res["steps"] / wall,
-            "compile_s": compiles.seconds,
-            "steps_per_s_without_compiles": res["steps"] / (wall - compiles.seconds)}
+    return {**_rates(int(res["steps"]), clock), "compile_s": compiles.seconds}
 
 
 class CompileClock:
@@ -93,46 +103,62 @@ class CompileClock:
         batch_module._engine_model = self._saved
 
 
-def _single(engine: bool, controller: str | None) -> float:
+def _single(engine: bool, controller: str | None, steps: int) -> dict:
     overrides = None if controller is None else {"controller": str(controller)}
     sc = load_scenario(SCENARIO, overrides=overrides)
-    return _timed(lambda: fly_scenario(sc, "nonlinear", engine=engine))
-
-
-def _own_models_rate(nsim: int, steps: int, nthread: int) -> float:
-    """The engine alone on nsim simulations with a model each (as a sweep's runs have,
-    with their persistent data): held commands, 1000 steps a call, steps/s."""
-    from finrocket_sim.nonlinear.batch import RigBatch
-
-    p = load_preset("paper")
-    own = [dataclasses.replace(p) for _ in range(nsim)]  # distinct objects: a model each
-    b = RigBatch(p, "rig", nsim=nsim, nthread=nthread, run_params=own)
-    t0 = time.perf_counter()
-    for _ in range(steps // 1000):
-        b.advance(1000, strict=False)
-    return nsim * (steps // 1000) * 1000 / (time.perf_counter() - t0)
+    with Clock() as clock:
+        fly_scenario(sc, "nonlinear", engine=engine)
+    return _rates(steps, clock)
 
 
 class Baseline:
     """The engine's own rates on the rig model, measured just before and just after each
     case (the machine's load moves between minutes; a ratio to its own brackets holds):
-    bench's batch rate (64 simulations, 1000 steps a call) and its single-run rate."""
+    bench's batch (64 simulations, 1000 steps a call: `mujoco.batch.Batch.step`) and a
+    single run (`mujoco.mj_step` on one MjData), in steps per wall and per CPU second."""
 
     def __init__(self, nthread: int, steps: int):
-        p = load_preset("paper")
-        self.model = build_model(p, "rig")
+        self.model = build_model(load_preset("paper"), "rig")
         self.nthread, self.steps = nthread, steps
 
-    def rates(self) -> tuple[float, float]:
-        return (_batch_steps_per_s(self.model, 64, 1000, self.nthread, repeats=1),
-                _steps_per_s(self.model, self.steps, repeats=1))
+    def rates(self) -> tuple[dict, dict]:
+        b = mj_batch.Batch(self.model, nsim=64, nthread=self.nthread)
+        b.bind("qpos")[:, :3] = np.linspace(0.01, 0.1, 64)[:, None]  # off trim, as bench
+        with Clock() as batch:
+            b.step(nstep=1000)
+        d = mujoco.MjData(self.model)
+        mujoco.mj_resetDataKeyframe(self.model, d, 0)
+        d.qpos[:3] = (0.05, 0.1, 0.02)
+        with Clock() as single:
+            mujoco.mj_step(self.model, d, self.steps)
+        return _rates(64 * 1000, batch), _rates(self.steps, single)
 
     def around(self, f):
-        """f()'s result and the mean (batch, single) baseline rates around it."""
+        """f()'s result and the baseline rates (batch, single) around it, averaged."""
         b0 = self.rates()
         value = f()
         b1 = self.rates()
-        return value, (0.5 * (b0[0] + b1[0]), 0.5 * (b0[1] + b1[1]))
+        return value, tuple({k: 0.5 * (x[k] + y[k]) for k in x} for x, y in zip(b0, b1,
+                                                                               strict=True))
+
+
+def _over(case: dict, base: dict) -> dict:
+    return {**case, "over_wall": case["steps_per_s"] / base["steps_per_s"],
+            "over_cpu": case["steps_per_cpu_s"] / base["steps_per_cpu_s"]}
+
+
+def _own_models(nsim: int, steps: int, nthread: int) -> dict:
+    """The engine alone on nsim simulations with a model each (as a sweep's runs have,
+    with their persistent data): held commands, 1000 steps a call."""
+    from finrocket_sim.nonlinear.batch import RigBatch
+
+    p = load_preset("paper")
+    own = [dataclasses.replace(p) for _ in range(nsim)]  # distinct objects: a model each
+    b = RigBatch(p, "rig", nsim=nsim, nthread=nthread, run_params=own)
+    with Clock() as clock:
+        for _ in range(steps // 1000):
+            b.advance(1000, strict=False)
+    return _rates(nsim * (steps // 1000) * 1000, clock)
 
 
 def bench(runs: list[int], repeats: int, nthread: int, sil: str | None) -> dict:
@@ -142,17 +168,17 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None) -> dict:
     base = Baseline(nthread, steps)
     out: dict = {"nthread": nthread, "cpu_count": os.cpu_count(), "single_steps": steps,
                  "loadavg_start": os.getloadavg()}
-    own, (batch, _) = base.around(lambda: _own_models_rate(64, steps, nthread))
-    out["own_models"] = {"steps_per_s": own, "over_batch": own / batch}
+    own, (batch, _) = base.around(lambda: _own_models(64, steps, nthread))
+    out["own_models"] = _over(own, batch)
     cases = [("lqr", None)] + ([("sil", sil)] if sil else [])
     for name, ctl in cases:
         for engine in (True, False):
             best = None
             for _ in range(repeats):
-                wall, (_, single) = base.around(lambda c=ctl, e=engine: _single(e, c))
-                ratio = steps / wall / single
-                if best is None or ratio > best["over_single_engine"]:
-                    best = {"steps_per_s": steps / wall, "over_single_engine": ratio}
+                x, (_, single) = base.around(lambda c=ctl, e=engine: _single(e, c, steps))
+                x = _over(x, single)
+                if best is None or x["over_cpu"] > best["over_cpu"]:
+                    best = x
             out[f"{name}_single{'' if engine else '_per_sample'}"] = best
         for n in runs:
             for engine in ((True, False) if n == runs[0] else (True,)):
@@ -160,9 +186,8 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None) -> dict:
                 for _ in range(repeats if engine else 1):
                     c, (batch, _) = base.around(
                         lambda n=n, c=ctl, e=engine: _chunk(n, nthread, engine=e, controller=c))
-                    c["over_batch"] = c["steps_per_s"] / batch
-                    c["without_compiles_over_batch"] = c["steps_per_s_without_compiles"] / batch
-                    if best is None or c["over_batch"] > best["over_batch"]:
+                    c = _over(c, batch)
+                    if best is None or c["over_cpu"] > best["over_cpu"]:
                         best = c
                 out[f"{name}_chunk{n}{'' if engine else '_per_sample'}"] = best
     out["loadavg_end"] = os.getloadavg()
@@ -183,9 +208,10 @@ def main() -> None:
         return
     print(f"engine threads {r['nthread']}, {r['cpu_count']} CPUs, load average "
           f"{r['loadavg_start'][0]:.2f} -> {r['loadavg_end'][0]:.2f}; every ratio is to the "
-          "baselines measured just before and after it")
-    print(f"64 simulations with a model each, engine alone: "
-          f"{r['own_models']['over_batch']:.2f} x bench's batch")
+          "baselines measured just before and after it, per wall second / per CPU second")
+    o = r["own_models"]
+    print(f"64 simulations with a model each, engine alone: {o['over_wall']:.2f} / "
+          f"{o['over_cpu']:.2f} x bench's batch")
     for name in ("lqr", "sil"):
         if f"{name}_single" not in r:
             continue
@@ -193,17 +219,17 @@ def main() -> None:
                                                              "sample by sample")):
             x = r[f"{name}_{key}"]
             print(f"[{name}] single closed-loop run ({r['single_steps']} steps), {what}: "
-                  f"{x['steps_per_s']:,.0f} steps/s = {x['over_single_engine']:.2f} x the bare "
-                  "engine (target >= 0.85)")
+                  f"{x['steps_per_s']:,.0f} steps/s = {x['over_wall']:.2f} / "
+                  f"{x['over_cpu']:.2f} x the bare engine (target >= 0.85)")
         for n in a.runs:
             for suffix, what in (("", "inside the engine"), ("_per_sample", "sample by sample")):
                 c = r.get(f"{name}_chunk{n}{suffix}")
                 if c is None:
                     continue
                 print(f"[{name}] closed-loop chunk of {n}, {what}: {c['steps_per_s']:,.0f} "
-                      f"steps/s = {c['over_batch']:.2f} x bench's batch (target >= 0.9), "
-                      f"{c['wall_s']:.1f} s; without its {c['compile_s']:.1f} s of model "
-                      f"compiles {c['without_compiles_over_batch']:.2f} x")
+                      f"steps/s = {c['over_wall']:.2f} / {c['over_cpu']:.2f} x bench's batch "
+                      f"(target >= 0.9), {c['wall_s']:.1f} s ({c['compile_s']:.1f} s of model "
+                      "compiles)")
 
 
 if __name__ == "__main__":
