@@ -24,15 +24,19 @@ def short_scenario(folder: Path, seconds: float = 2.0) -> Path:
     return path
 
 
-def make_outputs(tmp: Path, *, nonlinear: bool = True) -> Path:
-    """out/run/short_pitch and out/compare/short_pitch under tmp, by the command line."""
+def make_outputs(tmp: Path, *, nonlinear: bool = True, video: bool = False) -> Path:
+    """out/run/short_pitch and out/compare/short_pitch under tmp, by the command line;
+    with ``video`` the run renders a small video into its folder where OpenGL works (exit
+    3 and no video where it does not: the run's files are written all the same)."""
     scen = short_scenario(tmp)
     out = tmp / "out"
+    run = out / "run" / "short_pitch"
     backends = "linear,nonlinear" if nonlinear else "linear"
-    assert main(["run", str(scen), "--backend", backends, "--no-plots",
-                 "--out", str(out / "run" / "short_pitch")]) == 0
+    extra = (["--video", str(run / "run.mp4"), "--width", "160", "--height", "120",
+              "--fps", "10"] if video else [])
+    assert main(["run", str(scen), "--backend", backends, "--no-plots", "--out", str(run),
+                 *extra]) in ((0, 3) if video else (0,))
     if nonlinear:
-        run = out / "run" / "short_pitch"
         assert main(["compare", str(run / "linear.csv"), str(run / "nonlinear.csv"),
                      "--reference", "nonlinear", "--no-plots",
                      "--out", str(out / "compare" / "short_pitch")]) == 0

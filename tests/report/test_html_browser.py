@@ -53,7 +53,7 @@ def browser():
 @pytest.fixture(scope="module")
 def out(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("browser")
-    out = make_outputs(tmp)
+    out = make_outputs(tmp, video=True)
     sweep = out / "sweep" / "lqr_pitch_robustness"
     assert main(["sweep", str(REPO / "sweeps" / "lqr_pitch_robustness.yaml"), "--runs", "4",
                  "--out", str(sweep)]) == 0
@@ -122,7 +122,11 @@ def test_a_page_opens_clean_and_shows_the_files_numbers(browser, out, tmp_path, 
                                                          least):
     folder = (out / output).parent
     page, trouble = _open(browser, out / output, tmp_path, output.replace("/", "_"))
-    assert trouble == []
+    assert trouble == []  # (a video, where the run made one, loaded: _open checks it)
+    if output.startswith("run/"):
+        video = value_at(folder, "summary.json#/video")
+        made = "error" not in video
+        assert page.evaluate("document.querySelectorAll('video').length") == int(made)
     cells = [c for c in _dom_numbers(page) if "#" in c[0]]
     assert len(cells) >= least
     for key, exact, shown in cells:
