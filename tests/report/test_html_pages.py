@@ -8,6 +8,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+from pathlib import Path
 
 import pytest
 
@@ -118,3 +119,26 @@ def test_report_on_one_output_rebuilds_its_page_alone(out, capsys):
     assert sorted(p.name for p in folder.iterdir()) == before  # no index, no script copy
     man = json.loads((folder / "manifest.json").read_text())
     assert {f["name"]: f for f in man["files"]}[REPORT]["sha256"] == _sha(folder / REPORT)
+
+
+def test_the_overlays_show_only_the_very_files_compared(out, tmp_path):
+    # a copy of the tree whose table.json names the copy's CSVs: the same bytes, so the
+    # page overlays them; once one changed (its SHA-256 no longer the manifest's), the
+    # page shows the command's own figures only and says why
+    import shutil
+
+    from finrocket_sim.report.html import write_page
+
+    tree = tmp_path / "out"
+    shutil.copytree(out, tree)
+    table = tree / "compare" / "short_pitch" / "table.json"
+    doc = json.loads(table.read_text())
+    for entry in (doc["reference"], *doc["models"]):
+        entry["source"] = str(tree / "run" / "short_pitch" / Path(entry["source"]).name)
+    table.write_text(json.dumps(doc))
+    page = write_page(table.parent)
+    assert page.read_text().count('class="plot-spec"') == len(doc["axes"])
+    csv = tree / "run" / "short_pitch" / "linear.csv"
+    csv.write_text(csv.read_text().replace("\n0,", "\n0.0,", 1))
+    text = write_page(table.parent).read_text()
+    assert 'class="plot-spec"' not in text and "changed since" in text

@@ -13,6 +13,7 @@ the command line, and the list of files.
 
 from __future__ import annotations
 
+import hashlib
 import html
 import json
 import shlex
@@ -487,26 +488,36 @@ def _compare_page(page: Page, folder: Path, man: dict | None) -> None:
     if defs:
         page.table(["symbol", "definition"], [[cell(k), cell(v)] for k, v in defs.items()])
     page.section("Fig. 7: the models over the reference", "fig7")
-    _compare_overlays(page, folder, t)
+    _compare_overlays(page, folder, t, man)
     _figures(page, folder, sorted(p.name for p in folder.glob("*.png")), "Figures")
 
 
-def _source(folder: Path, source: str | None) -> Path | None:
-    """A source file named in table.json, as given or from the tree above the output."""
-    if not source:
+def _source(folder: Path, source: str | None, hashes: set[str]) -> Path | None:
+    """A source file named in table.json, as given or from the tree above the output,
+    and only the very file compared: its SHA-256 one the manifest recorded (``hashes``;
+    a file that changed since, or another file of the same name, is not shown)."""
+    if not source or not hashes:
         return None
     p = Path(source)
     for candidate in (p, *(base / p for base in folder.parents)):
-        if candidate.is_file():
-            return candidate
+        try:
+            if candidate.is_file() and _sha256(candidate) in hashes:
+                return candidate
+        except OSError:
+            continue
     return None
 
 
-def _compare_overlays(page: Page, folder: Path, t: dict) -> None:
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _compare_overlays(page: Page, folder: Path, t: dict, man: dict | None) -> None:
     entries = [t["reference"], *t["models"]]
+    hashes = {e["sha256"] for e in (man or {}).get("inputs", []) if e.get("sha256")}
     data = {}
     for e in entries:
-        path = _source(folder, e.get("source"))
+        path = _source(folder, e.get("source"), hashes)
         if path is None:
             continue
         try:
@@ -516,8 +527,9 @@ def _compare_overlays(page: Page, folder: Path, t: dict) -> None:
         if "t_s" in cols:
             data[e["label"]] = cols
     if len(data) < 2:
-        page.text("The compared files are not beside this output any more: the figures "
-                  "below are the command's own.", "note")
+        page.text("The compared files are not where table.json names them, or changed "
+                  "since (their SHA-256 is not the manifest's): the figures below are the "
+                  "command's own.", "note")
         return
     page.add('<div class="grid">')
     for axis, a in t["axes"].items():
