@@ -18,6 +18,12 @@ import os
 
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
+from setuptools.command.build_py import build_py
+
+#: top-level folders of the checkout a build copies into the package (finrocket_sim/shipped/),
+#: so a plain install finds them; finrocket_sim/core/shipped.py reads them (one copy in the tree)
+SHIPPED_FOLDERS = ("models", "scenarios", "sweeps", "controllers", "baselines")
+SHIPPED_SUFFIXES = (".xml", ".yaml", ".csv", ".json", ".md")
 
 
 def _mujoco_dir() -> str:
@@ -61,7 +67,23 @@ class _BuildPlugins(build_ext):
         return []
 
 
+class _BuildWithShippedFiles(build_py):
+    """build_py that also copies the shipped folders into the built package."""
+
+    def run(self):
+        super().run()
+        if self.editable_mode:  # an editable install reads the checkout itself
+            return
+        for folder in SHIPPED_FOLDERS:
+            for src in sorted(glob.glob(os.path.join(folder, "**", "*"), recursive=True)):
+                if os.path.isfile(src) and src.endswith(SHIPPED_SUFFIXES):
+                    dst = os.path.join(self.build_lib, "finrocket_sim", "shipped", src)
+                    self.mkpath(os.path.dirname(dst))
+                    self.copy_file(src, dst)
+
+
 setup(
+    cmdclass={"build_ext": _BuildPlugins, "build_py": _BuildWithShippedFiles},
     ext_modules=[
         Extension(
             "finrocket_sim._plugins",
@@ -82,5 +104,4 @@ setup(
             libraries=["m"],
         )
     ],
-    cmdclass={"build_ext": _BuildPlugins},
 )

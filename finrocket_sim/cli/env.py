@@ -29,6 +29,7 @@ from finrocket_sim.cli.common import (
 from finrocket_sim.cli.progress import Progress
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import NoDisplay
+from finrocket_sim.core.shipped import find_input
 
 __all__ = ["register", "run"]
 
@@ -90,6 +91,7 @@ def run(args) -> int:
     if args.task not in envs.TASKS:
         raise UserError(f"unknown task {args.task!r}; choose one of {', '.join(envs.TASKS)}")
     if args.controller is not None:
+        args.controller = str(find_input(args.controller, "controllers"))
         if args.policy != "zero":
             raise UserError("--controller and --policy exclude each other: the controller "
                             "file is the policy")

@@ -41,8 +41,8 @@ def run(args) -> int:
 
     path = R.baseline_file(args.baselines)
     if args.update and args.baselines is None and not R.in_checkout():
-        raise UserError(f"--update would write into the installed package ({path}); "
-                        + R.OUTSIDE_CHECKOUT.split(": ", 1)[1])
+        raise UserError(f"--update would write into the installed package ({path}), whose "
+                        f"baselines are the ones shipped with it; {R.OWN_BASELINES}")
     only = [s.strip() for s in args.only.split(",") if s.strip()] if args.only else None
     try:
         cases = [R.case_name(s, c) for s, c in R.suite_cases(only)]

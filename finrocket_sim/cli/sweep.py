@@ -18,6 +18,7 @@ from finrocket_sim.cli.progress import Progress
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.outputs import read_manifest, writer_lock
+from finrocket_sim.core.shipped import find_input
 
 __all__ = ["register", "run"]
 
@@ -75,7 +76,7 @@ def run(args) -> int:
                                                                      "inproc://")):
         raise UserError(f"--scheduler {args.scheduler!r} is not a scheduler address; write "
                         "it as tcp://HOST:PORT")
-    sweep = load_sweep(args.file, runs=args.runs)
+    sweep = load_sweep(find_input(args.file, "sweeps"), runs=args.runs)
     scenario = sweep.scenario()
     out = Path(args.out) if args.out else Path("out") / "sweep" / sweep.name
     with writer_lock(out, "sweep"):  # a second sweep into the same folder is refused

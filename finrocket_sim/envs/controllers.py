@@ -32,13 +32,14 @@ import numpy as np
 from finrocket_sim.control import mixing
 from finrocket_sim.control.files import load_controller
 from finrocket_sim.control.interface import Controller, ControllerError
+from finrocket_sim.core.shipped import shipped
 from finrocket_sim.envs.loader import TASKS
 from finrocket_sim.envs.policies import Policy, euler_from_attitude, register_policy
 
 __all__ = ["CONTROLLER_FILES", "controller_policy", "controller_factory"]
 
-#: the shipped controller files (the source tree's controllers/ folder)
-CONTROLLERS_DIR = Path(__file__).resolve().parents[2] / "controllers"
+#: the shipped controller files (the checkout's controllers/, or their copy in the package)
+CONTROLLERS_DIR = shipped("controllers")
 #: policy name -> controller file
 CONTROLLER_FILES = {"lqr": CONTROLLERS_DIR / "lqr.yaml", "pid": CONTROLLERS_DIR / "pid.yaml"}
 _REL = 1e-9  # relative tolerance of the period check (decimal periods in binary)

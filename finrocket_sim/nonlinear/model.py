@@ -1,5 +1,5 @@
-"""Build the MuJoCo rig from a preset: models/rocket_gimbal.xml (package data beside
-this module) edited through MjSpec.
+"""Build the MuJoCo rig from a preset: models/rocket_gimbal.xml (the checkout's, or its copy
+in the package: `finrocket_sim.core.shipped`) edited through MjSpec.
 
 Two configurations (see models/README.md):
 
@@ -33,12 +33,13 @@ import mujoco
 import numpy as np
 
 from finrocket_sim.core.names import CONFIGS, FIN_NAMES, GIMBAL_JOINTS
+from finrocket_sim.core.shipped import shipped
 from finrocket_sim.nonlinear.engine_log import keep_engine_log_out_of_the_work_folder
 from finrocket_sim.nonlinear.plugins import AERO_PLUGIN, STRIBECK_PLUGIN, load_plugins
 from finrocket_sim.params.mass import FIN_SPAN_AXES, combine_parts, rocket_parts
 from finrocket_sim.params.schema import Params
 
-MODELS_DIR = Path(__file__).resolve().parent / "models"  # package data
+MODELS_DIR = shipped("models")  # models/ of the checkout, or its copy in the package
 _AXIS_JOINT = {"x": "roll", "y": "pitch", "z": "yaw"}
 _AXIS_VEC = {"x": [1.0, 0, 0], "y": [0, 1.0, 0], "z": [0, 0, 1.0]}
 FIN_THICKNESS = 0.003  # m, visual only: assumed (3 mm plate)

@@ -24,7 +24,7 @@ already spreads one context over the cores, so a second worker gains less than 2
 Files. The video is written under a temporary name beside the target and renamed over it
 only when complete: an interrupted or failed render leaves an earlier video in place.
 
-The pose is drawn from the scene model (nonlinear/models/scene.xml with the rig of the same
+The pose is drawn from the scene model (models/scene.xml with the rig of the same
 configuration); the physics model and the scene model share their joints.
 """
 

@@ -131,9 +131,9 @@ def run_envelope(*, amplitudes=DEFAULT_AMPLITUDES_DEG, speeds=DEFAULT_SPEEDS_M_S
         part = [job for job in grid if job[3] == cfg]
         scenarios = [step_scenario(ch, a, v, c, duration_s=d, preset=pr)
                      for ch, a, v, c, d, pr in part]
-        done = len(points)  # the share of the work is the share of the grid simulated
+        done, k = len(points), len(part)  # the share of the work: of the grid simulated
         share = (None if progress is None else
-                 lambda f, done=done, k=len(part): progress((done + f * k) / len(grid)))
+                 lambda f, done=done, k=k: progress((done + f * k) / len(grid)))
         signals, n = _nonlinear_batch(scenarios, [SIGNAL[job[0]] for job in part], jobs,
                                       share)
         steps += n

@@ -56,6 +56,7 @@ from pathlib import Path
 
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
+from finrocket_sim.core.shipped import runs_from_checkout, shipped
 
 __all__ = [
     "FORMAT", "SUITE", "TOLERANCES", "BaselineError", "Drift", "compare_metrics",
@@ -113,31 +114,23 @@ class Drift:
     reason: str
 
 
-def default_root() -> Path:
-    """The checkout the package runs from (baselines/ and scenarios/ live there)."""
-    return Path(__file__).resolve().parents[2]
-
-
 def in_checkout() -> bool:
-    """Whether the package runs from a source checkout (its baselines are there), not
-    from an installed copy in site-packages."""
-    root = default_root()
-    return (root / "pyproject.toml").is_file() and (root / "baselines").is_dir()
+    """Whether the package runs from a source checkout (whose baselines --update may
+    rewrite), not from an installed copy in site-packages."""
+    return runs_from_checkout()
 
 
-#: what to do outside a checkout, for the messages that would otherwise say --update
-OUTSIDE_CHECKOUT = ("finrocket-sim runs from an installed package, not a source checkout, "
-                    "so it has no baselines of its own: pass --baselines PATH (a checkout's "
-                    "baselines/regress.json, or a file of your own made with --update "
-                    "--baselines PATH)")
+#: how to keep baselines of one's own where the shipped ones must not be rewritten
+OWN_BASELINES = ("pass --baselines PATH: a file of your own (made with --update --baselines "
+                 "PATH) or a checkout's baselines/regress.json")
 
 
 def default_baselines() -> Path:
-    return default_root() / "baselines" / "regress.json"
+    return shipped("baselines") / "regress.json"
 
 
 def default_scenarios_dir() -> Path:
-    return default_root() / "scenarios"
+    return shipped("scenarios")
 
 
 def case_name(stem: str, config: str | None) -> str:
@@ -303,8 +296,6 @@ def load_baselines(path: str | Path) -> dict:
     """The metrics of a baseline file; BaselineError when missing or malformed."""
     path = Path(path)
     hint = "run `finrocket-sim regress --update` to create it"
-    if path == default_baselines() and not in_checkout():
-        raise BaselineError(OUTSIDE_CHECKOUT)
     if not path.is_file():
         raise BaselineError(f"{path}: no baseline file; {hint}")
     try:

@@ -1,5 +1,5 @@
-"""`regress` from an installed package (no checkout beside it) says where baselines come
-from instead of suggesting --update into site-packages."""
+"""`regress` from an installed package (no checkout beside it) never rewrites the
+baselines installed with it, and says how to keep baselines of one's own."""
 
 from __future__ import annotations
 
@@ -7,16 +7,12 @@ from finrocket_sim.cli import main
 from finrocket_sim.runs import regress as R
 
 
-def test_regress_outside_a_checkout_asks_for_baselines(tmp_path, monkeypatch, capsys):
-    site = tmp_path / "site-packages"  # what the package's parent is once installed
-    site.mkdir()
-    monkeypatch.setattr(R, "default_root", lambda: site)
-    assert not R.in_checkout()
-    assert main(["regress", "--only", "lqr_pitch_step"]) == 2
+def test_update_outside_a_checkout_is_refused_before_anything_is_written(monkeypatch,
+                                                                          capsys):
+    monkeypatch.setattr(R, "in_checkout", lambda: False)
+    before = R.default_baselines().read_bytes()
+    assert main(["regress", "--update", "--only", "lqr_pitch_step"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "installed package" in err[0] and "--baselines PATH" in err[0]
-    assert "--update` to create" not in err[0]
-    assert main(["regress", "--update"]) == 2
-    err = capsys.readouterr().err
-    assert "would write into the installed package" in err
-    assert list(site.iterdir()) == []  # nothing written there
+    assert len(err) == 1 and "would write into the installed package" in err[0]
+    assert "--baselines PATH" in err[0]
+    assert R.default_baselines().read_bytes() == before

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from finrocket_sim.core.names import CONFIGS
+from finrocket_sim.core.shipped import find_input
 from finrocket_sim.core.yamlio import read_yaml
 from finrocket_sim.params import Params, load_preset
 from finrocket_sim.runs.scenario.spec import Scenario
@@ -21,8 +22,9 @@ def load_scenario(path: str | Path, *, overrides: dict | None = None) -> Scenari
 
     overrides: dotted key paths to replace before validation, e.g.
     ``{"config": "ideal", "duration.value": 30}`` (validated like the file itself).
+    A bare name that is no file here (``lqr_pitch_step``) is a shipped scenario.
     """
-    path = Path(path)
+    path = find_input(path, "scenarios")
     raw = read_yaml(path, what="scenario file", error=ScenarioError)
     if overrides:
         if not isinstance(raw, dict):
