@@ -52,8 +52,9 @@ def model_path(scene: bool = False) -> Path:
     path = MODELS_DIR / ("scene.xml" if scene else "rocket_gimbal.xml")
     if not path.is_file():
         raise FileNotFoundError(
-            f"{path} not found: finrocket-sim reads its models from the source tree; "
-            "install it with `pip install -e .` from a checkout")
+            f"{path} not found: the models are the checkout's models/ folder, copied into "
+            "the package by a build; reinstall finrocket-sim (`pip install .` or "
+            "`pip install -e .` from a checkout)")
     return path
 
 
