@@ -3,7 +3,8 @@
 Project metadata lives in pyproject.toml; this file only adds the C plugin library
 ``finrocket_sim/_plugins*.so``. It is built like an extension module but never imported: it is
 loaded with ``mujoco.mj_loadPluginLibrary`` (see ``finrocket_sim.nonlinear.plugins.load_plugins``),
-and its IMU read-out is called through ctypes (``finrocket_sim.nonlinear.sensors``).
+and its IMU read-out is called through ctypes (``finrocket_sim.nonlinear.sensors``), as is the
+registration of compiled flight controllers (``finrocket_sim.control.sil``).
 
 It is compiled against the headers of the installed mujoco wheel (pinned in
 ``[build-system] requires``) and linked to that wheel's versioned ``libmujoco.so.<version>``.
@@ -98,7 +99,9 @@ setup(
                 "-Wextra",
                 "-ffp-contract=off",
                 # it registers its plugins on load; it exports only the IMU read-out
-                # (imu_kinematics.c, marked visible), which nonlinear/sensors.py calls
+                # (imu_kinematics.c), which nonlinear/sensors.py calls, and the flight
+                # controllers' table (sil_table.c), which control/sil.py fills (marked
+                # visible)
                 "-fvisibility=hidden",
             ],
             libraries=["m"],
