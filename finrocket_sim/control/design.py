@@ -45,18 +45,34 @@ PLANTS = ("analytic", "rig")
 
 
 # ---------------------------------------------------------------------------------------
-def plant_model(p: Params, plant: str, *, roll_mode: str = "rate"):
+def plant_model(p: Params, plant: str, *, roll_mode: str = "rate", roll_rate: float = 0.0):
     """(A, B, C, state_names) of a continuous plant: input U (3), output the attitude y (6).
 
     The roll angle is kept only when the roll loop tracks it (it feeds nothing back).
+    roll_rate [rad/s]: the plant about a steady spin at that rate, linearized at roll
+    angle 0 (`finrocket_sim.control.spin` says what the spin adds and in which frame the
+    sampled loop is then time-invariant). ``analytic``: the paper's model with the
+    gyroscopic coupling of the preset's inertia added, thetaddot += -(J_xx p / J_yy)
+    psidot, psiddot += (J_xx p / J_zz) thetadot (Euler's equations in gimbal angles at
+    roll angle 0); ``rig``: linearized at that roll rate with the fins at the common
+    deflection that holds it (`trim_roll_rate`).
     """
     if plant == "analytic":
         model = linear_model(p)
-        a_full, b_full, names = model.A, model.B, STATE_NAMES
+        a_full, b_full, names = model.A.copy(), model.B, STATE_NAMES
+        if roll_rate != 0.0:
+            j = p.inertia
+            th, ps = STATE_NAMES.index("thetadot"), STATE_NAMES.index("psidot")
+            a_full[th, ps] -= j[0, 0] * roll_rate / j[1, 1]
+            a_full[ps, th] += j[0, 0] * roll_rate / j[2, 2]
     elif plant == "rig":
         # heavy (builds the MuJoCo model): only when the rig plant is asked for
-        from finrocket_sim.nonlinear.linearize import linearize
-        lin = linearize(p, "rig")
+        from finrocket_sim.nonlinear.linearize import linearize, trim_roll_rate
+        if roll_rate == 0.0:
+            lin = linearize(p, "rig")
+        else:
+            lin = linearize(p, "rig", euler_rates=(roll_rate, 0.0, 0.0),
+                            command=trim_roll_rate(p, "rig", roll_rate))
         a_full, b_full, names = lin.A, lin.B, lin.state_names
     else:
         raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {plant!r}")
@@ -64,7 +80,9 @@ def plant_model(p: Params, plant: str, *, roll_mode: str = "rate"):
     if roll_mode != "angle":
         drop.add("phi")
     keep = [i for i, n in enumerate(names) if n not in drop]
-    others = [i for i in range(len(names)) if i not in keep]
+    # the gimbal holds the CM (rd = 0 from rest): the positions stay 0 whatever their
+    # columns say (about a spin, the centrifugal couple of an off-centre CM)
+    others = [i for i in range(len(names)) if i not in keep and names[i] not in "xyz"]
     # finite differences leave round-off where the analytic model has structural zeros
     scale = np.abs(a_full[np.ix_(keep, keep)]).max()
     if others and np.abs(a_full[np.ix_(keep, others)]).max() > 1e-9 * scale:
@@ -93,13 +111,16 @@ def _loops(pd: control.StateSpace, k: control.StateSpace):
     return m, bbig, cw, br, dkr
 
 
-def broken_loop(pd: control.StateSpace, k: control.StateSpace, channel: int):
-    """L_c: loop c broken at the plant input, the others closed (module docstring)."""
+def broken_loop(pd: control.StateSpace, k: control.StateSpace, channel):
+    """L_c: loop c broken at the plant input, the others closed (module docstring).
+
+    channel: one channel index, or a sequence of them: then L (len x len) has those
+    loops broken together and the rest closed."""
     m, bbig, cw, _, _ = _loops(pd, k)
-    e = np.zeros((3, 1))
-    e[channel] = 1.0
+    e = np.eye(3)[:, np.atleast_1d(channel)]
     others = np.eye(3) - e @ e.T
-    return control.ss(m + bbig @ others @ cw, bbig @ e, -e.T @ cw, np.zeros((1, 1)), pd.dt)
+    return control.ss(m + bbig @ others @ cw, bbig @ e, -e.T @ cw,
+                      np.zeros((e.shape[1], e.shape[1])), pd.dt)
 
 
 def input_loop(pd: control.StateSpace, k: control.StateSpace) -> control.StateSpace:
@@ -248,7 +269,7 @@ def _finite(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _ss_dict(sys: control.StateSpace) -> dict:
+def ss_dict(sys: control.StateSpace) -> dict:
     return {"A": np.asarray(sys.A).tolist(), "B": np.asarray(sys.B).tolist(),
             "C": np.asarray(sys.C).tolist(), "D": np.asarray(sys.D).tolist(),
             "dt": float(sys.dt)}
@@ -260,19 +281,23 @@ def ss_from_dict(d: dict) -> control.StateSpace:
                       np.array(d["C"], dtype=float), np.array(d["D"], dtype=float), d["dt"])
 
 
-def analyse(controller: Controller, p: Params, plant: str = "analytic") -> dict:
-    """The design report of a controller on one plant, JSON-ready (module docstring)."""
-    law = controller.law
-    if law.kind == "sil":
+def check_analysable(controller: Controller) -> None:
+    """ControllerError for a law the design analysis cannot know."""
+    if controller.law.kind == "sil":
         raise ControllerError(f"controller '{controller.name}' is compiled flight code "
                               "(type: sil): its law is not known to the design analysis; "
                               "analyse the YAML law it was written from")
-    dt = law.dt
-    a, b, c, names = plant_model(p, plant, roll_mode=law.roll_mode)
+
+
+def discrete_plant(a, b, c, dt: float) -> control.StateSpace:
+    """The plant (A, B, C) sampled with a zero-order hold at the controller period dt [s]."""
     ad, bd = zoh(a, b, dt)
-    pd = control.ss(ad, bd, c, np.zeros((6, 3)), dt)
-    k = law.lti()
-    w = frequency_grid(dt)
+    return control.ss(ad, bd, c, np.zeros((6, 3)), dt)
+
+
+def loop_margins(pd: control.StateSpace, k: control.StateSpace, w: np.ndarray) -> dict:
+    """Margins of the sampled loop of plant pd and controller k (module docstring):
+    loops (per channel), disk, peak_input_sensitivity, closed-loop poles and stability."""
     loops = {}
     for ch, axis in enumerate(mixing.CHANNEL_ORDER):
         lc = broken_loop(pd, k, ch)
@@ -284,7 +309,7 @@ def analyse(controller: Controller, p: Params, plant: str = "analytic") -> dict:
             # conditioned at this order; the value agrees with the MIMO bound (tested)
             warnings.simplefilter("ignore")
             entry["disk_alpha"] = float(control.disk_margins(lc, w)[0])
-        entry["L"] = _ss_dict(lc)
+        entry["L"] = ss_dict(lc)
         loops[axis] = entry
     l_in = input_loop(pd, k)
     s_in = np.linalg.inv(np.eye(3)[None] + frequency_response(l_in, w))
@@ -293,18 +318,37 @@ def analyse(controller: Controller, p: Params, plant: str = "analytic") -> dict:
     poles = np.linalg.eigvals(np.asarray(cl.A))
     poles = poles[np.argsort(-np.abs(poles))]
     return {
-        "controller": {"name": controller.name, "kind": law.kind, "rate_hz": 1.0 / dt,
-                       "dt_s": dt, "delay_samples": law.delay, "roll_mode": law.roll_mode},
-        "plant": {"name": plant, "preset": p.name, "air_speed_m_s": p.air.speed,
-                  "states": list(names), "input": "channel commands " +
-                  ", ".join(mixing.COMMAND_NAMES) + (" to the servos" if plant == "rig"
-                                                     else " as fin deflections"),
-                  "discretisation": f"zero-order hold at {dt:g} s"},
         "loops": loops,
         "disk": disk_margin(l_in, w),
         "peak_input_sensitivity": s_peak,
         "closed_loop_poles": [[float(z.real), float(z.imag)] for z in poles],
         "max_pole_magnitude": float(np.max(np.abs(poles))),
         "stable": bool(np.max(np.abs(poles)) < 1.0),
-        "step": step_metrics(cl),
     }
+
+
+def controller_summary(controller: Controller) -> dict:
+    law = controller.law
+    return {"name": controller.name, "kind": law.kind, "rate_hz": 1.0 / law.dt,
+            "dt_s": law.dt, "delay_samples": law.delay, "roll_mode": law.roll_mode}
+
+
+def analyse(controller: Controller, p: Params, plant: str = "analytic") -> dict:
+    """The design report of a controller on one plant, JSON-ready (module docstring)."""
+    check_analysable(controller)
+    law = controller.law
+    dt = law.dt
+    a, b, c, names = plant_model(p, plant, roll_mode=law.roll_mode)
+    pd = discrete_plant(a, b, c, dt)
+    k = law.lti()
+    report = {
+        "controller": controller_summary(controller),
+        "plant": {"name": plant, "preset": p.name, "air_speed_m_s": p.air.speed,
+                  "states": list(names), "input": "channel commands " +
+                  ", ".join(mixing.COMMAND_NAMES) + (" to the servos" if plant == "rig"
+                                                     else " as fin deflections"),
+                  "discretisation": f"zero-order hold at {dt:g} s"},
+        **loop_margins(pd, k, frequency_grid(dt)),
+    }
+    report["step"] = step_metrics(closed_loop(pd, k))
+    return report
