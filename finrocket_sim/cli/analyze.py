@@ -93,7 +93,9 @@ def run(args) -> int:
     with out:  # opened before the analysis: a bad --out fails before any work
         report = analyze_report(args.preset)
         _print_table(report)
-        paths = _plots(args.preset, out.path)
+        # the figures the table prints, as --json gives them, beside the plots
+        paths = [jsonio.write_json(out.file("summary.json"), report),
+                 *_plots(args.preset, out.path)]
     for path in paths:
         print(f"wrote {out.shown(path)}")
     return 0
@@ -105,10 +107,10 @@ def _print_table(report: dict) -> None:
     for axis in ("pitch", "yaw", "roll"):
         ours, theirs = report["margins"][axis], paper.MARGINS[axis]
         print(f" {axis}")
-        print(_table_row("phase margin", ours["pm_deg"], theirs["pm_deg"], "deg"))
-        print(_table_row("gain crossover", ours["wc_rad_s"], theirs["wc_rad_s"], "rad/s"))
-        print(_table_row("gain margin", ours["gm_db"], theirs["gm_db"], "dB"))
-        print(_table_row("delay margin", ours["dm_ms"], theirs["dm_ms"], "ms"))
+        print(_table_row("phase margin pm_deg", ours["pm_deg"], theirs["pm_deg"], "deg"))
+        print(_table_row("gain crossover wc_rad_s", ours["wc_rad_s"], theirs["wc_rad_s"], "rad/s"))
+        print(_table_row("gain margin gm_db", ours["gm_db"], theirs["gm_db"], "dB"))
+        print(_table_row("delay margin dm_ms", ours["dm_ms"], theirs["dm_ms"], "ms"))
     print(" checks")
     print(_table_row("roll rate at 10 deg", abs(report["roll_rate_at_10deg_deg_s"]),
                      paper.ROLL_RATE_AT_10DEG_DEG_S, "deg/s"))

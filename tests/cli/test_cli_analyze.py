@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -41,6 +42,13 @@ def test_analyze_writes_plots(tmp_path, capsys):
     assert "phase margin" in text and "paper" in text
     for name in ("step_responses.png", "bode.png", "nyquist.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+    # the table prints the figures of summary.json under its names, to its 4 digits
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for axis, block in re.findall(r"^ (pitch|yaw|roll)\n((?:  .*\n){4})", text, re.M):
+        for key, ours in re.findall(r" (pm_deg|wc_rad_s|gm_db|dm_ms) +(\S+)", block):
+            want = summary["margins"][axis][key]
+            assert (ours == "none" and want is None) or float(ours) == pytest.approx(
+                want, rel=5e-4), (axis, key)
 
 
 def test_params_prints_units(capsys):
