@@ -15,6 +15,7 @@ from pathlib import Path
 
 from finrocket_sim.cli.common import ensure_out_dir, positive_int, with_examples
 from finrocket_sim.cli.progress import Progress
+from finrocket_sim.cli.report import write_report_page
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.outputs import read_manifest, writer_lock
@@ -92,6 +93,8 @@ def run(args) -> int:
 
             summary["plots"] = [str(p) for p in sweep_figures(sweep, out)]
             jsonio.write_json(out / "summary.json", summary)
+        # the sweep writes in place (for --resume), so its page is written here, last
+        write_report_page(out, "sweep")
     if args.json:
         print(jsonio.dumps(summary, indent=2))
     else:

@@ -575,6 +575,9 @@ def test_the_command_runs_a_closed_loop_sweep_and_draws_it(tmp_path, capsys):
     assert summary["targets"]["fraction_met"] == met / 3  # counted from the printed table
     for png in ("hist.png", "scatter.png", "envelope.png"):
         assert (out / png).stat().st_size > 10_000
+    # the sweep writes its page itself (no `report` needed), naming its targets' count
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert f"{met} of 3" in page
 
 
 @pytest.mark.parametrize("extra, match", [
