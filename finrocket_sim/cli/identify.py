@@ -160,13 +160,42 @@ def format_result(result) -> str:
     return "\n".join(lines)
 
 
+def _paper_progress() -> dict:
+    """The study's callbacks: each stage named as it starts (with the time so far), and
+    within a fit its evaluations of the rigs out of the most it takes, with the time left."""
+    import time
+
+    from finrocket_sim.cli.progress import Progress, duration_text
+    from finrocket_sim.ident.consistency import FIT_EVALUATIONS, STAGES
+
+    t0 = time.monotonic()
+    stages = Progress("identify --paper")
+    state = {"bar": stages}
+
+    def stage(i: int, name: str) -> None:
+        state["bar"].close()
+        fit = i < 2  # the two fits report their evaluations
+        stages.stage(f"stage {i + 1} of {len(STAGES)}: {name}"
+                     + (f" (at most {FIT_EVALUATIONS} evaluations of the rigs; the time left "
+                        "assumes all)"
+                        if fit else "")
+                     + f", {duration_text(time.monotonic() - t0)} so far")
+        state["bar"] = Progress(f"identify --paper: {name}", unit="evaluations",
+                                first_s=0.0) if fit else stages
+
+    def evaluated(done: int, most: int) -> None:
+        state["bar"].count(done, most)
+
+    return {"stage": stage, "evaluated": evaluated}
+
+
 def _run_paper(args, out) -> int:
     from finrocket_sim.core import jsonio
     from finrocket_sim.ident import consistency
     from finrocket_sim.params import load_preset
 
     params = load_preset(args.preset)
-    report = consistency.paper_consistency(params)
+    report = consistency.paper_consistency(params, **_paper_progress())
     with out:
         path = jsonio.write_json(out.file("paper_consistency.json"), report)
     if args.json:

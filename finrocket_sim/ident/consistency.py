@@ -102,16 +102,23 @@ def observe(rigs: Sequence[Params], base: Params, *, nthread: int = 0) -> dict[s
     return out
 
 
+#: the most evaluations of the rigs a joint fit takes (each a batch of len(FREE_KEYS) + 1)
+FIT_EVALUATIONS = 30
+
+
 # ---------------------------------------------------------------------------------------
 def joint_fit(base: Params, targets: Sequence[str], *, keys: Sequence[str] = FREE_KEYS,
-              diff_step: float = 1e-3, max_nfev: int = 30) -> dict:
-    """Fit the free values to the named observations (see the module docstring)."""
+              diff_step: float = 1e-3, max_nfev: int | None = None, evaluated=None) -> dict:
+    """Fit the free values to the named observations (see the module docstring);
+    ``evaluated(done, max_nfev)`` is called after each evaluation of the rigs."""
+    max_nfev = FIT_EVALUATIONS if max_nfev is None else max_nfev
     obs = {o.name: o for o in OBSERVATIONS}
     lo = np.array([PLAUSIBLE[k].low for k in keys])
     hi = np.array([PLAUSIBLE[k].high for k in keys])
     x0 = np.clip(np.array([_get(base, k) for k in keys]), lo, hi)
     scale = np.abs(x0)
     cache: dict[bytes, tuple] = {}
+    calls = [0]
 
     def evaluate(z):
         key = z.tobytes()
@@ -125,6 +132,9 @@ def joint_fit(base: Params, targets: Sequence[str], *, keys: Sequence[str] = FRE
             r = np.where(np.isfinite(r), r, 1e3)  # a roll that never turns 180 deg
             cache.clear()
             cache[key] = (r[0], ((r[1:] - r[0]) / h[:, None]).T)
+            calls[0] += 1
+            if evaluated is not None:
+                evaluated(min(calls[0], max_nfev), max_nfev)
         return cache[key]
 
     sol = least_squares(lambda z: evaluate(z)[0], x0 / scale, jac=lambda z: evaluate(z)[1],
@@ -301,12 +311,29 @@ def _roll_pm(p: Params) -> float:
 
 
 # ---------------------------------------------------------------------------------------
-def paper_consistency(base: Params, *, holdout: str = "roll_half_turn") -> dict:
+#: the study's stages, in order, as `paper_consistency` names them to its ``stage`` callback
+STAGES = ("fit to every observation", "fit without the held-out observation",
+          "the observations of the preset and both fits", "asymmetry candidates",
+          "sensitivities", "hold-out predictions", "the half turn")
+
+
+def paper_consistency(base: Params, *, holdout: str = "roll_half_turn", stage=None,
+                      evaluated=None) -> dict:
     """The whole study: preset and best-fit observations, the fit without the held-out
-    observation, its prediction, the asymmetry candidates, the hold-outs, the half turn."""
+    observation, its prediction, the asymmetry candidates, the hold-outs, the half turn.
+    ``stage(i, name)`` is called as each of `STAGES` starts; ``evaluated`` goes to the fits
+    (`joint_fit`)."""
     names = [o.name for o in OBSERVATIONS]
-    fit_all = joint_fit(base, names)
-    fit_out = joint_fit(base, [n for n in names if n != holdout])
+
+    def starting(i: int) -> None:
+        if stage is not None:
+            stage(i, STAGES[i])
+
+    starting(0)
+    fit_all = joint_fit(base, names, evaluated=evaluated)
+    starting(1)
+    fit_out = joint_fit(base, [n for n in names if n != holdout], evaluated=evaluated)
+    starting(2)
     obs = observe([base, fit_all["rig"], fit_out["rig"]], base)
     table = []
     for o in OBSERVATIONS:
@@ -315,19 +342,26 @@ def paper_consistency(base: Params, *, holdout: str = "roll_half_turn") -> dict:
                "fit_without_holdout": float(obs[o.name][2])}
         row["within_10pct"] = abs(row["fit_without_holdout"] - o.value) <= 0.1 * o.value
         table.append(row)
-    report = {
+    rig = fit_out["rig"]
+    starting(3)
+    candidates = asymmetry(rig)
+    starting(4)
+    sensitivities = sensitivity(rig)
+    starting(5)
+    predictions = holdouts(rig)
+    starting(6)
+    return {
         "observations": table,
         "holdout": holdout,
         "fit_all": {k: v for k, v in fit_all.items() if k != "rig"},
         "fit_without_holdout": {k: v for k, v in fit_out.items() if k != "rig"},
-        "asymmetry": asymmetry(fit_out["rig"]),
-        "sensitivity": sensitivity(fit_out["rig"]),
+        "asymmetry": candidates,
+        "sensitivity": sensitivities,
         "published_holdouts": {name: {"paper": v, "unit": u, "text": txt}
                                for name, v, u, txt in HOLDOUTS},
-        "holdout_predictions": holdouts(fit_out["rig"]),
-        "half_turn": half_turn_study(fit_out["rig"]),
+        "holdout_predictions": predictions,
+        "half_turn": half_turn_study(rig),
     }
-    return report
 
 
 def format_report(report: dict) -> str:

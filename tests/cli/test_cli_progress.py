@@ -60,8 +60,10 @@ def test_durations_read_as_a_person_reads_them():
     assert [duration_text(s) for s in (12.4, 200, 7200)] == ["12 s", "3.3 min", "2.0 h"]
 
 
-def _first_progress_line(args, deadline_s: float = 10.0) -> tuple[str | None, float]:
-    """Start a command with stderr piped; its first progress line and when it came."""
+def _first_progress_line(args, deadline_s: float = 10.0,
+                         pattern: re.Pattern = PROGRESS_LINE) -> tuple[str | None, float]:
+    """Start a command with stderr piped; its first progress line (or first line matching
+    ``pattern``) and when it came."""
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     t0 = time.monotonic()
     proc = subprocess.Popen([sys.executable, "-m", "finrocket_sim", *map(str, args)],
@@ -69,7 +71,7 @@ def _first_progress_line(args, deadline_s: float = 10.0) -> tuple[str | None, fl
                             cwd=REPO, env=env)
     try:
         for line in proc.stderr:
-            if PROGRESS_LINE.match(line):
+            if pattern.match(line):
                 return line.strip(), time.monotonic() - t0
             if time.monotonic() - t0 > deadline_s:
                 break
@@ -91,6 +93,42 @@ def test_a_long_command_piped_shows_progress_within_10_s(tmp_path, args):
     out = ("--out", tmp_path / "o") if args[0] in ("run", "sweep", "envelope") else ()
     line, seconds = _first_progress_line((*args, *out))
     assert line is not None and seconds < 10.0, (line, seconds)
+
+
+@pytest.mark.slow  # runs until its first line (its first fit's evaluation takes ~30 s)
+def test_identify_paper_piped_names_its_stages(tmp_path):
+    from finrocket_sim.ident.consistency import STAGES
+
+    stage = re.compile(rf"^identify --paper: stage 1 of {len(STAGES)}: {STAGES[0]} ")
+    line, seconds = _first_progress_line(("identify", "--paper", "--out", tmp_path / "o"),
+                                         pattern=stage)
+    assert line is not None and seconds < 10.0, (line, seconds)
+
+
+def test_the_paper_study_names_every_stage_in_order(monkeypatch):
+    # the study's steps replaced by instant ones: what is under test is that each stage is
+    # announced once, in order, before its work, and the fits report their evaluations
+    from finrocket_sim.ident import consistency as c
+
+    calls = []
+    monkeypatch.setattr(c, "joint_fit", lambda base, targets, evaluated=None: (
+        evaluated(1, c.FIT_EVALUATIONS), calls.append("fit"),
+        {"rig": base, "values": {}, "cost": 0.0})[-1])
+    monkeypatch.setattr(c, "observe", lambda rigs, base: (
+        calls.append("observe"), {o.name: [0.0] * len(rigs) for o in c.OBSERVATIONS})[-1])
+    for name in ("asymmetry", "sensitivity", "holdouts", "half_turn_study"):
+        monkeypatch.setattr(c, name, lambda rig, _n=name: calls.append(_n) or [])
+    c.paper_consistency(None, stage=lambda i, name: calls.append(("stage", i, name)),
+                        evaluated=lambda done, most: calls.append(("evaluated", done, most)))
+    stages = [x for x in calls if isinstance(x, tuple) and x[0] == "stage"]
+    assert [x[1:] for x in stages] == list(enumerate(c.STAGES))
+    works = ["fit", "fit", "observe", "asymmetry", "sensitivity", "holdouts",
+             "half_turn_study"]
+    # every stage's announcement comes right before its own work (a fit after its count)
+    order = [x if isinstance(x, str) else x[0] for x in calls]
+    assert [order[i + 1 + (order[i + 1] == "evaluated")] for i, x in enumerate(order)
+            if x == "stage"] == works
+    assert ("evaluated", 1, c.FIT_EVALUATIONS) in calls
 
 
 def test_run_prints_the_tracking_figures_of_its_summary(tmp_path, capsys):
