@@ -15,6 +15,7 @@ The schema is in docs/control.md; in short::
     delay_samples: 1               # computation delay, whole samples (default 1)
     roll: rate | angle             # what the roll channel tracks (default rate)
     resolve_roll: true             # rotate pitch/yaw commands by the roll angle
+    resolver_lead: false           # ... by the angle predicted for when they act (docs/spin.md)
     fin_limit: {value: 30, unit: deg}
     channel_limits: {pitch: {value: 20, unit: deg}, ...}    # optional
     lqr: {...} | pid: {...} | state_space: {...}            # the one matching `type`
@@ -45,7 +46,8 @@ DIMENSIONS = {
     "gain_per_s": "per time", "gain_s": "time", "gain_s2": "time squared",
 }
 _TOP = {"name", "description", "type", "rate", "period", "delay_samples", "roll",
-        "resolve_roll", "fin_limit", "channel_limits", "preset", "library", *TYPES}
+        "resolve_roll", "resolver_lead", "fin_limit", "channel_limits", "preset", "library",
+        *TYPES}
 #: the keys of a compiled flight controller's file (type: sil; finrocket_sim/control/sil.py)
 _SIL_TOP = {"name", "description", "type", "rate", "period", "delay_samples", "roll",
             "fin_limit", "library"}
@@ -155,6 +157,11 @@ def controller_from_dict(raw: Any, *, source: str = "<dict>", params: Params | N
     dt = _period(rd, raw, params)
     roll_mode = rd.choice(raw, "roll", ROLL_MODES, default="rate")
     resolve = rd.boolean(raw, "resolve_roll", default=True)
+    lead = rd.boolean(raw, "resolver_lead", default=False)
+    if lead and not resolve:
+        raise rd.err("resolver_lead", "is true with resolve_roll: false; the lead predicts "
+                                      "the roll angle the resolver turns by: set "
+                                      "resolve_roll: true or drop resolver_lead")
     limit_why = "no servo turns a fin past 90 deg"
     fin_limit = (_quantity(rd, raw["fin_limit"], "fin_limit", "angle", hi=MAX_LIMIT,
                            why=limit_why) if "fin_limit" in raw else None)
@@ -183,7 +190,7 @@ def controller_from_dict(raw: Any, *, source: str = "<dict>", params: Params | N
         rd, raw[kind], dt=dt, delay=delay, roll_mode=roll_mode, params=params,
         preset=raw.get("preset", "paper")))
     return Controller(law, fin_limit=fin_limit, channel_limits=ch_lim, resolve_roll=resolve,
-                      name=name)
+                      resolver_lead=lead, name=name)
 
 
 def _sil(rd: KeyReader, raw: dict, *, dt, roll_mode, fin_limit, name):

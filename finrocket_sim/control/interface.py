@@ -174,18 +174,32 @@ class Controller:
 
     fin_limit: per-fin command limit [rad] (None: none); channel_limits: (3,) limits of
     U_theta, U_psi, U_phi [rad] (None entries: none); resolve_roll: rotate the pitch and
-    yaw commands into body axes by the measured roll (needed once the rocket rolls).
+    yaw commands into body axes by the measured roll (needed once the rocket rolls);
+    resolver_lead: resolve by the roll angle predicted for when the command has acted,
+    phi + phidot lag with lag = (delay + 1) dt (`resolver_lead_s`, docs/spin.md).
     """
 
     def __init__(self, law: LinearLaw, *, fin_limit: float | None = None,
-                 channel_limits=None, resolve_roll: bool = False, name: str = ""):
+                 channel_limits=None, resolve_roll: bool = False,
+                 resolver_lead: bool = False, name: str = ""):
         self.law = law
         self.name = name or law.kind
         self.fin_limit = math.inf if fin_limit is None else float(fin_limit)
         lim = (None, None, None) if channel_limits is None else tuple(channel_limits)
         self.channel_limits = np.array([math.inf if v is None else float(v) for v in lim])
         self.resolve_roll = bool(resolve_roll)
+        if resolver_lead and not self.resolve_roll:
+            raise ControllerError(f"controller '{self.name}': resolver_lead needs "
+                                  "resolve_roll: true (it leads the roll resolution)")
+        self.resolver_lead = bool(resolver_lead)
         self.reset()
+
+    @property
+    def resolver_lead_s(self) -> float:
+        """[s] how far ahead the resolver predicts the roll angle: (delay + 1) periods
+        with ``resolver_lead`` (from the sample's measurement to the end of the sample in
+        which its command has acted), else 0."""
+        return (self.law.delay + 1) * self.law.dt if self.resolver_lead else 0.0
 
     #: the engine-side loop steps this law (a subclass that changes `update` must say False)
     engine_side = True
@@ -294,6 +308,8 @@ class Controller:
         # saturation: channels, roll resolution, fins
         u_ch = np.clip(u, -self.channel_limits, self.channel_limits)
         phi = y[:, 0] if self.resolve_roll else np.zeros(n)
+        if self.resolver_lead:  # the roll angle predicted for when the command has acted
+            phi = y[:, 0] + y[:, 3] * self.resolver_lead_s
         fins_raw = mixing.mix(mixing.resolve(u_ch, phi))
         fins = np.clip(fins_raw, -self.fin_limit, self.fin_limit)
         u_sat = mixing.resolve(mixing.unmix(fins), -phi)

@@ -55,7 +55,7 @@ HEADER = (("armed", 1), ("step", 1), ("acted", 1), ("last", 1), ("nx", 1), ("del
           ("mix", 12), ("unmix", 12), ("at_links", 1), ("at_matrix", 1), ("at_ints", 1),
           ("at_cint", 1), ("at_x", 1), ("at_pending", 1), ("at_pending_fins", 1),
           ("at_ring", 1), ("at_held", 1), ("at_target", 1), ("at_imu", 1), ("at_command", 1),
-          ("at_sil", 1))
+          ("at_sil", 1), ("lead", 1))
 _AT = {}
 _n = 0
 for _name, _size in HEADER:
@@ -137,6 +137,7 @@ def _pack(plant, controller, timing, extra: np.ndarray) -> tuple[np.ndarray, dic
     rig = b.config == "rig"
     put("rig", float(rig))
     put("resolve", float(controller.resolve_roll))
+    put("lead", getattr(controller, "resolver_lead_s", 0.0))
     put("sil", float(controller.sil_slot + 1) if sil else 0.0)
     put("fin_limit", controller.fin_limit)
     put("channel_limit", controller.channel_limits)

@@ -244,6 +244,9 @@ static void law_update(double* st, const double att[3], const double gyro[3],
     u_ch[c] = np_clip(u[c], -st[LAW_CHANNEL_LIMIT + c], st[LAW_CHANNEL_LIMIT + c]);
   }
   double roll = st[LAW_RESOLVE] ? y[0] : 0.0;
+  if (st[LAW_LEAD] != 0) {
+    roll = y[0] + y[3] * st[LAW_LEAD];  // the roll predicted for when the command has acted
+  }
   resolve(u_ch, roll, rv);
   mix(st, rv, fins_raw);
   for (int f = 0; f < 4; f++) {

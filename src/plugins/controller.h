@@ -62,6 +62,7 @@ enum {
   LAW_AT_IMU,            // (imu delay + 1) x 7 sensor values (quat, gyro) of past instants
   LAW_AT_COMMAND,        // 4 the command the servos hold (clipped in rig)
   LAW_AT_SIL,            // the compiled controller's own state
+  LAW_LEAD,              // the resolver's lead [s] (0: resolve by the measured roll)
   LAW_HEADER             // size of the header
 };
 

@@ -5,7 +5,8 @@ sample from Python (the reference: `Controller.update`, `RigBatch.advance`) and 
 the engine (`finrocket_sim.runs.engine_loop`, src/plugins/controller.c). Every imperfection
 is on at once: per-run presets (servo slew, IMU noise), gyro bias, IMU delay, servo frame hold
 and deadband, IMU noise and saturation, binding channel and fin limits (anti-windup), roll
-resolution with a roll through +-180 deg (unwrapping), a computation delay line, transport
+resolution with a roll through +-180 deg (unwrapping), with and without the resolver's
+lead, a computation delay line, transport
 delays of whole and partial periods, a disturbance, and air that changes mid-run. Every
 record must be equal bit for bit: no tolerance, since both paths make the same operations in
 the same order.
@@ -62,7 +63,9 @@ def _controllers():
     tight = {"fin_limit": 3 * DEG, "channel_limits": (2 * DEG, None, 1 * DEG),
              "resolve_roll": True}
     return {"lqr": Controller(lqr.law, name="lqr", **tight),
-            "pid": Controller(pid.law, name="pid", **tight)}
+            "pid": Controller(pid.law, name="pid", **tight),
+            # the resolver's lead: phi + phidot (delay + 1) dt, the same bits in C
+            "lqr_lead": Controller(lqr.law, name="lqr_lead", resolver_lead=True, **tight)}
 
 
 def _fly(controller, config: str, *, engine: bool):
@@ -91,7 +94,8 @@ def _fly(controller, config: str, *, engine: bool):
                transport_steps=extra, progress=(lambda f: None) if config == "rig" else None)
 
 
-CASES = [(kind, config) for kind in ("lqr", "pid", "state_space") for config in ("ideal", "rig")]
+CASES = [(kind, config) for kind in ("lqr", "pid", "state_space", "lqr_lead")
+         for config in ("ideal", "rig")]
 
 
 @pytest.mark.parametrize(("kind", "config"), CASES)
@@ -104,6 +108,9 @@ def test_the_engine_side_loop_gives_the_per_sample_loops_bits(kind, config):
         assert fast.log[key].tobytes() == slow.log[key].tobytes(), key
     assert fast.controller_fins.tobytes() == slow.controller_fins.tobytes()
     assert not fast.diverged.any() and not slow.diverged.any()
+    if kind == "lqr_lead":  # the lead changes the loop: not the plain LQR's record
+        plain = _fly(_controllers()["lqr"], config, engine=True)
+        assert plain.controller_fins.tobytes() != fast.controller_fins.tobytes()
     # the case is a real one: the fins saturate and the rocket rolls through +-180 deg
     if kind != "state_space":
         assert np.any(np.abs(slow.controller_fins) >= ctl.fin_limit * (1 - 1e-12))
