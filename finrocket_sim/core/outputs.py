@@ -43,7 +43,7 @@ from finrocket_sim.core.version import __version__
 
 __all__ = ["MANIFEST", "OutputFolder", "check_input", "check_replaceable", "default_out",
            "read_manifest", "remove_dead_leftovers", "replace_file", "safe_name",
-           "staging_file", "writer_lock"]
+           "sha256_of", "staging_file", "writer_lock"]
 
 MANIFEST = "manifest.json"
 FORMAT = "finrocket-output-manifest"
@@ -72,9 +72,10 @@ def default_out(command: str, name: str) -> Path:
     return Path("out") / safe_name(command) / safe_name(name)
 
 
-def _sha256(path: Path) -> str:
+def sha256_of(path: str | Path) -> str:
+    """The SHA-256 of a file's bytes (hex), read in blocks of 1 MiB."""
     h = hashlib.sha256()
-    with path.open("rb") as fh:
+    with Path(path).open("rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
@@ -195,7 +196,7 @@ def check_input(path: str | Path) -> list[str]:
         return [f"{path}: not listed in its folder's {MANIFEST}: not written by "
                 f"`{man.get('command')}` there"]
     try:
-        if path.stat().st_size != entry.get("bytes") or _sha256(path) != entry.get("sha256"):
+        if path.stat().st_size != entry.get("bytes") or sha256_of(path) != entry.get("sha256"):
             return [f"{path}: changed since `{man.get('command')}` wrote it"]
     except OSError:
         pass
@@ -314,7 +315,7 @@ class OutputFolder:
         for p in sorted(self.path.rglob("*")):
             if p.is_file() and p.name != MANIFEST:
                 out.append({"name": p.relative_to(self.path).as_posix(),
-                            "bytes": p.stat().st_size, "sha256": _sha256(p)})
+                            "bytes": p.stat().st_size, "sha256": sha256_of(p)})
         return out
 
     def _write_manifest(self, *, complete: bool, reason: str = "") -> None:
@@ -322,7 +323,7 @@ class OutputFolder:
         for p in self.inputs:
             entry = {"path": str(p)}
             with contextlib.suppress(OSError):
-                entry["sha256"] = _sha256(p)
+                entry["sha256"] = sha256_of(p)
             inputs.append(entry)
         doc = {"format": FORMAT, "command": self.command, "version": __version__,
                "argv": sys.argv[1:], "settings": self.settings, "inputs": inputs,

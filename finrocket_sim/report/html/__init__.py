@@ -7,14 +7,13 @@ over an output tree, made from the files the commands wrote (docs/report.md).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import time
 from pathlib import Path
 
 from finrocket_sim.core import jsonio
-from finrocket_sim.core.outputs import MANIFEST, read_manifest
+from finrocket_sim.core.outputs import MANIFEST, read_manifest, sha256_of
 from finrocket_sim.report.html.assets import SCRIPT, install_script, tree_root
 from finrocket_sim.report.html.document import Page, cell, link_cell
 from finrocket_sim.report.html.pages import (
@@ -108,14 +107,6 @@ def write_drive_page(summary_file: Path, root: Path) -> Path:
                                                 [("all outputs", index)])
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _relist(folder: Path, name: str) -> None:
     """Update the entry of ``name`` in a finished output's manifest (bytes, SHA-256),
     leaving every other field as the command wrote it; a sweep's own manifest (chunks) is
@@ -124,7 +115,7 @@ def _relist(folder: Path, name: str) -> None:
     if man is None or not man.get("complete"):
         return
     path = folder / name
-    entry = {"name": name, "bytes": path.stat().st_size, "sha256": _sha256(path)}
+    entry = {"name": name, "bytes": path.stat().st_size, "sha256": sha256_of(path)}
     files = [f for f in man.get("files", []) if f.get("name") != name] + [entry]
     man["files"] = sorted(files, key=lambda f: f["name"])
     tmp = folder / f".{MANIFEST}.tmp"
