@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from finrocket_sim.cli.common import PRESET_HELP, with_examples
+from finrocket_sim.cli.common import add_preset_option, with_examples
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.outputs import OutputFolder, default_out
 from finrocket_sim.params import paper
@@ -21,7 +21,7 @@ def register(subparsers):
         description="The paper's linear model of a preset: its open-loop margins per axis, "
                     "step responses, Bode and Nyquist plots, and the paper's published "
                     "figures beside them.")
-    sp.add_argument("--preset", default="paper", help=PRESET_HELP)
+    add_preset_option(sp)
     sp.add_argument("--out", default=None,
                     help="folder for the PNG plots (default out/analyze/<preset name>)")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")

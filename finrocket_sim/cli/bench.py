@@ -6,9 +6,13 @@
 
 from __future__ import annotations
 
-from finrocket_sim.cli.common import PRESET_HELP, config_help, in_range, with_examples
+from finrocket_sim.cli.common import (
+    add_config_option,
+    add_preset_option,
+    in_range,
+    with_examples,
+)
 from finrocket_sim.core import jsonio
-from finrocket_sim.core.names import CONFIGS
 
 
 def register(subparsers):
@@ -17,9 +21,8 @@ def register(subparsers):
         description="Physics steps per second of the bare engine, of the rig with its "
                     "aerodynamics plugin, and of a batch of rigs on the thread pool, "
                     "measured in one process.")
-    sp.add_argument("--preset", default="paper", help=PRESET_HELP)
-    sp.add_argument("--config", default="ideal", choices=CONFIGS,
-                    help=config_help("ideal"))
+    add_preset_option(sp)
+    add_config_option(sp, "ideal")
     # a rate needs at least one step; the upper bounds keep a typo from running for hours
     sp.add_argument("--nstep", type=in_range(1, 10**8, integer=True), default=20000,
                     help="steps of each single-run timing (1 to 1e8, default 20000)")

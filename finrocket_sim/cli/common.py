@@ -31,6 +31,19 @@ def config_help(default: str) -> str:
             f"servos, IMU) (default {default})")
 
 
+def add_preset_option(parser) -> None:
+    """``--preset``: the parameter preset every model-building command takes."""
+    parser.add_argument("--preset", default="paper", help=PRESET_HELP)
+
+
+def add_config_option(parser, default: str) -> None:
+    """``--config``: the rig configuration (ideal or rig)."""
+    from finrocket_sim.core.names import CONFIGS
+
+    parser.add_argument("--config", default=default, choices=CONFIGS,
+                        help=config_help(default))
+
+
 class _ExamplesFormatter(argparse.HelpFormatter):
     """argparse's formatter, but the examples block is printed line for line."""
 

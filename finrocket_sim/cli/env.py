@@ -22,7 +22,7 @@ from pathlib import Path
 from finrocket_sim.cli.common import (
     CheckFailed,
     UserError,
-    config_help,
+    add_config_option,
     positive_int,
     with_examples,
 )
@@ -41,8 +41,7 @@ def register(subparsers) -> None:
         description="Run episodes of a rig task (pitch_track, attitude_hold, "
                     "roll_rate_track) with a policy; print returns and lengths.")
     sp.add_argument("task", help="pitch_track, attitude_hold or roll_rate_track")
-    sp.add_argument("--config", default="rig", choices=("ideal", "rig"),
-                    help=config_help("rig"))
+    add_config_option(sp, "rig")
     sp.add_argument("--policy", default="zero",
                     help="zero, random, lqr or pid (default: zero); lqr and pid are the "
                          "controllers of controllers/lqr.yaml and pid.yaml, for --preset")

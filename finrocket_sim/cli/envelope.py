@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from finrocket_sim.cli.common import PRESET_HELP, in_range, with_examples
+from finrocket_sim.cli.common import add_preset_option, in_range, with_examples
 from finrocket_sim.cli.progress import Progress
 from finrocket_sim.core.outputs import OutputFolder, default_out
 
@@ -28,7 +28,7 @@ def register(subparsers):
                     help="a 2 x 2 grid of 4 s runs (for tests), not the full sweep")
     sp.add_argument("--jobs", type=in_range(1, 256, integer=True), default=None,
                     help="engine threads of the batch (1 to 256, default: the CPU count)")
-    sp.add_argument("--preset", default="paper", help=PRESET_HELP)
+    add_preset_option(sp)
     return with_examples(
         sp,
         "finrocket-sim envelope --quick",

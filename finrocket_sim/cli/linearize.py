@@ -15,10 +15,14 @@ from __future__ import annotations
 import argparse
 import math
 
-from finrocket_sim.cli.common import PRESET_HELP, config_help, in_range, with_examples
+from finrocket_sim.cli.common import (
+    add_config_option,
+    add_preset_option,
+    in_range,
+    with_examples,
+)
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
-from finrocket_sim.core.names import CONFIGS
 from finrocket_sim.core.outputs import OutputFolder, default_out
 from finrocket_sim.params import paper
 
@@ -30,9 +34,8 @@ def register(subparsers):
         description="Central differences of the MuJoCo rig's accelerations about an "
                     "operating point give continuous-time A and B; each entry is audited "
                     "against the paper's analytic model.")
-    sp.add_argument("--preset", default="paper", help=PRESET_HELP)
-    sp.add_argument("--config", default="ideal", choices=CONFIGS,
-                    help=config_help("ideal"))
+    add_preset_option(sp)
+    add_config_option(sp, "ideal")
     # below 1e-10 round-off swamps the difference; above 1e-2 it is no longer local
     sp.add_argument("--eps", type=in_range(1e-10, 1e-2, unit="rad, rad/s"), default=1e-6,
                     help="finite-difference step [rad, rad/s] (1e-10 to 0.01, default 1e-6)")

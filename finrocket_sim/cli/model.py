@@ -19,7 +19,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from finrocket_sim.cli.common import UserError, config_help, with_examples
+from finrocket_sim.cli.common import UserError, add_config_option, add_preset_option, with_examples
 from finrocket_sim.core.outputs import check_replaceable
 
 __all__ = ["register", "run", "write_atomically"]
@@ -35,9 +35,8 @@ def register(subparsers):
                     "(the command prints the library's path), e.g. python -c \"import "
                     "mujoco, mujoco.viewer; mujoco.mj_loadPluginLibrary('LIB'); "
                     "mujoco.viewer.launch_from_path('rig.xml')\".")
-    sp.add_argument("--preset", default="paper", help="preset name or .yaml path")
-    sp.add_argument("--config", default="rig", choices=("ideal", "rig"),
-                    help=config_help("rig"))
+    add_preset_option(sp)
+    add_config_option(sp, "rig")
     sp.add_argument("--scene", action="store_true",
                     help="with the tunnel's lights and cameras (for viewing; same physics)")
     sp.add_argument("--out", required=True, help="the .xml file to write (replaced if it "
