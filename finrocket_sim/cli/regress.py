@@ -1,6 +1,12 @@
 """``finrocket-sim regress``: the scenario suite against the stored baselines.
 
     finrocket-sim regress [--baselines DIR] [--update] [--only CASE,...] [--scenarios DIR]
+                          [--out DIR]
+
+A check writes its output folder (default ``out/regress/<baselines>``, the baseline file's
+folder name for a ``regress.json``, else its stem): ``summary.json`` with every metric
+compared, its baseline, its value, its tolerance and whether it drifted, and its page; a
+failed check writes it too. ``--update`` writes the baselines alone.
 
 A missing or unreadable baseline is a `UserError` (exit 2); a drift is `CheckFailed` (1).
 """
@@ -8,10 +14,13 @@ A missing or unreadable baseline is a `UserError` (exit 2); a drift is `CheckFai
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 from finrocket_sim.cli.common import with_examples
 from finrocket_sim.cli.progress import Progress
+from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import CheckFailed, UserError
+from finrocket_sim.core.outputs import OutputFolder, default_out
 
 
 def register(subparsers):
@@ -29,10 +38,15 @@ def register(subparsers):
                     help="comma-separated case names (a subset of the suite)")
     sp.add_argument("--scenarios", default=None,
                     help="folder of the suite's scenario files (default: the checkout's)")
+    sp.add_argument("--out", default=None,
+                    help="output folder of the check: summary.json (every metric, its "
+                         "baseline, value, tolerance, drifted or not) and report.html "
+                         "(default: out/regress/<name of the baselines>)")
     return with_examples(
         sp,
         "finrocket-sim regress",
-        "finrocket-sim regress --baselines baselines/regress.json --only lqr_pitch_step")
+        "finrocket-sim regress --baselines baselines/regress.json --only lqr_pitch_step "
+        "--out out/regress/lqr")
 
 
 def run(args) -> int:
@@ -45,10 +59,19 @@ def run(args) -> int:
                         f"baselines are the ones shipped with it; {R.OWN_BASELINES}")
     only = [s.strip() for s in args.only.split(",") if s.strip()] if args.only else None
     try:
-        cases = [R.case_name(s, c) for s, c in R.suite_cases(only)]
+        suite = R.suite_cases(only)
+        cases = [R.case_name(s, c) for s, c in suite]
         baseline = None if args.update else R.load_baselines(path)
     except R.BaselineError as exc:
         raise UserError(str(exc)) from None
+    if args.update and args.out is not None:
+        raise UserError("--out is the folder of a check; --update writes the baselines "
+                        "alone (leave out --out)")
+    sdir = Path(args.scenarios) if args.scenarios else R.default_scenarios_dir()
+    out = None if args.update else OutputFolder(
+        args.out or default_out("regress", R.out_name(path)), "regress",
+        inputs=[path, *(p for p in (sdir / f"{s}.yaml" for s, _ in suite) if p.is_file())],
+        settings={"baselines": str(path), "only": only, "scenarios": args.scenarios})
 
     left = Progress("regress", unit="cases")
 
@@ -56,12 +79,14 @@ def run(args) -> int:
         print(f"  {case:<28} {seconds:6.2f} s")
         left.count(cases.index(case) + 1 if case in cases else 0, len(cases))
 
-    t0 = time.perf_counter()
-    try:
-        now, _ = R.run_suite(args.scenarios, only=only, progress=progress)
-    except R.BaselineError as exc:
-        raise UserError(str(exc)) from None
-    elapsed = time.perf_counter() - t0
+    if out is not None:
+        with out:  # opened before the suite: a bad --out fails before any work
+            now, timing, elapsed = _suite(R, args.scenarios, only, progress)
+            drifts = R.compare_metrics(baseline, now, cases=cases)
+            jsonio.write_json(out.file("summary.json"),
+                              R.summary(path, baseline, now, drifts, cases, timing))
+        return _verdict(R, path, baseline, drifts, cases, elapsed, out)
+    now, _, elapsed = _suite(R, args.scenarios, only, progress)
     if args.update:
         keep = None
         if only and path.is_file():
@@ -75,14 +100,29 @@ def run(args) -> int:
         R.write_baselines(path, now, merge_into=keep)
         print(f"regress: wrote {len(now)} metrics of {len(cases)} case(s) to {path} "
               f"({elapsed:.1f} s)")
-        return 0
-    drifts = R.compare_metrics(baseline, now, cases=cases)
+    return 0
+
+
+def _suite(reg, scenarios, only, progress):
+    """(metrics now, seconds per case, seconds in all); ``reg``: runs.regress."""
+    t0 = time.perf_counter()
+    try:
+        now, timing = reg.run_suite(scenarios, only=only, progress=progress)
+    except reg.BaselineError as exc:
+        raise UserError(str(exc)) from None
+    return now, timing, time.perf_counter() - t0
+
+
+def _verdict(reg, path, baseline, drifts, cases, elapsed, out) -> int:
+    """The terminal's verdict of a check (its folder written): 0, or CheckFailed."""
     checked = sum(1 for k in baseline if k.split("/")[0] in cases)
     if drifts:
-        print(R.format_drifts(drifts))
+        print(reg.format_drifts(drifts))
+        print(f"wrote {out.final / 'summary.json'}")
         raise CheckFailed(f"{len(drifts)} of {checked} metrics drifted from {path} "
                           f"({elapsed:.1f} s); if the change is intended, run "
                           "`finrocket-sim regress --update`")
+    print(f"wrote {out.final / 'summary.json'}")
     print(f"regress: {checked} metrics of {len(cases)} case(s) within tolerance of {path} "
           f"({elapsed:.1f} s)")
     return 0

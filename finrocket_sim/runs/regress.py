@@ -59,12 +59,15 @@ from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.shipped import runs_from_checkout, shipped
 
 __all__ = [
-    "FORMAT", "SUITE", "TOLERANCES", "BaselineError", "Drift", "compare_metrics",
-    "default_baselines", "default_scenarios_dir", "format_drifts", "load_baselines",
-    "run_suite", "suite_cases", "tolerance", "write_baselines",
+    "FORMAT", "SUITE", "SUMMARY_FORMAT", "TOLERANCES", "BaselineError", "Drift",
+    "compare_metrics", "default_baselines", "default_scenarios_dir", "format_drifts",
+    "load_baselines", "metric_table", "out_name", "run_suite", "suite_cases", "summary",
+    "tolerance", "write_baselines",
 ]
 
 FORMAT = "finrocket-regress 1"
+#: the format line of the summary.json a check writes into its output folder
+SUMMARY_FORMAT = "finrocket-regress-summary 1"
 
 #: (scenario file stem in scenarios/, config override or None)
 SUITE: tuple[tuple[str, str | None], ...] = (
@@ -264,6 +267,49 @@ def compare_metrics(baseline: dict, now: dict, *, cases: list[str] | None = None
         drifts.append(Drift(path, None, now[path], "-", "new metric, not in the baseline "
                                                        "(run regress --update)"))
     return drifts
+
+
+def metric_table(baseline: dict, now: dict, drifts: list[Drift], *,
+                 cases: list[str] | None = None) -> dict:
+    """Every metric compared (those of the baseline in ``cases``, and those new now), by
+    path: its baseline, its value now, the tolerance (rtol, atol, class, as `_check` applies
+    it), drifted or not and why (the `Drift` of `compare_metrics`)."""
+    drifted = {d.path: d for d in drifts}
+    paths = {p for p in baseline if cases is None or p.split("/")[0] in cases}
+    paths |= set(drifted)
+    table = {}
+    for path in sorted(paths):
+        rtol, atol, cls = tolerance(path)
+        d = drifted.get(path)
+        table[path] = {"baseline": baseline.get(path), "value": now.get(path),
+                       "rtol": rtol, "atol": atol, "class": cls,
+                       "drifted": d is not None, "reason": d.reason if d else "",
+                       "tolerance": d.tolerance if d else f"{atol:g} + {rtol:g}*|baseline|"}
+    return table
+
+
+def summary(baseline_path: Path, baseline: dict, now: dict, drifts: list[Drift],
+            cases: list[str], timing: dict) -> dict:
+    """What one check found, as ``summary.json`` of its output folder: the baseline file,
+    the cases and their seconds, the counts, and `metric_table` (drifted metrics first
+    in ``drifted``, by path)."""
+    table = metric_table(baseline, now, drifts, cases=cases)
+    return {"format": SUMMARY_FORMAT, "baselines": str(baseline_path), "cases": cases,
+            "case_seconds": {c: timing.get(c) for c in cases},
+            "checked": sum(1 for k in baseline if k.split("/")[0] in cases),
+            "compared": len(table), "drifted": [d.path for d in drifts],
+            "passed": not drifts, "tolerances": {k: {"rtol": v[0], "atol": v[1], "why": v[2]}
+                                                 for k, v in TOLERANCES.items()},
+            "metrics": table}
+
+
+def out_name(baseline_path: Path) -> str:
+    """The default output's name: the baseline file's stem, or its folder's name for a
+    file named regress.json (``baselines/regress.json``: ``out/regress/baselines``)."""
+    baseline_path = Path(baseline_path)
+    if baseline_path.stem == "regress" and baseline_path.parent.name:
+        return baseline_path.parent.name
+    return baseline_path.stem
 
 
 def _fmt(v) -> str:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -18,9 +19,9 @@ CASE = "pitch_step_30deg"  # 13 s ideal run, ~0.5 s
 
 
 @pytest.mark.slow
-def test_shipped_baselines_pass_on_a_clean_checkout(capsys):
+def test_shipped_baselines_pass_on_a_clean_checkout(capsys, tmp_path):
     assert R.default_baselines().is_file()
-    assert main(["regress"]) == 0
+    assert main(["regress", "--out", str(tmp_path / "check")]) == 0
     out = capsys.readouterr().out
     assert "within tolerance" in out
     doc = json.loads(R.default_baselines().read_text())
@@ -49,19 +50,35 @@ def test_an_altered_baseline_fails_and_names_the_metric(baselines_copy, capsys):
     key = f"{CASE}/nonlinear/pitch/steady_state"
     doc["metrics"][key] *= 1.01  # 1 %: far outside 1e-4
     path.write_text(json.dumps(doc))
-    assert main(["regress", "--baselines", str(baselines_copy), "--only", CASE]) == 1
+    out = baselines_copy.parent / "check"
+    assert main(["regress", "--baselines", str(baselines_copy), "--only", CASE,
+                 "--out", str(out)]) == 1
     cap = capsys.readouterr()
     assert key in cap.out and "baseline" in cap.out and "tolerance" in cap.out
     assert "1 of" in cap.err and "--update" in cap.err
+    # the failed check's folder: every metric of the case, the drifted one named
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["drifted"] == [key] and summary["passed"] is False
+    assert set(summary["metrics"]) == {k for k in doc["metrics"] if k.startswith(CASE + "/")}
+    m = summary["metrics"][key]
+    assert m["baseline"] == doc["metrics"][key] and m["drifted"]
+    assert m["rtol"] == R.tolerance(key)[0] and "differs by" in m["reason"]
+    assert not any(v["drifted"] for k, v in summary["metrics"].items() if k != key)
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["complete"] and man["command"] == "regress"
+    assert {f["name"] for f in man["files"]} >= {"summary.json", "report.html"}
 
 
 def test_unaltered_subset_passes_and_update_rewrites(baselines_copy, tmp_path, capsys):
-    assert main(["regress", "--baselines", str(baselines_copy), "--only", CASE]) == 0
+    assert main(["regress", "--baselines", str(baselines_copy), "--only", CASE,
+                 "--out", str(tmp_path / "check")]) == 0
+    assert json.loads((tmp_path / "check" / "summary.json").read_text())["passed"] is True
     fresh = tmp_path / "fresh.json"
     assert main(["regress", "--update", "--baselines", str(fresh), "--only", CASE]) == 0
     m = R.load_baselines(fresh)
     assert m and all(k.startswith(CASE + "/") for k in m)
-    assert main(["regress", "--baselines", str(fresh), "--only", CASE]) == 0
+    assert main(["regress", "--baselines", str(fresh), "--only", CASE,
+                 "--out", str(tmp_path / "check")]) == 0
     # same code, same bytes: the baselines carry no time stamps or timings
     first = fresh.read_text()
     assert main(["regress", "--update", "--baselines", str(fresh), "--only", CASE]) == 0
@@ -78,6 +95,15 @@ def test_missing_or_invalid_baselines_are_user_errors(tmp_path, capsys):
     bad.write_text(json.dumps({"format": R.FORMAT, "metrics": {}}))
     assert main(["regress", "--baselines", str(bad)]) == 2
     assert main(["regress", "--only", "no_such_case"]) == 2
+    # --update writes the baselines alone: no folder of a check
+    assert main(["regress", "--update", "--baselines", str(tmp_path / "x.json"), "--only",
+                 CASE, "--out", str(tmp_path / "check")]) == 2
+    assert not (tmp_path / "x.json").exists() and not (tmp_path / "check").exists()
+
+
+def test_the_default_folder_is_named_after_the_baselines(tmp_path):
+    assert R.out_name(Path("baselines/regress.json")) == "baselines"
+    assert R.out_name(tmp_path / "mine.json") == "mine"
 
 
 def test_suite_is_deterministic():

@@ -9,8 +9,9 @@ nothing.
 One builder per kind of output, chosen by the command named in the folder's manifest, in
 one module per family (run.py: run and rig drive; compare.py: compare, rig replay and the
 paper's table; sweep.py, design.py, identify.py, envelope.py; analyze.py: analyze and
-linearize), the pieces they share in common.py; every page ends with the inputs that made
-the output (paths and SHA-256), the version and the command line, and the list of files.
+linearize; regress.py), the pieces they share in common.py; every page ends with the inputs
+that made the output (paths and SHA-256), the version and the command line, and the list
+of files.
 """
 
 from __future__ import annotations
@@ -20,12 +21,13 @@ from pathlib import Path
 
 from finrocket_sim.core.outputs import MANIFEST, read_manifest
 from finrocket_sim.report.html.document import Page
-from finrocket_sim.report.html.pages.analyze import verdict_analyze, verdict_files
+from finrocket_sim.report.html.pages.analyze import analyze_page, verdict_analyze, verdict_files
 from finrocket_sim.report.html.pages.common import REPORT, files_page, files_section, inputs_section
 from finrocket_sim.report.html.pages.compare import compare_page, verdict_compare, verdict_paper
 from finrocket_sim.report.html.pages.design import design_page, verdict_design
 from finrocket_sim.report.html.pages.envelope import envelope_page, verdict_envelope
 from finrocket_sim.report.html.pages.identify import identify_page, verdict_identify
+from finrocket_sim.report.html.pages.regress import regress_page, verdict_regress
 from finrocket_sim.report.html.pages.run import (
     DRIVE_FORMAT,
     drive_log_of,
@@ -70,18 +72,18 @@ _VERDICTS = {"run": verdict_run, "compare": verdict_compare, "rig replay": verdi
              "compare --paper": verdict_paper, "sweep": verdict_sweep,
              "design": verdict_design, "envelope": verdict_envelope,
              "identify": verdict_identify, "analyze": verdict_analyze,
-             "linearize": verdict_analyze}
+             "linearize": verdict_analyze, "regress": verdict_regress}
 
 
 _BUILDERS = {"run": run_page, "compare": compare_page, "rig replay": compare_page,
              "sweep": sweep_page, "design": design_page, "envelope": envelope_page,
-             "identify": identify_page}
+             "identify": identify_page, "analyze": analyze_page, "regress": regress_page}
 
 TITLES = {"run": "Run", "compare": "Comparison", "rig replay": "Rig replay",
           "compare --paper": "The paper's numbers against the models", "sweep": "Sweep",
           "design": "Controller design", "identify": "Identification",
           "envelope": "Fidelity envelope", "analyze": "Linear analysis",
-          "linearize": "Linearization of the rig"}
+          "linearize": "Linearization of the rig", "regress": "Regression check"}
 
 
 def build_drive_page(summary_file: Path) -> Page:
