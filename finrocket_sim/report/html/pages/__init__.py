@@ -72,18 +72,21 @@ _VERDICTS = {"run": verdict_run, "compare": verdict_compare, "rig replay": verdi
              "compare --paper": verdict_paper, "sweep": verdict_sweep,
              "design": verdict_design, "envelope": verdict_envelope,
              "identify": verdict_identify, "analyze": verdict_analyze,
-             "linearize": verdict_analyze, "regress": verdict_regress}
+             "linearize": verdict_analyze, "regress": verdict_regress,
+             "sweep --only": verdict_run}
 
 
 _BUILDERS = {"run": run_page, "compare": compare_page, "rig replay": compare_page,
              "sweep": sweep_page, "design": design_page, "envelope": envelope_page,
-             "identify": identify_page, "analyze": analyze_page, "regress": regress_page}
+             "identify": identify_page, "analyze": analyze_page, "regress": regress_page,
+             "sweep --only": run_page}
 
 TITLES = {"run": "Run", "compare": "Comparison", "rig replay": "Rig replay",
           "compare --paper": "The paper's numbers against the models", "sweep": "Sweep",
           "design": "Controller design", "identify": "Identification",
           "envelope": "Fidelity envelope", "analyze": "Linear analysis",
-          "linearize": "Linearization of the rig", "regress": "Regression check"}
+          "linearize": "Linearization of the rig", "regress": "Regression check",
+          "sweep --only": "One run of a sweep"}
 
 
 def build_drive_page(summary_file: Path) -> Page:

@@ -107,6 +107,7 @@ def run_page(page: Page, folder: Path, man: dict | None) -> None:
         page.table(["model", "axis", "signal", "unit", "NRMSE fit [%]", "peak error",
                     "RMS error"], rows, row_class=classes)
 
+    _sweep_run_section(page, s)
     _video_section(page, folder, s)
     _run_plots(page, folder, list(s["backends"]), s)
 
@@ -135,6 +136,22 @@ def run_page(page: Page, folder: Path, man: dict | None) -> None:
     page.table(["backend", "setting", "value"], rows)
     for name, note in notes:
         page.text(f"{name}: {note}", "note")
+
+
+def _sweep_run_section(page: Page, s: dict) -> None:
+    """``sweep --only``: which run of which sweep, and the sweep's results row of it."""
+    one = s.get("sweep_run")
+    if not one:
+        return
+    page.section(f"Run {one.get('run')} of the sweep {one.get('sweep')} "
+                 f"({one.get('runs')} runs)", "sweep-run")
+    page.text(f"Its rig drawn exactly as in the sweep ({one.get('source')}): the row of "
+              "results.csv the sweep gives run "
+              f"{one.get('run')}, as this command computed it.", "note")
+    at = pointer("summary.json", "sweep_run", "results_row")
+    page.table(["column", "value"],
+               [[cell(k), number_cell(v, pointer(at, k)) if not isinstance(v, str)
+                 else cell(v)] for k, v in (one.get("results_row") or {}).items()])
 
 
 def _video_section(page: Page, folder: Path, s: dict) -> None:

@@ -39,7 +39,9 @@ def sweep_page(page: Page, folder: Path, man: dict | None) -> None:
     page.add(f"<p>Reproduce: <code id=\"reproduce\">{html.escape(command)}</code></p>")
     page.text("Every run's values are drawn up front by one generator seeded in the sweep "
               "file, per quantity over all runs: run k of the table is run k of this command "
-              "line (with the same --runs), bit for bit.", "note")
+              "line (with the same --runs), bit for bit. The last column of the table of runs "
+              "flies one run alone (--only k, the same --runs: the same rig, the same bits; "
+              "its folder out/sweep/<name>-run<k>, a run's page).", "note")
     targets = (s.get("targets") or {}).get("targets")
     if targets:
         page.section("Targets", "targets")
@@ -89,9 +91,15 @@ def sweep_page(page: Page, folder: Path, man: dict | None) -> None:
         names = list(cols)
         n = len(cols[names[0]])
         diverged = cols.get("diverged")
-        rows = [[number_cell(_plain(cols[c][i])) for c in names] for i in range(n)]
+        only = html.escape(shlex.join(["finrocket-sim", "sweep", str(s.get("source", "")),
+                                       "--runs", str(s.get("runs")), "--only"]))
+        index = cols.get("run")
+        rows = [[number_cell(_plain(cols[c][i])) for c in names]
+                + [f"<td><code>{only} {int(index[i]) if index is not None else i}</code></td>"]
+                for i in range(n)]
         classes = ["bad" if diverged is not None and diverged[i] else "" for i in range(n)]
-        page.table(names, rows, sortable=True, row_class=classes, scroll=True)
+        page.table([*names, "this run alone"], rows, sortable=True, row_class=classes,
+                   scroll=True)
 
 
 def _plain(v: float):
