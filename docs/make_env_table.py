@@ -36,16 +36,22 @@ def returns(task: str, policy: str, episodes: int) -> dict:
     return json.loads(out.getvalue())
 
 
+def cell(task: str, policy: str, episodes: int) -> tuple[str, int]:
+    """The table's text for one task and policy, and the task's steps per episode."""
+    doc = returns(task, policy, episodes)
+    return (f"{doc['mean_return']:.1f} +- {doc['std_return']:.1f}",
+            doc["episodes"][0]["length"])
+
+
 def table(episodes: int) -> str:
     rows = ["| task | steps | " + " | ".join(POLICIES) + " |",
             "| --- | --- | " + " | ".join("---" for _ in POLICIES) + " |"]
     for task in TASKS:
         cells, steps = [], None
         for policy in POLICIES:
-            doc = returns(task, policy, episodes)
-            steps = doc["episodes"][0]["length"]
-            cells.append(f"{doc['mean_return']:.1f} +- {doc['std_return']:.1f}")
-            print(f"{task} {policy}: {cells[-1]}")
+            text, steps = cell(task, policy, episodes)
+            cells.append(text)
+            print(f"{task} {policy}: {text}")
         rows.append(f"| {task} | {steps} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
