@@ -142,3 +142,47 @@ def test_the_overlays_show_only_the_very_files_compared(out, tmp_path):
     csv.write_text(csv.read_text().replace("\n0,", "\n0.0,", 1))
     text = write_page(table.parent).read_text()
     assert 'class="plot-spec"' not in text and "changed since" in text
+
+
+def test_a_video_outside_the_folder_is_linked_by_its_relative_path(out, tmp_path):
+    # the run's summary names a video elsewhere: the page links it by its path relative to
+    # the folder; once it is gone, the page says where it was written
+    import os
+    import shutil
+
+    from finrocket_sim.report.html import write_page
+
+    tree = tmp_path / "out"
+    shutil.copytree(out, tree)
+    run = tree / "run" / "short_pitch"
+    video = tmp_path / "elsewhere" / "clip.mp4"
+    video.parent.mkdir()
+    video.write_bytes(b"\0" * 64)
+    summary = json.loads((run / "summary.json").read_text())
+    summary["video"] = {"path": str(video), "frames": 3, "fps": 10.0, "camera": "side",
+                        "width": 160, "height": 120}
+    (run / "summary.json").write_text(json.dumps(summary))
+    text = write_page(run).read_text()
+    src = re.findall(r'<video src="([^"]+)"', text)
+    assert src == [Path(os.path.relpath(video, run)).as_posix()] == ["../../../elsewhere/clip.mp4"]
+    assert (run / src[0]).resolve() == video.resolve()
+    video.unlink()
+    text = write_page(run).read_text()
+    assert "<video" not in text and f"to {video}, and is not there now" in text
+
+
+def test_a_run_with_its_video_outside_out_gets_its_page(tmp_path, capsys):
+    # the command itself: --video outside --out, the page written without a warning
+    from tests.report.html_pages import short_scenario
+
+    video = tmp_path / "videos" / "v.mp4"
+    run = tmp_path / "out" / "run" / "v"
+    code = main(["run", str(short_scenario(tmp_path, 0.5)), "--no-plots", "--out", str(run),
+                 "--video", str(video), "--width", "96", "--height", "72", "--fps", "10"])
+    assert code in (0, 3)  # 3: no OpenGL here, the data written all the same
+    assert "report.html not written" not in capsys.readouterr().err
+    text = (run / REPORT).read_text()
+    if code == 0:
+        assert re.findall(r'<video src="([^"]+)"', text) == ["../../../videos/v.mp4"]
+    else:
+        assert "The video was not made" in text

@@ -25,20 +25,12 @@ from finrocket_sim.report.html.pages import (
     output_kind,
     verdict,
 )
+from finrocket_sim.report.html.pages.common import final_of
 
 __all__ = ["INDEX", "REPORT", "find_outputs", "rebuild", "write_index", "write_page"]
 
 #: the index's file name at the root of an output tree
 INDEX = "index.html"
-_PARTIAL = ".partial-"
-
-
-def _final_of(folder: Path) -> Path:
-    """The folder a staging folder (``.name.partial-PID``) becomes; others as they are."""
-    name = folder.name
-    if name.startswith(".") and _PARTIAL in name:
-        return folder.with_name(name[1:name.index(_PARTIAL)])
-    return folder
 
 
 def write_page(folder: str | Path, command: str | None = None, *,
@@ -48,7 +40,7 @@ def write_page(folder: str | Path, command: str | None = None, *,
     (``root``, else the ``out`` folder above it, `assets.tree_root`), or in the folder
     itself when it lies in no tree."""
     folder = Path(folder)
-    final = _final_of(folder)
+    final = final_of(folder)
     root = root if root is not None else tree_root(final)
     if root is None:
         install_script(folder)

@@ -14,13 +14,22 @@ from finrocket_sim.core.outputs import MANIFEST
 from finrocket_sim.report.html.document import Page, cell, fmt, link_cell, number_cell, pointer
 from finrocket_sim.report.html.series import decimate
 
-__all__ = ["REPORT", "code_cell", "figure_grid", "files_page", "files_section",
+__all__ = ["REPORT", "code_cell", "final_of", "figure_grid", "files_page", "files_section",
            "inputs_section", "json_rows", "json_section", "plot_layout", "read_json",
            "trace_line"]
 
 
 #: the page's file name in every output folder
 REPORT = "report.html"
+_PARTIAL = ".partial-"
+
+
+def final_of(folder: Path) -> Path:
+    """The folder a staging folder (``.name.partial-PID``) becomes; others as they are."""
+    name = folder.name
+    if name.startswith(".") and _PARTIAL in name:
+        return folder.with_name(name[1:name.index(_PARTIAL)])
+    return folder
 
 
 def read_json(path: Path):

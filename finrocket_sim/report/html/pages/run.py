@@ -7,10 +7,12 @@ from __future__ import annotations
 
 import html
 import json
+import os
 from pathlib import Path
 
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
 from finrocket_sim.report.html.pages.common import (
+    final_of,
     json_rows,
     plot_layout,
     read_json,
@@ -155,6 +157,9 @@ def _sweep_run_section(page: Page, s: dict) -> None:
 
 
 def _video_section(page: Page, folder: Path, s: dict) -> None:
+    """The run's video: inside the folder by its path there; elsewhere by its path
+    relative to the folder (the page works while the two stay where they are); where it
+    cannot be found, where it was written."""
     video = s.get("video")
     if not video:
         return
@@ -163,13 +168,23 @@ def _video_section(page: Page, folder: Path, s: dict) -> None:
         page.text(f"The video was not made: {video['error']}", "bad")
         return
     path = Path(video["path"])
-    inside = next((c for c in (folder / path.name, folder / path) if c.is_file()), None)
-    if inside is None:
-        page.text(f"The video was written outside this folder: {video['path']}", "note")
+    final = Path(os.path.abspath(final_of(folder)))
+    where = Path(os.path.abspath(path))  # as the command was given it, from here
+    inner = [Path(path.name)]
+    if where.is_relative_to(final):
+        inner.insert(0, where.relative_to(final))
+    href = next((c.as_posix() for c in inner if (folder / c).is_file()), None)
+    note = ""
+    if href is None and where.is_file():
+        href = Path(os.path.relpath(where, final)).as_posix()
+        note = f" Written outside this folder, to {where}: linked by its relative path {href}."
+    if href is None:
+        page.text(f"The video was written outside this folder, to {video['path']}, and is "
+                  "not there now (seen from where the page was built).", "note")
         return
-    page.video(inside.relative_to(folder).as_posix())
+    page.video(href)
     page.text(f"{video.get('frames')} frames, {video.get('width')}x{video.get('height')} at "
-              f"{fmt(video.get('fps'))} fps, camera {video.get('camera')}", "note")
+              f"{fmt(video.get('fps'))} fps, camera {video.get('camera')}.{note}", "note")
 
 
 def _run_plots(page: Page, folder: Path, backends: list[str], s: dict) -> None:
