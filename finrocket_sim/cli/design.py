@@ -1,21 +1,31 @@
 """`finrocket-sim design CONTROLLER`: margins of a controller file on the linear plants.
 
     finrocket-sim design controllers/lqr.yaml [--preset P] [--plant analytic|rig|both]
-                         [--json] [--out DIR]
+                         [--spin RATE[,RATE...]] [--json] [--out DIR]
 
 Prints, per plant, the loop-at-a-time margins at the plant input (PM, GM, delay margin,
 crossover), the MIMO disk margin, the peak sensitivity, stability and the linear
 closed-loop step figures; --json prints the whole report instead; --out writes
-design.json and the Bode and Nyquist figures of every broken loop.
+design.json and the Bode and Nyquist figures of every broken loop. A bare name (lqr)
+is a shipped controller file.
+
+--spin 0,720,1200 [deg/s] adds the pitch/yaw loops about each steady roll rate, in the
+roll-resolved frame (finrocket_sim/control/spin.py, docs/spin.md), with the resolver as
+it is and with its lead: the 2 x 2 disk margin at the plant input, the pitch and yaw
+loops one at a time, the closed-loop poles; design.json's "spin" section and the trend
+figure spin_margins.png.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 
 from finrocket_sim.cli.common import with_examples
 from finrocket_sim.core import jsonio
+from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.outputs import OutputFolder
+from finrocket_sim.core.shipped import find_input
 
 PLANT_CHOICES = ("analytic", "rig", "both")
 
@@ -24,22 +34,52 @@ def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``design`` sub-command to an argparse sub-parsers object."""
     p = subparsers.add_parser("design", help="margins of a controller file at the plant input",
                               description=__doc__.split("\n\n")[0])
-    p.add_argument("controller", help="controller file (controllers/*.yaml)")
+    p.add_argument("controller", help="controller file (controllers/*.yaml), or the name of "
+                                      "a shipped one (lqr)")
     p.add_argument("--preset", default=None,
                    help="parameter preset (name or .yaml path); default the file's, or paper")
     p.add_argument("--plant", choices=PLANT_CHOICES, default="both",
                    help="linear plant: the paper's analytic model, the rig's "
                         "finite-difference model, or both (default)")
+    p.add_argument("--spin", default=None, metavar="RATE[,RATE...]",
+                   help="also the pitch/yaw margins about these steady roll rates [deg/s], "
+                        "comma-separated, each from 0 to 36000")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--out", default=None, help="folder for design.json and the figures")
     return with_examples(
         p,
         "finrocket-sim design controllers/lqr.yaml",
-        "finrocket-sim design controllers/pid.yaml --plant rig --out out/design/pid")
+        "finrocket-sim design controllers/pid.yaml --plant rig --out out/design/pid",
+        "finrocket-sim design lqr --spin 0,720,1200 --out out/design/lqr_spin")
 
 
-def design_report(controller_path: str, preset: str | None, plant: str) -> dict:
-    """{controller, preset, plants: {name: analyse(...)}} for the chosen plant(s)."""
+def spin_rates(text: str) -> list[float]:
+    """--spin's roll rates [rad/s] from deg/s, comma-separated; UserError (one line) for
+    anything but numbers from 0 to the bound of `finrocket_sim.control.spin`."""
+    from finrocket_sim.control.spin import MAX_ROLL_RATE
+
+    bound = math.degrees(MAX_ROLL_RATE)
+    why = (f"each a roll rate from 0 to {bound:g} deg/s (100 turns a second, a full turn "
+           "per sample at 100 Hz), comma-separated, e.g. --spin 0,720,1200")
+    items = [t.strip() for t in text.split(",")]
+    if not any(items):
+        raise UserError(f"--spin {text!r}: no roll rate; give {why}")
+    rates = []
+    for t in items:
+        try:
+            v = float(t)
+        except ValueError:
+            raise UserError(f"--spin {text!r}: {t!r} is not a number; give {why}") from None
+        if not (math.isfinite(v) and 0.0 <= v <= bound):
+            raise UserError(f"--spin {text!r}: {t} deg/s is outside the range; give {why}")
+        rates.append(math.radians(v))
+    return list(dict.fromkeys(rates))
+
+
+def design_report(controller_path: str, preset: str | None, plant: str,
+                  spin: list[float] | None = None) -> dict:
+    """{controller, preset, plants: {name: analyse(...)}} for the chosen plant(s); with
+    spin (roll rates [rad/s]) also {"spin": ...} (`spin_section`)."""
     from finrocket_sim.control.design import analyse
     from finrocket_sim.control.files import load_controller, read_controller_file
     from finrocket_sim.params import load_preset
@@ -52,8 +92,23 @@ def design_report(controller_path: str, preset: str | None, plant: str) -> dict:
     plants = ("analytic", "rig") if plant == "both" else (plant,)
     reports = {name: analyse(ctl, params, name) for name in plants}
     first = next(iter(reports.values()))
-    return {"controller": first["controller"], "preset": params.name,
-            "controller_file": str(controller_path), "plants": reports}
+    report = {"controller": first["controller"], "preset": params.name,
+              "controller_file": str(controller_path), "plants": reports}
+    if spin is not None:
+        report["spin"] = spin_section(ctl, params, plants, spin)
+    return report
+
+
+def spin_section(ctl, params, plants, rates: list[float]) -> dict:
+    """design.json's "spin": per plant a list of entries, one per roll rate and resolver
+    (`finrocket_sim.control.spin.spin_margins`: without, then with the lead)."""
+    from finrocket_sim.control import spin
+
+    return {"roll_rates_deg_s": [math.degrees(r) for r in rates],
+            "resolver_lag_s": spin.resolver_lag(ctl),
+            "controller_resolver_lead": ctl.resolver_lead,
+            "frame": "roll-resolved (gimbal axes at the controller's samples)",
+            "plants": {name: spin.spin_margins(ctl, params, name, rates) for name in plants}}
 
 
 def _fmt(x, spec: str) -> str:
@@ -107,17 +162,56 @@ def print_table(report: dict) -> None:
                   f"{s['steady_state_error']:9.1e} {s['peak_command']:18.4g}")
 
 
+def print_spin_table(spin: dict) -> None:
+    """The "spin" section as a table, its columns named as design.json names them."""
+    print(f"  pitch/yaw about a steady spin, roll-resolved frame; resolver lag (delay + 1) "
+          f"dt = {spin['resolver_lag_s'] * 1e3:g} ms, lead: the resolver predicts it")
+    for name, entries in spin["plants"].items():  # first: the figures below are of stable loops
+        for e in entries:
+            if not e["stable"]:
+                print(f"  UNSTABLE on the {name} plant at {e['roll_rate_deg_s']:g} deg/s "
+                      f"({'with' if e['resolver_lead'] else 'without'} the lead): a closed-"
+                      f"loop pole of magnitude {e['max_pole_magnitude']:.4g} > 1; no margins")
+    print(f"  {'plant':<9} {'roll_rate_deg_s':>15} {'lead':<5} {'stable':<6} {'max|z|':>7} "
+          f"{'disk alpha':>10} {'gm_db':>6} {'pm_deg':>6} {'asymmetry':>9}")
+    for name, entries in spin["plants"].items():
+        for e in entries:
+            d = e["disk"] if e["stable"] else dict.fromkeys(("alpha", "gm_db", "pm_deg"))
+            print(f"  {name:<9} {e['roll_rate_deg_s']:15g} {str(e['resolver_lead']):<5} "
+                  f"{str(e['stable']):<6} {e['max_pole_magnitude']:7.4f} "
+                  f"{_fmt(d['alpha'], '10.3f')} {_fmt(d['gm_db'], '6.1f')} "
+                  f"{_fmt(d['pm_deg'], '6.1f')} {e['asymmetry']:9.2e}")
+    print(f"  {'plant':<9} {'roll_rate_deg_s':>15} {'lead':<5} {'loop':<5} {'pm_deg':>7} "
+          f"{'wc_rad_s':>8} {'gm_db':>6} {'wpc_rad_s':>9} {'dm_ms':>6}")
+    for name, entries in spin["plants"].items():
+        for e in entries:
+            for axis, m in e["loops"].items():
+                if not e["stable"]:
+                    print(f"  {name:<9} {e['roll_rate_deg_s']:15g} "
+                          f"{str(e['resolver_lead']):<5} {axis:<5} - (closed loop unstable)")
+                    continue
+                print(f"  {name:<9} {e['roll_rate_deg_s']:15g} {str(e['resolver_lead']):<5} "
+                      f"{axis:<5} {_fmt(m['pm_deg'], '7.1f')} {_fmt(m['wc_rad_s'], '8.2f')} "
+                      f"{_fmt(m['gm_db'], '6.1f')} {_fmt(m['wpc_rad_s'], '9.1f')} "
+                      f"{_fmt(m['dm_ms'], '6.0f')}")
+
+
 def run(args) -> int:
     """Run the command for parsed arguments; returns the exit code (errors propagate as
     the project's error kinds)."""
+    rates = None if args.spin is None else spin_rates(args.spin)
+    args.controller = str(find_input(args.controller, "controllers"))
     out = (OutputFolder(args.out, "design", inputs=[args.controller],
-                        settings={"preset": args.preset, "plant": args.plant})
+                        settings={"preset": args.preset, "plant": args.plant,
+                                  "spin": args.spin})
            if args.out else None)  # checked before the design's work
-    report = design_report(args.controller, args.preset, args.plant)
+    report = design_report(args.controller, args.preset, args.plant, rates)
     if args.json:
         print(jsonio.dumps(report))
     else:
         print_table(report)
+        if "spin" in report:
+            print_spin_table(report["spin"])
     if out is not None:
         from finrocket_sim.report import control_plots  # matplotlib: only with --out
 
@@ -126,6 +220,9 @@ def run(args) -> int:
             for name, r in report["plants"].items():
                 paths.append(control_plots.bode_figure(r, out.file(f"bode_{name}.png")))
                 paths.append(control_plots.nyquist_figure(r, out.file(f"nyquist_{name}.png")))
+            if "spin" in report:
+                paths.append(control_plots.spin_figure(report["spin"],
+                                                       out.file("spin_margins.png")))
         if not args.json:
             for p in paths:
                 print(f"wrote {out.shown(p)}")

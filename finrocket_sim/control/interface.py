@@ -282,7 +282,7 @@ class Controller:
         Diagnostics of the sample are left in ``self.last``: ``U`` the channel commands
         computed now (before saturation), ``U_applied`` the (saturated) ones being applied
         now, ``y`` the attitude state, ``r`` the references, ``frozen`` the clamped
-        integrators.
+        integrators, ``roll`` the angle the commands computed now were resolved by.
         """
         meas = np.asarray(measurement, dtype=float)
         single = meas.ndim == 1
@@ -335,7 +335,8 @@ class Controller:
             self._pending = np.concatenate([self._pending[:, 1:], u_sat[:, None]], axis=1)
             self._pending_fins = np.concatenate([self._pending_fins[:, 1:], fins[:, None]],
                                                 axis=1)
-        self.last = {"U": u, "U_applied": u_applied, "y": y, "r": r, "frozen": frozen}
+        self.last = {"U": u, "U_applied": u_applied, "y": y, "r": r, "frozen": frozen,
+                     "roll": phi}
         return applied[0] if single else applied
 
     @property

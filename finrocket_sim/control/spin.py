@@ -27,9 +27,12 @@ about every roll angle (pitch and yaw alike, four alike fins and servos):
    (the fin states through the mixing patterns).
 
 The zero-lag loop (a resolver that knew the roll angle at the instant the command acts)
-is this loop without the factor R(-p lag). The linearization is taken at roll angle 0;
-what the rocket or the rig has that is not the same at every roll angle (the gimbal's
-rings give pitch and yaw different inertias) is left out of this frame's model and
+is this loop without the factor R(-p lag): what the resolver's lead (``resolver_lead``,
+resolve by phi + phidot lag) gives about a steady spin, where phidot = p exactly.
+
+The linearization is taken at roll angle 0; what the rocket or the rig has that is not
+the same at every roll angle (the gimbal's rings give pitch and yaw different inertias)
+is left out of this frame's model and
 reported as ``asymmetry``: the relative change of the attitude rows of A_b under a
 90 deg roll (0 for a symmetric rocket).
 """
@@ -105,6 +108,12 @@ def resolver_lag(controller: Controller) -> float:
     return (controller.law.delay + 1) * controller.law.dt
 
 
+def remaining_lag(controller: Controller, lead: bool) -> float:
+    """[s] the lag left in the loop: the resolver's, less its lead (0 with the lead: it
+    predicts exactly (delay + 1) periods ahead)."""
+    return 0.0 if lead else resolver_lag(controller)
+
+
 def spin_plant(a, b, c, names, dt: float, roll_rate: float, lag: float) -> control.StateSpace:
     """The sampled plant in the roll-resolved frame about a spin (module docstring):
     input the channel commands the controller applies, output the gimbal attitude.
@@ -172,3 +181,109 @@ def analyse_spin(controller: Controller, p: Params, plant: str, roll_rates) -> d
                       "discretisation": f"zero-order hold at {dt:g} s in body axes"},
             "resolver_lag_s": lag,
             "rates": rates}
+
+
+# ---------------------------------------------------------------------------------------
+#: the margins of a loop, as `design.siso_margins` names them
+LOOP_KEYS = ("pm_deg", "wc_rad_s", "gm_db", "wpc_rad_s", "dm_ms")
+#: bound of a roll rate [rad/s]: 100 turns a second (36000 deg/s). At the shipped 100 Hz
+#: that is a full turn per controller sample, where a sampled resolver means nothing, and
+#: 30 times the fastest spin the project checks (1200 deg/s)
+MAX_ROLL_RATE = math.radians(36000.0)
+
+
+def eigen_loops(l2: control.StateSpace, w: np.ndarray) -> np.ndarray:
+    """(n_w, 2) the eigenvalues of the 2 x 2 loop's frequency response, the larger in
+    modulus first. For a rocket the same about every roll angle L = a I + b J (J the
+    quarter-turn), whose eigenvalues a -+ j b are the complex pitch/yaw loop and its
+    mirror: a rotation R(-theta) at the plant input turns them by -+ theta."""
+    resp = design.frequency_response(l2, w)
+    tr = resp[:, 0, 0] + resp[:, 1, 1]
+    det = resp[:, 0, 0] * resp[:, 1, 1] - resp[:, 0, 1] * resp[:, 1, 0]
+    root = np.sqrt(tr * tr / 4 - det)
+    lam = np.stack([tr / 2 + root, tr / 2 - root], axis=1)
+    order = np.argsort(-np.abs(lam), axis=1)
+    return np.take_along_axis(lam, order, axis=1)
+
+
+def common_delay_margin(l2: control.StateSpace, w: np.ndarray) -> dict:
+    """The least delay [ms] on the pitch and the yaw input together (roll closed) that
+    brings the loop onto instability, and the crossover [rad/s] it acts at.
+
+    det(I + L e^{-j w tau}) = prod_i (1 + lambda_i e^{-j w tau}) = 0 needs an eigenvalue on
+    the unit circle: at each crossing |lambda_i(w)| = 1 (linear interpolation between the
+    grid's points) tau = mod(arg lambda_i + pi, 2 pi) / w, `design.siso_margins`' PM / w_c
+    of a SISO loop."""
+    lam = eigen_loops(l2, w)
+    best = {"dm_ms": None, "wc_rad_s": None}
+    for i in range(2):
+        g = np.log(np.abs(lam[:, i]))
+        for j in np.flatnonzero(np.signbit(g[:-1]) != np.signbit(g[1:])):
+            f = g[j] / (g[j] - g[j + 1])
+            wc = w[j] + f * (w[j + 1] - w[j])
+            lc = lam[j, i] + f * (lam[j + 1, i] - lam[j, i])
+            tau = float(np.mod(np.angle(lc) + math.pi, 2 * math.pi) / wc)
+            if best["dm_ms"] is None or tau * 1e3 < best["dm_ms"]:
+                best = {"dm_ms": tau * 1e3, "wc_rad_s": float(wc)}
+    return best
+
+
+def _entry(pd: control.StateSpace, k: control.StateSpace, w, *, rate: float,
+           lead: bool, rotation: float) -> dict:
+    """One plain per-rate entry (docs/spin.md: the keys design.json's "spin" holds)."""
+    cl = design.closed_loop(pd, k)
+    poles = np.linalg.eigvals(np.asarray(cl.A))
+    poles = poles[np.argsort(-np.abs(poles))]
+    zmax = float(np.max(np.abs(poles)))
+    stable = zmax < 1.0
+    l_py = design.broken_loop(pd, k, PITCH_YAW)
+    entry = {"roll_rate_deg_s": math.degrees(rate), "resolver_lead": bool(lead),
+             "resolver_rotation_deg": math.degrees(rotation),
+             "stable": bool(stable), "max_pole_magnitude": zmax,
+             "poles": {"re": poles.real.tolist(), "im": poles.imag.tolist()}}
+    if stable:
+        disk = design.disk_margin(l_py, w)
+        entry["disk"] = {key: disk[key] for key in ("alpha", "gm_db", "pm_deg", "w_rad_s")}
+        entry["loops"] = {axis: {key: m[key] for key in LOOP_KEYS} for axis, m in
+                          ((axis, design.siso_margins(design.broken_loop(pd, k, ch), w))
+                           for ch, axis in zip(PITCH_YAW, ("pitch", "yaw"), strict=True))}
+        entry["common_delay"] = common_delay_margin(l_py, w)
+    else:  # an unstable closed loop has no margins
+        entry["disk"] = dict.fromkeys(("alpha", "gm_db", "pm_deg", "w_rad_s"))
+        entry["loops"] = {axis: dict.fromkeys(LOOP_KEYS) for axis in ("pitch", "yaw")}
+        entry["common_delay"] = {"dm_ms": None, "wc_rad_s": None}
+    entry["L_pitch_yaw"] = design.ss_dict(l_py)
+    return entry
+
+
+def spin_margins(controller: Controller, p: Params, plant: str, roll_rates, *,
+                 leads=(False, True), w=None) -> list[dict]:
+    """Per roll rate [rad/s] and per resolver (without, with the lead): the pitch/yaw
+    loops in the roll-resolved frame (module docstring), JSON-ready and plain: the 2 x 2
+    disk margin at the plant input (pitch and yaw broken together, roll closed), the
+    loop-at-a-time margins of pitch and yaw (the others closed), the delay margin of
+    pitch and yaw delayed together (`common_delay_margin`), the closed-loop poles,
+    the asymmetry and the broken 2 x 2 loop as `design.ss_dict`. w: the frequency grid
+    [rad/s] (default `design.frequency_grid`)."""
+    design.check_analysable(controller)
+    if not controller.resolve_roll and any(r != 0.0 for r in roll_rates):
+        raise ControllerError(
+            f"controller '{controller.name}' does not resolve its commands by the roll "
+            "angle (resolve_roll: false): about a spin its pitch/yaw loop turns with the "
+            "roll and has no time-invariant frame; set resolve_roll: true")
+    law = controller.law
+    k = law.lti()
+    w = design.frequency_grid(law.dt) if w is None else w
+    out = []
+    for rate in roll_rates:
+        a, b, c, names = design.plant_model(p, plant, roll_mode=law.roll_mode, roll_rate=rate)
+        asym = asymmetry(a, names, rate)
+        gyro = gyroscopic_terms(a, names)
+        for lead in leads:
+            lag = remaining_lag(controller, lead)
+            pd = spin_plant(a, b, c, names, law.dt, rate, lag)
+            entry = _entry(pd, k, w, rate=rate, lead=lead, rotation=rate * lag)
+            entry["asymmetry"] = asym
+            entry["gyroscopic_plant"] = gyro
+            out.append(entry)
+    return out

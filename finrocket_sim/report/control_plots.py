@@ -95,3 +95,37 @@ def nyquist_figure(report: dict, path: Path, *, radius: float = 3.0) -> Path:
         a.set_title(f"L_{axis}", fontsize=10)
         a.legend(fontsize=8, loc="lower right")
     return _save(fig, path)
+
+
+def spin_figure(spin: dict, path: Path) -> Path:
+    """The pitch/yaw margins against the roll rate (design.json's "spin"): the 2 x 2 disk
+    margin and the loops' delay margins, per plant, with and without the resolver's lead.
+    An unstable loop has no point at its rate."""
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.4))
+    styles = {False: "-", True: "--"}
+    for k, (name, entries) in enumerate(spin["plants"].items()):
+        color = f"C{k}"
+        for lead in (False, True):
+            rows = sorted((e for e in entries if e["resolver_lead"] == lead),
+                          key=lambda e: e["roll_rate_deg_s"])
+            if not rows:
+                continue
+            rate = [e["roll_rate_deg_s"] for e in rows]
+            tag = f"{name}, {'with' if lead else 'without'} lead"
+            alpha = [np.nan if e["disk"]["alpha"] is None else e["disk"]["alpha"]
+                     for e in rows]
+            ax[0].plot(rate, alpha, styles[lead], marker="o", color=color, label=tag)
+            for axis, marker in (("pitch", "o"), ("yaw", "s")):
+                dm = [np.nan if e["loops"][axis]["dm_ms"] is None else e["loops"][axis]["dm_ms"]
+                      for e in rows]
+                ax[1].plot(rate, dm, styles[lead], marker=marker, color=color, ms=4,
+                           label=f"{tag}, {axis}")
+    ax[0].set_ylabel("disk margin alpha (pitch/yaw, plant input) [-]")
+    ax[1].set_ylabel("delay margin [ms] (one loop broken, the others closed)")
+    for a in ax:
+        a.set_xlabel("roll rate [deg/s]")
+        a.grid(True, lw=0.3)
+        a.legend(fontsize=7)
+    fig.suptitle("pitch/yaw loops about a steady spin (roll-resolved frame; resolver lag "
+                 f"{spin['resolver_lag_s'] * 1e3:g} ms)", fontsize=10)
+    return _save(fig, path)
