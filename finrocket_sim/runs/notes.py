@@ -33,7 +33,32 @@ def linear_notes(scenario: Scenario, speed: float) -> list[str]:
                      "deflection as the actual one")
     notes += _beyond_servo_range(scenario, np.degrees(scenario.fin_commands()),
                                  "the linear model")
+    notes += _spin(scenario)
     return notes
+
+
+#: a roll-rate reference [rad/s] beyond which a note says the linear model has no spin:
+#: 10 deg/s turns the rocket 10 deg in a second, where the pitch/yaw loops begin to differ
+SPIN_NOTE_RATE = math.radians(10.0)
+
+
+def _spin(scenario: Scenario) -> list[str]:
+    """A note when the references spin the rocket: the paper's linear model keeps pitch and
+    yaw apart from the roll (docs/spin.md)."""
+    refs = [r for r in scenario.references if r.target == "phidot"]
+    if not refs:
+        return []
+    t = scenario.times()
+    peak = float(np.max(np.abs(sum(r.values(t) for r in refs))))
+    if peak <= SPIN_NOTE_RATE:
+        return []
+    ctl = scenario.controller
+    resolving = ctl is not None and getattr(ctl, "resolve_roll", False)
+    return [f"roll-rate reference up to {math.degrees(peak):.4g} deg/s: the linear model has "
+            "no spin (its fins do not turn with the roll and it has no gyroscopic coupling)"
+            + ("; the controller's roll resolution turns its pitch/yaw commands by a roll "
+               "angle this plant does not have, so its pitch and yaw say nothing about the "
+               "spinning rig (docs/spin.md)" if resolving else "")]
 
 
 def _beyond_servo_range(scenario: Scenario, commands_deg: np.ndarray, who: str) -> list[str]:
