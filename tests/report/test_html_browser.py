@@ -1,5 +1,6 @@
-"""The pages in a real browser (Debian's chromium, driven by playwright): a run, its
-comparison, a sweep, the quick envelope, a controller design, a rig drive against the
+"""The pages in a real browser (Debian's chromium, driven by playwright): a run, the same
+run with its video outside its folder, its comparison, a sweep, the quick envelope, a
+controller design, the linear analysis, a regression check, a rig drive against the
 emulator and the index, each opened from
 file:// with no console error, no failed request and no request but files, every image
 loads, every plot is drawn, the runs table sorts, and the numbers in the live DOM are the
@@ -61,6 +62,10 @@ def out(tmp_path_factory):
                  str(out / "envelope" / "quick")]) == 0
     assert main(["design", str(REPO / "controllers" / "lqr.yaml"), "--plant", "analytic",
                  "--out", str(out / "design" / "lqr")]) == 0
+    assert main(["analyze", "--preset", "paper", "--out", str(out / "analyze" / "paper")]) == 0
+    assert main(["regress", "--only", "pitch_step_30deg", "--out",
+                 str(out / "regress" / "check")]) == 0
+    _video_outside(out, tmp)
     # a drive run against the emulator (in a thread, on a pty): its log and summary
     from finrocket_sim.params import load_preset
     from finrocket_sim.rig.emulator import EmulatorOptions
@@ -74,6 +79,24 @@ def out(tmp_path_factory):
         emu.stop()
     assert main(["report", str(out)]) == 0
     return out
+
+
+def _video_outside(out, tmp):
+    """A copy of the run whose video lies outside its folder (where a video was made):
+    its page links it by a relative path."""
+    import json
+
+    run = out / "run" / "short_pitch"
+    if not (run / "run.mp4").is_file():
+        return
+    copy = out / "run" / "video_outside"
+    shutil.copytree(run, copy)
+    video = tmp / "videos" / "run.mp4"
+    video.parent.mkdir()
+    (copy / "run.mp4").rename(video)
+    summary = json.loads((copy / "summary.json").read_text())
+    summary["video"]["path"] = str(video)
+    (copy / "summary.json").write_text(json.dumps(summary))
 
 
 def _open(browser, path, shots, name):
@@ -117,13 +140,21 @@ def _dom_numbers(page):
                                            ("sweep/lqr_pitch_robustness/report.html", 40),
                                            ("envelope/quick/report.html", 8),
                                            ("design/lqr/report.html", 30),
+                                           ("analyze/paper/report.html", 40),
+                                           ("regress/check/report.html", 54),
+                                           ("run/video_outside/report.html", 30),
                                            ("rig-drive/pitch.csv.report.html", 20)])
 def test_a_page_opens_clean_and_shows_the_files_numbers(browser, out, tmp_path, output,
                                                          least):
     folder = (out / output).parent
+    if output.startswith("run/video_outside") and not folder.is_dir():
+        pytest.skip("no video was made here (no OpenGL): nothing outside the folder to link")
     page, trouble = _open(browser, out / output, tmp_path, output.replace("/", "_"))
     assert trouble == []  # (a video, where the run made one, loaded: _open checks it)
-    if output.startswith("run/"):
+    if output.startswith("run/video_outside"):
+        assert page.evaluate("Array.from(document.querySelectorAll('video')).map(v => "
+                             "v.getAttribute('src'))") == ["../../../videos/run.mp4"]
+    elif output.startswith("run/"):
         video = value_at(folder, "summary.json#/video")
         made = "error" not in video
         assert page.evaluate("document.querySelectorAll('video').length") == int(made)
@@ -146,7 +177,9 @@ def test_the_index_links_every_output_and_the_runs_table_sorts(browser, out, tmp
     assert sorted(links) == sorted([*(f"{o}/{REPORT}" for o in
                                       ("run/short_pitch", "compare/short_pitch",
                                        "sweep/lqr_pitch_robustness", "envelope/quick",
-                                       "design/lqr")),
+                                       "design/lqr", "analyze/paper", "regress/check",
+                                       *(["run/video_outside"] if (out / "run" /
+                                         "video_outside").is_dir() else []))),
                                     "rig-drive/pitch.csv.report.html"])
     page.close()
     page, trouble = _open(browser, out / "sweep" / "lqr_pitch_robustness" / REPORT,
