@@ -1,0 +1,176 @@
+"""The pitch/yaw delay margins of `finrocket_sim.control.spin` measured on the nonlinear rig
+while it spins (docs/spin.md).
+
+`finrocket_sim.runs.loop_checks` breaks a loop of the rig at rest; here the rig first spins
+up (the roll loop holding a roll-rate reference) and then the pitch or yaw loop is pushed
+unstable by a delay, as the linear analysis breaks it: in the roll-resolved frame, at the
+channel command before the resolver. Every physics step the actuator turns the fin command
+back into gimbal axes by the very angle the controller resolved it by (`Controller.last`'s
+``roll`` of the sample whose command is applied), delays channel c there by D physics steps
+and resolves it again by the same angle; the other channels pass unchanged. The delay acts
+from `SpinTrial.on_s` on (the spin reached, the pitch step taken): before it the loop is the
+unperturbed one, so a delay that only the spinning loop cannot take is not confused with
+one that upsets the spin-up.
+
+The verdict is `loop_checks`' (divergence, or a sustained oscillation of the channel's
+command over the last 2 s, 4 x the unperturbed run's peak-to-peak). The search is a
+bisection run in batches: each round flies `GRID` delays at once on one rig batch (one
+IMU seed for all) and keeps the bracket between the largest stable and the least unstable;
+two rounds from [0.5, 1.6] x the linear margin resolve it to 1.1 / 64 of the linear margin
+(1.7 %), the resolution the agreement is stated with. `bracket_spin_delay_margin` is the
+quick form of the same question: stable at (1 - tol) x the linear margin and unstable at
+(1 + tol) x it places the rig's margin within tol of the linear one, in three runs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from finrocket_sim.control import mixing
+from finrocket_sim.params.schema import Params
+from finrocket_sim.runs import loop_checks
+from finrocket_sim.runs.loop import RigPlant, RigRun, Timing, fly
+from finrocket_sim.runs.scenario import ReferenceTerm, reference_values
+
+__all__ = ["GRID", "SpinTrial", "bracket_spin_delay_margin", "measure_spin_delay_margin"]
+
+#: delays flown at once in each round of the search
+GRID = 7
+
+
+@dataclass(frozen=True)
+class SpinTrial:
+    """One trial: spin up to roll_rate [rad/s] from 0.2 s, a 2 deg step on the broken
+    axis at on_s [s] (when the delay starts to act), 8 s more for `loop_checks`' verdict
+    (the last 2 s against the 2 s that end 4 s before them)."""
+
+    roll_rate: float
+    on_s: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.on_s + 8.0
+
+
+def spin_up_s(roll_rate: float) -> float:
+    """When to take the step [s]: the LQR with its fins at their 25 deg limit reaches
+    720 deg/s 3.7 s after its step and 1200 deg/s after 5.9 s (measured); 1.5 s more lets
+    the roll integrator settle."""
+    return 0.2 + 1.5 + 5.0 * math.degrees(roll_rate) / 1200.0
+
+
+class _ResolvedDelay:
+    """Per run, channel `ch` of the command delayed by delays[i] physics steps in the
+    roll-resolved frame (module docstring), from physics step `on` on."""
+
+    def __init__(self, controller, ch: int, delays, on: int, cs: int):
+        self.ctl, self.ch, self.on, self.cs = controller, ch, int(on), int(cs)
+        self.delays = np.asarray(delays, dtype=np.int64)
+        self.ring = np.zeros((self.delays.size, int(self.delays.max()) + 1))
+        self.angles: list[np.ndarray] = []
+        self.s = 0
+
+    def __call__(self, fins: np.ndarray) -> np.ndarray:
+        s, n = self.s, self.delays.size
+        self.s += 1
+        if s % self.cs == 0:  # the controller has just taken sample s // cs
+            self.angles.append(np.asarray(self.ctl.last["roll"], dtype=float).copy())
+        k = s // self.cs - self.ctl.delay  # the sample whose command acts now
+        angle = self.angles[k] if k >= 0 else np.zeros(n)
+        u = mixing.resolve(mixing.unmix(fins), -angle)
+        slot = s % self.ring.shape[1]
+        self.ring[:, slot] = u[:, self.ch]
+        if s >= self.on:
+            back = (s - self.delays) % self.ring.shape[1]
+            u[:, self.ch] = np.where(s - self.delays >= 0, self.ring[np.arange(n), back],
+                                     u[:, self.ch])
+        return mixing.mix(mixing.resolve(u, angle))
+
+
+def _fly_delays(make, params: Params, axis: str, trial: SpinTrial, delays) -> np.ndarray:
+    """Per delay [physics steps]: (peak-to-peak of the channel's command over the last
+    window, over the window 4 s before) [deg], inf for a run that diverged."""
+    ctl = make()
+    ts = params.simulation.timestep
+    cs = ctl.steps_per_sample(ts)
+    timing = Timing(timestep=ts, controller_steps=cs, sample_steps=cs,
+                    samples=int(round(trial.duration_s / ctl.dt)) + 1)
+    target = {"pitch": "theta", "yaw": "psi"}[axis]
+    terms = (ReferenceTerm(target="phidot", signal="step", amplitude=trial.roll_rate,
+                           start=0.2),
+             ReferenceTerm(target=target, signal="step", amplitude=math.radians(2.0),
+                           start=trial.on_s))
+    refs = reference_values(terms, ctl.reference_names, timing.controller_times())
+    runs = [RigRun(params=params, imu_seed=0) for _ in delays]
+    plant = RigPlant(runs, config="rig", air=None, nthread=1, strict=False)
+    act = _ResolvedDelay(ctl, mixing.CHANNEL_ORDER.index(axis), delays,
+                         int(round(trial.on_s / ts)), cs)
+    rec = fly(plant, ctl, timing, references=refs, actuator=act)
+    u = np.degrees(rec.log["U"][:, :, mixing.CHANNEL_ORDER.index(axis)])
+    t = timing.sample_times()
+    end = trial.duration_s
+    last = t >= end - loop_checks.WINDOW_S
+    mid = ((t >= end - loop_checks.WINDOW_S - loop_checks.GROWTH_GAP_S)
+           & (t < end - loop_checks.GROWTH_GAP_S))
+    out = np.stack([np.ptp(u[:, last], axis=1), np.ptp(u[:, mid], axis=1)], axis=1)
+    out[rec.diverged | ~np.all(np.isfinite(u), axis=1)] = math.inf
+    return out
+
+
+def _unstable(ptp: np.ndarray, nominal: float) -> np.ndarray:
+    last, mid = ptp[:, 0], ptp[:, 1]
+    return np.isinf(last) | ((last > loop_checks.NOISE_FACTOR * nominal)
+                             & (last >= loop_checks.SUSTAIN * mid))
+
+
+def measure_spin_delay_margin(make, params: Params, axis: str, roll_rate: float, *,
+                              guess_s: float, rounds: int = 2) -> dict:
+    """The least destabilising delay [s] on channel `axis` (pitch or yaw) of the rig
+    spinning at roll_rate [rad/s], by the batched bisection of the module docstring around
+    the linear margin guess_s. make: a fresh controller (its file's resolver, with or
+    without the lead)."""
+    ts = params.simulation.timestep
+    trial = SpinTrial(roll_rate=roll_rate, on_s=spin_up_s(roll_rate))
+    lo, hi = max(1, int(0.5 * guess_s / ts)), int(math.ceil(1.6 * guess_s / ts))
+    nominal = None
+    for r in range(rounds):
+        grid = np.unique(np.linspace(lo, hi, GRID).round().astype(np.int64))
+        delays = grid if r else np.concatenate([[0], grid])
+        ptp = _fly_delays(make, params, axis, trial, delays)
+        if nominal is None:
+            nominal, ptp = float(ptp[0, 0]), ptp[1:]
+        bad = _unstable(ptp, nominal)
+        if r == 0 and (bad[0] or not bad[-1]):
+            return {"delay_margin_s": None, "grid_s": (grid * ts).tolist(),
+                    "unstable": bad.tolist(), "nominal_ptp_deg": nominal,
+                    "note": "the margin is outside [0.5, 1.6] x the linear one"}
+        if not bad.any():  # the round's top (unstable before) came out stable: noise
+            lo = int(grid[-1])
+            break
+        first = max(1, int(np.argmax(bad)))  # the least unstable delay of the grid
+        lo, hi = int(grid[first - 1]), int(grid[first])
+        if hi - lo <= 1:
+            break
+    return {"delay_margin_s": hi * ts, "stable_delay_s": lo * ts,
+            "resolution_s": (hi - lo) * ts, "nominal_ptp_deg": nominal,
+            "spin_up_s": trial.on_s, "duration_s": trial.duration_s}
+
+
+def bracket_spin_delay_margin(make, params: Params, axis: str, roll_rate: float, *,
+                              linear_dm_s: float, tol: float = 0.25) -> dict:
+    """Whether the rig spinning at roll_rate [rad/s] is stable with a delay of (1 - tol) x
+    linear_dm_s [s] on channel `axis` and unstable with (1 + tol) x it: one batch of three
+    runs (the unperturbed one first, for the verdict's noise level)."""
+    ts = params.simulation.timestep
+    trial = SpinTrial(roll_rate=roll_rate, on_s=spin_up_s(roll_rate))
+    delays = np.array([0, int(round((1 - tol) * linear_dm_s / ts)),
+                       int(round((1 + tol) * linear_dm_s / ts))])
+    ptp = _fly_delays(make, params, axis, trial, delays)
+    nominal = float(ptp[0, 0])
+    below, above = _unstable(ptp[1:], nominal).tolist()
+    return {"stable_below": not below, "unstable_above": above,
+            "delays_s": (delays[1:] * ts).tolist(), "ptp_deg": ptp[1:].tolist(),
+            "nominal_ptp_deg": nominal}
