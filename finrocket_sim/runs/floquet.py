@@ -40,7 +40,7 @@ for angles, 10 rad/s for rates, 0.2 for integrators), so that every column's ste
 the loop about as much. The default step, 1e-4 (0.006 deg of pitch), is far inside the
 stall's curvature and far above round-off (a relative 1e-16 / 1e-4 = 1e-12 per column).
 `step_study` repeats the differences at half the step: on the smooth ``ideal`` rig the
-multipliers move by 1e-8 (the O(h^2) error, 4/3 of that change); on ``rig`` the
+multipliers move by 2e-9 (3/4 of the O(h^2) error); on ``rig`` the
 bearings' dry friction switches twice a roll period along a coning orbit and makes the
 map only piecewise smooth, and the multipliers move by about 1e-2 from one step to the
 next without converging (docs/floquet.md): the figure to quote there is the spread.
