@@ -13,7 +13,7 @@ its eigenvalues, the Floquet multipliers: a disturbance along an eigenvector is
 multiplied by its multiplier once per roll period.
 
 The state of the sampled closed loop, at a controller sample instant before the
-controller's update (`CLOSED_LOOP_STATES` names it):
+controller's update (`closed_loop_states` names it):
 
 - the gimbal: phi, theta, psi and their rates; on ``rig`` the fin angles and rates (the
   servos are second order, their time constant 14 ms beside the 10 ms sample: the fins are
@@ -27,9 +27,10 @@ reaches the held command within one physics step while the command moves by less
 the limit per step, 0.6 deg for the paper preset, as it does on the orbit; its column of
 Phi is exactly zero there), the roll unwrapping (a choice of branch, not a dynamic state),
 the aerodynamics' plugin state (the wind and the coefficient scales, constant). The roll
-angle is in: in roll-rate mode nothing holds it, and a perturbation of it only shifts the
-orbit's phase, so Phi has a multiplier near 1 whose eigenvector is the roll angle
-(`roll_phase`); it is reported apart and is not the decay of anything.
+angle is in: the roll-rate loop's integrator holds the orbit's phase against anything
+that moves the roll rate, but nothing in the loop sees a jump of the roll angle alone, so
+Phi has a multiplier at 1 whose eigenvector is the roll angle (``roll_phase`` of
+`multipliers`); it is reported apart and is not the decay of anything.
 
 Finite differences. Every state j is perturbed by +-h_j at sample k0 of the settled
 orbit, each in its own simulation of one batch (all with the same IMU noise draws, so the
@@ -82,8 +83,9 @@ SETTLE_S = 2.0
 
 
 def _scale(name: str) -> float:
-    """The size of a unit perturbation of a state, in its SI unit: angles 1 rad, rates
-    0.1 rad/s per rad... (module docstring: h_j = step x scale)."""
+    """The scale of a state's perturbation, in its SI unit (module docstring: h_j =
+    step x scale): 1 rad for angles (and commands), 10 rad/s for rates, 0.2 for the
+    integrators."""
     if name.startswith("int_"):
         # an integrator of an angle [rad s] or of a rate [rad]: what it gathers in 0.2 s
         return 0.2
@@ -209,6 +211,11 @@ class SpinCase:
     fin_bias: tuple = DEFAULT_BIAS
     config: str = "rig"
     settle: float = SETTLE_S
+
+    def __post_init__(self):
+        if self.k0 < 1:
+            raise ValueError(f"settle {self.settle:g} s: the orbit is perturbed at a "
+                             "controller sample after the first; settle for at least one")
 
     @property
     def dt(self) -> float:

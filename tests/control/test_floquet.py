@@ -71,12 +71,14 @@ def test_step_study_on_the_symmetric_rig(symmetric):
     assert study["max_change"] > 0.0  # the two steps were flown apart
 
 
-def test_whole_period_required(lqr):
+def test_whole_period_and_a_settled_orbit_required(lqr):
     ctl, p = lqr
     case = floquet.SpinCase(ctl, p, math.radians(700.0))
     with pytest.raises(ValueError, match="whole number"):
         case.period_samples  # noqa: B018 (the property raises)
     assert floquet.SpinCase(ctl, p, math.radians(1200.0)).period_samples == 30
+    with pytest.raises(ValueError, match="settle"):
+        floquet.SpinCase(ctl, p, RATE, settle=0.0)
 
 
 def test_report_is_plain_json(lqr, monkeypatch, symmetric):
@@ -93,6 +95,18 @@ def test_report_is_plain_json(lqr, monkeypatch, symmetric):
     assert r["predicted_decay_per_period"] == r["largest_magnitude"]
     assert len(r["multipliers"]["re"]) == len(r["states"]) - 1
     assert r["fin_bias_deg"] == [0.0, 0.0, 0.0, 0.0] and r["stable"]
+
+
+def test_entry_point_prints_the_figures(lqr, monkeypatch, symmetric, capsys):
+    """``python -m finrocket_sim.runs.floquet``: the report's figures, printed (the
+    report itself from the fixture's flights, as above)."""
+    _, study = symmetric
+    monkeypatch.setattr(floquet, "step_study", lambda c, step: study)
+    assert floquet.main(["--rate", "720", "--config", "ideal", "--bias", "0", "0", "0",
+                         "0"]) == 0
+    out = capsys.readouterr().out
+    assert "period 0.5 s (50 samples)" in out
+    assert f"largest |multiplier| {abs(study['multipliers']['largest']):.4f}" in out
 
 
 @pytest.mark.slow
