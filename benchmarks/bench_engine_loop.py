@@ -1,7 +1,8 @@
 """The closed loop inside the engine against the engine's own rate, in one run.
 
-    python benchmarks/bench_engine_loop.py [--runs 64 1024] [--repeats 2] [--threads 2]
-                                           [--sil path/to/controller.yaml] [--json]
+    python benchmarks/bench_engine_loop.py [--runs 64 1024] [--repeats 2] [--large-repeats 1]
+                                           [--threads 2] [--sil path/to/controller.yaml]
+                                           [--json] [--out results.json]
 
 Measured in this process; the machine may be shared and its load moves from minute to
 minute, so every case is bracketed by its baselines, measured just before and just after
@@ -161,7 +162,8 @@ def _own_models(nsim: int, steps: int, nthread: int) -> dict:
     return _rates(nsim * (steps // 1000) * 1000, clock)
 
 
-def bench(runs: list[int], repeats: int, nthread: int, sil: str | None) -> dict:
+def bench(runs: list[int], repeats: int, nthread: int, sil: str | None,
+          large_repeats: int | None = None) -> dict:
     p = load_preset("paper")
     sc = load_scenario(SCENARIO)
     steps = int(round(sc.duration / p.simulation.timestep))
@@ -183,7 +185,8 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None) -> dict:
         for n in runs:
             for engine in ((True, False) if n == runs[0] else (True,)):
                 best = None
-                for _ in range(repeats if engine else 1):
+                reps = repeats if n == runs[0] or large_repeats is None else large_repeats
+                for _ in range(reps if engine else 1):
                     c, (batch, _) = base.around(
                         lambda n=n, c=ctl, e=engine: _chunk(n, nthread, engine=e, controller=c))
                     c = _over(c, batch)
@@ -200,9 +203,15 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--sil", default=None, help="a kind: sil controller file")
+    ap.add_argument("--large-repeats", type=int, default=None,
+                    help="repeats of the chunks after the first size (default: --repeats)")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--out", default=None, help="also write the figures as JSON there")
     a = ap.parse_args()
-    r = bench(a.runs, a.repeats, a.threads, None if a.sil is None else str(Path(a.sil).resolve()))
+    r = bench(a.runs, a.repeats, a.threads, None if a.sil is None else str(Path(a.sil).resolve()),
+              a.large_repeats)
+    if a.out:
+        Path(a.out).write_text(json.dumps(r, indent=2) + "\n")
     if a.json:
         print(json.dumps(r, indent=2))
         return
