@@ -62,14 +62,18 @@ def spin_up_s(roll_rate: float) -> float:
     return 0.2 + 1.5 + 5.0 * math.degrees(roll_rate) / 1200.0
 
 
+#: the channels each broken axis delays, and the one whose command the verdict reads
+CHANNELS = {"pitch": ([0], 0), "yaw": ([1], 1), "pitch_yaw": ([0, 1], 0)}
+
+
 class _ResolvedDelay:
-    """Per run, channel `ch` of the command delayed by delays[i] physics steps in the
+    """Per run, channels `ch` of the command delayed by delays[i] physics steps in the
     roll-resolved frame (module docstring), from physics step `on` on."""
 
-    def __init__(self, controller, ch: int, delays, on: int, cs: int):
-        self.ctl, self.ch, self.on, self.cs = controller, ch, int(on), int(cs)
+    def __init__(self, controller, ch: list[int], delays, on: int, cs: int):
+        self.ctl, self.ch, self.on, self.cs = controller, list(ch), int(on), int(cs)
         self.delays = np.asarray(delays, dtype=np.int64)
-        self.ring = np.zeros((self.delays.size, int(self.delays.max()) + 1))
+        self.ring = np.zeros((self.delays.size, len(self.ch), int(self.delays.max()) + 1))
         self.angles: list[np.ndarray] = []
         self.s = 0
 
@@ -81,12 +85,11 @@ class _ResolvedDelay:
         k = s // self.cs - self.ctl.delay  # the sample whose command acts now
         angle = self.angles[k] if k >= 0 else np.zeros(n)
         u = mixing.resolve(mixing.unmix(fins), -angle)
-        slot = s % self.ring.shape[1]
-        self.ring[:, slot] = u[:, self.ch]
+        size = self.ring.shape[2]
+        self.ring[:, :, s % size] = u[:, self.ch]
         if s >= self.on:
-            back = (s - self.delays) % self.ring.shape[1]
-            u[:, self.ch] = np.where(s - self.delays >= 0, self.ring[np.arange(n), back],
-                                     u[:, self.ch])
+            old = self.ring[np.arange(n), :, (s - self.delays) % size]  # (n, channels)
+            u[:, self.ch] = np.where((s - self.delays >= 0)[:, None], old, u[:, self.ch])
         return mixing.mix(mixing.resolve(u, angle))
 
 
@@ -98,7 +101,8 @@ def _fly_delays(make, params: Params, axis: str, trial: SpinTrial, delays) -> np
     cs = ctl.steps_per_sample(ts)
     timing = Timing(timestep=ts, controller_steps=cs, sample_steps=cs,
                     samples=int(round(trial.duration_s / ctl.dt)) + 1)
-    target = {"pitch": "theta", "yaw": "psi"}[axis]
+    channels, seen = CHANNELS[axis]
+    target = {"pitch": "theta", "yaw": "psi", "pitch_yaw": "theta"}[axis]
     terms = (ReferenceTerm(target="phidot", signal="step", amplitude=trial.roll_rate,
                            start=0.2),
              ReferenceTerm(target=target, signal="step", amplitude=math.radians(2.0),
@@ -106,10 +110,9 @@ def _fly_delays(make, params: Params, axis: str, trial: SpinTrial, delays) -> np
     refs = reference_values(terms, ctl.reference_names, timing.controller_times())
     runs = [RigRun(params=params, imu_seed=0) for _ in delays]
     plant = RigPlant(runs, config="rig", air=None, nthread=1, strict=False)
-    act = _ResolvedDelay(ctl, mixing.CHANNEL_ORDER.index(axis), delays,
-                         int(round(trial.on_s / ts)), cs)
+    act = _ResolvedDelay(ctl, channels, delays, int(round(trial.on_s / ts)), cs)
     rec = fly(plant, ctl, timing, references=refs, actuator=act)
-    u = np.degrees(rec.log["U"][:, :, mixing.CHANNEL_ORDER.index(axis)])
+    u = np.degrees(rec.log["U"][:, :, seen])
     t = timing.sample_times()
     end = trial.duration_s
     last = t >= end - loop_checks.WINDOW_S
@@ -128,7 +131,8 @@ def _unstable(ptp: np.ndarray, nominal: float) -> np.ndarray:
 
 def measure_spin_delay_margin(make, params: Params, axis: str, roll_rate: float, *,
                               guess_s: float, rounds: int = 2) -> dict:
-    """The least destabilising delay [s] on channel `axis` (pitch or yaw) of the rig
+    """The least destabilising delay [s] on channel `axis` (pitch, yaw, or pitch_yaw: both
+    delayed together, `finrocket_sim.control.spin.common_delay_margin`) of the rig
     spinning at roll_rate [rad/s], by the batched bisection of the module docstring around
     the linear margin guess_s. make: a fresh controller (its file's resolver, with or
     without the lead)."""
@@ -143,14 +147,16 @@ def measure_spin_delay_margin(make, params: Params, axis: str, roll_rate: float,
         if nominal is None:
             nominal, ptp = float(ptp[0, 0]), ptp[1:]
         bad = _unstable(ptp, nominal)
-        if r == 0 and (bad[0] or not bad[-1]):
+        if r == 0 and (bad[0] or not bad.any()):
             return {"delay_margin_s": None, "grid_s": (grid * ts).tolist(),
                     "unstable": bad.tolist(), "nominal_ptp_deg": nominal,
                     "note": "the margin is outside [0.5, 1.6] x the linear one"}
         if not bad.any():  # the round's top (unstable before) came out stable: noise
             lo = int(grid[-1])
             break
-        first = max(1, int(np.argmax(bad)))  # the least unstable delay of the grid
+        # the least unstable delay of the grid (a longer delay may be stable again: a
+        # delay that turns a crossover a whole turn further)
+        first = max(1, int(np.argmax(bad)))
         lo, hi = int(grid[first - 1]), int(grid[first])
         if hi - lo <= 1:
             break

@@ -158,7 +158,7 @@ def brute_force_disk_alpha(loop, w: np.ndarray, n_radius: int = 800,
     input gains f_i = (1 + d_i / 2) / (1 - d_i / 2); for each frequency and each d_2 on a
     polar grid of the disk |d_2| <= 2, det(I + L diag(f_1, f_2)) = 0 is solved for f_1
     exactly (1 + L11 f1 + L22 f2 + det L f1 f2 = 0), and alpha = min max(|d_1|, |d_2|)."""
-    radius = np.linspace(0.0, 2.0, n_radius + 1)[1:]
+    radius = np.linspace(0.0, 2.0, n_radius + 1)[1:-1]  # |d| = 2 is an infinite gain
     angle = np.linspace(-math.pi, math.pi, n_angle + 1)
     d2 = (radius[:, None] * np.exp(1j * angle[None])).ravel()
     f2 = (1 + d2 / 2) / (1 - d2 / 2)
@@ -166,7 +166,7 @@ def brute_force_disk_alpha(loop, w: np.ndarray, n_radius: int = 800,
     for r in design.frequency_response(loop, w):  # one frequency at a time: memory
         f1 = -(1 + r[1, 1] * f2) / (r[0, 0] + (r[0, 0] * r[1, 1] - r[0, 1] * r[1, 0]) * f2)
         d1 = 2 * (f1 - 1) / (f1 + 1)
-        best = min(best, float(np.min(np.maximum(np.abs(d1), np.abs(d2)))))
+        best = min(best, float(np.nanmin(np.maximum(np.abs(d1), np.abs(d2)))))
     return best
 
 

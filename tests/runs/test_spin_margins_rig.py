@@ -39,9 +39,15 @@ def test_the_spinning_rigs_pitch_delay_margin_is_the_linear_one(lead):
     make = _maker(lead)
     rates = (720 * math.pi / 180, 1200 * math.pi / 180)
     linear = spin.spin_margins(make(), P, "rig", rates, leads=(lead,))
-    for rate, entry in zip(rates, linear, strict=True):
-        dm = entry["loops"]["pitch"]["dm_ms"] * 1e-3
-        got = bracket_spin_delay_margin(make, P, "pitch", rate, linear_dm_s=dm, tol=TOL)
-        where = f"{math.degrees(rate):g} deg/s, lead {lead}, linear {dm * 1e3:.0f} ms: {got}"
+    cases = [("pitch", rate, e["loops"]["pitch"]["dm_ms"])
+             for rate, e in zip(rates, linear, strict=True)]
+    # pitch and yaw delayed together (the margin to extra computation time) at 1200 deg/s,
+    # where the lead changes it most (65 against 179 ms)
+    cases.append(("pitch_yaw", rates[1], linear[1]["common_delay"]["dm_ms"]))
+    for axis, rate, dm_ms in cases:
+        dm = dm_ms * 1e-3
+        got = bracket_spin_delay_margin(make, P, axis, rate, linear_dm_s=dm, tol=TOL)
+        where = (f"{axis} at {math.degrees(rate):g} deg/s, lead {lead}, linear "
+                 f"{dm_ms:.0f} ms: {got}")
         assert got["stable_below"], where
         assert got["unstable_above"], where
