@@ -1,5 +1,6 @@
 """The page of a controller design (design.json): margins per plant and loop, the disk
-margins, the closed-loop poles, the linear steps, the Bode and Nyquist figures."""
+margins, the closed-loop poles, the linear steps, the loops about a steady spin
+(``--spin``: spin.py), the Bode and Nyquist figures."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
 from finrocket_sim.report.html.pages.common import figure_grid, plot_layout, read_json
+from finrocket_sim.report.html.pages.spin import spin_section
 
 __all__ = ["MARGINS", "design_page", "verdict_design"]
 
@@ -85,5 +87,7 @@ def design_page(page: Page, folder: Path, man: dict | None) -> None:
                    [[cell(n), cell(axis), cell(str(st.get("signal")))]
                     + [number_cell(st.get(f), pointer("design.json", "plants", n, "step", axis, f))
                        for f in fields] for n, axis, st in steps])
+    if isinstance(d.get("spin"), dict):
+        spin_section(page, d["spin"])
     page.section("Bode and Nyquist per plant", "bode")
     figure_grid(page, folder, sorted(p.name for p in folder.glob("*.png")))
