@@ -202,3 +202,29 @@ def test_design_spin_cli_and_the_dumped_loop_recomputed(tmp_path, capsys):
         # and nowhere on a wide grid is the disk smaller (a coarser polar grid: 2 %)
         wide = design.frequency_grid(loop.dt, 300)
         assert brute_force_disk_alpha(loop, wide, 200, 180) >= e["disk"]["alpha"] * (1 - 2e-2)
+
+
+def test_an_unstable_spin_says_so_first_and_shows_no_margins(lqr, capsys):
+    """At 3000 deg/s the LQR's loop on the analytic plant is unstable (a pole at |z| 1.004):
+    the table says UNSTABLE before any figure and prints no margins for it; the JSON keeps
+    the keys with nulls. 720 deg/s beside it keeps its figures."""
+    from finrocket_sim.cli.design import print_spin_table
+
+    w = design.frequency_grid(lqr.dt, 300)  # the loops' figures are not what is tested
+    entries = spin.spin_margins(lqr, P, "analytic", (720 * DEG, 3000 * DEG), leads=(False,),
+                                w=w)
+    bad = entries[1]
+    assert not bad["stable"] and bad["max_pole_magnitude"] > 1.0
+    assert bad["disk"] == dict.fromkeys(("alpha", "gm_db", "pm_deg", "w_rad_s"))
+    assert all(v is None for m in bad["loops"].values() for v in m.values())
+    assert bad["common_delay"]["dm_ms"] is None
+    print_spin_table({"resolver_lag_s": spin.resolver_lag(lqr), "plants": {"analytic": entries}})
+    lines = capsys.readouterr().out.splitlines()
+    first = next(i for i, line in enumerate(lines) if "UNSTABLE" in line)
+    header = next(i for i, line in enumerate(lines) if "roll_rate_deg_s" in line)
+    assert first < header and "3000 deg/s" in lines[first]
+    rows = [line.split() for line in lines if line.split()[:2] == ["analytic", "3000"]]
+    assert rows and all("-" in r for r in rows)  # no number where a margin would be
+    assert all("unstable" in " ".join(r) or r[5] == "-" for r in rows)
+    good = [line.split() for line in lines if line.split()[:2] == ["analytic", "720"]]
+    assert good and all("-" not in r for r in good)
