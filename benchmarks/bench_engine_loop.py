@@ -35,6 +35,7 @@ import argparse
 import dataclasses
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -162,8 +163,15 @@ def _own_models(nsim: int, steps: int, nthread: int) -> dict:
     return _rates(nsim * (steps // 1000) * 1000, clock)
 
 
+def _note(key: str, x: dict) -> None:
+    """A case's figures as soon as they are measured (a long run leaves what it measured)."""
+    print(f"# {key}: {x['over_wall']:.3f} / {x['over_cpu']:.3f} (wall / CPU ratio), "
+          f"{x['wall_s']:.1f} s, load {os.getloadavg()[0]:.1f}", file=sys.stderr, flush=True)
+
+
 def bench(runs: list[int], repeats: int, nthread: int, sil: str | None,
-          large_repeats: int | None = None) -> dict:
+          large_repeats: int | None = None, single: bool = True,
+          per_sample: bool = True) -> dict:
     p = load_preset("paper")
     sc = load_scenario(SCENARIO)
     steps = int(round(sc.duration / p.simulation.timestep))
@@ -172,9 +180,10 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None,
                  "loadavg_start": os.getloadavg()}
     own, (batch, _) = base.around(lambda: _own_models(64, steps, nthread))
     out["own_models"] = _over(own, batch)
+    _note("own_models", out["own_models"])
     cases = [("lqr", None)] + ([("sil", sil)] if sil else [])
     for name, ctl in cases:
-        for engine in (True, False):
+        for engine in (True, False) if single else ():
             best = None
             for _ in range(repeats):
                 x, (_, single) = base.around(lambda c=ctl, e=engine: _single(e, c, steps))
@@ -182,8 +191,9 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None,
                 if best is None or x["over_cpu"] > best["over_cpu"]:
                     best = x
             out[f"{name}_single{'' if engine else '_per_sample'}"] = best
+            _note(f"{name}_single{'' if engine else '_per_sample'}", best)
         for n in runs:
-            for engine in ((True, False) if n == runs[0] else (True,)):
+            for engine in ((True, False) if n == runs[0] and per_sample else (True,)):
                 best = None
                 reps = repeats if n == runs[0] or large_repeats is None else large_repeats
                 for _ in range(reps if engine else 1):
@@ -193,6 +203,7 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None,
                     if best is None or c["over_cpu"] > best["over_cpu"]:
                         best = c
                 out[f"{name}_chunk{n}{'' if engine else '_per_sample'}"] = best
+                _note(f"{name}_chunk{n}{'' if engine else '_per_sample'}", best)
     out["loadavg_end"] = os.getloadavg()
     return out
 
@@ -205,11 +216,14 @@ def main() -> None:
     ap.add_argument("--sil", default=None, help="a kind: sil controller file")
     ap.add_argument("--large-repeats", type=int, default=None,
                     help="repeats of the chunks after the first size (default: --repeats)")
+    ap.add_argument("--no-single", action="store_true", help="chunks only")
+    ap.add_argument("--no-per-sample", action="store_true",
+                    help="no chunk sample by sample (otherwise: the first size's)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--out", default=None, help="also write the figures as JSON there")
     a = ap.parse_args()
     r = bench(a.runs, a.repeats, a.threads, None if a.sil is None else str(Path(a.sil).resolve()),
-              a.large_repeats)
+              a.large_repeats, not a.no_single, not a.no_per_sample)
     if a.out:
         Path(a.out).write_text(json.dumps(r, indent=2) + "\n")
     if a.json:
@@ -222,11 +236,11 @@ def main() -> None:
     print(f"64 simulations with a model each, engine alone: {o['over_wall']:.2f} / "
           f"{o['over_cpu']:.2f} x bench's batch")
     for name in ("lqr", "sil"):
-        if f"{name}_single" not in r:
-            continue
         for key, what in (("single", "inside the engine"), ("single_per_sample",
                                                              "sample by sample")):
-            x = r[f"{name}_{key}"]
+            x = r.get(f"{name}_{key}")
+            if x is None:
+                continue
             print(f"[{name}] single closed-loop run ({r['single_steps']} steps), {what}: "
                   f"{x['steps_per_s']:,.0f} steps/s = {x['over_wall']:.2f} / "
                   f"{x['over_cpu']:.2f} x the bare engine (target >= 0.85)")
