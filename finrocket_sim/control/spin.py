@@ -155,7 +155,7 @@ def analyse_spin(controller: Controller, p: Params, plant: str, roll_rates) -> d
             f"controller '{controller.name}' does not resolve its commands by the roll "
             "angle (resolve_roll: false): about a spin its pitch/yaw loop turns with the "
             "roll and has no time-invariant frame; set resolve_roll: true")
-    dt, lag = law.dt, resolver_lag(controller)
+    dt, lag = law.dt, remaining_lag(controller, controller.resolver_lead)
     k = law.lti()
     w = design.frequency_grid(dt)
     j = p.inertia
@@ -179,7 +179,7 @@ def analyse_spin(controller: Controller, p: Params, plant: str, roll_rates) -> d
                       "frame": "roll-resolved (gimbal axes at the samples, the "
                                "controller's own); body axes within a sample",
                       "discretisation": f"zero-order hold at {dt:g} s in body axes"},
-            "resolver_lag_s": lag,
+            "resolver_lag_s": lag,  # the lag left (0 with the controller's own lead)
             "rates": rates}
 
 

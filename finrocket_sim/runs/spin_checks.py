@@ -114,6 +114,13 @@ def _fly_delays(make, params: Params, axis: str, trial: SpinTrial, delays) -> np
     rec = fly(plant, ctl, timing, references=refs, actuator=act)
     u = np.degrees(rec.log["U"][:, :, seen])
     t = timing.sample_times()
+    # the runs are alike until the delay acts: each must have reached the spin by then
+    # (within the roll loop's 5 % band), or the trial measures a spin-up, not a spin
+    reached = rec.log["euler_rates"][:, np.searchsorted(t, trial.on_s), 0]
+    if np.any(np.abs(reached - trial.roll_rate) > 0.05 * trial.roll_rate):
+        raise ValueError(f"the rig spins at {np.degrees(reached.min()):.0f} deg/s at "
+                         f"{trial.on_s:g} s, not {np.degrees(trial.roll_rate):.0f} deg/s: "
+                         "beyond what its fins reach in that time")
     end = trial.duration_s
     last = t >= end - loop_checks.WINDOW_S
     mid = ((t >= end - loop_checks.WINDOW_S - loop_checks.GROWTH_GAP_S)
