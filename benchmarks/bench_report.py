@@ -4,14 +4,23 @@ empty page, and a page that loads only the plotting script (plotly.js, the floor
 page with a plot).
 
     python benchmarks/bench_report.py [--work DIR] [--runs 1024] [--repeat 5]
+                                      [--before PACKAGE_DIR]
 
 The outputs are made by the real commands (``run`` on a copy of the paper's pitch step
 with ``sample_rate: 1000 Hz``, ``sweep sweeps/lqr_pitch_robustness.yaml --runs N``), then
 ``report`` writes the pages; with ``--work DIR`` an output already there is reused (the
-sweep takes minutes). Each page is opened ``--repeat`` times in one browser; printed per
-page: its bytes, and the median and best of the time to first contentful paint (the
-text and tables readable: the plotting script is deferred), to the first plot drawn, and
-to every plot drawn (``document.body.dataset.ready``), from the navigation's start.
+sweep takes minutes). ``--before DIR`` also measures the same outputs' pages as another
+copy of the package writes them (a folder holding its ``finrocket_sim/``, e.g. from
+``git archive COMMIT finrocket_sim``), in the same browser and run.
+
+Each page is opened ``--repeat`` times (after one warm-up) in two ways. As opened: nothing
+scrolled, times to the first contentful paint (text and tables readable) and to the end of
+DOMContentLoaded (the page's own script has run: the tables sort), and the main thread's
+long tasks (over 50 ms) in its first 2 s, in all. Every plot: the page asked to draw all
+its plots at once (``finrocketPage.drawAll()``; a page that draws them all by itself is
+left to it), times to the plotting script having run, to the first plot and to every plot
+drawn (``document.body.dataset.ready``). Medians, best in brackets, milliseconds from the
+navigation's start.
 
 Needs Debian's chromium (or FINROCKET_CHROMIUM) and the playwright package.
 """
@@ -30,10 +39,21 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "finrocket_sim"]
 
-TIMES_JS = """() => {
-  const fcp = performance.getEntriesByName('first-contentful-paint')[0];
-  const first = performance.getEntriesByName('first-plot')[0];
-  return [fcp ? fcp.startTime : NaN, first ? first.startTime : NaN, performance.now()];
+#: long tasks of the main thread, recorded from the page's start (an init script)
+LONG_TASKS_JS = """window.__long = [];
+new PerformanceObserver(l => l.getEntries().forEach(e => window.__long.push(
+  [e.startTime, e.duration]))).observe({type: 'longtask', buffered: true});"""
+
+OPENED_JS = """() => {
+  const at = n => { const e = performance.getEntriesByName(n)[0]; return e ? e.startTime : NaN; };
+  const nav = performance.getEntriesByType('navigation')[0];
+  const busy = window.__long.filter(t => t[0] < 2000).reduce((s, t) => s + t[1], 0);
+  return [at('first-contentful-paint'), nav.domContentLoadedEventEnd, busy];
+}"""
+
+PLOTS_JS = """() => {
+  const at = n => { const e = performance.getEntriesByName(n)[0]; return e ? e.startTime : NaN; };
+  return [at('plotly'), at('first-plot'), performance.now()];
 }"""
 
 
@@ -68,17 +88,42 @@ def make_outputs(work: Path, runs: int) -> dict[str, Path]:
     (base / "empty.html").write_text("<!doctype html><html><head><meta charset='utf-8'>"
                                      "</head><body><p>empty</p><script>document.body."
                                      "dataset.ready='1'</script></body></html>\n")
-    # loaded as the pages load it (deferred), ready once it has run
+    # loaded as the pages load it (a script element added once asked), ready once it has run
     (base / "script_only.html").write_text(
-        "<!doctype html><html><head><meta charset='utf-8'><script defer "
-        "src='../plotly.min.js'></script><script>document.addEventListener("
-        "'DOMContentLoaded', () => { document.body.dataset.ready = String(typeof Plotly "
-        "=== 'object' ? 1 : 0); });</script></head><body><p>plotly.js only</p></body>"
-        "</html>\n")
+        "<!doctype html><html><head><meta charset='utf-8'><script>document.addEventListener("
+        "'DOMContentLoaded', () => { const s = document.createElement('script'); "
+        "s.src = '../plotly.min.js'; s.onload = () => { performance.mark('plotly'); "
+        "document.body.dataset.ready = '1'; }; document.head.appendChild(s); });</script>"
+        "</head><body><p>plotly.js only</p></body></html>\n")
     return {"empty page (baseline)": base / "empty.html",
             "plotly.js alone (baseline)": base / "script_only.html",
             "run, 13 s at 1 kHz, 2 backends": run / "report.html",
             f"sweep, {runs} runs": sweep / "report.html"}
+
+
+def before_pages(work: Path, pages: dict[str, Path], package: Path) -> dict[str, Path]:
+    """The run's and the sweep's pages as another copy of the package writes them: the
+    outputs copied to WORK/before/out, their pages rebuilt there by that copy."""
+    out = work / "out"
+    copy = work / "before" / "out"
+    for name, path in pages.items():
+        if "baseline" in name:
+            continue
+        folder = path.parent
+        target = copy / folder.relative_to(out)
+        if not target.is_dir():
+            shutil.copytree(folder, target, ignore=shutil.ignore_patterns("chunks"))
+    r = subprocess.run([*CLI, "report", str(copy)], capture_output=True, text=True,
+                       env={**os.environ, "PYTHONPATH": str(package)})
+    if r.returncode != 0:
+        sys.exit(f"bench_report: report with {package} failed:\n{r.stderr}")
+    return {f"{name} [before]": copy / path.parent.relative_to(out) / path.name
+            for name, path in pages.items() if "baseline" not in name}
+
+
+def _median_best(times, i):
+    values = [t[i] for t in times]
+    return statistics.median(values), min(values)
 
 
 def measure(pages: dict[str, Path], repeat: int) -> None:
@@ -92,27 +137,40 @@ def measure(pages: dict[str, Path], repeat: int) -> None:
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=exe, args=["--no-sandbox"])
         for name, path in pages.items():
-            times = []
-            for _ in range(repeat + 1):  # the first opening warms the browser's caches
+            opened, drawn = [], []
+            for k in range(repeat + 1):  # the first opening warms the browser's caches
+                page = browser.new_page(viewport={"width": 1280, "height": 900})
+                page.add_init_script(LONG_TASKS_JS)
+                page.goto(path.as_uri())
+                page.wait_for_timeout(2000)
+                opened.append(page.evaluate(OPENED_JS))
+                page.close()
                 page = browser.new_page(viewport={"width": 1280, "height": 900})
                 page.goto(path.as_uri())
+                page.evaluate("window.finrocketPage && finrocketPage.drawAll()")
                 page.wait_for_function("document.body.dataset.ready === '1'",
-                                       timeout=120_000)
-                times.append(page.evaluate(TIMES_JS))
+                                       timeout=180_000)
+                drawn.append(page.evaluate(PLOTS_JS))
                 page.close()
-            times = times[1:]
-            rows.append((name, path.stat().st_size, *[
-                (statistics.median(t[i] for t in times), min(t[i] for t in times))
-                for i in range(3)]))
+                if k == 0:
+                    opened, drawn = [], []
+            rows.append((name, path.stat().st_size,
+                         *[_median_best(opened, i) for i in range(3)],
+                         *[_median_best(drawn, i) for i in range(3)]))
         browser.close()
     load = os.getloadavg()
-    print(f"\nheadless {Path(exe).name}, {repeat} openings per page after one warm-up, "
-          f"{os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    print(f"{'page':<34} {'bytes':>10} {'paint ms (best)':>17} {'1st plot ms (best)':>18} "
-          f"{'drawn ms (best)':>17}")
-    for name, size, fcp, first, drawn in rows:
-        print(f"{name:<34} {size:>10} {fcp[0]:>9.0f} ({fcp[1]:>4.0f}) "
-              f"{first[0]:>10.0f} ({first[1]:>4.0f}) {drawn[0]:>9.0f} ({drawn[1]:>4.0f})")
+    print(f"\nheadless {Path(exe).name}, {repeat} openings per page and way after one "
+          f"warm-up, {os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} "
+          f"{load[2]:.2f}; ms, median (best)")
+    print(f"{'page':<40} {'bytes':>9} | {'paint':>12} {'DOM ready':>12} {'busy 2 s':>12} | "
+          f"{'plotly run':>13} {'1st plot':>13} {'all plots':>13}")
+
+    def f(v):
+        return "-" if v[0] != v[0] else f"{v[0]:.0f} ({v[1]:.0f})"
+
+    for name, size, *cols in rows:
+        print(f"{name:<40} {size:>9} | {f(cols[0]):>12} {f(cols[1]):>12} {f(cols[2]):>12} | "
+              f"{f(cols[3]):>13} {f(cols[4]):>13} {f(cols[5]):>13}")
 
 
 def main() -> None:
@@ -121,10 +179,16 @@ def main() -> None:
                     help="folder for the outputs (kept; reused when there)")
     ap.add_argument("--runs", type=int, default=1024, help="runs of the sweep (1024)")
     ap.add_argument("--repeat", type=int, default=5, help="openings per page (5)")
+    ap.add_argument("--before", type=Path, default=None, metavar="PACKAGE_DIR",
+                    help="also the pages another copy of the package writes (a folder "
+                         "holding its finrocket_sim/)")
     args = ap.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="bench_report-"))
     work.mkdir(parents=True, exist_ok=True)
-    measure(make_outputs(work.resolve(), args.runs), args.repeat)
+    pages = make_outputs(work.resolve(), args.runs)
+    if args.before is not None:
+        pages.update(before_pages(work.resolve(), pages, args.before.resolve()))
+    measure(pages, args.repeat)
 
 
 if __name__ == "__main__":

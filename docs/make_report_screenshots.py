@@ -81,6 +81,7 @@ def shoot(out: Path) -> list[Path]:
                 continue
             page = browser.new_page(viewport={"width": 1280, "height": 900})
             page.goto(page_file.resolve().as_uri())
+            page.evaluate("window.finrocketPage && finrocketPage.drawAll()")  # every plot now
             page.wait_for_function("document.body.dataset.ready === '1'", timeout=120_000)
             target = DOCS / f"report_{kind}.png"
             height = min(page.evaluate("document.documentElement.scrollHeight"), 1800)

@@ -109,7 +109,9 @@ def _open(browser, path, shots, name):
     page.on("requestfailed", lambda r: trouble.append(f"request failed: {r.url}"))
     page.on("request", requests.append)
     page.goto(path.as_uri())
-    page.wait_for_function("document.body.dataset.ready === '1'", timeout=60_000)
+    # the plots load as they come into view; every one of them now
+    page.evaluate("window.finrocketPage && finrocketPage.drawAll()")
+    page.wait_for_function("document.body.dataset.ready === '1'", timeout=120_000)
     trouble += [f"not a file: {r.url}" for r in requests if not r.url.startswith("file://")]
     images = page.evaluate("Array.from(document.images).map(i => [i.src, i.complete && "
                            "i.naturalWidth > 0])")
@@ -194,4 +196,25 @@ def test_the_index_links_every_output_and_the_runs_table_sorts(browser, out, tmp
             " return Array.from(t.tBodies[0].rows).map(r => parseFloat(r.cells[i].dataset"
             ".value)); }", column)
         assert len(shown) == 4 and shown == order(shown)
+    page.close()
+
+
+def test_the_plots_load_as_they_come_into_view(browser, out):
+    # the sweep's page opened at the top: its tables sort, and no plotting script is
+    # loaded until a plot is scrolled into view; then the plots in view are drawn
+    page = browser.new_page(viewport={"width": 1280, "height": 600})
+    requests = []
+    page.on("request", lambda r: requests.append(r.url))
+    page.goto((out / "sweep" / "lqr_pitch_robustness" / REPORT).as_uri())
+    page.wait_for_timeout(1000)
+    top = page.evaluate("document.querySelector('div.plot').getBoundingClientRect().top")
+    assert top > 600  # below the window at first (the tables come first)
+    assert not [u for u in requests if u.endswith("plotly.min.js")]
+    page.locator("table.sortable th", has_text="pitch_overshoot_pct").click()
+    assert page.evaluate("document.querySelector('table.sortable th.sort[data-dir]') "
+                         "!== null")
+    page.evaluate("document.querySelector('div.plot').scrollIntoView()")
+    page.wait_for_function("document.querySelector('div.plot .main-svg') !== null",
+                           timeout=120_000)
+    assert [u for u in requests if u.endswith("plotly.min.js")]
     page.close()

@@ -65,7 +65,9 @@ def test_the_page_loads_only_the_trees_script(out):
         text = (out / output / REPORT).read_text()
         sources = re.findall(r'<(?:script|img|video|link|iframe)[^>]*\b(?:src|href)="([^"]+)"',
                              text)
-        assert sources[0] == f"../../{SCRIPT}"
+        # the plotting script: loaded by the page's own script once a plot nears the view
+        assert re.findall(r'<body data-plotly="([^"]+)">', text) == [f"../../{SCRIPT}"]
+        assert not re.findall(r"<script[^>]*\bsrc=", text)
         assert all("://" not in s and not s.startswith("//") for s in sources), sources
         assert not (out / output / SCRIPT).exists()
 

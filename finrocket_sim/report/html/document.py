@@ -49,6 +49,8 @@ td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
 th{background:#eef1f6}th.sort{cursor:pointer}th.sort:after{content:" \\2195";color:#889}
 tr.off td{color:#999}
 .plot{width:100%;height:330px;background:#fff;border:1px solid #e0e0e8;margin:6px 0}
+.plot:not(.js-plotly-plot)::before{content:"plot: drawn once in view";display:block;
+padding:8px;color:#999}
 .grid{display:grid;grid-template-columns:repeat(auto-fit,minmax(520px,1fr));gap:10px}
 img.fig{max-width:100%;border:1px solid #e0e0e8;background:#fff}
 video{max-width:100%}
@@ -58,26 +60,69 @@ pre{padding:6px;overflow-x:auto;white-space:pre-wrap}
 .scroll{max-height:560px;overflow:auto;border:1px solid #e0e0e8}
 """
 
-# draws every plot of the page from its JSON (inline, small), one at a time in page order so
-# that the page stays responsive while they come; sorts tables on a header click; sets
-# document.body.dataset.ready once every plot is drawn (the tests and the benchmark wait
-# on it). The plotting script is deferred: the text and tables are shown before it runs.
+# The page's script. The tables sort on a header click from the start (`start`, run by
+# the script at the end of the body). The plotting script (plotly.js, 4.6 MB: seconds of
+# the main thread to set itself up) is loaded only once a plot comes into view (an
+# IntersectionObserver), so a page opens, reads and sorts without it; the plots in view
+# are drawn first, one at a time, the others as they come into view.
+# `finrocketPage.drawAll()` loads it at once and draws every plot in page order (the
+# tests, the benchmark and the screenshots); document.body.dataset.ready is set once every
+# plot is drawn, or at once on a page without plots. Performance marks: "plotly-requested",
+# "plotly" (the script has run), "first-plot", "view-plots" (those in view drawn),
+# "all-plots".
 BOOT = """
 (function(){
-function draw(){
-  var specs=Array.prototype.slice.call(
+var CONFIG={responsive:true,displaylogo:false,scrollZoom:false};
+var specs=[],urgent=[],left=0,busy=false,all=false,state="idle",watch=null;
+function mark(name){if(!performance.getEntriesByName(name).length){performance.mark(name);}}
+function ready(){document.body.dataset.ready="1";}
+function missing(){state="failed";document.getElementById("noscript").hidden=false;ready();}
+function load(){
+  if(state!=="idle"){if(state==="loaded"){pump();}return;}
+  if(typeof Plotly!=="undefined"){state="loaded";pump();return;}
+  if(!document.body.dataset.plotly){missing();return;}
+  state="loading";mark("plotly-requested");
+  var s=document.createElement("script");
+  s.src=document.body.dataset.plotly;s.charset="utf-8";
+  s.onload=function(){state="loaded";mark("plotly");pump();};
+  s.onerror=missing;
+  document.head.appendChild(s);
+}
+function pump(){
+  if(busy||state!=="loaded"){return;}
+  var s=null;
+  while(urgent.length&&!s){s=urgent.shift();if(s.dataset.drawn){s=null;}}
+  if(!s&&!all){return;}
+  while(!s&&specs.length){s=specs.shift();if(s.dataset.drawn){s=null;}}
+  if(!s){return;}
+  busy=true;s.dataset.drawn="1";
+  var spec=JSON.parse(s.textContent);
+  Plotly.newPlot(document.getElementById(s.dataset.target),spec.data,spec.layout,CONFIG)
+    .then(function(){
+      mark("first-plot");busy=false;left-=1;
+      if(!urgent.length){mark("view-plots");}
+      if(!left){mark("all-plots");if(watch){watch.disconnect();}ready();return;}
+      setTimeout(pump,0);});
+}
+function drawAll(){all=true;if(left){load();}}
+function start(){
+  sortable();
+  specs=Array.prototype.slice.call(
     document.querySelectorAll('script[type="application/json"].plot-spec'));
-  var config={responsive:true,displaylogo:false,scrollZoom:false};
-  function next(){
-    var s=specs.shift();
-    if(!s){document.body.dataset.ready="1";return;}
-    var spec=JSON.parse(s.textContent);
-    Plotly.newPlot(document.getElementById(s.dataset.target),spec.data,spec.layout,config)
-      .then(function(){
-        if(!performance.getEntriesByName("first-plot").length){performance.mark("first-plot");}
-        setTimeout(next,0);});
-  }
-  next();
+  left=specs.length;
+  if(!left){ready();return;}
+  if(!("IntersectionObserver" in window)){drawAll();return;}
+  var byTarget={};
+  specs.forEach(function(s){byTarget[s.dataset.target]=s;});
+  watch=new IntersectionObserver(function(entries){
+    var near=false;
+    entries.forEach(function(e){
+      if(e.isIntersecting){urgent.push(byTarget[e.target.id]);watch.unobserve(e.target);
+                           near=true;}});
+    if(near){load();}
+  },{rootMargin:"0px"});
+  specs.forEach(function(s){
+    var d=document.getElementById(s.dataset.target);if(d){watch.observe(d);}});
 }
 function sortable(){
   document.querySelectorAll('table.sortable').forEach(function(tab){
@@ -98,14 +143,7 @@ function sortable(){
     });
   });
 }
-document.addEventListener('DOMContentLoaded',function(){
-  sortable();
-  if(typeof Plotly==="undefined"){
-    if(document.querySelector('.plot')){document.getElementById('noscript').hidden=false;}
-    document.body.dataset.ready="1";return;
-  }
-  draw();
-});
+window.finrocketPage={start:start,drawAll:drawAll};
 })();
 """
 
@@ -259,7 +297,8 @@ class Page:
     # -- the file ----------------------------------------------------------------------
     def html(self, script_href: str | None, links: list[tuple[str, str]] = ()) -> str:
         """The page; ``script_href`` is where the plotting script is, relative to it."""
-        script = (f'<script defer src="{html.escape(script_href)}" charset="utf-8"></script>'
+        # loaded by BOOT once a plot nears the view (a file: URL, as CSP allows)
+        script = (f' data-plotly="{html.escape(script_href)}"'
                   if script_href and self._plots else "")
         nav = " · ".join(f'<a href="{html.escape(h)}">{html.escape(t)}</a>' for t, h in links)
         verdict = f'<div class="verdict">{html.escape(self.verdict)}</div>' if self.verdict else ""
@@ -270,11 +309,12 @@ class Page:
         return ("<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
                 f'<meta http-equiv="Content-Security-Policy" content="{CSP}">'
                 '<meta name="viewport" content="width=device-width,initial-scale=1">'
-                f"<title>{html.escape(self.title)}</title><style>{STYLE}</style>{script}"
-                f"<script>{BOOT}</script></head><body>"
+                f"<title>{html.escape(self.title)}</title><style>{STYLE}</style>"
+                f"<script>{BOOT}</script></head><body{script}>"
                 f"<header><h1>{html.escape(self.title)}</h1>{verdict}"
                 f"{'<div>' + nav + '</div>' if nav else ''}</header>"
-                f"<main>{missing}{''.join(self.parts)}</main></body></html>\n")
+                f"<main>{missing}{''.join(self.parts)}</main>"
+                "<script>finrocketPage.start();</script></body></html>\n")
 
     def write(self, path: Path, script_href: str | None,
               links: list[tuple[str, str]] = ()) -> Path:
