@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-#: bottom to top; a module may import its own layer and the ones before it (README:
-#: Development). The package face (__init__, __main__) sits on top of all.
+#: bottom to top; a module may import its own layer and the ones before it (docs/
+#: development.md). The package face (__init__, __main__) sits on top of all.
 LAYERS = ("core", "params", "linear", "nonlinear", "control", "io", "compare", "runs", "ident",
           "envs", "report", "rig", "cli")
 
