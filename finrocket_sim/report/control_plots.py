@@ -99,7 +99,8 @@ def nyquist_figure(report: dict, path: Path, *, radius: float = 3.0) -> Path:
 
 def spin_figure(spin: dict, path: Path) -> Path:
     """The pitch/yaw margins against the roll rate (design.json's "spin"): the 2 x 2 disk
-    margin and the loops' delay margins, per plant, with and without the resolver's lead.
+    margin and the delay margins (each loop alone, the others closed; pitch and yaw
+    together), per plant, with and without the resolver's lead.
     An unstable loop has no point at its rate."""
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.4))
     styles = {False: "-", True: "--"}
@@ -119,13 +120,18 @@ def spin_figure(spin: dict, path: Path) -> Path:
                 dm = [np.nan if e["loops"][axis]["dm_ms"] is None else e["loops"][axis]["dm_ms"]
                       for e in rows]
                 ax[1].plot(rate, dm, styles[lead], marker=marker, color=color, ms=4,
-                           label=f"{tag}, {axis}")
+                           label=f"{tag}, {axis} alone")
+            both = [np.nan if e["common_delay"]["dm_ms"] is None else e["common_delay"]["dm_ms"]
+                    for e in rows]
+            ax[1].plot(rate, both, styles[lead], marker="^", color=color, ms=6, lw=2,
+                       label=f"{tag}, pitch and yaw together")
     ax[0].set_ylabel("disk margin alpha (pitch/yaw, plant input) [-]")
-    ax[1].set_ylabel("delay margin [ms] (one loop broken, the others closed)")
+    ax[1].set_ylabel("delay margin [ms]")
     for a in ax:
         a.set_xlabel("roll rate [deg/s]")
         a.grid(True, lw=0.3)
-        a.legend(fontsize=7)
+    ax[0].legend(fontsize=7)
+    ax[1].legend(fontsize=6, ncol=2, loc="lower left", framealpha=0.6)
     fig.suptitle("pitch/yaw loops about a steady spin (roll-resolved frame; resolver lag "
                  f"{spin['resolver_lag_s'] * 1e3:g} ms)", fontsize=10)
     return _save(fig, path)
