@@ -228,3 +228,24 @@ def test_an_unstable_spin_says_so_first_and_shows_no_margins(lqr, capsys):
     assert all("unstable" in " ".join(r) or r[5] == "-" for r in rows)
     good = [line.split() for line in lines if line.split()[:2] == ["analytic", "720"]]
     assert good and all("-" not in r for r in good)
+
+
+def test_resolver_lead_is_read_from_the_file_and_needs_resolve_roll():
+    from finrocket_sim.control.files import controller_from_dict
+    from finrocket_sim.control.interface import ControllerError
+    from finrocket_sim.core.yamlio import read_yaml
+
+    raw = read_yaml(ROOT / "controllers" / "lqr.yaml")
+    plain = controller_from_dict(raw, params=P)
+    led = controller_from_dict({**raw, "resolver_lead": True}, params=P)
+    assert not plain.resolver_lead and plain.resolver_lead_s == 0.0
+    # (delay + 1) periods: 2 x 10 ms for the shipped file
+    assert led.resolver_lead and led.resolver_lead_s == pytest.approx(0.02, rel=1e-12)
+    with pytest.raises(ControllerError, match="resolver_lead.*resolve_roll"):
+        controller_from_dict({**raw, "resolver_lead": True, "resolve_roll": False}, params=P)
+    # the lead turns the command by phidot x lag: a measurement spinning at 10 rad/s
+    meas = np.array([0.3, 0.0, 0.0, 10.0, 0.0, 0.0])
+    plain.update(meas, {"theta": 0.1})
+    led.update(meas, {"theta": 0.1})
+    assert plain.last["roll"][0] == pytest.approx(0.3, abs=1e-15)
+    assert led.last["roll"][0] == pytest.approx(0.3 + 10.0 * 0.02, rel=1e-12)
