@@ -241,6 +241,9 @@ def build_example(controller, out_dir: Path) -> Path:
     """Compile the worked example (the LQR in C) for a designed `Controller` into out_dir:
     the shared library's path. Needs a C compiler (cc); built without fused multiply-adds
     so its products are the Python law's."""
+    if getattr(controller, "resolver_lead", False):
+        raise ValueError("the worked example resolves by the measured roll only: it has no "
+                         "resolver lead (resolver_lead: true), so it would not fly this law")
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         raise RuntimeError("building the flight-controller example needs a C compiler (cc)")
