@@ -26,6 +26,9 @@ oscillation, not a decaying one). Near the margin the rig's friction either stop
 decaying oscillation or the saturations bound a growing one into a limit cycle, so the
 verdict is sharp.
 
+While the rig spins, the pitch/yaw margins are measured in the roll-resolved frame, with
+this module's verdict, by `finrocket_sim.runs.spin_checks` (docs/spin.md).
+
 The design's delay margin includes the loop's own delays (ZOH, the controller's delay
 line); the simulator's IMU adds one physics step (it reads the state before the step), so
 the measured extra delay is expected about 1 ms below the linear margin.
