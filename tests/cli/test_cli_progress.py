@@ -16,9 +16,9 @@ import pytest
 
 from finrocket_sim.cli import main
 from finrocket_sim.cli.progress import Progress, duration_text
+from tests.cli.messages import PROGRESS_LINE
 
 REPO = Path(__file__).resolve().parents[2]
-PROGRESS_LINE = re.compile(r"^[\w -]+: +\d+ %.*(left|done|starting)")
 
 
 class _Clock:

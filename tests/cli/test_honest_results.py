@@ -12,6 +12,7 @@ import yaml
 
 from finrocket_sim.cli import main
 from finrocket_sim.runs.runner import TILT_BOUND_DEG
+from tests.cli.messages import one_message
 
 #: positive feedback in pitch (the shipped PID's gains have the other sign) and no fin
 #: limit: the linear model, which has no stops, grows without end
@@ -36,9 +37,7 @@ def open_loop(tmp_path: Path, fin_deg: float, config: str = "ideal") -> Path:
 
 
 def one_line(capsys, code: int, expected: int) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == expected and len(err) == 1 and "Traceback" not in err[0], err
-    return err[0]
+    return one_message(capsys.readouterr().err, code, expected)
 
 
 def test_a_linear_run_that_diverges_says_when_and_where(tmp_path, capsys):

@@ -30,6 +30,7 @@ from finrocket_sim.core.columns import LOG_REQUIRED
 from finrocket_sim.io.riglog.schema import COLUMN_UNITS
 from finrocket_sim.params import load_preset
 from finrocket_sim.runs.scenario import load_scenario
+from tests.cli.messages import one_message
 
 REPO = Path(__file__).resolve().parents[2]
 #: wall time a refusal may take [s]: well under the 60 s a case may run, with room for a
@@ -90,10 +91,7 @@ def run_cli(*args, cwd=None):
 
 
 def one_line(r) -> str:
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert "Traceback" not in r.stderr and len(lines) == 1, r.stderr
-    return lines[0]
+    return one_message(r.stderr, r.returncode, 2)
 
 
 def write(path: Path, doc) -> Path:

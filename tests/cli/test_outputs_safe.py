@@ -19,6 +19,7 @@ import pytest
 from finrocket_sim.cli import main
 from finrocket_sim.core.errors import describe_os_error
 from finrocket_sim.core.outputs import OutputFolder, staging_file, writer_lock
+from tests.cli.messages import one_message
 
 REPO = Path(__file__).resolve().parents[2]
 LQR_STEP = REPO / "scenarios" / "lqr_pitch_step.yaml"
@@ -33,10 +34,7 @@ def run_cli(*args, cwd, env=None, preexec_fn=None, timeout=120):
 
 
 def one_line(r, code: int) -> str:
-    lines = r.stderr.strip().splitlines()
-    assert r.returncode == code, r.stderr
-    assert "Traceback" not in r.stderr and len(lines) == 1, r.stderr
-    return lines[0]
+    return one_message(r.stderr, r.returncode, code)
 
 
 def dead_pid() -> int:
