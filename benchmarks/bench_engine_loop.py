@@ -23,7 +23,11 @@ the repeats is kept; the load average is printed):
 - ``single run``: scenarios/lqr_pitch_step.yaml flown alone (`fly_scenario`), against
   the single-run rate of the bare engine stepping the same number of steps;
 - with ``--sil``, the same single run and chunk with that controller file in place of the
-  scenario's (a compiled flight controller, docs/sil.md).
+  scenario's (a compiled flight controller, docs/sil.md);
+- every chunk with the wall and CPU seconds inside its engine calls (`Batch.rollout`): on
+  the per-sample path those calls are the bare engine stepping the chunk's own flown steps
+  on its own models, no controller plugin, which tells what the loop costs from what the
+  flown physics and the per-run models cost against ``bench``'s free swing.
 
 Each rate is printed over its baseline; the targets: >= 0.9 of the batch rate for a chunk,
 >= 0.85 of the single-run rate for a single run.
@@ -78,9 +82,36 @@ def _chunk(runs: int, nthread: int, *, engine: bool, controller: str | None) -> 
     scen = sw.scenario()
     if controller is not None:
         scen = load_scenario(SCENARIO, overrides={"controller": str(controller)})
-    with CompileClock() as compiles, Clock() as clock:
+    with CompileClock() as compiles, EngineClock() as calls, Clock() as clock:
         res = run_chunk(sw, scen, np.arange(runs), nthread=nthread, engine=engine)
-    return {**_rates(int(res["steps"]), clock), "compile_s": compiles.seconds}
+    steps = int(res["steps"])
+    return {**_rates(steps, clock), "compile_s": compiles.seconds,
+            "engine_wall_s": calls.wall, "engine_cpu_s": calls.cpu,
+            "engine_steps_per_cpu_s": steps / calls.cpu}
+
+
+class EngineClock:
+    """Wall and CPU seconds spent inside the batch engine's rollouts, while installed: on
+    the per-sample path, the bare engine stepping the chunk's own flown steps on its own
+    models (no controller plugin), 10 steps a call."""
+
+    def __enter__(self):
+        self.wall = self.cpu = 0.0
+        self._saved = saved = mj_batch.Batch.rollout
+
+        def timed(*a, **kw):
+            w, c = time.perf_counter(), time.process_time()
+            try:
+                return saved(*a, **kw)
+            finally:
+                self.wall += time.perf_counter() - w
+                self.cpu += time.process_time() - c
+
+        mj_batch.Batch.rollout = timed
+        return self
+
+    def __exit__(self, *exc):
+        mj_batch.Batch.rollout = self._saved
 
 
 class CompileClock:
@@ -253,6 +284,13 @@ def main() -> None:
                       f"steps/s = {c['over_wall']:.2f} / {c['over_cpu']:.2f} x bench's batch "
                       f"(target >= 0.9), {c['wall_s']:.1f} s ({c['compile_s']:.1f} s of model "
                       "compiles)")
+        ps = r.get(f"{name}_chunk{a.runs[0]}_per_sample")
+        for n in a.runs if ps else ():
+            c, bare = r.get(f"{name}_chunk{n}"), ps["engine_steps_per_cpu_s"]
+            print(f"[{name}] chunk of {n} inside the engine, per CPU second: "
+                  f"{c['steps_per_cpu_s'] / bare:.2f} x the bare engine's calls stepping the "
+                  f"same flown steps (the per-sample chunk's); its own engine calls "
+                  f"{c['engine_steps_per_cpu_s'] / bare:.2f} x")
 
 
 if __name__ == "__main__":

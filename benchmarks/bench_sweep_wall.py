@@ -151,8 +151,9 @@ def report(b: dict) -> list[str]:
     lines.append(f"  the runs as one chunk in this process: {cw:.1f} / {cc:.1f}, of which "
                  f"{eng:.1f} s wall inside the engine ({eng / cw:.0%}); outside the engine "
                  f"{cw - eng:.1f} s")
-    lines.append(f"  the rest of --no-plots (files, report page, the command's own imports "
-                 f"and set-up): {n[0] - b['startup'][0] - cw:.1f} s wall")
+    lines.append(f"  the rest of --no-plots (the command's imports past --help, loading and "
+                 f"sampling, the files, the report page): {n[1] - b['startup'][1] - cc:.1f} "
+                 "CPU s")
     p = wc("plots", "plots_base")
     lines.append(f"  plots alone (fresh process, imports included, less loading the sweep): "
                  f"{p[0]:.1f} / {p[1]:.1f}; the simulation they show (engine) {eng:.1f} s wall,"
