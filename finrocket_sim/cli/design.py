@@ -13,7 +13,10 @@ is a shipped controller file.
 roll-resolved frame (finrocket_sim/control/spin.py, docs/spin.md), with the resolver as
 it is and with its lead: the 2 x 2 disk margin at the plant input, the pitch and yaw
 loops one at a time, the closed-loop poles; design.json's "spin" section and the trend
-figure spin_margins.png.
+figure spin_margins.png. With --fin-zero-errors the rig is no longer the same about
+every roll angle and that frame's model no longer holds: the command then also reports,
+per roll rate, the Floquet multipliers of the sampled closed loop on the nonlinear rig over
+one roll period (finrocket_sim/runs/floquet.py, docs/floquet.md; 30-45 s a rate).
 """
 
 from __future__ import annotations
@@ -44,13 +47,18 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--spin", default=None, metavar="RATE[,RATE...]",
                    help="also the pitch/yaw margins about these steady roll rates [deg/s], "
                         "comma-separated, each from 0 to 36000")
+    p.add_argument("--fin-zero-errors", default=None, metavar="DEG,DEG,DEG,DEG",
+                   help="with --spin: the four fins' zero errors [deg, each within +-10]; "
+                        "adds the Floquet multipliers of the spinning closed loop on the "
+                        "nonlinear rig (e.g. 1,-1,-1,1)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--out", default=None, help="folder for design.json and the figures")
     return with_examples(
         p,
         "finrocket-sim design controllers/lqr.yaml",
         "finrocket-sim design controllers/pid.yaml --plant rig --out out/design/pid",
-        "finrocket-sim design lqr --spin 0,720,1200 --out out/design/lqr_spin")
+        "finrocket-sim design lqr --spin 0,720,1200 --out out/design/lqr_spin",
+        "finrocket-sim design lqr --spin 720 --fin-zero-errors 1,-1,-1,1")
 
 
 def spin_rates(text: str) -> list[float]:
@@ -76,10 +84,31 @@ def spin_rates(text: str) -> list[float]:
     return list(dict.fromkeys(rates))
 
 
+#: the largest fin zero error --fin-zero-errors takes [deg]: a fin misaligned by more is
+#: a broken rig, not a small asymmetry about a spin
+MAX_FIN_ZERO_ERROR_DEG = 10.0
+
+
+def fin_zero_errors(text: str) -> tuple[float, ...]:
+    """--fin-zero-errors: four angles [deg] to radians; UserError (one line) otherwise."""
+    why = (f"four fin zero errors in deg, each from -{MAX_FIN_ZERO_ERROR_DEG:g} to "
+           f"{MAX_FIN_ZERO_ERROR_DEG:g}, comma-separated, e.g. --fin-zero-errors 1,-1,-1,1")
+    items = [t.strip() for t in text.split(",")]
+    try:
+        values = [float(t) for t in items]
+    except ValueError:
+        raise UserError(f"--fin-zero-errors {text!r}: not numbers; give {why}") from None
+    if len(values) != 4 or not all(math.isfinite(v) and abs(v) <= MAX_FIN_ZERO_ERROR_DEG
+                                   for v in values):
+        raise UserError(f"--fin-zero-errors {text!r}: give {why}")
+    return tuple(math.radians(v) for v in values)
+
+
 def design_report(controller_path: str, preset: str | None, plant: str,
-                  spin: list[float] | None = None) -> dict:
+                  spin: list[float] | None = None, fin_bias=None) -> dict:
     """{controller, preset, plants: {name: analyse(...)}} for the chosen plant(s); with
-    spin (roll rates [rad/s]) also {"spin": ...} (`spin_section`)."""
+    spin (roll rates [rad/s]) also {"spin": ...} (`spin_section`), and with fin_bias (the
+    fins' zero errors [rad]) {"floquet": ...} (`floquet_section`)."""
     from finrocket_sim.control.design import analyse
     from finrocket_sim.control.files import load_controller, read_controller_file
     from finrocket_sim.params import load_preset
@@ -96,7 +125,26 @@ def design_report(controller_path: str, preset: str | None, plant: str,
               "controller_file": str(controller_path), "plants": reports}
     if spin is not None:
         report["spin"] = spin_section(ctl, params, plants, spin)
+        if fin_bias is not None:
+            report["floquet"] = floquet_section(ctl, params, spin, fin_bias)
     return report
+
+
+def floquet_section(ctl, params, rates: list[float], fin_bias) -> list[dict]:
+    """design.json's "floquet": per nonzero roll rate the nonlinear rig's Floquet report
+    (`finrocket_sim.runs.floquet.floquet_report`), or why a rate has none (its roll period
+    is not a whole number of controller samples)."""
+    from finrocket_sim.runs.floquet import floquet_report
+
+    out = []
+    for rate in rates:
+        if rate == 0.0:
+            continue  # no spin: nothing periodic
+        try:
+            out.append(floquet_report(ctl, params, rate, fin_bias=fin_bias))
+        except ValueError as exc:  # the roll period: a fact of the rate, not an error
+            out.append({"roll_rate_deg_s": math.degrees(rate), "skipped": str(exc)})
+    return out
 
 
 def spin_section(ctl, params, plants, rates: list[float]) -> dict:
@@ -126,8 +174,8 @@ def print_table(report: dict) -> None:
               f"magnitude {report['plants'][name]['max_pole_magnitude']:.4g} > 1, so it has "
               "no stability margins; its margins and steps are not shown")
     print("  loops broken at the plant input, one at a time (the others closed)")
-    print(f"  {'plant':<9} {'loop':<6} {'PM deg':>7} {'wc rad/s':>9} {'GM dB':>7} "
-          f"{'wpc rad/s':>10} {'DM ms':>7} {'|S|max':>7}")
+    print(f"  {'plant':<9} {'loop':<6} {'pm_deg':>7} {'wc_rad_s':>9} {'gm_db':>7} "
+          f"{'wpc_rad_s':>10} {'dm_ms':>7} {'peak_sensitivity':>16}")
     for name, r in report["plants"].items():
         if name in unstable:
             print(f"  {name:<9} {'all':<6} {'- (closed loop unstable)':>7}")
@@ -136,30 +184,31 @@ def print_table(report: dict) -> None:
             print(f"  {name:<9} {axis:<6} {_fmt(m['pm_deg'], '7.1f')} "
                   f"{_fmt(m['wc_rad_s'], '9.2f')} {_fmt(m['gm_db'], '7.1f')} "
                   f"{_fmt(m['wpc_rad_s'], '10.1f')} {_fmt(m['dm_ms'], '7.0f')} "
-                  f"{m['peak_sensitivity']:7.2f}")
-    print(f"  {'plant':<9} {'stable':<7} {'max|z|':>7} {'disk alpha':>11} {'disk GM dB':>11} "
-          f"{'disk PM deg':>12} {'|S_in|max':>10}")
+                  f"{m['peak_sensitivity']:16.2f}")
+    print(f"  {'plant':<9} {'stable':<7} {'max_pole_magnitude':>18} {'disk alpha':>11} "
+          f"{'gm_db':>7} {'pm_deg':>7} {'peak_input_sensitivity':>22}")
     for name, r in report["plants"].items():
         d = r["disk"]
         if name in unstable:
-            print(f"  {name:<9} {str(r['stable']):<7} {r['max_pole_magnitude']:7.4g} "
-                  f"{'-':>11} {'-':>11} {'-':>12} {'-':>10}")
+            print(f"  {name:<9} {str(r['stable']):<7} {r['max_pole_magnitude']:18.4g} "
+                  f"{'-':>11} {'-':>7} {'-':>7} {'-':>22}")
             continue
-        print(f"  {name:<9} {str(r['stable']):<7} {r['max_pole_magnitude']:7.4f} "
-              f"{d['alpha']:11.3f} {_fmt(d['gm_db'], '11.1f')} {d['pm_deg']:12.1f} "
-              f"{r['peak_input_sensitivity']:10.2f}")
+        print(f"  {name:<9} {str(r['stable']):<7} {r['max_pole_magnitude']:18.4f} "
+              f"{d['alpha']:11.3f} {_fmt(d['gm_db'], '7.1f')} {d['pm_deg']:7.1f} "
+              f"{r['peak_input_sensitivity']:22.2f}")
     print("  linear closed-loop unit reference steps")
-    print(f"  {'plant':<9} {'axis':<6} {'signal':<8} {'overshoot %':>12} {'rise s':>7} "
-          f"{'settle 2% s':>12} {'ss error':>9} {'peak |U| per unit':>18}")
+    print(f"  {'plant':<9} {'axis':<6} {'signal':<8} {'overshoot_pct':>13} {'rise_time_s':>11} "
+          f"{'settling_time_s':>15} {'steady_state_error':>18} {'peak_command':>12}")
     for name, r in report["plants"].items():
         if name in unstable:
             print(f"  {name:<9} {'all':<6} - (the closed loop is unstable: its steps grow "
                   "without end)")
             continue
         for axis, s in r["step"].items():
-            print(f"  {name:<9} {axis:<6} {s['signal']:<8} {_fmt(s['overshoot_pct'], '12.1f')} "
-                  f"{_fmt(s['rise_time_s'], '7.2f')} {_fmt(s['settling_time_s'], '12.2f')} "
-                  f"{s['steady_state_error']:9.1e} {s['peak_command']:18.4g}")
+            print(f"  {name:<9} {axis:<6} {s['signal']:<8} "
+                  f"{_fmt(s['overshoot_pct'], '13.1f')} {_fmt(s['rise_time_s'], '11.2f')} "
+                  f"{_fmt(s['settling_time_s'], '15.2f')} {s['steady_state_error']:18.1e} "
+                  f"{s['peak_command']:12.4g}")
 
 
 def print_spin_table(spin: dict) -> None:
@@ -172,13 +221,14 @@ def print_spin_table(spin: dict) -> None:
                 print(f"  UNSTABLE on the {name} plant at {e['roll_rate_deg_s']:g} deg/s "
                       f"({'with' if e['resolver_lead'] else 'without'} the lead): a closed-"
                       f"loop pole of magnitude {e['max_pole_magnitude']:.4g} > 1; no margins")
-    print(f"  {'plant':<9} {'roll_rate_deg_s':>15} {'lead':<5} {'stable':<6} {'max|z|':>7} "
-          f"{'disk alpha':>10} {'gm_db':>6} {'pm_deg':>6} {'asymmetry':>9}")
+    print(f"  {'plant':<9} {'roll_rate_deg_s':>15} {'lead':<5} {'stable':<6} "
+          f"{'max_pole_magnitude':>18} {'disk alpha':>10} {'gm_db':>6} {'pm_deg':>6} "
+          f"{'asymmetry':>9}")
     for name, entries in spin["plants"].items():
         for e in entries:
             d = e["disk"] if e["stable"] else dict.fromkeys(("alpha", "gm_db", "pm_deg"))
             print(f"  {name:<9} {e['roll_rate_deg_s']:15g} {str(e['resolver_lead']):<5} "
-                  f"{str(e['stable']):<6} {e['max_pole_magnitude']:7.4f} "
+                  f"{str(e['stable']):<6} {e['max_pole_magnitude']:18.4f} "
                   f"{_fmt(d['alpha'], '10.3f')} {_fmt(d['gm_db'], '6.1f')} "
                   f"{_fmt(d['pm_deg'], '6.1f')} {e['asymmetry']:9.2e}")
     print(f"  {'plant':<9} {'roll_rate_deg_s':>15} {'lead':<5} {'loop':<5} {'pm_deg':>7} "
@@ -196,22 +246,45 @@ def print_spin_table(spin: dict) -> None:
                       f"{_fmt(m['dm_ms'], '6.0f')}")
 
 
+def print_floquet_table(entries: list[dict]) -> None:
+    """The "floquet" section: per roll rate the largest multiplier of the nonlinear rig's
+    sampled closed loop over one roll period, named as design.json names them."""
+    print("  Floquet multipliers of the closed loop on the nonlinear rig (fin zero errors "
+          "as given), over one roll period")
+    print(f"  {'roll_rate_deg_s':>15} {'period_samples':>14} {'largest_magnitude':>17} "
+          f"{'step_error_estimate':>19} {'time_constant_s':>15} {'stable':<6}")
+    for e in entries:
+        if "skipped" in e:
+            print(f"  {e['roll_rate_deg_s']:15g} - ({e['skipped']})")
+            continue
+        print(f"  {e['roll_rate_deg_s']:15g} {e['period_samples']:14d} "
+              f"{e['largest_magnitude']:17.4f} {_fmt(e['step_error_estimate'], '19.1e')} "
+              f"{_fmt(e['time_constant_s'], '15.3f')} {str(e['stable']):<6}")
+
+
 def run(args) -> int:
     """Run the command for parsed arguments; returns the exit code (errors propagate as
     the project's error kinds)."""
     rates = None if args.spin is None else spin_rates(args.spin)
+    bias = None if args.fin_zero_errors is None else fin_zero_errors(args.fin_zero_errors)
+    if bias is not None and rates is None:
+        raise UserError("--fin-zero-errors needs --spin RATE[,RATE...]: the Floquet "
+                        "multipliers are those of a spinning loop")
     args.controller = str(find_input(args.controller, "controllers"))
     out = (OutputFolder(args.out, "design", inputs=[args.controller],
                         settings={"preset": args.preset, "plant": args.plant,
-                                  "spin": args.spin})
+                                  "spin": args.spin,
+                                  "fin_zero_errors": args.fin_zero_errors})
            if args.out else None)  # checked before the design's work
-    report = design_report(args.controller, args.preset, args.plant, rates)
+    report = design_report(args.controller, args.preset, args.plant, rates, bias)
     if args.json:
         print(jsonio.dumps(report))
     else:
         print_table(report)
         if "spin" in report:
             print_spin_table(report["spin"])
+        if "floquet" in report:
+            print_floquet_table(report["floquet"])
     if out is not None:
         from finrocket_sim.report import control_plots  # matplotlib: only with --out
 

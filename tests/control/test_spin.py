@@ -152,6 +152,29 @@ def test_bad_spin_values_are_one_line_exit_2(capsys, spin_arg, match):
     assert re.search(match, lines[0]) and "36000 deg/s" in lines[0], lines[0]
 
 
+@pytest.mark.parametrize(("extra", "match"), [
+    (("--spin", "720", "--fin-zero-errors", "1,-1,-1"), r"four fin zero errors"),
+    (("--spin", "720", "--fin-zero-errors", "1,-1,x,1"), r"not numbers"),
+    (("--spin", "720", "--fin-zero-errors", "1,-1,-1,11"), r"from -10 to 10"),
+    (("--spin", "720", "--fin-zero-errors", "1,-1,-1,nan"), r"from -10 to 10"),
+    (("--fin-zero-errors", "1,-1,-1,1"), r"needs --spin")])
+def test_bad_fin_zero_errors_are_one_line_exit_2(capsys, extra, match):
+    code, _, err = _cli(capsys, "design", "lqr", "--plant", "analytic", *extra)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "Traceback" not in err, err
+    assert re.search(match, lines[0]), lines[0]
+
+
+def test_a_rate_whose_roll_period_is_no_whole_number_of_samples_has_no_floquet(capsys):
+    # 700 deg/s at 100 Hz: a roll period of 51.43 samples, so no sampled period map; 0 deg/s
+    # is not periodic at all. Both are said, not flown (no rig is built: quick).
+    code, out, _ = _cli(capsys, "design", "lqr", "--plant", "analytic", "--spin", "0,700",
+                        "--fin-zero-errors", "1,-1,-1,1", "--json")
+    floquet = json.loads(out)["floquet"]
+    assert code == 0 and [e["roll_rate_deg_s"] for e in floquet] == [pytest.approx(700.0)]
+    assert "skipped" in floquet[0] and "whole number" in floquet[0]["skipped"]
+
+
 def brute_force_disk_alpha(loop, w: np.ndarray, n_radius: int = 800,
                            n_angle: int = 720) -> float:
     """The balanced disk margin of a 2 x 2 loop by brute force, independent of the mu bound:
