@@ -260,37 +260,45 @@ def main() -> None:
     if a.json:
         print(json.dumps(r, indent=2))
         return
-    print(f"engine threads {r['nthread']}, {r['cpu_count']} CPUs, load average "
-          f"{r['loadavg_start'][0]:.2f} -> {r['loadavg_end'][0]:.2f}; every ratio is to the "
-          "baselines measured just before and after it, per wall second / per CPU second")
+    print("\n".join(report(r, a.runs)))
+
+
+def report(r: dict, runs: list[int]) -> list[str]:
+    """The figures as printed lines."""
+    lines = []
+    lines.append(f"engine threads {r['nthread']}, {r['cpu_count']} CPUs, load average "
+                 f"{r['loadavg_start'][0]:.2f} -> {r['loadavg_end'][0]:.2f}; every ratio is to the "
+                 "baselines measured just before and after it, per wall second / per CPU second")
     o = r["own_models"]
-    print(f"64 simulations with a model each, engine alone: {o['over_wall']:.2f} / "
-          f"{o['over_cpu']:.2f} x bench's batch")
+    lines.append(f"64 simulations with a model each, engine alone: {o['over_wall']:.2f} / "
+                 f"{o['over_cpu']:.2f} x bench's batch")
     for name in ("lqr", "sil"):
         for key, what in (("single", "inside the engine"), ("single_per_sample",
-                                                             "sample by sample")):
+                                                                    "sample by sample")):
             x = r.get(f"{name}_{key}")
             if x is None:
                 continue
-            print(f"[{name}] single closed-loop run ({r['single_steps']} steps), {what}: "
-                  f"{x['steps_per_s']:,.0f} steps/s = {x['over_wall']:.2f} / "
-                  f"{x['over_cpu']:.2f} x the bare engine (target >= 0.85)")
-        for n in a.runs:
+            lines.append(f"[{name}] single closed-loop run ({r['single_steps']} steps), {what}: "
+                         f"{x['steps_per_s']:,.0f} steps/s = {x['over_wall']:.2f} / "
+                         f"{x['over_cpu']:.2f} x the bare engine (target >= 0.85)")
+        for n in runs:
             for suffix, what in (("", "inside the engine"), ("_per_sample", "sample by sample")):
                 c = r.get(f"{name}_chunk{n}{suffix}")
                 if c is None:
                     continue
-                print(f"[{name}] closed-loop chunk of {n}, {what}: {c['steps_per_s']:,.0f} "
-                      f"steps/s = {c['over_wall']:.2f} / {c['over_cpu']:.2f} x bench's batch "
-                      f"(target >= 0.9), {c['wall_s']:.1f} s ({c['compile_s']:.1f} s of model "
-                      "compiles)")
-        ps = r.get(f"{name}_chunk{a.runs[0]}_per_sample")
-        for n in a.runs if ps else ():
+                lines.append(
+                    f"[{name}] closed-loop chunk of {n}, {what}: {c['steps_per_s']:,.0f} "
+                    f"steps/s = {c['over_wall']:.2f} / {c['over_cpu']:.2f} x bench's batch "
+                    f"(target >= 0.9), {c['wall_s']:.1f} s ({c['compile_s']:.1f} s of model "
+                    "compiles)")
+        ps = r.get(f"{name}_chunk{runs[0]}_per_sample") or {}
+        for n in runs if "engine_steps_per_cpu_s" in ps else ():
             c, bare = r.get(f"{name}_chunk{n}"), ps["engine_steps_per_cpu_s"]
-            print(f"[{name}] chunk of {n} inside the engine, per CPU second: "
-                  f"{c['steps_per_cpu_s'] / bare:.2f} x the bare engine's calls stepping the "
-                  f"same flown steps (the per-sample chunk's); its own engine calls "
-                  f"{c['engine_steps_per_cpu_s'] / bare:.2f} x")
+            lines.append(f"[{name}] chunk of {n} inside the engine, per CPU second: "
+                         f"{c['steps_per_cpu_s'] / bare:.2f} x the bare engine's calls "
+                         f"stepping the same flown steps (the per-sample chunk's); its own "
+                         f"engine calls {c['engine_steps_per_cpu_s'] / bare:.2f} x")
+    return lines
 
 
 if __name__ == "__main__":

@@ -17,7 +17,13 @@ Sections (each with the load average, os.getloadavg, before and after it):
 - ``startup``: wall time of ``python -m finrocket_sim --help``, ``... params``,
   ``... analyze --json`` and ``... linearize --config rig --json`` next to ``python -c
   pass``, ``import numpy`` and ``import control`` (median of 3 fresh processes,
-  benchmarks/bench_startup.py).
+  benchmarks/bench_startup.py);
+- ``engine_loop``: the closed loop inside the engine, a single run and chunks of 64 and
+  1024 runs (64 with --quick), with the shipped LQR and, where build/sil holds it, the
+  compiled one, against the engine's own rates bracketing each case
+  (benchmarks/bench_engine_loop.py; targets >= 0.85 and >= 0.9);
+- ``sweep_wall``: where a 64-run closed-loop sweep's wall and CPU time go, as a user runs
+  it, with --previous the plots beside that commit's (benchmarks/bench_sweep_wall.py).
 
 --previous REF also measures that commit's drive loop and render_video.
 """
@@ -32,9 +38,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import bench_engine_loop  # noqa: E402
 import bench_rig_loop  # noqa: E402
 import bench_sim  # noqa: E402
 import bench_startup  # noqa: E402
+import bench_sweep_wall  # noqa: E402
 import bench_video  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -64,6 +72,18 @@ def main(argv: list[str] | None = None) -> dict:
     if "video" not in skip:
         out["video"] = bench_video.run(3.0 if a.quick else 10.0, 30.0, 640, 480, a.previous)
         print("\n".join(bench_video.report(out["video"])), flush=True)
+    if "engine_loop" not in skip:
+        sil = REPO / "controllers" / "lqr_sil.yaml"
+        built = (REPO / "build" / "sil" / "liblqr_fc.so").is_file()
+        runs = [64] if a.quick else [64, 1024]
+        out["engine_loop"] = bench_engine_loop.bench(
+            runs, 1 if a.quick else 2, min(2, os.cpu_count() or 1),
+            str(sil) if built else None, large_repeats=1)
+        print("\n".join(bench_engine_loop.report(out["engine_loop"], runs)), flush=True)
+    if "sweep_wall" not in skip:
+        out["sweep_wall"] = bench_sweep_wall.run(64, 1 if a.quick else 2,
+                                                 a.previous)
+        print("\n".join(bench_sweep_wall.report(out["sweep_wall"])), flush=True)
     out["loadavg_end"] = os.getloadavg()
     Path(a.out).write_text(json.dumps(out, indent=2) + "\n")
     print(f"wrote {a.out}")
