@@ -113,8 +113,10 @@ def before_pages(work: Path, pages: dict[str, Path], package: Path) -> dict[str,
         target = copy / folder.relative_to(out)
         if not target.is_dir():
             shutil.copytree(folder, target, ignore=shutil.ignore_patterns("chunks"))
+    # from the copy's folder: the checkout's own package (the current folder first on the
+    # path, or its editable install) must not stand in for it
     r = subprocess.run([*CLI, "report", str(copy)], capture_output=True, text=True,
-                       env={**os.environ, "PYTHONPATH": str(package)})
+                       cwd=package, env={**os.environ, "PYTHONPATH": str(package)})
     if r.returncode != 0:
         sys.exit(f"bench_report: report with {package} failed:\n{r.stderr}")
     return {f"{name} [before]": copy / path.parent.relative_to(out) / path.name
@@ -186,8 +188,14 @@ def main() -> None:
     work = args.work or Path(tempfile.mkdtemp(prefix="bench_report-"))
     work.mkdir(parents=True, exist_ok=True)
     pages = make_outputs(work.resolve(), args.runs)
-    if args.before is not None:
-        pages.update(before_pages(work.resolve(), pages, args.before.resolve()))
+    if args.before is not None:  # each page beside its other version, in turn
+        before = before_pages(work.resolve(), pages, args.before.resolve())
+        ordered = {}
+        for name, path in pages.items():
+            ordered[name] = path
+            if f"{name} [before]" in before:
+                ordered[f"{name} [before]"] = before[f"{name} [before]"]
+        pages = ordered
     measure(pages, args.repeat)
 
 

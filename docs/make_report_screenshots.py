@@ -6,9 +6,10 @@
 Without --from, the outputs are made first in a temporary folder by the real commands
 (the paper's pitch run on both backends and its comparison, the paper table, a 64-run
 robustness sweep, the LQR design, the quick envelope, the paper consistency check, the
-linearization, the analysis: a few minutes); with --from, the pages of an existing output
-tree (after `make paper`, say) are shot. `finrocket-sim report` (re)builds the pages and
-the index first. Needs Debian's chromium and the playwright package.
+linearization, the analysis, a two-case regression check: a few minutes); with --from,
+the pages of an existing output tree (after `make paper`, say) are shot. `finrocket-sim
+report` (re)builds the pages and the index first. Needs Debian's chromium and the playwright
+package.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ PAGES = [
     ("identify", "identify/paper", ["identify", "--paper"]),
     ("linearize", "linearize/paper-rig", ["linearize", "--config", "rig"]),
     ("analyze", "analyze/paper", ["analyze", "--preset", "paper"]),
+    ("regress", "regress/lqr", ["regress", "--only", "lqr_pitch_step,paper_pitch_step",
+                                "--out", "out/regress/lqr"]),
 ]
 
 

@@ -57,7 +57,8 @@ video{max-width:100%}
 code,pre{font:12px ui-monospace,Menlo,Consolas,monospace;background:#f0f0f4;padding:1px 4px}
 pre{padding:6px;overflow-x:auto;white-space:pre-wrap}
 .note{color:#555}.bad{color:#a01010;font-weight:600}.good{color:#106010;font-weight:600}
-.scroll{max-height:560px;overflow:auto;border:1px solid #e0e0e8}
+.scroll{max-height:560px;overflow:auto;border:1px solid #e0e0e8;content-visibility:auto;
+contain-intrinsic-size:auto 560px}
 """
 
 # The page's script. The tables sort on a header click from the start (`start`, run by
