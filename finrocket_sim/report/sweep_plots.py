@@ -6,8 +6,9 @@ closed loop inside the engine"): Agg figures without pyplot's state, one artist 
 histogram (its outline filled, `Axes.stairs`, the same area as one bar per bin), the
 scatter's panels sharing the metric's axis (the same data, so the same limits: its tick
 labels drawn once per row), margins fixed in inches instead of `tight_layout` (which lays
-every text out once more to measure it), and the rank correlation in numpy (scipy.stats
-is 1.4 s of CPU to import, more than its figure costs); each file one figure, at dpi 110.
+every text out once more to measure it), and the rank correlation in numpy (scipy.stats,
+where nothing else has imported it, is 1.4 s of CPU to import); each file one figure, at
+dpi 110.
 """
 
 from __future__ import annotations
