@@ -31,6 +31,11 @@ the repeats is kept; the load average is printed):
 
 Each rate is printed over its baseline; the targets: >= 0.9 of the batch rate for a chunk,
 >= 0.85 of the single-run rate for a single run.
+
+BLAS runs on one thread unless OPENBLAS_NUM_THREADS says otherwise: OpenBLAS's workers
+spin for a while after a call, and after the LQR's design (when a scenario loads, outside
+the timed block) that spin counted as up to half a single run's CPU seconds on the quiet
+machine. The runs' bits do not depend on it (docs/loop.md).
 """
 
 from __future__ import annotations
@@ -43,16 +48,18 @@ import sys
 import time
 from pathlib import Path
 
-import mujoco
-import numpy as np
-from mujoco import batch as mj_batch
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: see the docstring
 
-from finrocket_sim.nonlinear import batch as batch_module
-from finrocket_sim.nonlinear.model import build_model
-from finrocket_sim.params import load_preset
-from finrocket_sim.runs.closed_loop import fly_scenario
-from finrocket_sim.runs.scenario import load_scenario
-from finrocket_sim.runs.sweep import load_sweep, run_chunk
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from mujoco import batch as mj_batch  # noqa: E402
+
+from finrocket_sim.nonlinear import batch as batch_module  # noqa: E402
+from finrocket_sim.nonlinear.model import build_model  # noqa: E402
+from finrocket_sim.params import load_preset  # noqa: E402
+from finrocket_sim.runs.closed_loop import fly_scenario  # noqa: E402
+from finrocket_sim.runs.scenario import load_scenario  # noqa: E402
+from finrocket_sim.runs.sweep import load_sweep, run_chunk  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ROOT / "sweeps" / "lqr_pitch_robustness.yaml"
@@ -208,6 +215,7 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None,
     steps = int(round(sc.duration / p.simulation.timestep))
     base = Baseline(nthread, steps)
     out: dict = {"nthread": nthread, "cpu_count": os.cpu_count(), "single_steps": steps,
+                 "openblas_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
                  "loadavg_start": os.getloadavg()}
     own, (batch, _) = base.around(lambda: _own_models(64, steps, nthread))
     out["own_models"] = _over(own, batch)
