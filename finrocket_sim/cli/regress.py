@@ -86,20 +86,18 @@ def run(args) -> int:
             jsonio.write_json(out.file("summary.json"),
                               R.summary(path, baseline, now, drifts, cases, timing))
         return _verdict(R, path, baseline, drifts, cases, elapsed, out)
-    now, _, elapsed = _suite(R, args.scenarios, only, progress)
-    if args.update:
-        keep = None
-        if only and path.is_file():
-            try:
-                keep = {k: v for k, v in R.load_baselines(path).items()
-                        if k.split("/")[0] not in cases}
-            except R.BaselineError as exc:  # never drop the other cases silently
-                raise UserError(f"{exc}; --update --only would lose the other cases: fix "
-                                "the file, or delete it and run --update without --only") \
-                    from None
-        R.write_baselines(path, now, merge_into=keep)
-        print(f"regress: wrote {len(now)} metrics of {len(cases)} case(s) to {path} "
-              f"({elapsed:.1f} s)")
+    now, _, elapsed = _suite(R, args.scenarios, only, progress)  # --update
+    keep = None
+    if only and path.is_file():
+        try:
+            keep = {k: v for k, v in R.load_baselines(path).items()
+                    if k.split("/")[0] not in cases}
+        except R.BaselineError as exc:  # never drop the other cases silently
+            raise UserError(f"{exc}; --update --only would lose the other cases: fix "
+                            "the file, or delete it and run --update without --only") from None
+    R.write_baselines(path, now, merge_into=keep)
+    print(f"regress: wrote {len(now)} metrics of {len(cases)} case(s) to {path} "
+          f"({elapsed:.1f} s)")
     return 0
 
 
