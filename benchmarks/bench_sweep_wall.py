@@ -16,8 +16,9 @@ from its resource usage: what the shared machine's other users do not add to):
   inside the engine's calls (`mujoco.batch.Batch.rollout` and ``forward``) summed: what
   the simulation itself costs, the rest of the chunk being its Python (sampling, model
   compiles, the record read-out, figures);
-- ``plots``: `sweep_figures` alone in a fresh process on the sweep's own folder, imports
-  included, less a fresh process that only loads the sweep (the baseline): this tree's
+- ``plots``: `sweep_figures` alone in a fresh process on the sweep's own folder, less a
+  fresh process that only loads the sweep (the baseline; loading it imports python-control
+  and with it matplotlib): this tree's
   and, with ``--previous REF``, that commit's finrocket_sim/report/sweep_plots.py (taken
   with ``git show``) in the same rounds, on the same folder.
 """
@@ -155,7 +156,7 @@ def report(b: dict) -> list[str]:
                  f"sampling, the files, the report page): {n[1] - b['startup'][1] - cc:.1f} "
                  "CPU s")
     p = wc("plots", "plots_base")
-    lines.append(f"  plots alone (fresh process, imports included, less loading the sweep): "
+    lines.append(f"  plots alone (fresh process, less one loading the sweep): "
                  f"{p[0]:.1f} / {p[1]:.1f}; the simulation they show (engine) {eng:.1f} s wall,"
                  f" chunk CPU {cc:.1f}")
     if "plots_previous" in b:
