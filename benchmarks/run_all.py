@@ -21,7 +21,9 @@ Sections (each with the load average, os.getloadavg, before and after it):
 - ``engine_loop``: the closed loop inside the engine, a single run and chunks of 64 and
   1024 runs (64 with --quick), with the shipped LQR and, where build/sil holds it, the
   compiled one, against the engine's own rates bracketing each case
-  (benchmarks/bench_engine_loop.py; targets >= 0.85 and >= 0.9);
+  (benchmarks/bench_engine_loop.py; targets >= 0.85 and >= 0.9; BLAS on as many threads
+  as this process has, since numpy is loaded before it: run it alone, or this with
+  OPENBLAS_NUM_THREADS=1, for its one-thread default);
 - ``sweep_wall``: where a 64-run closed-loop sweep's wall and CPU time go, as a user runs
   it, with --previous the plots beside that commit's (benchmarks/bench_sweep_wall.py).
 
