@@ -1,4 +1,4 @@
-"""The sweep plots' rank correlation is scipy's, and the plots are written."""
+"""The sweep plots' rank correlation is scipy's spearmanr (the plots: tests/runs/test_sweep.py)."""
 
 import numpy as np
 import pytest
