@@ -81,3 +81,17 @@ def value_at(folder: Path, key: str):
         part = part.replace("~1", "/").replace("~0", "~")
         node = node[int(part)] if isinstance(node, list) else node[part]
     return node
+
+
+def assert_cells_show_files(folder: Path, cells, least: int) -> list:
+    """Every number cell ``(data-key, exact value, shown text)`` that names a file's value
+    holds that value exactly (a missing value is shown as "-"); at least `least` of them."""
+    cells = [c for c in cells if "#" in c[0]]
+    assert len(cells) >= least
+    for key, exact, shown in cells:
+        value = value_at(folder, key)
+        if value is None:
+            assert exact is None and shown == "-", key
+        else:
+            assert exact is not None and float(exact) == value, key
+    return cells

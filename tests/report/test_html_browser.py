@@ -19,7 +19,7 @@ import pytest
 
 from finrocket_sim.cli.entry import main
 from finrocket_sim.report.html import INDEX, REPORT
-from tests.report.html_pages import REPO, make_outputs, value_at
+from tests.report.html_pages import REPO, assert_cells_show_files, make_outputs, value_at
 from tests.rig.test_rig_drive import ROBUST_ARGS, EmulatorThread
 
 pytestmark = pytest.mark.slow
@@ -160,14 +160,7 @@ def test_a_page_opens_clean_and_shows_the_files_numbers(browser, out, tmp_path, 
         video = value_at(folder, "summary.json#/video")
         made = "error" not in video
         assert page.evaluate("document.querySelectorAll('video').length") == int(made)
-    cells = [c for c in _dom_numbers(page) if "#" in c[0]]
-    assert len(cells) >= least
-    for key, exact, shown in cells:
-        value = value_at(folder, key)
-        if value is None:
-            assert exact is None and shown == "-", key
-        else:
-            assert float(exact) == value, key
+    assert_cells_show_files(folder, _dom_numbers(page), least)
     page.close()
 
 

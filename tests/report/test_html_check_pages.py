@@ -13,7 +13,7 @@ import pytest
 from finrocket_sim.cli.entry import main
 from finrocket_sim.report.html import REPORT
 from finrocket_sim.runs import regress as R
-from tests.report.html_pages import REPO, page_cells, value_at
+from tests.report.html_pages import REPO, assert_cells_show_files, page_cells
 
 CASE = "pitch_step_30deg"  # one ideal 13 s case, about a second
 DRIFTED = f"{CASE}/nonlinear/pitch/steady_state"
@@ -40,15 +40,7 @@ def check(tmp_path_factory):
 
 
 def _same_numbers(folder, least):
-    cells = [c for c in page_cells(folder / REPORT) if "#" in c[0]]
-    assert len(cells) >= least
-    for key, exact, shown in cells:
-        value = value_at(folder, key)
-        if value is None:
-            assert exact is None and shown == "-", key
-        else:
-            assert exact is not None and float(exact) == value, key
-    return cells
+    return assert_cells_show_files(folder, page_cells(folder / REPORT), least)
 
 
 def test_the_check_page_lists_the_drifted_metric_first_with_its_baseline(check):

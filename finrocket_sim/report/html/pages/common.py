@@ -15,7 +15,7 @@ from finrocket_sim.report.html.document import Page, cell, fmt, link_cell, numbe
 from finrocket_sim.report.html.series import decimate
 
 __all__ = ["REPORT", "code_cell", "final_of", "figure_grid", "files_page", "files_section",
-           "inputs_section", "json_rows", "json_section", "plot_layout", "read_json",
+           "inputs_section", "json_rows", "json_section", "page_json", "plot_layout", "read_json",
            "trace_line"]
 
 
@@ -37,6 +37,14 @@ def read_json(path: Path):
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
+
+
+def page_json(page: Page, folder: Path, name: str):
+    """The output's JSON file `name`, or None with a line on the page saying it is missing."""
+    data = read_json(folder / name)
+    if data is None:
+        page.text(f"{name} is missing or unreadable.", "bad")
+    return data
 
 
 # -- pieces every page has ---------------------------------------------------------------

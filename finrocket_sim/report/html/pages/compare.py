@@ -9,7 +9,13 @@ from pathlib import Path
 
 from finrocket_sim.core.outputs import sha256_of
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
-from finrocket_sim.report.html.pages.common import figure_grid, plot_layout, read_json, trace_line
+from finrocket_sim.report.html.pages.common import (
+    figure_grid,
+    page_json,
+    plot_layout,
+    read_json,
+    trace_line,
+)
 from finrocket_sim.report.html.series import read_columns
 
 __all__ = ["compare_page", "verdict_compare", "verdict_paper"]
@@ -42,9 +48,8 @@ TABLE_ROWS = (("Yhat_p", "model peak Ŷp"), ("Y_p", "reference peak Yp"),
 
 
 def compare_page(page: Page, folder: Path, man: dict | None) -> None:
-    t = read_json(folder / "table.json")
+    t = page_json(page, folder, "table.json")
     if t is None:
-        page.text("table.json is missing or unreadable.", "bad")
         return
     ref = t["reference"]
     page.section("Table 1", "table1")

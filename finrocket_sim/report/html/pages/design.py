@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
-from finrocket_sim.report.html.pages.common import figure_grid, plot_layout, read_json
+from finrocket_sim.report.html.pages.common import figure_grid, page_json, plot_layout, read_json
 from finrocket_sim.report.html.pages.spin import spin_section
 
 __all__ = ["MARGINS", "design_page", "verdict_design"]
@@ -35,9 +35,8 @@ MARGINS = (("pm_deg", "phase margin [deg]"), ("wc_rad_s", "crossover [rad/s]"),
 
 
 def design_page(page: Page, folder: Path, man: dict | None) -> None:
-    d = read_json(folder / "design.json")
+    d = page_json(page, folder, "design.json")
     if d is None:
-        page.text("design.json is missing or unreadable.", "bad")
         return
     page.section("Margins per loop", "margins")
     rows = []

@@ -7,7 +7,7 @@ import html
 from pathlib import Path
 
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
-from finrocket_sim.report.html.pages.common import figure_grid, plot_layout, read_json
+from finrocket_sim.report.html.pages.common import figure_grid, page_json, plot_layout, read_json
 
 __all__ = ["envelope_page", "verdict_envelope"]
 
@@ -24,9 +24,8 @@ def verdict_envelope(folder: Path) -> str:
 
 
 def envelope_page(page: Page, folder: Path, man: dict | None) -> None:
-    env = read_json(folder / "envelope.json")
+    env = page_json(page, folder, "envelope.json")
     if env is None:
-        page.text("envelope.json is missing or unreadable.", "bad")
         return
     page.section("NRMSE fit of linear against nonlinear over the grid", "heatmaps")
     page.text(env.get("score", ""), "note")

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from finrocket_sim.report.html.document import Page, cell, number_cell, pointer
-from finrocket_sim.report.html.pages.common import read_json
+from finrocket_sim.report.html.pages.common import page_json, read_json
 
 __all__ = ["regress_page", "verdict_regress"]
 
@@ -54,9 +54,8 @@ HEAD = ["metric", "baseline", "now", "now - baseline", "rtol", "atol", "class", 
 
 
 def regress_page(page: Page, folder: Path, man: dict | None) -> None:
-    s = read_json(folder / "summary.json")
+    s = page_json(page, folder, "summary.json")
     if s is None:
-        page.text("summary.json is missing or unreadable.", "bad")
         return
     metrics = s.get("metrics", {})
     page.section("The check", "check")

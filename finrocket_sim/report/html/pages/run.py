@@ -14,6 +14,7 @@ from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, poi
 from finrocket_sim.report.html.pages.common import (
     final_of,
     json_rows,
+    page_json,
     plot_layout,
     read_json,
     trace_line,
@@ -63,9 +64,8 @@ def verdict_run(folder: Path) -> str:
 
 
 def run_page(page: Page, folder: Path, man: dict | None) -> None:
-    s = read_json(folder / "summary.json")
+    s = page_json(page, folder, "summary.json")
     if s is None:
-        page.text("summary.json is missing or unreadable.", "bad")
         return
     page.section("The run", "run")
     facts = [("scenario", s.get("scenario")), ("preset", s.get("preset")),

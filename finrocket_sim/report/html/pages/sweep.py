@@ -8,7 +8,7 @@ import shlex
 from pathlib import Path
 
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
-from finrocket_sim.report.html.pages.common import figure_grid, plot_layout, read_json
+from finrocket_sim.report.html.pages.common import figure_grid, page_json, plot_layout, read_json
 from finrocket_sim.report.html.series import read_columns
 
 __all__ = ["sweep_page", "verdict_sweep"]
@@ -24,9 +24,8 @@ def verdict_sweep(folder: Path) -> str:
 
 
 def sweep_page(page: Page, folder: Path, man: dict | None) -> None:
-    s = read_json(folder / "summary.json")
+    s = page_json(page, folder, "summary.json")
     if s is None:
-        page.text("summary.json is missing or unreadable.", "bad")
         return
     page.section("The sweep", "sweep")
     facts = ["runs", "diverged", "wall_s", "runs_per_s", "steps_per_s", "where"]
