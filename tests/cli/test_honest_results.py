@@ -95,5 +95,6 @@ def test_design_of_an_unstable_loop_says_so_first_and_shows_no_margins(tmp_path,
     table = "\n".join(lines[2:])
     assert "- (closed loop unstable)" in table
     assert not re.search(r"analytic\s+pitch\s+-?\d", table)  # no per-loop figures
-    assert all(len(tok) < 20 for tok in table.split())  # no 200-digit numbers
+    numbers = re.findall(r"[-+]?\d[\d.eE+-]*", table)
+    assert numbers and all(len(n) < 20 for n in numbers)  # no 200-digit numbers
 
