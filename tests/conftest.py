@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import resource
+import time
 
 import pytest
 import yaml
@@ -53,3 +55,46 @@ def write_preset(tmp_path):
         return path
 
     return _write
+
+
+# -- what a bad input or a fault may cost ------------------------------------------------
+#: a refusal or a fault ends the command well before this; the bound is the one the
+#: project promises for every class of bad input (docs/reliability.md), far above the
+#: seconds these cases take, so load on the machine cannot reach it
+TRUST_WALL_S = 60.0
+TRUST_PEAK_BYTES = 1.5e9
+
+
+def _peak_rss_bytes() -> int:
+    """This process's resident high-water mark (Linux /proc; 0 elsewhere)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 0
+
+
+@pytest.fixture
+def within_trust_bounds():
+    """The case ends within TRUST_WALL_S and neither this process nor a command it started
+    passes TRUST_PEAK_BYTES while it runs. The high-water mark is reset first (writing 5 to
+    /proc/self/clear_refs), so it is this case's peak; where it cannot be reset the
+    process's whole-life peak stands in, which can only be larger."""
+    try:
+        with open("/proc/self/clear_refs", "w", encoding="ascii") as f:
+            f.write("5")
+    except OSError:
+        pass
+    children_before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    t0 = time.monotonic()
+    yield
+    wall = time.monotonic() - t0
+    assert wall < TRUST_WALL_S, f"{wall:.1f} s"
+    assert _peak_rss_bytes() < TRUST_PEAK_BYTES, _peak_rss_bytes()
+    # the largest child waited for: counted only when one of this case's children raised it
+    children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    if children > children_before:
+        assert children * 1024 < TRUST_PEAK_BYTES, children * 1024

@@ -8,11 +8,15 @@ import json
 import re
 from pathlib import Path
 
+import pytest
 import yaml
 
 from finrocket_sim.cli import main
 from finrocket_sim.runs.runner import TILT_BOUND_DEG
 from tests.cli.messages import one_message
+
+# each case within the time and memory every bad input or fault may take
+pytestmark = pytest.mark.usefixtures("within_trust_bounds")
 
 #: positive feedback in pitch (the shipped PID's gains have the other sign) and no fin
 #: limit: the linear model, which has no stops, grows without end

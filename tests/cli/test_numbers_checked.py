@@ -32,6 +32,9 @@ from finrocket_sim.params import load_preset
 from finrocket_sim.runs.scenario import load_scenario
 from tests.cli.messages import one_message
 
+# each case within the time and memory every bad input or fault may take
+pytestmark = pytest.mark.usefixtures("within_trust_bounds")
+
 REPO = Path(__file__).resolve().parents[2]
 #: wall time a refusal may take [s]: well under the 60 s a case may run, with room for a
 #: loaded machine; what the refused inputs asked for (a delay line of 1e9 samples, a grid

@@ -21,6 +21,9 @@ from finrocket_sim.core.errors import describe_os_error
 from finrocket_sim.core.outputs import OutputFolder, staging_file, writer_lock
 from tests.cli.messages import one_message
 
+# each case within the time and memory every bad input or fault may take
+pytestmark = pytest.mark.usefixtures("within_trust_bounds")
+
 REPO = Path(__file__).resolve().parents[2]
 LQR_STEP = REPO / "scenarios" / "lqr_pitch_step.yaml"
 SWEEP = REPO / "sweeps" / "lqr_pitch_robustness.yaml"

@@ -47,6 +47,9 @@ from finrocket_sim.rig.protocol import (
 )
 from finrocket_sim.rig.schedule import paper_step_schedule
 
+# each case within the time and memory every bad input or fault may take
+pytestmark = pytest.mark.usefixtures("within_trust_bounds")
+
 posix_only = pytest.mark.skipif(os.name != "posix", reason="the pty link is POSIX only")
 P = load_preset("paper")
 CODEC = FinrocketCodecV1()
