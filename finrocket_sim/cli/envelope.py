@@ -60,10 +60,12 @@ def run(args) -> int:
 
 def _sweep(args, E, kw: dict, progress, out: Path) -> list[Path]:
     env = E.run_envelope(preset=args.preset, jobs=args.jobs, progress=progress, **kw)
-    print(f"envelope: {env['runs']} runs ({len(env['amplitudes_deg'])} amplitudes x "
-          f"{len(env['speeds_m_s'])} speeds x {len(env['channels'])} channels x "
-          f"{len(env['configs'])} configs, {env['duration_s']:g} s each) in "
-          f"{env['elapsed_s']:.1f} s on the batch engine ({env['jobs']} threads)")
+    # the figures of envelope.json, named by its keys (the findings: its lines as they are)
+    print(f"envelope: {env['runs']} runs ({len(env['amplitudes_deg'])} amplitudes_deg x "
+          f"{len(env['speeds_m_s'])} speeds_m_s x {len(env['channels'])} channels x "
+          f"{len(env['configs'])} configs, duration_s {env['duration_s']:g} each), "
+          f"elapsed_s {env['elapsed_s']:.1f} on the batch engine with jobs {env['jobs']} "
+          "(threads)")
     for line in env["findings"]:
         print(f"  {line}")
     paths = E.write_envelope(env, out)

@@ -13,6 +13,7 @@ A missing or unreadable baseline is a `UserError` (exit 2); a drift is `CheckFai
 
 from __future__ import annotations
 
+import shlex
 import time
 from pathlib import Path
 
@@ -84,8 +85,9 @@ def run(args) -> int:
             now, timing, elapsed = _suite(R, args.scenarios, only, progress)
             drifts = R.compare_metrics(baseline, now, cases=cases)
             jsonio.write_json(out.file("summary.json"),
-                              R.summary(path, baseline, now, drifts, cases, timing))
-        return _verdict(R, path, baseline, drifts, cases, elapsed, out)
+                              R.summary(path, baseline, now, drifts, cases, timing, elapsed))
+        return _verdict(R, path, baseline, drifts, cases, elapsed, out,
+                        _update_hint(R, args.baselines, path))
     now, _, elapsed = _suite(R, args.scenarios, only, progress)  # --update
     keep = None
     if only and path.is_file():
@@ -111,16 +113,29 @@ def _suite(reg, scenarios, only, progress):
     return now, timing, time.perf_counter() - t0
 
 
-def _verdict(reg, path, baseline, drifts, cases, elapsed, out) -> int:
-    """The terminal's verdict of a check (its folder written): 0, or CheckFailed."""
+def _update_hint(reg, baselines, path) -> str:
+    """What to do after a drift that is intended: the --update that rewrites the file just
+    checked; outside a checkout, where the shipped baselines are refused to --update, how
+    to keep a file of one's own instead."""
+    if baselines is None and not reg.in_checkout():
+        return ("the baselines installed with the package stay as shipped (--update "
+                f"refuses them); if the change is intended, {reg.OWN_BASELINES}")
+    cmd = "finrocket-sim regress --update"
+    if baselines is not None:  # else --update would rewrite the default file, not this one
+        cmd += f" --baselines {shlex.quote(str(path))}"
+    return f"if the change is intended, run `{cmd}`"
+
+
+def _verdict(reg, path, baseline, drifts, cases, elapsed, out, hint) -> int:
+    """The terminal's verdict of a check (its folder written): 0, or CheckFailed. Its
+    figures are summary.json's, named by its keys (checked, drifted, elapsed_s)."""
     checked = sum(1 for k in baseline if k.split("/")[0] in cases)
     if drifts:
         print(reg.format_drifts(drifts))
         print(f"wrote {out.final / 'summary.json'}")
-        raise CheckFailed(f"{len(drifts)} of {checked} metrics drifted from {path} "
-                          f"({elapsed:.1f} s); if the change is intended, run "
-                          "`finrocket-sim regress --update`")
+        raise CheckFailed(f"{len(drifts)} of {checked} metrics checked drifted from {path} "
+                          f"(elapsed_s {elapsed:.1f}); {hint}")
     print(f"wrote {out.final / 'summary.json'}")
-    print(f"regress: {checked} metrics of {len(cases)} case(s) within tolerance of {path} "
-          f"({elapsed:.1f} s)")
+    print(f"regress: {checked} metrics checked, of {len(cases)} case(s), within tolerance "
+          f"of {path} (elapsed_s {elapsed:.1f})")
     return 0

@@ -289,13 +289,13 @@ def metric_table(baseline: dict, now: dict, drifts: list[Drift], *,
 
 
 def summary(baseline_path: Path, baseline: dict, now: dict, drifts: list[Drift],
-            cases: list[str], timing: dict) -> dict:
+            cases: list[str], timing: dict, elapsed_s: float | None = None) -> dict:
     """What one check found, as ``summary.json`` of its output folder: the baseline file,
-    the cases and their seconds, the counts, and `metric_table` (drifted metrics first
-    in ``drifted``, by path)."""
+    the cases and their seconds (``elapsed_s``: the suite's in all, as the terminal says
+    it), the counts, and `metric_table` (drifted metrics first in ``drifted``, by path)."""
     table = metric_table(baseline, now, drifts, cases=cases)
     return {"format": SUMMARY_FORMAT, "baselines": str(baseline_path), "cases": cases,
-            "case_seconds": {c: timing.get(c) for c in cases},
+            "case_seconds": {c: timing.get(c) for c in cases}, "elapsed_s": elapsed_s,
             "checked": sum(1 for k in baseline if k.split("/")[0] in cases),
             "compared": len(table), "drifted": [d.path for d in drifts],
             "passed": not drifts, "tolerances": {k: {"rtol": v[0], "atol": v[1], "why": v[2]}
@@ -319,11 +319,12 @@ def _fmt(v) -> str:
 
 
 def format_drifts(drifts: list[Drift]) -> str:
-    """A readable diff: metric path, baseline, now, tolerance, reason."""
+    """A readable diff: metric path, baseline, value now, tolerance, reason (the headings
+    are the keys of a metric in summary.json)."""
     if not drifts:
         return ""
     w = max(len(d.path) for d in drifts)
-    lines = [f"{'metric':<{w}}  {'baseline':>16}  {'now':>16}  tolerance / reason"]
+    lines = [f"{'metric':<{w}}  {'baseline':>16}  {'value':>16}  tolerance; reason"]
     for d in drifts:
         lines.append(f"{d.path:<{w}}  {_fmt(d.baseline):>16}  {_fmt(d.now):>16}  "
                      f"{d.tolerance}; {d.reason}")
