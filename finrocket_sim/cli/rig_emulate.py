@@ -5,8 +5,9 @@ Output: the first line on stdout is the device to open (a pty slave path such as
 ``/dev/pts/7``, or ``udp://127.0.0.1:PORT``), flushed at once; human messages go to
 stderr. On exit (``--duration``, SIGTERM, SIGINT, an injected disconnect) it prints one
 JSON line on stdout, the exit record (`RigEmulator.record`; also written to ``--record
-FILE``), and exits 0; 1 (`CheckFailed`) if the physics diverged or the link failed
-unexpectedly; 2 for a bad option, preset or codec. The pty link is POSIX only.
+FILE``), and exits 0; 130 after SIGINT and 143 after SIGTERM (128 + the signal, as every
+command); 1 (`CheckFailed`) if the physics diverged or the link failed unexpectedly; 2 for
+a bad option, preset or codec. The pty link is POSIX only.
 """
 
 from __future__ import annotations

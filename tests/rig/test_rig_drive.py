@@ -346,6 +346,29 @@ def test_drive_paper_pitch_against_emulator(tmp_path, params, record_property) -
     assert any("start jitter" in s for s in lines)
 
 
+@posix_only
+def test_sigint_stops_the_emulator_after_its_exit_record(tmp_path, params) -> None:
+    """Ctrl-C (SIGINT) on ``rig emulate``: the exit record printed and written to
+    --record, then exit code 130 (SIGTERM's 143: the test above)."""
+    record = tmp_path / "record.json"
+    with emulator_process(tmp_path, "--config", "ideal", "--record", str(record)) as emu:
+        result = drive(
+            paper_step_schedule("pitch", hold_s=0.5),
+            emu.device(),
+            tmp_path / "pitch.csv",
+            params=params,
+            options=DriveOptions(nonlinear_config=None, **ROBUST),
+            out=lambda s: None,
+        )
+        emu.proc.send_signal(signal.SIGINT)
+        rec = emu.stop(wait_s=30)  # it exits by itself: stop() sends no SIGTERM
+    assert result.outcome == "completed"
+    assert emu.returncode == 130 and rec["reason"] == "signal"  # 128 + SIGINT
+    assert json.loads(record.read_text()) == rec
+    assert rec["last_command"]["neutral"] is True
+    assert rec["counts"]["commands_applied"] >= result.rows - 1
+
+
 # ---------------------------------------------------------------------------------------
 # faults
 # ---------------------------------------------------------------------------------------
