@@ -1,6 +1,6 @@
 """Regenerate the table of environment returns in docs/env.md.
 
-    python docs/make_env_table.py [--episodes 20]
+    python docs/make_env_table.py [--episodes N]   (default EPISODES, 20)
 
 Runs `finrocket-sim env TASK --policy P --episodes N --seed 0 --json` for every task and
 shipped policy on the randomised rig, exactly as a user would, and rewrites the table
@@ -24,6 +24,8 @@ DOC = Path(__file__).resolve().parent / "env.md"
 TASKS = ("pitch_track", "attitude_hold", "roll_rate_track")
 POLICIES = ("lqr", "pid", "zero", "random")
 BEGIN, END = "<!-- env-returns:begin -->", "<!-- env-returns:end -->"
+#: episodes per cell of the table in docs/env.md (its test recomputes cells with as many)
+EPISODES = 20
 
 
 def returns(task: str, policy: str, episodes: int) -> dict:
@@ -58,7 +60,7 @@ def table(episodes: int) -> str:
 
 def main_() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--episodes", type=int, default=EPISODES)
     args = ap.parse_args()
     text = DOC.read_text()
     new = f"{BEGIN}\n{table(args.episodes)}\n{END}"
