@@ -182,10 +182,8 @@ def fly_in_engine(plant, controller, timing, *, references: dict, disturbance: n
                   extra: np.ndarray, progress=None):
     """`finrocket_sim.runs.loop.fly` on a rig built for the engine-side loop: the same
     arguments (disturbance (nsim or 1, samples, 4), extra (nsim,) transport delays), the
-    same `LoopRecord`. A run that diverges stops in the engine; its records from then on
-    repeat its last."""
-    from finrocket_sim.runs.loop import LoopRecord  # the loop's own record type
-
+    fields of the same `LoopRecord` (log, controller_fins, diverged, faulted). A run that
+    diverges stops in the engine; its records from then on repeat its last."""
     b = plant.batch
     nsim, cs, ss = plant.nsim, timing.controller_steps, timing.sample_steps
     total, n = timing.total_steps, timing.samples
@@ -257,8 +255,8 @@ def fly_in_engine(plant, controller, timing, *, references: dict, disturbance: n
            "imu_euler": at_sample[:, :, IO["imu_euler"]]}
     controller_fins = written[:, index_of[::cs], IO["controller_fins"]]
     faulted = written[:, :, IO["fault"]].any(axis=(1, 2))
-    return LoopRecord(log=log, controller_fins=controller_fins, diverged=plant.diverged.copy(),
-                      faulted=faulted)
+    return {"log": log, "controller_fins": controller_fins,
+            "diverged": plant.diverged.copy(), "faulted": faulted}
 
 
 def _air_changes(air, n: int) -> np.ndarray:

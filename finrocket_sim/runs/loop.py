@@ -188,8 +188,8 @@ def fly(plant: Plant, controller: Controller, timing: Timing, *, references: dic
     if actuator is None and in_engine(plant, controller, timing, extra):
         from finrocket_sim.runs.engine_loop import fly_in_engine  # the rig's engine-side loop
 
-        return fly_in_engine(plant, controller, timing, references=references,
-                             disturbance=dist, extra=extra, progress=progress)
+        return LoopRecord(**fly_in_engine(plant, controller, timing, references=references,
+                                          disturbance=dist, extra=extra, progress=progress))
     hist = np.empty((nsim, timing.updates + 1, 4))  # controller outputs; [0]: before the first
     hist[:, 0] = plant.held_command()
     rows = np.arange(nsim)[:, None]
