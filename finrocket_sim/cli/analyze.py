@@ -2,6 +2,9 @@
 model next to the paper's numbers; step, Bode and Nyquist plots.
 
     finrocket-sim analyze [--preset paper] [--out out/analyze/<preset>] [--json]
+
+Progress goes to stderr (`finrocket_sim.cli.progress`): the analyses and figures, counted
+from the start.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ import math
 from pathlib import Path
 
 from finrocket_sim.cli.common import add_preset_option, with_examples
+from finrocket_sim.cli.progress import Progress
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.outputs import OutputFolder, default_out
 from finrocket_sim.params import paper
@@ -35,17 +39,29 @@ def _finite_or_none(x):
     return None if x is None or not math.isfinite(x) else float(x)
 
 
-def analyze_report(preset: str) -> dict:
-    """Margins, step information and poles of the paper preset, as a JSON-ready dict."""
+#: the analyses of `analyze_report`, in order (a command counts them for its progress)
+ANALYSES = ("margins", "step_info", "poles")
+#: the figures of `_plots`, after the analyses
+FIGURES = ("step_responses.png", "bode.png", "nyquist.png")
+
+
+def analyze_report(preset: str, done=None) -> dict:
+    """Margins, step information and poles of the paper preset, as a JSON-ready dict;
+    done: called with no argument after each of ANALYSES."""
     # numpy and scipy.linalg: the analysis needs them, building the parser does not
     from finrocket_sim.linear import analysis
     from finrocket_sim.linear.model import linear_model
     from finrocket_sim.params import load_preset
 
+    done = done or (lambda: None)
     p = load_preset(preset)
     model = linear_model(p)
     mg = analysis.channel_margins(model)
+    done()
     steps = analysis.step_information(model)
+    done()
+    poles = analysis.poles(model)
+    done()
     roll_rate_10 = math.degrees(steps["roll"].dc_gain * math.radians(10.0))
     return {
         "preset": p.name,
@@ -60,8 +76,7 @@ def analyze_report(preset: str) -> dict:
         "paper_margins": paper.MARGINS,
         "step_info": {axis: s.__dict__ for axis, s in steps.items()},
         "roll_rate_at_10deg_deg_s": roll_rate_10,
-        "poles": {axis: [[z.real, z.imag] for z in v]
-                  for axis, v in analysis.poles(model).items()},
+        "poles": {axis: [[z.real, z.imag] for z in v] for axis, v in poles.items()},
         "A": model.A.tolist(),
         "B": model.B.tolist(),
         "state_names": list(model.state_names),
@@ -81,21 +96,45 @@ def _table_row(name, ours, theirs, unit):
     return f"  {name:<26} {ours:>12.4g} {theirs:>12.4g} {dev:>+7.2f}% {unit}"
 
 
+def _counter(bar, total: int):
+    """A callback for one more analysis or figure done, counted on the progress `bar` out
+    of total; the count of none at once, so that a piped command shows it is alive from
+    the start."""
+    count = [0]
+
+    def done() -> None:
+        count[0] += 1
+        bar.count(count[0], total)
+
+    bar.count(0, total)
+    return done
+
+
 def run(args) -> int:
-    if args.json:
-        print(jsonio.dumps(analyze_report(args.preset)))
+    if args.json:  # the analyses alone take well under a second: no line unless slow
+        bar = Progress("analyze", unit="analyses")
+        try:
+            report = analyze_report(args.preset, _counter(bar, len(ANALYSES)))
+        finally:
+            bar.close()
+        print(jsonio.dumps(report))
         return 0
     # the schema reads YAML: the preset's name names the default folder
     from finrocket_sim.params import load_preset
 
     out = OutputFolder(args.out or default_out("analyze", load_preset(args.preset).name),
                        "analyze", settings={"preset": args.preset})
+    bar = Progress("analyze", unit="analyses and figures", says_start=True)
     with out:  # opened before the analysis: a bad --out fails before any work
-        report = analyze_report(args.preset)
+        done = _counter(bar, len(ANALYSES) + len(FIGURES))
+        try:
+            report = analyze_report(args.preset, done)
+            figures = _plots(args.preset, out.path, done)
+        finally:
+            bar.close()
         _print_table(report)
         # the figures the table prints, as --json gives them, beside the plots
-        paths = [jsonio.write_json(out.file("summary.json"), report),
-                 *_plots(args.preset, out.path)]
+        paths = [jsonio.write_json(out.file("summary.json"), report), *figures]
     for path in paths:
         print(f"wrote {out.shown(path)}")
     return 0
@@ -120,13 +159,17 @@ def _print_table(report: dict) -> None:
           "PM and w_c (docs/model.md)")
 
 
-def _plots(preset: str, out: Path) -> list[Path]:
+def _plots(preset: str, out: Path, done) -> list[Path]:
+    """FIGURES into out, done called after each."""
     # matplotlib and python-control: plots only, not --json
     from finrocket_sim.linear.model import linear_model
     from finrocket_sim.params import load_preset
     from finrocket_sim.report import linear_plots as plots
 
     model = linear_model(load_preset(preset))
-    return [plots.step_figure(model, out / "step_responses.png"),
-            plots.bode_figure(model, out / "bode.png"),
-            plots.nyquist_figure(model, out / "nyquist.png")]
+    paths = []
+    for name, draw in zip(FIGURES, (plots.step_figure, plots.bode_figure,
+                                    plots.nyquist_figure), strict=True):
+        paths.append(draw(model, out / name))
+        done()
+    return paths

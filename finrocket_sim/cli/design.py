@@ -17,6 +17,10 @@ figure spin_margins.png. With --fin-zero-errors the rig is no longer the same ab
 every roll angle and that frame's model no longer holds: the command then also reports,
 per roll rate, the Floquet multipliers of the sampled closed loop on the nonlinear rig over
 one roll period (finrocket_sim/runs/floquet.py, docs/floquet.md; 30-45 s a rate).
+
+The tables name their columns as design.json names the figures (``disk.alpha``: the
+"alpha" of a plant's "disk"). Progress goes to stderr (`finrocket_sim.cli.progress`): the
+broken loops analysed, counted from the start, then each Floquet rate as it starts.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import argparse
 import math
 
 from finrocket_sim.cli.common import with_examples
+from finrocket_sim.cli.progress import Progress
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.errors import UserError
 from finrocket_sim.core.outputs import OutputFolder
@@ -105,10 +110,13 @@ def fin_zero_errors(text: str) -> tuple[float, ...]:
 
 
 def design_report(controller_path: str, preset: str | None, plant: str,
-                  spin: list[float] | None = None, fin_bias=None) -> dict:
+                  spin: list[float] | None = None, fin_bias=None, progress=None) -> dict:
     """{controller, preset, plants: {name: analyse(...)}} for the chosen plant(s); with
     spin (roll rates [rad/s]) also {"spin": ...} (`spin_section`), and with fin_bias (the
-    fins' zero errors [rad]) {"floquet": ...} (`floquet_section`)."""
+    fins' zero errors [rad]) {"floquet": ...} (`floquet_section`). progress: a
+    `finrocket_sim.cli.progress.Progress`, counting the broken loops analysed (most of
+    the work: three per plant, then per plant, roll rate and resolver pitch and yaw) and
+    naming each Floquet rate as it starts."""
     from finrocket_sim.control.design import analyse
     from finrocket_sim.control.files import load_controller, read_controller_file
     from finrocket_sim.params import load_preset
@@ -119,27 +127,49 @@ def design_report(controller_path: str, preset: str | None, plant: str,
     params = load_preset(preset)
     ctl = load_controller(controller_path, params)
     plants = ("analytic", "rig") if plant == "both" else (plant,)
-    reports = {name: analyse(ctl, params, name) for name in plants}
+    # three channels per plant; per plant and roll rate, pitch and yaw without and with
+    # the resolver's lead (`spin.spin_margins`)
+    done = _loop_counter(progress, len(plants) * (3 + 2 * 2 * len(spin or ())))
+    reports = {name: analyse(ctl, params, name, done=done) for name in plants}
     first = next(iter(reports.values()))
     report = {"controller": first["controller"], "preset": params.name,
               "controller_file": str(controller_path), "plants": reports}
     if spin is not None:
-        report["spin"] = spin_section(ctl, params, plants, spin)
+        report["spin"] = spin_section(ctl, params, plants, spin, done=done)
         if fin_bias is not None:
-            report["floquet"] = floquet_section(ctl, params, spin, fin_bias)
+            report["floquet"] = floquet_section(ctl, params, spin, fin_bias,
+                                                progress=progress)
     return report
 
 
-def floquet_section(ctl, params, rates: list[float], fin_bias) -> list[dict]:
+def _loop_counter(progress, total: int):
+    """A callback for one more broken loop analysed, counted on `progress` out of total;
+    the count of none at once, so that a piped command shows it is alive from the start."""
+    if progress is None:
+        return None
+    count = [0]
+
+    def done() -> None:
+        count[0] += 1
+        progress.count(count[0], total)
+
+    progress.count(0, total)
+    return done
+
+
+def floquet_section(ctl, params, rates: list[float], fin_bias, progress=None) -> list[dict]:
     """design.json's "floquet": per nonzero roll rate the nonlinear rig's Floquet report
     (`finrocket_sim.runs.floquet.floquet_report`), or why a rate has none (its roll period
-    is not a whole number of controller samples)."""
+    is not a whole number of controller samples). progress: a `Progress` whose stage names
+    each rate as it starts (30-45 s each, with no finer count to show)."""
     from finrocket_sim.runs.floquet import floquet_report
 
     out = []
-    for rate in rates:
-        if rate == 0.0:
-            continue  # no spin: nothing periodic
+    spinning = [r for r in rates if r != 0.0]  # no spin: nothing periodic
+    for i, rate in enumerate(spinning):
+        if progress is not None:
+            progress.stage(f"Floquet multipliers at {math.degrees(rate):g} deg/s on the "
+                           f"nonlinear rig, rate {i + 1} of {len(spinning)} (30-45 s a rate)")
         try:
             out.append(floquet_report(ctl, params, rate, fin_bias=fin_bias))
         except ValueError as exc:  # the roll period: a fact of the rate, not an error
@@ -147,16 +177,18 @@ def floquet_section(ctl, params, rates: list[float], fin_bias) -> list[dict]:
     return out
 
 
-def spin_section(ctl, params, plants, rates: list[float]) -> dict:
+def spin_section(ctl, params, plants, rates: list[float], done=None) -> dict:
     """design.json's "spin": per plant a list of entries, one per roll rate and resolver
-    (`finrocket_sim.control.spin.spin_margins`: without, then with the lead)."""
+    (`finrocket_sim.control.spin.spin_margins`: without, then with the lead); done: called
+    for each pitch and yaw loop analysed."""
     from finrocket_sim.control import spin
 
     return {"roll_rates_deg_s": [math.degrees(r) for r in rates],
             "resolver_lag_s": spin.resolver_lag(ctl),
             "controller_resolver_lead": ctl.resolver_lead,
             "frame": "roll-resolved (gimbal axes at the controller's samples)",
-            "plants": {name: spin.spin_margins(ctl, params, name, rates) for name in plants}}
+            "plants": {name: spin.spin_margins(ctl, params, name, rates, done=done)
+                       for name in plants}}
 
 
 def _fmt(x, spec: str) -> str:
@@ -185,16 +217,16 @@ def print_table(report: dict) -> None:
                   f"{_fmt(m['wc_rad_s'], '9.2f')} {_fmt(m['gm_db'], '7.1f')} "
                   f"{_fmt(m['wpc_rad_s'], '10.1f')} {_fmt(m['dm_ms'], '7.0f')} "
                   f"{m['peak_sensitivity']:16.2f}")
-    print(f"  {'plant':<9} {'stable':<7} {'max_pole_magnitude':>18} {'disk alpha':>11} "
-          f"{'gm_db':>7} {'pm_deg':>7} {'peak_input_sensitivity':>22}")
+    print(f"  {'plant':<9} {'stable':<7} {'max_pole_magnitude':>18} {'disk.alpha':>11} "
+          f"{'disk.gm_db':>10} {'disk.pm_deg':>11} {'peak_input_sensitivity':>22}")
     for name, r in report["plants"].items():
         d = r["disk"]
         if name in unstable:
             print(f"  {name:<9} {str(r['stable']):<7} {r['max_pole_magnitude']:18.4g} "
-                  f"{'-':>11} {'-':>7} {'-':>7} {'-':>22}")
+                  f"{'-':>11} {'-':>10} {'-':>11} {'-':>22}")
             continue
         print(f"  {name:<9} {str(r['stable']):<7} {r['max_pole_magnitude']:18.4f} "
-              f"{d['alpha']:11.3f} {_fmt(d['gm_db'], '7.1f')} {d['pm_deg']:7.1f} "
+              f"{d['alpha']:11.3f} {_fmt(d['gm_db'], '10.1f')} {d['pm_deg']:11.1f} "
               f"{r['peak_input_sensitivity']:22.2f}")
     print("  linear closed-loop unit reference steps")
     print(f"  {'plant':<9} {'axis':<6} {'signal':<8} {'overshoot_pct':>13} {'rise_time_s':>11} "
@@ -213,34 +245,35 @@ def print_table(report: dict) -> None:
 
 def print_spin_table(spin: dict) -> None:
     """The "spin" section as a table, its columns named as design.json names them."""
-    print(f"  pitch/yaw about a steady spin, roll-resolved frame; resolver lag (delay + 1) "
-          f"dt = {spin['resolver_lag_s'] * 1e3:g} ms, lead: the resolver predicts it")
+    print(f"  pitch/yaw about a steady spin, roll-resolved frame; resolver_lag_s "
+          f"{spin['resolver_lag_s']:g} (the delay + 1 samples), resolver_lead: the resolver "
+          "predicts it")
     for name, entries in spin["plants"].items():  # first: the figures below are of stable loops
         for e in entries:
             if not e["stable"]:
                 print(f"  UNSTABLE on the {name} plant at {e['roll_rate_deg_s']:g} deg/s "
                       f"({'with' if e['resolver_lead'] else 'without'} the lead): a closed-"
                       f"loop pole of magnitude {e['max_pole_magnitude']:.4g} > 1; no margins")
-    print(f"  {'plant':<9} {'roll_rate_deg_s':>15} {'lead':<5} {'stable':<6} "
-          f"{'max_pole_magnitude':>18} {'disk alpha':>10} {'gm_db':>6} {'pm_deg':>6} "
-          f"{'asymmetry':>9}")
+    print(f"  {'plant':<9} {'roll_rate_deg_s':>15} {'resolver_lead':<13} {'stable':<6} "
+          f"{'max_pole_magnitude':>18} {'disk.alpha':>10} {'disk.gm_db':>10} "
+          f"{'disk.pm_deg':>11} {'asymmetry':>9}")
     for name, entries in spin["plants"].items():
         for e in entries:
             d = e["disk"] if e["stable"] else dict.fromkeys(("alpha", "gm_db", "pm_deg"))
-            print(f"  {name:<9} {e['roll_rate_deg_s']:15g} {str(e['resolver_lead']):<5} "
+            print(f"  {name:<9} {e['roll_rate_deg_s']:15g} {str(e['resolver_lead']):<13} "
                   f"{str(e['stable']):<6} {e['max_pole_magnitude']:18.4f} "
-                  f"{_fmt(d['alpha'], '10.3f')} {_fmt(d['gm_db'], '6.1f')} "
-                  f"{_fmt(d['pm_deg'], '6.1f')} {e['asymmetry']:9.2e}")
-    print(f"  {'plant':<9} {'roll_rate_deg_s':>15} {'lead':<5} {'loop':<5} {'pm_deg':>7} "
-          f"{'wc_rad_s':>8} {'gm_db':>6} {'wpc_rad_s':>9} {'dm_ms':>6}")
+                  f"{_fmt(d['alpha'], '10.3f')} {_fmt(d['gm_db'], '10.1f')} "
+                  f"{_fmt(d['pm_deg'], '11.1f')} {e['asymmetry']:9.2e}")
+    print(f"  {'plant':<9} {'roll_rate_deg_s':>15} {'resolver_lead':<13} {'loop':<5} "
+          f"{'pm_deg':>7} {'wc_rad_s':>8} {'gm_db':>6} {'wpc_rad_s':>9} {'dm_ms':>6}")
     for name, entries in spin["plants"].items():
         for e in entries:
             for axis, m in e["loops"].items():
                 if not e["stable"]:
                     print(f"  {name:<9} {e['roll_rate_deg_s']:15g} "
-                          f"{str(e['resolver_lead']):<5} {axis:<5} - (closed loop unstable)")
+                          f"{str(e['resolver_lead']):<13} {axis:<5} - (closed loop unstable)")
                     continue
-                print(f"  {name:<9} {e['roll_rate_deg_s']:15g} {str(e['resolver_lead']):<5} "
+                print(f"  {name:<9} {e['roll_rate_deg_s']:15g} {str(e['resolver_lead']):<13} "
                       f"{axis:<5} {_fmt(m['pm_deg'], '7.1f')} {_fmt(m['wc_rad_s'], '8.2f')} "
                       f"{_fmt(m['gm_db'], '6.1f')} {_fmt(m['wpc_rad_s'], '9.1f')} "
                       f"{_fmt(m['dm_ms'], '6.0f')}")
@@ -276,7 +309,12 @@ def run(args) -> int:
                                   "spin": args.spin,
                                   "fin_zero_errors": args.fin_zero_errors})
            if args.out else None)  # checked before the design's work
-    report = design_report(args.controller, args.preset, args.plant, rates, bias)
+    progress = Progress("design", unit="loops", says_start=True)
+    try:
+        report = design_report(args.controller, args.preset, args.plant, rates, bias,
+                               progress=progress)
+    finally:
+        progress.close()
     if args.json:
         print(jsonio.dumps(report))
     else:

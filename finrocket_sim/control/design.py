@@ -295,9 +295,12 @@ def discrete_plant(a, b, c, dt: float) -> control.StateSpace:
     return control.ss(ad, bd, c, np.zeros((6, 3)), dt)
 
 
-def loop_margins(pd: control.StateSpace, k: control.StateSpace, w: np.ndarray) -> dict:
+def loop_margins(pd: control.StateSpace, k: control.StateSpace, w: np.ndarray, *,
+                 done=None) -> dict:
     """Margins of the sampled loop of plant pd and controller k (module docstring):
-    loops (per channel), disk, peak_input_sensitivity, closed-loop poles and stability."""
+    loops (per channel), disk, peak_input_sensitivity, closed-loop poles and stability.
+    done: called with no argument as each broken loop is analysed (a command's progress:
+    the loops are most of the work)."""
     loops = {}
     for ch, axis in enumerate(mixing.CHANNEL_ORDER):
         lc = broken_loop(pd, k, ch)
@@ -311,6 +314,8 @@ def loop_margins(pd: control.StateSpace, k: control.StateSpace, w: np.ndarray) -
             entry["disk_alpha"] = float(control.disk_margins(lc, w)[0])
         entry["L"] = ss_dict(lc)
         loops[axis] = entry
+        if done is not None:
+            done()
     l_in = input_loop(pd, k)
     s_in = np.linalg.inv(np.eye(3)[None] + frequency_response(l_in, w))
     s_peak = float(np.max(np.linalg.svd(s_in, compute_uv=False)[:, 0]))
@@ -333,8 +338,10 @@ def controller_summary(controller: Controller) -> dict:
             "dt_s": law.dt, "delay_samples": law.delay, "roll_mode": law.roll_mode}
 
 
-def analyse(controller: Controller, p: Params, plant: str = "analytic") -> dict:
-    """The design report of a controller on one plant, JSON-ready (module docstring)."""
+def analyse(controller: Controller, p: Params, plant: str = "analytic", *,
+            done=None) -> dict:
+    """The design report of a controller on one plant, JSON-ready (module docstring);
+    done: as `loop_margins` takes it."""
     check_analysable(controller)
     law = controller.law
     dt = law.dt
@@ -348,7 +355,7 @@ def analyse(controller: Controller, p: Params, plant: str = "analytic") -> dict:
                   ", ".join(mixing.COMMAND_NAMES) + (" to the servos" if plant == "rig"
                                                      else " as fin deflections"),
                   "discretisation": f"zero-order hold at {dt:g} s"},
-        **loop_margins(pd, k, frequency_grid(dt)),
+        **loop_margins(pd, k, frequency_grid(dt), done=done),
     }
     report["step"] = step_metrics(closed_loop(pd, k))
     return report

@@ -229,8 +229,10 @@ def common_delay_margin(l2: control.StateSpace, w: np.ndarray) -> dict:
 
 
 def _entry(pd: control.StateSpace, k: control.StateSpace, w, *, rate: float,
-           lead: bool, rotation: float) -> dict:
-    """One plain per-rate entry (docs/spin.md: the keys design.json's "spin" holds)."""
+           lead: bool, rotation: float, done=None) -> dict:
+    """One plain per-rate entry (docs/spin.md: the keys design.json's "spin" holds);
+    done: called with no argument for each of its pitch and yaw loops once it is made
+    (`spin_margins`)."""
     cl = design.closed_loop(pd, k)
     poles = np.linalg.eigvals(np.asarray(cl.A))
     poles = poles[np.argsort(-np.abs(poles))]
@@ -253,18 +255,23 @@ def _entry(pd: control.StateSpace, k: control.StateSpace, w, *, rate: float,
         entry["loops"] = {axis: dict.fromkeys(LOOP_KEYS) for axis in ("pitch", "yaw")}
         entry["common_delay"] = {"dm_ms": None, "wc_rad_s": None}
     entry["L_pitch_yaw"] = design.ss_dict(l_py)
+    for _ in PITCH_YAW:  # also when unstable (no margins): a count of loops stays whole
+        if done is not None:
+            done()
     return entry
 
 
 def spin_margins(controller: Controller, p: Params, plant: str, roll_rates, *,
-                 leads=(False, True), w=None) -> list[dict]:
+                 leads=(False, True), w=None, done=None) -> list[dict]:
     """Per roll rate [rad/s] and per resolver (without, with the lead): the pitch/yaw
     loops in the roll-resolved frame (module docstring), JSON-ready and plain: the 2 x 2
     disk margin at the plant input (pitch and yaw broken together, roll closed), the
     loop-at-a-time margins of pitch and yaw (the others closed), the delay margin of
     pitch and yaw delayed together (`common_delay_margin`), the closed-loop poles,
     the asymmetry and the broken 2 x 2 loop as `design.ss_dict`. w: the frequency grid
-    [rad/s] (default `design.frequency_grid`)."""
+    [rad/s] (default `design.frequency_grid`). done: called with no argument twice per
+    entry, for its pitch and yaw loops (a command's progress: the loops are most of the
+    work)."""
     design.check_analysable(controller)
     if not controller.resolve_roll and any(r != 0.0 for r in roll_rates):
         raise ControllerError(
@@ -282,7 +289,7 @@ def spin_margins(controller: Controller, p: Params, plant: str, roll_rates, *,
         for lead in leads:
             lag = remaining_lag(controller, lead)
             pd = spin_plant(a, b, c, names, law.dt, rate, lag)
-            entry = _entry(pd, k, w, rate=rate, lead=lead, rotation=rate * lag)
+            entry = _entry(pd, k, w, rate=rate, lead=lead, rotation=rate * lag, done=done)
             entry["asymmetry"] = asym
             entry["gyroscopic_plant"] = gyro
             out.append(entry)

@@ -13,7 +13,7 @@ from finrocket_sim.params import paper
 from finrocket_sim.runs.runner import run_scenario
 from finrocket_sim.runs.scenario import scenario_from_dict
 
-__all__ = ["paper_runs", "paper_scenario"]
+__all__ = ["PAPER_RUNS", "paper_runs", "paper_scenario"]
 
 _PAPER_DURATION_S = {"pitch": paper.PITCH_SETTLING_S, "yaw": paper.PITCH_SETTLING_S,
                      "roll": 30.0}
@@ -35,13 +35,23 @@ def paper_scenario(axis: str, *, preset: str = "paper", config: str = "rig"):
     return scenario_from_dict(raw, source=f"<paper {axis} experiment>")
 
 
-def paper_runs(preset: str = "paper") -> dict[str, dict[str, Trajectory]]:
-    """axis -> {linear, nonlinear-ideal, nonlinear-rig} trajectories of the Eq. 47 inputs."""
+#: the runs of `paper_runs`: per axis, the linear model and the nonlinear rig ideal and as
+#: it is (a command counts them for its progress)
+PAPER_RUNS = len(AXES) * 3
+
+
+def paper_runs(preset: str = "paper", *, progress=None) -> dict[str, dict[str, Trajectory]]:
+    """axis -> {linear, nonlinear-ideal, nonlinear-rig} trajectories of the Eq. 47 inputs;
+    progress: called (done, PAPER_RUNS) as each run ends."""
     out = {}
     for axis in AXES:
         rig = paper_scenario(axis, preset=preset, config="rig")
         ideal = paper_scenario(axis, preset=preset, config="ideal")
-        out[axis] = {"linear": run_scenario(rig, "linear"),
-                     "nonlinear-ideal": run_scenario(ideal, "nonlinear"),
-                     "nonlinear-rig": run_scenario(rig, "nonlinear")}
+        out[axis] = {}
+        for label, scenario, backend in (("linear", rig, "linear"),
+                                         ("nonlinear-ideal", ideal, "nonlinear"),
+                                         ("nonlinear-rig", rig, "nonlinear")):
+            out[axis][label] = run_scenario(scenario, backend)
+            if progress is not None:
+                progress(sum(map(len, out.values())), PAPER_RUNS)
     return out

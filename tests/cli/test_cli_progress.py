@@ -1,5 +1,6 @@
 """Long commands say they are alive and how long is left, also when piped; and what a
-command prints is what its files hold, under the same names."""
+command prints is what its files hold, under the same names (design and compare:
+test_cli_figures.py)."""
 
 from __future__ import annotations
 
@@ -93,6 +94,24 @@ def test_a_long_command_piped_shows_progress_within_10_s(tmp_path, args):
     out = ("--out", tmp_path / "o") if args[0] in ("run", "sweep", "envelope") else ()
     line, seconds = _first_progress_line((*args, *out))
     assert line is not None and seconds < 10.0, (line, seconds)
+
+
+@pytest.mark.parametrize(("args", "first"), [
+    (("design", "lqr", "--plant", "analytic"), "design:   0 %  0/3 loops, starting"),
+    (("compare", "--paper", "--no-plots"), "compare --paper:   0 %  0/12 runs, starting"),
+    (("analyze",), "analyze:   0 %  0/6 analyses and figures, starting"),
+], ids=["design", "compare-paper", "analyze"])
+def test_design_compare_paper_and_analyze_piped_count_their_work_from_the_start(tmp_path,
+                                                                                args, first):
+    # seconds to tens of seconds of work: the count of none done comes at once, before it
+    line, seconds = _first_progress_line((*args, "--out", tmp_path / "o"))
+    assert line is not None and line.startswith(first) and seconds < 10.0, (line, seconds)
+
+
+def test_analyze_counts_its_analyses_and_figures_to_the_end(tmp_path, capsys):
+    assert main(["analyze", "--out", str(tmp_path / "o")]) == 0
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if PROGRESS_LINE.match(ln)]
+    assert lines[-1].startswith("analyze: 100 %  6/6 analyses and figures, done"), lines
 
 
 @pytest.mark.slow  # runs until its first line (its first fit's evaluation takes ~30 s)

@@ -301,7 +301,7 @@ def test_paper_table_sets_models_next_to_the_measured_numbers(paper_runs):
 def test_compare_paper_cli(paper_runs, tmp_path, monkeypatch, capsys):
     from finrocket_sim.cli import compare as compare_cli
 
-    monkeypatch.setattr(PR, "paper_runs", lambda preset: paper_runs)
+    monkeypatch.setattr(PR, "paper_runs", lambda preset, progress=None: paper_runs)
     monkeypatch.setattr(compare_cli, "_paper_chirp", lambda *a, **k: None)
     assert main(["compare", "--paper", "--out", str(tmp_path)]) == 0
     for f in ("paper_table.md", "paper_table.csv", "paper_table.json",
