@@ -96,25 +96,12 @@ def _table_row(name, ours, theirs, unit):
     return f"  {name:<26} {ours:>12.4g} {theirs:>12.4g} {dev:>+7.2f}% {unit}"
 
 
-def _counter(bar, total: int):
-    """A callback for one more analysis or figure done, counted on the progress `bar` out
-    of total; the count of none at once, so that a piped command shows it is alive from
-    the start."""
-    count = [0]
-
-    def done() -> None:
-        count[0] += 1
-        bar.count(count[0], total)
-
-    bar.count(0, total)
-    return done
-
 
 def run(args) -> int:
     if args.json:  # the analyses alone take well under a second: no line unless slow
         bar = Progress("analyze", unit="analyses")
         try:
-            report = analyze_report(args.preset, _counter(bar, len(ANALYSES)))
+            report = analyze_report(args.preset, bar.counter(len(ANALYSES)))
         finally:
             bar.close()
         print(jsonio.dumps(report))
@@ -126,7 +113,7 @@ def run(args) -> int:
                        "analyze", settings={"preset": args.preset})
     bar = Progress("analyze", unit="analyses and figures", says_start=True)
     with out:  # opened before the analysis: a bad --out fails before any work
-        done = _counter(bar, len(ANALYSES) + len(FIGURES))
+        done = bar.counter(len(ANALYSES) + len(FIGURES))
         try:
             report = analyze_report(args.preset, done)
             figures = _plots(args.preset, out.path, done)

@@ -336,7 +336,7 @@ def _compare_paper(args) -> int:
                    says_start=True)
     with folder:  # opened before the runs: a bad --out fails before any work
         out = folder.path
-        done = _counter(bar, PAPER_RUNS + len(_CHIRP_RUNS) * chirp + figures)
+        done = bar.counter(PAPER_RUNS + len(_CHIRP_RUNS) * chirp + figures)
         try:
             runs = paper_runs(args.preset, progress=done)
             table = paper_table(runs, preset=args.preset)
@@ -372,19 +372,6 @@ _CHIRP_RUNS = (("linear (simulated)", "ideal", "linear"),
                ("nonlinear-ideal", "ideal", "nonlinear"),
                ("nonlinear-rig", "rig", "nonlinear"))
 
-
-def _counter(bar, total: int):
-    """A callback for one more unit of work done (any arguments ignored), counted on the
-    progress `bar` out of total; the count of none at once, so that a piped command shows
-    it is alive from the start."""
-    count = [0]
-
-    def done(*_ignored) -> None:
-        count[0] += 1
-        bar.count(count[0], total)
-
-    bar.count(0, total)
-    return done
 
 
 def _chirp_path() -> Path:

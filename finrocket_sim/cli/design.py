@@ -129,7 +129,8 @@ def design_report(controller_path: str, preset: str | None, plant: str,
     plants = ("analytic", "rig") if plant == "both" else (plant,)
     # three channels per plant; per plant and roll rate, pitch and yaw without and with
     # the resolver's lead (`spin.spin_margins`)
-    done = _loop_counter(progress, len(plants) * (3 + 2 * 2 * len(spin or ())))
+    done = (None if progress is None
+            else progress.counter(len(plants) * (3 + 2 * 2 * len(spin or ()))))
     reports = {name: analyse(ctl, params, name, done=done) for name in plants}
     first = next(iter(reports.values()))
     report = {"controller": first["controller"], "preset": params.name,
@@ -141,20 +142,6 @@ def design_report(controller_path: str, preset: str | None, plant: str,
                                                 progress=progress)
     return report
 
-
-def _loop_counter(progress, total: int):
-    """A callback for one more broken loop analysed, counted on `progress` out of total;
-    the count of none at once, so that a piped command shows it is alive from the start."""
-    if progress is None:
-        return None
-    count = [0]
-
-    def done() -> None:
-        count[0] += 1
-        progress.count(count[0], total)
-
-    progress.count(0, total)
-    return done
 
 
 def floquet_section(ctl, params, rates: list[float], fin_bias, progress=None) -> list[dict]:

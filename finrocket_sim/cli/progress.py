@@ -61,6 +61,19 @@ class Progress:
         unit = f" {self.unit}" if self.unit else ""
         self._report(done / total if total else 1.0, f"  {done}/{total}{unit}")
 
+    def counter(self, total: int):
+        """A callback for one more unit of work done (its arguments ignored), counted out
+        of total; the count of none is reported at once, so that a piped command shows it
+        is alive from the start."""
+        done = [0]
+
+        def one_more(*_ignored) -> None:
+            done[0] += 1
+            self.count(done[0], total)
+
+        self.count(0, total)
+        return one_more
+
     def stage(self, text: str) -> None:
         """A named step of the work, always shown (one line each)."""
         self._end_line()
