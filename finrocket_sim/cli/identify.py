@@ -1,8 +1,8 @@
 """The ``finrocket-sim identify`` sub-command: rig parameters from rig logs.
 
     finrocket-sim identify LOG [LOG ...] --params KEY[,KEY...] [--preset P] [--config rig]
-                           [--weights noise|range] [--bounds KEY=LO:HI ...] [--out DIR]
-                           [--json] [--no-plots]
+                           [--weights noise|range] [--bounds KEY=LO:HI ...] [--window T0,T1]
+                           [--out DIR] [--json] [--no-plots]
     finrocket-sim identify --paper [--preset P] [--out DIR] [--json]
 
 With logs: output-error identification of the named parameters (`finrocket_sim.ident`);
@@ -10,13 +10,16 @@ writes DIR/identify.json, DIR/identified.yaml (the preset with the estimates, ``
 identified``), DIR/overlay_<log>.png and DIR/correlation.png, and prints the estimates
 with their 95 % intervals (and the effective samples and the white-residual half-width
 beside them, the figures of identify.json's ``uncertainty``), the correlation warnings
-and the fits before and after.
+and the fits before and after. ``--window T0,T1`` fits only the rows of each log with T0 <=
+t_s <= T1 (seconds of its own times; at most 600 s, `finrocket_sim.ident.logdata.MAX_SPAN_S`),
+read from a log of any size without holding the rest (`finrocket_sim.io.riglog.read_rig_log`).
 
 With ``--paper``: the best `rig` parameter set for the paper's published observations
 (`finrocket_sim.ident.consistency`); writes DIR/paper_consistency.json and prints the
 consistency table.
 
-Exit codes: 0 done; 2 a user mistake (unknown key, unreadable log, bad bounds).
+Exit codes: 0 done; 2 a user mistake (unknown key, unreadable log, bad bounds, a window
+outside a log).
 """
 
 from __future__ import annotations
@@ -50,6 +53,9 @@ def register(subparsers) -> None:
                     help="residual weights: 1/IMU noise (default) or 1/signal range")
     sp.add_argument("--bounds", action="append", default=[], metavar="KEY=LO:HI",
                     help="bounds of one parameter in SI units (repeatable)")
+    sp.add_argument("--window", default=None, metavar="T0,T1",
+                    help="fit only each log's rows from T0 to T1 s of its own times (a "
+                         "stretch of a long log; at most 600 s)")
     sp.add_argument("--paper", action="store_true",
                     help="fit the assumed rig parameters to the paper's observations")
     sp.add_argument("--out", default=None, help="output folder (default out/identify)")
@@ -59,7 +65,9 @@ def register(subparsers) -> None:
         sp,
         "finrocket-sim identify --paper",
         "finrocket-sim identify logs/yaw.csv --params "
-        "fins.lift_slope,gimbal.roll.coulomb")
+        "fins.lift_slope,gimbal.roll.coulomb",
+        "finrocket-sim identify logs/tunnel_day.csv --params fins.lift_slope "
+        "--window 1200,1220")
 
 
 def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
@@ -78,6 +86,28 @@ def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
     return out
 
 
+def _window(text: str | None) -> tuple[float, float] | None:
+    """--window T0,T1 as (t0, t1) [s]; UserError unless two finite numbers, t0 < t1, at
+    most identification's span apart (whether it lies within a log: `load_log`)."""
+    from finrocket_sim.ident.logdata import MAX_SPAN_S
+
+    if text is None:
+        return None
+    fix = "write T0,T1 in seconds of the log's t_s column, T0 before T1, e.g. 120,140"
+    parts = text.split(",")
+    try:
+        t0, t1 = (float(p) for p in parts)
+    except ValueError:
+        raise UserError(f"--window {text!r}: {fix}") from None
+    if not (math.isfinite(t0) and math.isfinite(t1)) or t0 >= t1:
+        raise UserError(f"--window {text!r}: {fix}")
+    if t1 - t0 > MAX_SPAN_S:
+        raise UserError(f"--window {text!r}: spans {t1 - t0:.6g} s; identification takes at "
+                        f"most {MAX_SPAN_S:g} s a log (each evaluation of the fit simulates "
+                        f"all of it): give T1 - T0 of at most {MAX_SPAN_S:g} s")
+    return t0, t1
+
+
 def run(args) -> int:
     """Run the sub-command; UserError for a mistake in the input."""
     from finrocket_sim.core import jsonio
@@ -85,13 +115,14 @@ def run(args) -> int:
 
     out_dir = Path(args.out) if args.out else default_out("identify", "paper" if args.paper
                                                           else "logs")
+    # the output folder, checked before the fit
     out = OutputFolder(out_dir, "identify", inputs=list(args.logs or []),
                        settings={"params": args.params, "preset": args.preset,
-                                 "paper": args.paper})  # checked before the fit
+                                 "paper": args.paper, "window": args.window})
     if args.paper:
-        if args.logs or args.params:
-            raise UserError("identify --paper fits the paper's observations: give no LOG "
-                            "or --params with it")
+        if args.logs or args.params or args.window:
+            raise UserError("identify --paper fits the paper's observations: give no LOG, "
+                            "--params or --window with it")
         return _run_paper(args, out)
     if not args.logs:
         raise UserError("identify needs at least one rig log (or --paper)")
@@ -107,7 +138,8 @@ def run(args) -> int:
     params = load_preset(args.preset)
     keys = [k.strip() for k in args.params.split(",") if k.strip()]
     free = resolve_parameters(keys, params, _bounds(args.bounds))
-    logs = [load_log(p) for p in args.logs]
+    window = _window(args.window)
+    logs = [load_log(p, window) for p in args.logs]
     if "air.speed" in keys:
         speeds = {round(log.air_speed, 6) for log in logs}
         if len(speeds) > 1:
@@ -117,6 +149,8 @@ def run(args) -> int:
     result = identify(logs, free, params, config=args.config, weights=args.weights)
     report = result.to_dict()
     report["preset"] = params.source
+    if window is not None:
+        report["window_s"] = list(window)
     with out:
         paths = [jsonio.write_json(out.file("identify.json"), report)]
         paths.append(write_identified_preset(params.source, result, out.file("identified.yaml"),

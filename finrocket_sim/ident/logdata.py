@@ -47,7 +47,12 @@ from finrocket_sim.core.columns import (
     TIME,
 )
 from finrocket_sim.core.errors import UserError
-from finrocket_sim.io.riglog import RigLogError, read_rig_log
+from finrocket_sim.io.riglog import (
+    RigLogError,
+    RigLogTooLarge,
+    RigLogWindowError,
+    read_rig_log,
+)
 
 __all__ = ["OUTPUT_NAMES", "LogData", "euler_rates_from_body", "load_log"]
 
@@ -154,11 +159,22 @@ def euler_rates_from_body(euler: np.ndarray, body: np.ndarray) -> np.ndarray:
                      (q * s + r * c) / np.cos(theta)])
 
 
-def load_log(path: str | os.PathLike) -> LogData:
-    """Read a rig log for identification; UserError (one line) if it cannot be used."""
+def load_log(path: str | os.PathLike, window: tuple[float, float] | None = None) -> LogData:
+    """Read a rig log for identification; UserError (one line) if it cannot be used.
+
+    window: (t0, t1) [s] of the log's ``t_s``: only its rows with t0 <= t_s <= t1, read
+    from a log of any size (`read_rig_log`); times are then from the window's first row.
+    """
     path = Path(path)
+    option = f"--window {window[0]:.10g},{window[1]:.10g}" if window else None
     try:
-        data, meta = read_rig_log(path)
+        data, meta = read_rig_log(path, window=window)
+    except RigLogWindowError as exc:
+        raise UserError(f"{option}: {exc}") from None
+    except RigLogTooLarge as exc:
+        # a window needs no cutting: the bounds are then on the rows it keeps
+        raise UserError(str(exc) if window else f"{exc}, or identify a stretch of it: "
+                        "--window T0,T1 (seconds of its t_s)") from None
     except RigLogError as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:
@@ -166,12 +182,15 @@ def load_log(path: str | os.PathLike) -> LogData:
                         "the path of a finrocket-rig-log file") from None
     n = data[TIME].size
     if n < 10:
-        raise UserError(f"{path}: {n} data rows; identification needs at least 10")
+        raise UserError(f"{path}: {n} data rows" + (f" in {option}" if window else "")
+                        + "; identification needs at least 10"
+                        + (": give a longer window" if window else ""))
     t = data[TIME] - data[TIME][0]
     if t[-1] > MAX_SPAN_S:
         raise UserError(f"{path}: the log spans {t[-1]:.6g} s; identification takes at most "
                         f"{MAX_SPAN_S:g} s a log (each evaluation of the fit simulates all of "
-                        "it): cut the log into pieces of that length")
+                        f"it): identify a stretch of at most {MAX_SPAN_S:g} s with --window "
+                        "T0,T1 (seconds of its t_s), or cut the log into pieces")
     cmd = np.radians(np.column_stack([data[c] for c in LOG_FIN_COMMANDS]))
     out = np.column_stack([data[c] for c in OUTPUT_COLUMNS]).astype(float)
     out[:, 0] = np.unwrap(out[:, 0], period=360.0)

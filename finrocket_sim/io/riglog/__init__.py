@@ -59,6 +59,8 @@ line without its newline when it is a complete row, and skips it with a
 ``RigLogWarning`` naming the line when it is not (only the last line, and only if it
 has no newline; a cut inside the last number cannot be told from a shorter number).
 ``min_rows`` turns a log with too few data rows (a header alone) into an error.
+``read_rig_log(..., window=(t0, t1))`` reads the rows of a stretch of a log of any size,
+a piece at a time (its bounds apply to the rows kept; see :mod:`.reader`).
 ``RigLogWriter(..., atomic=True)`` writes a log that appears under its name only when
 complete (``synth-log``); ``rig drive`` streams rows to the final name instead, so that
 a crash keeps every row measured so far.
@@ -71,7 +73,7 @@ The rules are in :mod:`.schema` (columns, units, ranges, metadata), the writer i
 public interface.
 """
 
-from finrocket_sim.io.riglog.reader import read_rig_log
+from finrocket_sim.io.riglog.reader import RigLogTooLarge, RigLogWindowError, read_rig_log
 from finrocket_sim.io.riglog.schema import (
     ATTITUDE_COLUMNS,
     COLUMN_LIMITS,
@@ -106,7 +108,9 @@ __all__ = [
     "FIN_COMMAND_COLUMNS",
     "FIN_MEASURED_COLUMNS",
     "RigLogError",
+    "RigLogTooLarge",
     "RigLogWarning",
+    "RigLogWindowError",
     "RigLogWriter",
     "read_rig_log",
     "rig_log_columns",
