@@ -13,6 +13,7 @@ beside them, the figures of identify.json's ``uncertainty``), the correlation wa
 and the fits before and after. ``--window T0,T1`` fits only the rows of each log with T0 <=
 t_s <= T1 (seconds of its own times; at most 600 s, `finrocket_sim.ident.logdata.MAX_SPAN_S`),
 read from a log of any size without holding the rest (`finrocket_sim.io.riglog.read_rig_log`).
+The fit reports its evaluations of the model on stderr as it goes (`finrocket_sim.cli.progress`).
 
 With ``--paper``: the best `rig` parameter set for the paper's published observations
 (`finrocket_sim.ident.consistency`); writes DIR/paper_consistency.json and prints the
@@ -146,7 +147,8 @@ def run(args) -> int:
             raise UserError("air.speed is identified as one speed, but the logs were taken "
                             f"at {', '.join(map(str, sorted(speeds)))} m/s; identify them "
                             "apart")
-    result = identify(logs, free, params, config=args.config, weights=args.weights)
+    result = identify(logs, free, params, config=args.config, weights=args.weights,
+                      evaluated=_fit_progress(keys, logs))
     report = result.to_dict()
     report["preset"] = params.source
     if window is not None:
@@ -192,6 +194,28 @@ def format_result(result) -> str:
         lines.append(f"{lf.log.name}: NRMSE fit " + (", ".join(fits) or "(no axis excited)"))
     lines += [f"warning: {w}" for w in result.warnings]
     return "\n".join(lines)
+
+
+def _fit_progress(keys: list[str], logs) -> object:
+    """The fit's callback: what it fits and the most evaluations of the model it takes as
+    it starts, then its evaluations done out of those, with the time left (which assumes
+    all: a fit mostly converges in fewer)."""
+    from finrocket_sim.cli.progress import Progress
+
+    bar = Progress("identify", unit="evaluations")
+
+    def evaluated(done: int, most: int) -> None:
+        if done == 0:
+            bar.stage(f"fitting {', '.join(keys)} to {sum(map(len, logs))} rows of "
+                      f"{len(logs)} log(s): at most {most} evaluations of the model (the "
+                      "time left assumes all)")
+        elif done >= most:
+            bar(1.0)
+            bar.close()
+        else:
+            bar.count(done, most)
+
+    return evaluated
 
 
 def _paper_progress() -> dict:

@@ -194,7 +194,7 @@ class _Evaluator:
     per moving axis its angle and its rate (scaled by `NUISANCE_SCALE`)."""
 
     def __init__(self, free, base, logs, config, weights, diff_step, imu_lag_steps,
-                 nthread):
+                 nthread, batched=None):
         self.free, self.base, self.logs, self.config = free, base, logs, config
         self.ng = len(free)
         self.offsets, start = [], self.ng
@@ -213,6 +213,7 @@ class _Evaluator:
         self.lag, self.nthread = imu_lag_steps, nthread
         self._cache: dict[bytes, tuple] = {}
         self.nfev = 0
+        self.batched = batched  # called with nfev after each evaluation (progress)
 
     def z0(self) -> np.ndarray:
         """The starting point: the parameters' initial values, the logs' initial states."""
@@ -296,6 +297,8 @@ class _Evaluator:
         if len(self._cache) > 4:
             self._cache.clear()
         self._cache[key] = entry
+        if self.batched is not None:
+            self.batched(self.nfev)
         return entry
 
 
@@ -323,14 +326,21 @@ def start_covariance(log: LogData, fixed: Sequence[tuple[int, int]], noise: np.n
 def identify(logs: Sequence[LogData], free: Sequence[FreeParameter], base: Params, *,
              config: str = "rig", weights: str = "noise", diff_step: float = DIFF_STEP,
              imu_lag_steps: int = IMU_LAG_STEPS, max_nfev: int = 40, nthread: int = 0,
-             intervals: str = "newey-west") -> IdentResult:
+             intervals: str = "newey-west", evaluated=None) -> IdentResult:
     """Identify the free parameters from the logs (see the module docstring).
 
     intervals: the noise's share of the covariance, ``newey-west`` (residuals that may be
     correlated in time) or ``white`` (`statistics`); the starts' share is added to
-    either."""
+    either. evaluated: ``evaluated(done, most)`` is called before the first evaluation
+    (done 0), after each (a batch of simulations per log) and once all are done (done =
+    most): the fit's evaluations, at most ``max_nfev`` and its start, then the starts'
+    batch at the optimum."""
+    most = max_nfev + 2  # the start, the optimiser's evaluations, the starts' batch
     ev = _Evaluator(free, base, list(logs), config, weights, diff_step, imu_lag_steps,
-                    nthread)
+                    nthread, batched=None if evaluated is None else (
+                        lambda nfev: evaluated(min(nfev, most - 1), most)))
+    if evaluated is not None:
+        evaluated(0, most)
     z0 = ev.z0()
     r0, _, sims0 = ev.evaluate(z0)
 
@@ -340,7 +350,10 @@ def identify(logs: Sequence[LogData], free: Sequence[FreeParameter], base: Param
     z = sol.x
     r1, j1, sims1 = ev.evaluate(z)
     blocks, start = [], 0
-    for log, w, j0 in zip(ev.logs, ev.w, ev.start_jacobians(z), strict=True):
+    start_jacobians = ev.start_jacobians(z)
+    if evaluated is not None:
+        evaluated(most, most)
+    for log, w, j0 in zip(ev.logs, ev.w, start_jacobians, strict=True):
         n = len(log) * 6
         rms, lag1 = channel_noise(r1[start:start + n], 6)
         blocks.append(LogBlock(first=start, rows=len(log), channels=6, start_jacobian=j0,
