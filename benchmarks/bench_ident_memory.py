@@ -14,7 +14,11 @@ case itself adds is the difference). Cases:
   `MAX_LOG_BYTES`), today's reader and the previous one (REF's ``io/riglog/reader.py``,
   default the last commit before it read into columns): what reading in columns saves;
 - ``finrocket-sim identify`` on each of ``--rows`` (1 and 10 million by default): the
-  one-line refusal, its exit code and how soon it comes;
+  one-line refusal, its exit code and how soon it comes; and ``identify --window`` of the
+  lift slope on the log's last whole copy of the doublet below (``--fit-seconds``, near
+  the file's end: the reader streams the whole file before it), what fitting a stretch
+  of a long log costs. These logs are the doublet's rows over and over, numbers with 9
+  significant digits as the other logs;
 - ``finrocket-sim identify`` of the lift slope on a pitch doublet of ``--fit-seconds`` at
   1 kHz: what a fit of a long log costs (the fit simulates the whole log some 30 times:
   linear in its length).
@@ -36,7 +40,8 @@ import numpy as np
 import yaml
 
 from finrocket_sim.cli import main as cli_main
-from finrocket_sim.io.riglog import RigLogWriter, rig_log_columns
+from finrocket_sim.core.columns import TIME
+from finrocket_sim.io.riglog import INTEGER_COLUMNS, RigLogWriter, read_rig_log, rig_log_columns
 from finrocket_sim.io.riglog.reader import MAX_LOG_BYTES, MAX_LOG_ROWS
 
 REPO = Path(__file__).resolve().parent.parent
@@ -117,6 +122,26 @@ def write_log(path: Path, rows: int) -> Path:
     return path
 
 
+def tile_log(path: Path, doublet: Path, rows: int) -> str:
+    """A rig log of `rows` rows at `RATE_HZ`: the doublet's rows over and over, each copy
+    one sample after the one before (numbers with 9 significant digits, as `write_log`);
+    the ``--window`` of its last whole copy, near the end of the file."""
+    data, meta = read_rig_log(doublet)
+    cols, n = meta["columns"], data[TIME].size
+    text = doublet.read_text()
+    header = text[:text.index("\nt_s,") + 1] + ",".join(cols) + "\n"
+    # each row's text after its time, made once
+    rests = ["".join(f",{data[c][i]:d}" if c in INTEGER_COLUMNS else f",{data[c][i]:.9g}"
+                     for c in cols[1:]) for i in range(n)]
+    with open(path, "w") as f:
+        f.write(header)
+        for first in range(0, rows, n):  # copy k from sample k n on (times in whole ms)
+            f.write("".join(f"{(first + i) / RATE_HZ:.3f}{rests[i]}\n"
+                            for i in range(min(n, rows - first))))
+    start = (rows // n - 1) * n
+    return f"{start / RATE_HZ:.3f},{(start + n - 1) / RATE_HZ:.3f}"
+
+
 def measure(case: str, *args) -> dict:
     out = subprocess.run([sys.executable, "-c", _CHILD, case, *map(str, args)],
                          capture_output=True, text=True, cwd=REPO)
@@ -164,16 +189,22 @@ def main(argv=None) -> int:
         _show(f"read_rig_log, {rows} rows, previous reader ({args.previous})",
               results["read_largest_previous"])
         log.unlink()
+        doublet = synth_doublet(folder, args.fit_seconds)
         for rows in (int(float(r)) for r in args.rows.split(",")):
-            log = write_log(folder / f"rows_{rows}.csv", rows)
-            print(f"{log.name}: {os.path.getsize(log) / 2**20:.1f} MiB")
+            log = folder / f"rows_{rows}.csv"
+            window = tile_log(log, doublet, rows)
+            print(f"{log.name}: {os.path.getsize(log) / 2**20:.1f} MiB", flush=True)
             results[f"identify_{rows}"] = r = measure(
                 "identify", log, "--params", "fins.lift_slope", "--out", folder / "o",
                 "--no-plots")
             _show(f"finrocket-sim identify, {rows} rows", r)
+            results[f"identify_{rows}_window"] = r = measure(
+                "identify", log, "--params", "fins.lift_slope", "--out", folder / "w",
+                "--no-plots", "--window", window)
+            _show(f"finrocket-sim identify --window {window}, {rows} rows", r)
             log.unlink()
         rows = int(args.fit_seconds * RATE_HZ) + 1
-        log = synth_doublet(folder, args.fit_seconds)
+        log = doublet
         results["identify_fit"] = r = measure(
             "identify", log, "--params", "fins.lift_slope", "--out", folder / "fit",
             "--no-plots")

@@ -48,11 +48,12 @@ from finrocket_sim.io.riglog.schema import (
 )
 
 #: largest rig log read [bytes]. Reading holds the file's bytes and its columns (8 bytes a
-#: value): about 3 times a log's size for the rig's rows of 16 columns (about 110 bytes;
-#: measured, docs/reliability.md), at most about 5 times for rows of one-digit values (2
-#: bytes a value), so 32 MiB stays under 200 MB. A log of the rig's 16 columns at 100 Hz
-#: fills it in about 25 minutes, at 1 kHz in 2.5. A window of a larger log keeps at most
-#: this much text's rows, and holds only their columns and a piece of the text
+#: value): about 2.5 times a log's size for rows of the rig's 16 columns in 9 significant
+#: digits (about 110 bytes; measured, docs/reliability.md), less for the writer's rows of
+#: full doubles (about 240 bytes), at most about 5 times for rows of one-digit values (2
+#: bytes a value), so 32 MiB stays under 200 MB. The writer's log of the rig's 16 columns
+#: at 100 Hz fills it in about 25 minutes, at 1 kHz in 2.5. A window of a larger log keeps
+#: at most this much text's rows, and holds only their columns and a piece of the text
 MAX_LOG_BYTES = 32 * 2**20
 #: most data rows of a rig log: 83 minutes at 100 Hz, 8 at 1 kHz
 MAX_LOG_ROWS = 500_000
