@@ -1,14 +1,14 @@
-"""A plain (not editable) install runs every command from an empty folder: the package is
-built and installed into a folder of its own, and run without the checkout on the path, so
-the models, scenarios, sweeps, controllers and baselines it uses are the copies the build
-shipped into it."""
+"""A plain (not editable) install runs every command from an empty folder: a fresh virtual
+environment, `pip install .` of the checkout (its dependencies as the package declares them,
+from the package index), and the installed command run from an empty folder, so the
+models, scenarios, sweeps, controllers and baselines it uses are the copies the build
+shipped into it, and a dependency the package forgot to declare fails here."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
-import sysconfig
 from pathlib import Path
 
 import pytest
@@ -18,28 +18,36 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> Path:
-    target = tmp_path_factory.mktemp("site")
-    # the dependencies are this environment's; only the package itself is built and installed
-    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
-                        "--no-build-isolation", "--target", str(target), str(REPO)],
-                       capture_output=True, text=True, timeout=900)
+    """The fresh environment's python, with finrocket-sim installed into it."""
+    venv = tmp_path_factory.mktemp("fresh") / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    python = venv / "bin" / "python"
+    r = subprocess.run([str(python), "-m", "pip", "install", "-q", str(REPO)],
+                       capture_output=True, text=True, timeout=1500)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert (target / "finrocket_sim" / "shipped" / "models" / "rocket_gimbal.xml").is_file()
-    return target
+    return python
+
+
+def _site(python: Path) -> Path:
+    out = subprocess.run([str(python), "-c", "import finrocket_sim, pathlib; "
+                          "print(pathlib.Path(finrocket_sim.__file__).parent)"],
+                         capture_output=True, text=True, cwd="/", check=True)
+    return Path(out.stdout.strip())
 
 
 def _cli(installed: Path, cwd: Path, *args, timeout=600):
-    # -S: no site hooks, so the checkout's editable install cannot stand in for the copy
-    path = os.pathsep.join([str(installed), sysconfig.get_paths()["purelib"],
-                            sysconfig.get_paths()["platlib"]])
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {"PYTHONPATH": path}
-    return subprocess.run([sys.executable, "-S", "-m", "finrocket_sim", *map(str, args)],
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    # the console script the install made, as a user types it
+    return subprocess.run([str(installed.parent / "finrocket-sim"), *map(str, args)],
                           capture_output=True, text=True, cwd=cwd, env=env, timeout=timeout)
 
 
-@pytest.mark.slow  # builds the package (the C plugins) and runs seven commands (~2 min)
+@pytest.mark.slow  # installs the dependencies, builds the C plugins, runs seven commands
 def test_a_plain_install_runs_every_command_from_an_empty_folder(installed, tmp_path):
-    shipped = installed / "finrocket_sim" / "shipped"
+    package = _site(installed)
+    assert not package.is_relative_to(REPO), package  # the installed copy, not the checkout
+    shipped = package / "shipped"
+    assert (shipped / "models" / "rocket_gimbal.xml").is_file()
     commands = [
         ("run", "lqr_pitch_step", "--no-plots"),
         ("design", shipped / "controllers" / "lqr.yaml", "--plant", "analytic"),
@@ -52,11 +60,5 @@ def test_a_plain_install_runs_every_command_from_an_empty_folder(installed, tmp_
     for args in commands:
         r = _cli(installed, tmp_path, *args)
         assert r.returncode == 0 and "Traceback" not in r.stderr, (args, r.stderr[-2000:])
-    # it ran the installed copy, from the empty folder, and wrote only under it
-    probe = subprocess.run([sys.executable, "-S", "-c",
-                            "import finrocket_sim, sys; print(finrocket_sim.__file__)"],
-                           capture_output=True, text=True, cwd=tmp_path,
-                           env={"PYTHONPATH": os.pathsep.join(
-                               [str(installed), sysconfig.get_paths()["purelib"]])})
-    assert probe.stdout.strip().startswith(str(installed)), probe.stdout
+    # it wrote only under the empty folder it ran in
     assert (tmp_path / "out" / "run" / "lqr_pitch_step" / "summary.json").is_file()
