@@ -10,32 +10,22 @@ import re
 from pathlib import Path
 
 from finrocket_sim.cli import main
+from tests.cli.figures import close
 from tests.cli.messages import PROGRESS_LINE
 
 REPO = Path(__file__).resolve().parents[2]
 
 
-def _half_unit(text: str) -> float:
-    """Half a unit in the last digit of a printed number (``1.07``: 0.005, ``228``: 0.5,
-    ``1.7e-06``: 5e-08)."""
-    mantissa, _, exponent = text.lower().partition("e")
-    decimals = len(mantissa.partition(".")[2])
-    return 0.5 * 10.0 ** (int(exponent or 0) - decimals)
-
-
 def check_figure(text: str, value, name: str) -> None:
     """A printed cell against the file's value: '-' for none, words as they are, and a
-    number printed with k decimals equals the file's value rounded to k decimals, so the
-    two differ by at most half a unit in the last printed digit (a relative 1e-9 more for
-    the binary value of a decimal exactly half-way)."""
+    number printed with k decimals is the file's value rounded to k decimals (`close`)."""
     if text in ("-", "—"):
         assert value is None, (name, text, value)
     elif isinstance(value, bool) or isinstance(value, str):
         assert text == str(value), (name, text, value)
     else:
         assert value is not None and math.isfinite(value), (name, text, value)
-        assert abs(float(text) - value) <= _half_unit(text) + 1e-9 * abs(value), (
-            name, text, value)
+        assert close(text, value), (name, text, value)
 
 
 def _at(entry: dict, path: str):

@@ -12,21 +12,12 @@ import re
 
 from finrocket_sim.cli import main
 from finrocket_sim.runs import regress as R
+from tests.cli.figures import close
 from tests.cli.messages import message_lines
 
 CASE = "pitch_step_30deg"  # one ideal 13 s case, about a second
 #: moved by 1 % in the drifted check: a nonlinear and a linear figure
 MOVED = (f"{CASE}/nonlinear/pitch/steady_state", f"{CASE}/linear/pitch/peak")
-
-
-def close(printed: str, value: float) -> bool:
-    """printed is value rounded to the digits shown: within half a unit of the last one
-    (``-26.74747496``: 5e-9; ``1.5e-05``: 5e-7 x 1e-5), and a hair more for the binary
-    fraction of a decimal rounded at its midpoint."""
-    mantissa, _, exponent = printed.lower().partition("e")
-    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
-    half = 0.5 * 10.0 ** (int(exponent or 0) - decimals)
-    return abs(float(printed) - value) <= half * (1 + 1e-9)
 
 
 def test_close_is_half_a_unit_of_the_last_digit_shown():
