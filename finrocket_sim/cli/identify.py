@@ -174,24 +174,26 @@ def run(args) -> int:
 
 
 def format_result(result) -> str:
-    """The estimates, warnings, costs and fits as text."""
-    lines = [f"{'parameter':<24} {'initial':>12} {'estimate':>12} {'95 % CI +-':>12} "
-             f"{'white +-':>10} {'eff. samples':>12} unit"]
+    """The estimates, warnings, costs and fits as text, each figure under its name in
+    identify.json (an estimate's keys; "uncertainty"; the costs; each log's fits)."""
+    lines = [f"{'parameter':<24} {'initial':>12} {'value':>12} {'ci95_half_width':>16} "
+             f"{'white_ci95_half_width':>22} {'effective_samples':>18} unit"]
     for e in result.estimates:
-        lines.append(f"{e.key:<24} {e.initial:>12.6g} {e.value:>12.6g} {e.ci95:>12.3g} "
-                     f"{e.white_ci95:>10.3g} {e.effective_samples:>12.0f} {e.unit}")
+        lines.append(f"{e.key:<24} {e.initial:>12.6g} {e.value:>12.6g} {e.ci95:>16.3g} "
+                     f"{e.white_ci95:>22.3g} {e.effective_samples:>18.0f} {e.unit}")
     lags = ", ".join(f"{lf.log.name} {lf.bandwidth}" for lf in result.logs
                      if lf.bandwidth is not None)
-    lines.append(f"intervals: {result.intervals} over {result.samples} samples"
-                 + (f" (lags per log: {lags})" if lags else "")
-                 + ", plus each log's start from its first rows; 'white +-': the "
-                   "independent-residual formula alone")
-    lines.append(f"cost {result.cost_before:.6g} -> {result.cost_after:.6g} "
-                 f"(s^2 = {result.s2:.3g}, {result.nfev} batch evaluations)")
+    lines.append(f"uncertainty: method {result.intervals}, samples {result.samples}"
+                 + (f" (bandwidth_rows per log: {lags})" if lags else "")
+                 + "; the interval adds each log's start from its first rows, "
+                   "white_ci95_half_width is the independent-residual formula alone")
+    lines.append(f"cost_before {result.cost_before:.6g} -> cost_after {result.cost_after:.6g}"
+                 f" (s2 {result.s2:.3g}, nfev {result.nfev} batch evaluations)")
     for lf in result.logs:
-        fits = [f"{a} {lf.fit_before[a]:.1f} -> {lf.fit_after[a]:.1f} %"
+        fits = [f"{a} {lf.fit_before[a]:.1f} -> {lf.fit_after[a]:.1f}"
                 for a in lf.fit_before if lf.fit_before[a] is not None]
-        lines.append(f"{lf.log.name}: NRMSE fit " + (", ".join(fits) or "(no axis excited)"))
+        lines.append(f"{lf.log.name}: NRMSE fit_before -> fit_after [%] "
+                     + (", ".join(fits) or "(no axis excited)"))
     lines += [f"warning: {w}" for w in result.warnings]
     return "\n".join(lines)
 

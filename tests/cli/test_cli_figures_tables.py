@@ -1,5 +1,6 @@
-"""What `envelope` and `regress` print is what their files hold (envelope.json,
-summary.json), each figure under the file's name for it, to the precision printed.
+"""What `envelope`, `regress` and `identify` print is what their files hold (envelope.json,
+summary.json, identify.json), each figure under the file's name for it, to the precision
+printed.
 
 A printed figure is the file's value rounded for the terminal: it may differ from it by
 half a unit in its last printed digit, no more (`close`). Counts are compared exactly.
@@ -144,3 +145,47 @@ def test_a_drifted_regress_prints_the_figures_of_its_summary(tmp_path, capsys):
     assert close(elapsed, summary["elapsed_s"]) and not summary["passed"]
     # the update it suggests rewrites the file checked, not the checkout's own
     assert hint.endswith(f"`finrocket-sim regress --update --baselines {baselines}`"), hint
+
+
+# ---------------------------------------------------------------------------------------
+# identify
+# ---------------------------------------------------------------------------------------
+def test_identify_prints_the_figures_of_its_json(tmp_path, capsys):
+    from tests.cli.test_cli_identify_progress import _synth
+
+    log = _synth(tmp_path, 2.0, 100.0)
+    capsys.readouterr()  # synth-log's own lines
+    keys = ["fins.lift_slope", "gimbal.pitch.damping"]
+    assert main(["identify", str(log), "--params", ",".join(keys), "--no-plots",
+                 "--out", str(tmp_path / "id")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    doc = json.loads((tmp_path / "id" / "identify.json").read_text())
+    # the estimates table: its header names an estimate's keys, a row per parameter
+    header = lines[0].split()
+    assert header == ["parameter", "initial", "value", "ci95_half_width",
+                      "white_ci95_half_width", "effective_samples", "unit"]
+    rows = {cells[0]: dict(zip(header, cells, strict=True))
+            for cells in (ln.split(maxsplit=6) for ln in lines[1:1 + len(keys)])}  # a unit: words
+    assert sorted(rows) == sorted(keys) == sorted(doc["estimates"])
+    for key, row in rows.items():
+        e = doc["estimates"][key]
+        assert row["unit"] == e["unit"]
+        for name in header[1:-1]:
+            assert close(row[name], e[name]), (key, name, row[name], e[name])
+    text = "\n".join(lines)
+    u = doc["uncertainty"]
+    m = re.search(r"uncertainty: method (\S+), samples (\d+) \(bandwidth_rows per log: "
+                  r"(\S+) (\d+)\)", text)
+    assert m and m[1] == u["method"] and int(m[2]) == u["samples"]
+    assert int(m[4]) == u["per_log"][m[3]]["bandwidth_rows"]
+    m = re.search(r"cost_before (\S+) -> cost_after (\S+) \(s2 (\S+), nfev (\d+) ", text)
+    assert m and int(m[4]) == doc["nfev"]
+    for printed, key in zip(m.groups()[:3], ("cost_before", "cost_after", "s2"), strict=True):
+        assert close(printed, doc[key]), key
+    fits = re.search(r"(\S+): NRMSE fit_before -> fit_after \[%\] (.+)$", text, re.M)
+    shown = re.findall(r"(\w+) (\S+) -> (\S+)", fits[2])
+    excited = {a: v for a, v in doc["fit_before"][fits[1]].items() if v is not None}
+    assert [a for a, _, _ in shown] == list(excited)
+    for axis, before, after in shown:
+        assert close(before, doc["fit_before"][fits[1]][axis])
+        assert close(after, doc["fit_after"][fits[1]][axis])
