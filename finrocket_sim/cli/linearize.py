@@ -8,6 +8,7 @@ entry against the analytic linear model, with margins, modes and a Bode overlay.
 
 The operating point is given in degrees and deg/s at this edge; ``--trim-roll-rate``
 solves for the common fin command that holds that roll rate (and sets it as the rate).
+The folder holds the audit as summary.json (what ``--json`` prints) and the Bode overlay.
 """
 
 from __future__ import annotations
@@ -52,8 +53,8 @@ def register(subparsers):
                     default=None, metavar="R",
                     help="trim: the common fin command that holds roll rate R [deg/s] "
                          "(replaces --command and the roll entry of --rates)")
-    sp.add_argument("--out", default=None, help="folder for the Bode overlay (default "
-                                                "out/linearize/<preset name>-<config>)")
+    sp.add_argument("--out", default=None, help="folder for summary.json and the Bode "
+                    "overlay (default out/linearize/<preset name>-<config>)")
     sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     return with_examples(
         sp,
@@ -128,8 +129,10 @@ def run(args) -> int:
         # matplotlib: the plot is not part of --json
         from finrocket_sim.report.linearize_plots import bode_overlay
 
-        path = bode_overlay(report, out.file(f"bode_overlay_{args.config}.png"))
-    print(f"wrote {out.shown(path)}")
+        paths = [jsonio.write_json(out.file("summary.json"), report),
+                 bode_overlay(report, out.file(f"bode_overlay_{args.config}.png"))]
+    for path in paths:
+        print(f"wrote {out.shown(path)}")
     return 0
 
 

@@ -189,3 +189,34 @@ def test_identify_prints_the_figures_of_its_json(tmp_path, capsys):
     for axis, before, after in shown:
         assert close(before, doc["fit_before"][fits[1]][axis])
         assert close(after, doc["fit_after"][fits[1]][axis])
+
+
+# ---------------------------------------------------------------------------------------
+# linearize
+# ---------------------------------------------------------------------------------------
+_MARGINS = re.compile(r"PM (\S+) @ (\S+), DM (\S+), GM (\S+)")
+
+
+def test_linearize_prints_the_figures_of_its_summary(tmp_path, capsys):
+    assert main(["linearize", "--out", str(tmp_path / "lin")]) == 0
+    text = capsys.readouterr().out
+    doc = json.loads((tmp_path / "lin" / "summary.json").read_text())
+    m = re.search(r"max relative difference A: (\S+), B: (\S+)", text)
+    assert close(m[1], doc["max_rel_diff_A"]) and close(m[2], doc["max_rel_diff_B"])
+    # every entry row of the table: FD, analytic and their relative difference
+    entries = {(e["row"], e["col"]): e for e in doc["entries_A"] + doc["entries_B"]}
+    rows = re.findall(r"^  (\w+) +(\w+) +(\S+) +(\S+) +(\S+)  \S", text, re.M)
+    shown = [r for r in rows if (r[0], r[1]) in entries]
+    assert len(shown) == sum(e["term"] != "kinematic" for e in entries.values()) > 10
+    for row, col, fd, analytic, rel in shown:
+        e = entries[row, col]
+        assert close(fd, e["fd"]) and close(analytic, e["analytic"])
+        assert close(rel, e["rel_diff"])
+    # the margins, finite-difference and analytic, per axis
+    for axis, m in doc["margins"].items():
+        line = re.search(rf"^   {axis} .*$", text, re.M)[0]
+        for printed, side in zip(_MARGINS.findall(line)[:2], ("fd", "analytic"), strict=True):
+            for value, key in zip(printed, ("pm_deg", "wc_rad_s", "dm_ms", "gm_db"),
+                                  strict=True):
+                want = m[side][key]
+                assert (value == "none") if want is None else close(value, want), (axis, key)

@@ -21,7 +21,12 @@ from pathlib import Path
 
 from finrocket_sim.core.outputs import MANIFEST, read_manifest
 from finrocket_sim.report.html.document import Page
-from finrocket_sim.report.html.pages.analyze import analyze_page, verdict_analyze, verdict_files
+from finrocket_sim.report.html.pages.analyze import (
+    analyze_page,
+    verdict_analyze,
+    verdict_files,
+    verdict_linearize,
+)
 from finrocket_sim.report.html.pages.common import REPORT, files_page, files_section, inputs_section
 from finrocket_sim.report.html.pages.compare import compare_page, verdict_compare, verdict_paper
 from finrocket_sim.report.html.pages.design import design_page, verdict_design
@@ -72,7 +77,7 @@ _VERDICTS = {"run": verdict_run, "compare": verdict_compare, "rig replay": verdi
              "compare --paper": verdict_paper, "sweep": verdict_sweep,
              "design": verdict_design, "envelope": verdict_envelope,
              "identify": verdict_identify, "analyze": verdict_analyze,
-             "linearize": verdict_analyze, "regress": verdict_regress,
+             "linearize": verdict_linearize, "regress": verdict_regress,
              "sweep --only": verdict_run}
 
 

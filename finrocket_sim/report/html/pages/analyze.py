@@ -11,7 +11,7 @@ from finrocket_sim.core.outputs import MANIFEST, read_manifest
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
 from finrocket_sim.report.html.pages.common import figure_grid, read_json
 
-__all__ = ["analyze_page", "verdict_analyze", "verdict_files"]
+__all__ = ["analyze_page", "verdict_analyze", "verdict_files", "verdict_linearize"]
 
 #: the margins of the command's table, as summary.json names them
 MARGINS = (("pm_deg", "phase margin [deg]"), ("wc_rad_s", "gain crossover [rad/s]"),
@@ -30,6 +30,17 @@ def verdict_analyze(folder: Path) -> str:
     preset = (read_manifest(folder) or {}).get("settings", {}).get("preset") or folder.name
     figures = [p.stem.replace("_", " ") for p in sorted(folder.glob("*.png"))]
     return f"preset {preset}: {', '.join(figures) or 'no figures'}"
+
+
+def verdict_linearize(folder: Path) -> str:
+    s = read_json(folder / "summary.json")
+    if not isinstance(s, dict) or "max_rel_diff_A" not in s:
+        return verdict_analyze(folder)
+    b = s.get("max_rel_diff_B")
+    pms = ", ".join(f"{a} {fmt(m['fd'].get('pm_deg'), 4)}" for a, m in s["margins"].items())
+    return (f"finite differences against the analytic model: A within "
+            f"{fmt(s['max_rel_diff_A'], 2)}" + ("" if b is None else f", B {fmt(b, 2)}")
+            + f" (relative); phase margins {pms} deg")
 
 
 def verdict_files(folder: Path) -> str:
