@@ -364,8 +364,12 @@ class OutputFolder:
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
             self.commit()
-        else:
-            self.discard()
+            return
+        self.discard()
+        if (isinstance(exc, OSError) and exc.filename is None
+                and not isinstance(exc, (ConnectionError, TimeoutError))):
+            # a write on an open file (a full disk) names no file: name the output
+            raise OSError(exc.errno, exc.strerror or str(exc), str(self.final)) from None
 
 
 def staging_file(final: str | Path) -> Path:

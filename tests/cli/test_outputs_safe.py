@@ -200,3 +200,32 @@ def test_a_full_disk_while_encoding_keeps_the_earlier_video(tmp_path):
     assert video.read_bytes() == b"GIF89a the earlier video"
     assert not (tmp_path / "o").exists()  # the run's folder is not swapped in either
     assert sorted(p.name for p in tmp_path.iterdir()) == ["short.yaml", "v.gif"]
+
+
+# -- a full disk while writing a log or a design -----------------------------------------
+
+def test_a_full_disk_while_writing_a_synthetic_log_keeps_the_earlier_log(tmp_path):
+    log = tmp_path / "log.csv"
+    log.write_text("the earlier log\n")
+    # 20 kB: some rows of the 5 s pitch step's log fit, the whole log (hundreds of kB)
+    # does not
+    r = run_cli("synth-log", REPO / "scenarios" / "lqr_pitch_step.yaml", "--out", log,
+                "--overwrite", cwd=tmp_path, preexec_fn=_file_size_limit(20_000))
+    line = one_line(r, 2)
+    assert "File too large" in line and "log.csv" in line, line
+    assert log.read_text() == "the earlier log\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]  # no part left
+
+
+def test_a_full_disk_while_writing_a_design_keeps_the_earlier_design(tmp_path):
+    ctl = REPO / "controllers" / "lqr.yaml"
+    out = tmp_path / "design"
+    args = ("design", ctl, "--plant", "analytic", "--out", out)
+    assert run_cli(*args, cwd=tmp_path, timeout=300).returncode == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    # 8 kB: design.json fits (~4 kB), its Bode figure does not (~60 kB)
+    r = run_cli(*args, cwd=tmp_path, preexec_fn=_file_size_limit(8_000), timeout=300)
+    line = one_line(r, 2)
+    assert "File too large" in line and str(out) in line, line
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["design"]  # no staging left

@@ -7,6 +7,7 @@ see :mod:`finrocket_sim.io.riglog` for the format and its crash safety.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import math
 import os
@@ -126,9 +127,7 @@ class RigLogWriter:
                 str(self.path),
             ) from None
         try:
-            self._file.write("".join(line + "\n" for line in header))
-            self._file.write(",".join(self.columns) + "\n")
-            self._sync()
+            self._put("".join(line + "\n" for line in header) + ",".join(self.columns) + "\n")
         except BaseException:
             self._file.close()
             if self._tmp is not None:
@@ -225,9 +224,27 @@ class RigLogWriter:
 
     def _sync(self) -> None:
         assert self._file is not None
-        self._file.flush()
-        if self.fsync:
-            os.fsync(self._file.fileno())
+        with self._naming_errors():
+            self._file.flush()
+            if self.fsync:
+                os.fsync(self._file.fileno())
+
+    def _put(self, text: str) -> None:
+        assert self._file is not None
+        with self._naming_errors():
+            self._file.write(text)
+        self._sync()
+
+    @contextlib.contextmanager
+    def _naming_errors(self):
+        """An error of the file system while writing (a full disk) names the log: the
+        operating system's error for a write on an open file names no file."""
+        try:
+            yield
+        except OSError as exc:
+            if exc.filename is not None:
+                raise
+            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
 
     def write_row(self, row: Mapping[str, Any] | Sequence[Any]) -> None:
         """Validate, write and flush one data row.
@@ -288,8 +305,7 @@ class RigLogWriter:
                 "allowed: strictly increasing times",
             )
         assert self._file is not None
-        self._file.write(",".join(fields) + "\n")
-        self._sync()
+        self._put(",".join(fields) + "\n")
         self._last_t = t
         self._line = line
         self.rows_written += 1
@@ -305,7 +321,8 @@ class RigLogWriter:
             try:
                 self._sync()
             finally:
-                self._file.close()
+                with self._naming_errors():
+                    self._file.close()
             if self._tmp is not None:
                 self._commit()
 
@@ -331,7 +348,10 @@ class RigLogWriter:
         """Close without keeping anything (an ``atomic`` log's temporary file is removed;
         a streamed log keeps the rows written so far)."""
         if self._file is not None and not self._file.closed:
-            self._file.close()
+            # what is still buffered may not fit either (a full disk): it is dropped with
+            # the file, and the error that brought us here is the one to tell
+            with contextlib.suppress(OSError):
+                self._file.close()
         if self._tmp is not None:
             self._tmp.unlink(missing_ok=True)
             self._tmp = None
