@@ -117,7 +117,7 @@ def design_report(controller_path: str, preset: str | None, plant: str,
     `finrocket_sim.cli.progress.Progress`, counting the broken loops analysed (most of
     the work: three per plant, then per plant, roll rate and resolver pitch and yaw) and
     naming each Floquet rate as it starts."""
-    from finrocket_sim.control.design import analyse
+    from finrocket_sim.control.design import analyse, check_analysable
     from finrocket_sim.control.files import load_controller, read_controller_file
     from finrocket_sim.params import load_preset
 
@@ -126,6 +126,7 @@ def design_report(controller_path: str, preset: str | None, plant: str,
         preset = raw.get("preset", "paper") if isinstance(raw, dict) else "paper"
     params = load_preset(preset)
     ctl = load_controller(controller_path, params)
+    check_analysable(ctl)  # before the first progress line: a refusal is the only line
     plants = ("analytic", "rig") if plant == "both" else (plant,)
     # three channels per plant; per plant and roll rate, pitch and yaw without and with
     # the resolver's lead (`spin.spin_margins`)
