@@ -6,26 +6,16 @@ from __future__ import annotations
 import re
 
 import pytest
-import yaml
 
 from finrocket_sim.cli import main
 from tests.cli.test_cli_progress import _first_progress_line
+from tests.ident.logs import synthetic_log
 
 
 def _synth(folder, seconds: float, rate_hz: float):
     """synth-log's log of a pitch doublet (+-8 deg from 0.5 s, 1 s a side)."""
-    scen = folder / "doublet.yaml"
-    scen.write_text(yaml.safe_dump({
-        "name": "doublet", "preset": "paper", "config": "rig",
-        "duration": {"value": seconds, "unit": "s"},
-        "sample_rate": {"value": rate_hz, "unit": "Hz"}, "seed": 1,
-        "inputs": [{"channel": "pitch", "signal": "doublet",
-                    "amplitude": {"value": 8, "unit": "deg"},
-                    "start": {"value": 0.5, "unit": "s"},
-                    "width": {"value": 1.0, "unit": "s"}}]}))
-    out = folder / "doublet.csv"
-    assert main(["synth-log", str(scen), "--out", str(out)]) == 0
-    return out
+    return synthetic_log(folder / "doublet.csv", seconds=seconds, rate_hz=rate_hz,
+                         start_s=0.5, signal="doublet", width_s=1.0, seed=1)
 
 
 def test_the_fit_reports_its_evaluations_from_start_to_done(tmp_path, capsys, monkeypatch):

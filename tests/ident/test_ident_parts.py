@@ -16,6 +16,7 @@ from finrocket_sim.ident import load_log, resolve_parameters
 from finrocket_sim.ident.parameters import cases_for
 from finrocket_sim.ident.statistics import uncertainty
 from finrocket_sim.params import load_preset
+from tests.ident.logs import synthetic_log
 
 
 @pytest.fixture(scope="module")
@@ -103,18 +104,8 @@ def test_intervals_cover_the_truth_95_percent_of_the_time():
 @pytest.fixture(scope="module")
 def paper_log(tmp_path_factory):
     """A short synthetic log of the unchanged preset (pitch step)."""
-    from finrocket_sim.cli import main as cli_main
-
     d = tmp_path_factory.mktemp("identparts")
-    scen = d / "step.yaml"
-    scen.write_text(yaml.safe_dump({
-        "name": "step", "description": "t", "preset": "paper", "config": "rig",
-        "duration": {"value": 1.5, "unit": "s"}, "sample_rate": {"value": 100, "unit": "Hz"},
-        "seed": 5, "inputs": [{"channel": "pitch", "signal": "step",
-                               "amplitude": {"value": 8, "unit": "deg"},
-                               "start": {"value": 0.3, "unit": "s"}}]}))
-    out = d / "step.csv"
-    assert cli_main(["synth-log", str(scen), "--out", str(out)]) == 0
+    out = synthetic_log(d / "step.csv", seconds=1.5, rate_hz=100, start_s=0.3)
     return out
 
 

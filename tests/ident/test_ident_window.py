@@ -9,12 +9,12 @@ import math
 import re
 
 import pytest
-import yaml
 from scipy import stats
 
 from finrocket_sim.cli import main
 from finrocket_sim.ident.logdata import OUTPUT_NAMES
 from finrocket_sim.ident.statistics import METHODS
+from tests.ident.logs import synthetic_log
 
 WINDOW = (0.3, 2.5)  # [s] of the log's 3 s: its step at 0.8 s and the settling after it
 
@@ -24,16 +24,9 @@ def step_log(tmp_path_factory):
     """synth-log's 3 s pitch step at 100 Hz (301 rows), and the same log cut by hand to
     the rows of `WINDOW` (the header as it is, the rows' lines as they are)."""
     d = tmp_path_factory.mktemp("identwindow")
-    scen = d / "step.yaml"
-    scen.write_text(yaml.safe_dump({
-        "name": "step", "description": "t", "preset": "paper", "config": "rig",
-        "duration": {"value": 3.0, "unit": "s"}, "sample_rate": {"value": 100, "unit": "Hz"},
-        "seed": 5, "inputs": [{"channel": "pitch", "signal": "step",
-                               "amplitude": {"value": 8, "unit": "deg"},
-                               "start": {"value": 0.8, "unit": "s"}}]}))
     log = d / "full" / "step.csv"
     log.parent.mkdir()
-    assert main(["synth-log", str(scen), "--out", str(log)]) == 0
+    synthetic_log(log, seconds=3.0, rate_hz=100, start_s=0.8)
     lines = log.read_text().splitlines(keepends=True)
     header = next(i for i, ln in enumerate(lines) if ln.startswith("t_s,"))
     rows = [ln for ln in lines[header + 1:]

@@ -25,7 +25,7 @@ from finrocket_sim.report.html.pages import (
     output_kind,
     verdict,
 )
-from finrocket_sim.report.html.pages.common import final_of
+from finrocket_sim.report.html.pages.common import final_of, read_json
 
 __all__ = ["INDEX", "REPORT", "find_outputs", "rebuild", "write_index", "write_page"]
 
@@ -67,7 +67,7 @@ def find_outputs(root: str | Path) -> list[tuple[Path, str]]:
         if any(p.startswith(".") for p in rel):
             continue
         if path.is_file() and path.name.endswith(".summary.json"):
-            doc = _read_json(path)
+            doc = read_json(path)
             if isinstance(doc, dict) and doc.get("format") == DRIVE_FORMAT:
                 found.append((path, "rig drive"))
             continue
@@ -77,13 +77,6 @@ def find_outputs(root: str | Path) -> list[tuple[Path, str]]:
         if command:
             found.append((path, command))
     return found
-
-
-def _read_json(path: Path):
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
 
 
 def drive_page_path(summary_file: Path) -> Path:
@@ -165,7 +158,7 @@ def write_index(root: str | Path, outputs: list[tuple[Path, str]]) -> Path:
     rows = []
     for folder, command in outputs:
         if command == "rig drive":
-            doc = _read_json(folder) or {}
+            doc = read_json(folder) or {}
             rel = drive_page_path(folder).relative_to(root).as_posix()
             rows.append([cell(command), link_cell(drive_log_of(folder).name, rel),
                          cell(str(doc.get("started_utc", "-")), "n"),
