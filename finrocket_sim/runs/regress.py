@@ -339,10 +339,20 @@ def baseline_file(where: str | Path | None) -> Path:
     return p if p.suffix == ".json" else p / "regress.json"
 
 
+def _create_hint(path: Path) -> str:
+    """How to make a baseline file anew: the --update that writes this one (the shipped
+    file of an installed package is not for rewriting)."""
+    if path != default_baselines():
+        return f"run `finrocket-sim regress --update --baselines {path}` to create it"
+    if in_checkout():
+        return "run `finrocket-sim regress --update` to create it"
+    return f"the package's shipped baselines are not for rewriting: {OWN_BASELINES}"
+
+
 def load_baselines(path: str | Path) -> dict:
     """The metrics of a baseline file; BaselineError when missing or malformed."""
     path = Path(path)
-    hint = "run `finrocket-sim regress --update` to create it"
+    hint = _create_hint(path)
     if not path.is_file():
         raise BaselineError(f"{path}: no baseline file; {hint}")
     try:

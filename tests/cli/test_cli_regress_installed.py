@@ -45,3 +45,18 @@ def test_a_drift_outside_a_checkout_points_at_baselines_of_ones_own(monkeypatch,
     assert main(["regress", "--baselines", str(mine), "--only", CASE, "--out",
                  str(tmp_path / "again")]) == 0
     assert installed.read_bytes() == before
+
+
+def test_a_missing_baseline_file_says_how_to_make_that_file(monkeypatch, capsys, tmp_path):
+    # a file of one's own that is not there yet: the --update that writes it
+    mine = tmp_path / "mine.json"
+    code = main(["regress", "--only", CASE, "--baselines", str(mine)])
+    line = one_message(capsys.readouterr().err, code, 2)
+    assert f"regress --update --baselines {mine}` to create it" in line, line
+    # the installed package's own file gone: not --update (refused there), a file of one's own
+    monkeypatch.setattr(R, "in_checkout", lambda: False)
+    monkeypatch.setattr(R, "default_baselines", lambda: tmp_path / "gone" / "regress.json")
+    code = main(["regress", "--only", CASE])
+    line = one_message(capsys.readouterr().err, code, 2)
+    assert "--baselines PATH" in line and "regress --update`" not in line, line
+    assert not mine.exists()
