@@ -114,7 +114,8 @@ def run(args) -> int:
     with writer_lock(out, "sweep"):  # a second sweep into the same folder is refused
         ensure_out_dir(out)
         check_sweep_folder(out)
-        progress = Progress("sweep", unit="runs")
+        # a chunk takes seconds: the count of those done so far is shown at once
+        progress = Progress("sweep", unit="runs", says_start=True)
         summary = execute(sweep, scenario, out, scheduler=args.scheduler,
                           workers=args.workers, nthread=args.threads or 0,
                           resume=args.resume, progress=progress.count)

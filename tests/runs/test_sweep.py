@@ -14,6 +14,7 @@ from finrocket_sim.core.errors import UserError
 from finrocket_sim.runs.runner import run_scenario
 from finrocket_sim.runs.scenario import load_scenario
 from finrocket_sim.runs.sweep import chunk_ranges, execute, load_sweep, run_chunk, sample
+from tests.cli.messages import one_message
 
 SCENARIO = """\
 name: short_pitch
@@ -710,10 +711,9 @@ def test_a_bad_draw_in_a_worker_process_is_the_commands_one_line(tmp_path):
     done = subprocess.run([sys.executable, "-m", "finrocket_sim", "sweep", str(sweep), "--out",
                            str(tmp_path / "out"), "--threads", "2", "--no-plots"],
                           capture_output=True, text=True, timeout=120)
-    assert done.returncode == 2
-    err = done.stderr.strip().splitlines()
-    assert len(err) == 1 and "not physical" in err[0], err
-    assert any(f"run {r} " in err[0] for r in (1, 3))  # the odd runs draw 1 N m
+    line = one_message(done.stderr, done.returncode, 2)  # (its progress lines aside)
+    assert "not physical" in line, line
+    assert any(f"run {r} " in line for r in (1, 3))  # the odd runs draw 1 N m
 
 
 def test_a_truncated_normal_keeps_enough_of_its_mass_to_be_one(tmp_path):

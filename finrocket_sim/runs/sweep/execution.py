@@ -208,6 +208,8 @@ def execute(sweep: Sweep, scenario, out: Path, *, scheduler: str | None = None,
         if progress is not None:
             progress(finished, total, time.perf_counter() - t0)
 
+    if progress is not None:  # where it starts (a resumed sweep: its chunks done)
+        progress(finished, total, 0.0)
     if scheduler is None and workers is None:
         where = _run_local(sweep, scenario, chunks, todo, arrived, nthread or _cpus())
     else:
