@@ -1,7 +1,8 @@
 """How fast the report pages open in headless Chromium: a 1024-run sweep's page and a
-13 s run sampled at 1 kHz, next to two baselines measured in the same browser and run: an
-empty page, and a page that loads only the plotting script (plotly.js, the floor of every
-page with a plot).
+13 s run sampled at 1 kHz, next to baselines measured in the same browser and run: an
+empty page, and a page that loads only the plotting script (BokehJS: bokeh.min.js and
+bokeh-api.min.js, the floor of every page with a plot; with ``--before``, plotly.js alone
+too, the script of the pages before).
 
     python benchmarks/bench_report.py [--work DIR] [--runs 1024] [--repeat 5]
                                       [--before PACKAGE_DIR]
@@ -11,16 +12,19 @@ with ``sample_rate: 1000 Hz``, ``sweep sweeps/lqr_pitch_robustness.yaml --runs N
 ``report`` writes the pages; with ``--work DIR`` an output already there is reused (the
 sweep takes minutes). ``--before DIR`` also measures the same outputs' pages as another
 copy of the package writes them (a folder holding its ``finrocket_sim/``, e.g. from
-``git archive COMMIT finrocket_sim``), in the same browser and run.
+``git archive COMMIT finrocket_sim``; the plotly pages of before BokehJS need the plotly
+package installed), in the same browser and run.
 
-Each page is opened ``--repeat`` times (after one warm-up) in two ways. As opened: nothing
-scrolled, times to the first contentful paint (text and tables readable) and to the end of
-DOMContentLoaded (the page's own script has run: the tables sort), and the main thread's
-long tasks (over 50 ms) in its first 2 s, in all. Every plot: the page asked to draw all
-its plots at once (``finrocketPage.drawAll()``; a page that draws them all by itself is
-left to it), times to the plotting script having run, to the first plot and to every plot
-drawn (``document.body.dataset.ready``). Medians, best in brackets, milliseconds from the
-navigation's start.
+Each page is opened ``--repeat`` times (after one warm-up) in three ways. As opened:
+nothing scrolled, times to the first contentful paint (text and tables readable) and to
+the end of DOMContentLoaded (the page's own script has run: the tables sort), and the main
+thread's long tasks (over 50 ms) in its first 2 s, in all. In view: opened at its first
+plot (``report.html#plot1``, as a link to the plots opens it), times to the plotting
+script having run and to the plots in the window drawn (the page's "view-plots" mark).
+Every plot: the page asked to draw all its plots at once (``finrocketPage.drawAll()``; a
+page that draws them all by itself is left to it), times to the plotting script having
+run, to the first plot and to every plot drawn (``document.body.dataset.ready``).
+Medians, best in brackets, milliseconds from the navigation's start.
 
 Needs Debian's chromium (or FINROCKET_CHROMIUM) and the playwright package.
 """
@@ -37,6 +41,10 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from finrocket_sim.report.html.assets import SCRIPTS  # noqa: E402
+
 CLI = [sys.executable, "-m", "finrocket_sim"]
 
 #: long tasks of the main thread, recorded from the page's start (an init script)
@@ -51,10 +59,23 @@ OPENED_JS = """() => {
   return [at('first-contentful-paint'), nav.domContentLoadedEventEnd, busy];
 }"""
 
+# the plotting script's mark: "plot-script" (BokehJS pages), "plotly" (the pages before)
 PLOTS_JS = """() => {
   const at = n => { const e = performance.getEntriesByName(n)[0]; return e ? e.startTime : NaN; };
-  return [at('plotly'), at('first-plot'), performance.now()];
+  const script = isNaN(at('plot-script')) ? at('plotly') : at('plot-script');
+  return [script, at('first-plot'), performance.now()];
 }"""
+
+IN_VIEW_JS = """() => {
+  const at = n => { const e = performance.getEntriesByName(n)[0]; return e ? e.startTime : NaN; };
+  const script = isNaN(at('plot-script')) ? at('plotly') : at('plot-script');
+  return [script, at('view-plots')];
+}"""
+
+#: the page in view is drawn (or has no plot: nothing to wait for)
+VIEW_DONE_JS = """() => !document.querySelector('div.plot') ||
+  performance.getEntriesByName('view-plots').length > 0 ||
+  document.body.dataset.ready === '1'"""
 
 
 def _cli(*args, cwd):
@@ -88,17 +109,25 @@ def make_outputs(work: Path, runs: int) -> dict[str, Path]:
     (base / "empty.html").write_text("<!doctype html><html><head><meta charset='utf-8'>"
                                      "</head><body><p>empty</p><script>document.body."
                                      "dataset.ready='1'</script></body></html>\n")
-    # loaded as the pages load it (a script element added once asked), ready once it has run
-    (base / "script_only.html").write_text(
-        "<!doctype html><html><head><meta charset='utf-8'><script>document.addEventListener("
-        "'DOMContentLoaded', () => { const s = document.createElement('script'); "
-        "s.src = '../plotly.min.js'; s.onload = () => { performance.mark('plotly'); "
-        "document.body.dataset.ready = '1'; }; document.head.appendChild(s); });</script>"
-        "</head><body><p>plotly.js only</p></body></html>\n")
+    _script_only(base / "script_only.html", SCRIPTS, "BokehJS")
     return {"empty page (baseline)": base / "empty.html",
-            "plotly.js alone (baseline)": base / "script_only.html",
+            "BokehJS alone (baseline)": base / "script_only.html",
             "run, 13 s at 1 kHz, 2 backends": run / "report.html",
             f"sweep, {runs} runs": sweep / "report.html"}
+
+
+def _script_only(path: Path, scripts, what: str) -> None:
+    """A page that loads the plotting scripts (in the tree's root, ``..``) as the pages load
+    them (script elements added once asked, fetched together and run in order), ready once
+    they have run."""
+    names = ", ".join(f"'../{name}'" for name in scripts)
+    path.write_text(
+        "<!doctype html><html><head><meta charset='utf-8'><script>document.addEventListener("
+        f"'DOMContentLoaded', () => {{ let left = {len(scripts)}; [{names}].forEach(src => {{ "
+        "const s = document.createElement('script'); s.src = src; s.async = false; "
+        "s.onload = () => { left -= 1; if (!left) { performance.mark('plot-script'); "
+        "document.body.dataset.ready = '1'; } }; document.head.appendChild(s); }); });"
+        f"</script></head><body><p>{what} only</p></body></html>\n")
 
 
 def before_pages(work: Path, pages: dict[str, Path], package: Path) -> dict[str, Path]:
@@ -119,8 +148,13 @@ def before_pages(work: Path, pages: dict[str, Path], package: Path) -> dict[str,
                        cwd=package, env={**os.environ, "PYTHONPATH": str(package)})
     if r.returncode != 0:
         sys.exit(f"bench_report: report with {package} failed:\n{r.stderr}")
-    return {f"{name} [before]": copy / path.parent.relative_to(out) / path.name
-            for name, path in pages.items() if "baseline" not in name}
+    before = {f"{name} [before]": copy / path.parent.relative_to(out) / path.name
+              for name, path in pages.items() if "baseline" not in name}
+    if (copy / "plotly.min.js").is_file():  # the script of the pages before, alone
+        (copy / "baseline").mkdir(exist_ok=True)
+        _script_only(copy / "baseline" / "script_only.html", ["plotly.min.js"], "plotly.js")
+        before["plotly.js alone (baseline) [before]"] = copy / "baseline" / "script_only.html"
+    return before
 
 
 def _median_best(times, i):
@@ -139,13 +173,18 @@ def measure(pages: dict[str, Path], repeat: int) -> None:
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=exe, args=["--no-sandbox"])
         for name, path in pages.items():
-            opened, drawn = [], []
+            opened, viewed, drawn = [], [], []
             for k in range(repeat + 1):  # the first opening warms the browser's caches
                 page = browser.new_page(viewport={"width": 1280, "height": 900})
                 page.add_init_script(LONG_TASKS_JS)
                 page.goto(path.as_uri())
                 page.wait_for_timeout(2000)
                 opened.append(page.evaluate(OPENED_JS))
+                page.close()
+                page = browser.new_page(viewport={"width": 1280, "height": 900})
+                page.goto(path.as_uri() + "#plot1")
+                page.wait_for_function(VIEW_DONE_JS, timeout=180_000)
+                viewed.append(page.evaluate(IN_VIEW_JS))
                 page.close()
                 page = browser.new_page(viewport={"width": 1280, "height": 900})
                 page.goto(path.as_uri())
@@ -155,24 +194,29 @@ def measure(pages: dict[str, Path], repeat: int) -> None:
                 drawn.append(page.evaluate(PLOTS_JS))
                 page.close()
                 if k == 0:
-                    opened, drawn = [], []
+                    opened, viewed, drawn = [], [], []
             rows.append((name, path.stat().st_size,
                          *[_median_best(opened, i) for i in range(3)],
+                         *[_median_best(viewed, i) for i in range(2)],
                          *[_median_best(drawn, i) for i in range(3)]))
         browser.close()
     load = os.getloadavg()
     print(f"\nheadless {Path(exe).name}, {repeat} openings per page and way after one "
           f"warm-up, {os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} "
           f"{load[2]:.2f}; ms, median (best)")
-    print(f"{'page':<40} {'bytes':>9} | {'paint':>12} {'DOM ready':>12} {'busy 2 s':>12} | "
-          f"{'plotly run':>13} {'1st plot':>13} {'all plots':>13}")
+    print(f"{'':<46} {'':>9} | {'as opened':^38} | {'in view (#plot1)':^27} | "
+          f"{'every plot (drawAll)':^41}")
+    print(f"{'page':<46} {'bytes':>9} | {'paint':>12} {'DOM ready':>12} {'busy 2 s':>12} | "
+          f"{'script run':>13} {'in view':>13} | {'script run':>13} {'1st plot':>13} "
+          f"{'all plots':>13}")
 
     def f(v):
         return "-" if v[0] != v[0] else f"{v[0]:.0f} ({v[1]:.0f})"
 
     for name, size, *cols in rows:
-        print(f"{name:<40} {size:>9} | {f(cols[0]):>12} {f(cols[1]):>12} {f(cols[2]):>12} | "
-              f"{f(cols[3]):>13} {f(cols[4]):>13} {f(cols[5]):>13}")
+        print(f"{name:<46} {size:>9} | {f(cols[0]):>12} {f(cols[1]):>12} {f(cols[2]):>12} | "
+              f"{f(cols[3]):>13} {f(cols[4]):>13} | {f(cols[5]):>13} {f(cols[6]):>13} "
+              f"{f(cols[7]):>13}")
 
 
 def main() -> None:
@@ -195,6 +239,9 @@ def main() -> None:
             ordered[name] = path
             if f"{name} [before]" in before:
                 ordered[f"{name} [before]"] = before[f"{name} [before]"]
+            plotly = "plotly.js alone (baseline) [before]"
+            if name == "BokehJS alone (baseline)" and plotly in before:
+                ordered[plotly] = before[plotly]
         pages = ordered
     measure(pages, args.repeat)
 

@@ -3,8 +3,9 @@
     finrocket-sim report [OUT]
 
 (Re)builds ``report.html`` in every output folder under OUT (default ``out``), puts the
-plotting script at OUT/plotly.min.js and writes OUT/index.html: one row per output with
-its command, name, date, inputs and a one-line verdict (docs/report.md). OUT may be one
+plotting scripts at OUT/bokeh.min.js and OUT/bokeh-api.min.js (BokehJS) and writes
+OUT/index.html: one row per output with its command, name, date, inputs and a one-line
+verdict (docs/report.md). OUT may be one
 output folder: its page alone is rebuilt.
 
 Every command that writes an output folder gets its page in the same staging folder and

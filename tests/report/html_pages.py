@@ -72,6 +72,18 @@ def page_cells(page: Path) -> list[tuple[str, str | None, str]]:
     return parser.cells
 
 
+def plot_specs(page: Path) -> list[dict]:
+    """The plots of a page as its script draws them: each plot's spec (its frame and its
+    ``series``, `Page.plot`), in page order."""
+    import re
+    from html import unescape
+
+    text = page.read_text(encoding="utf-8")
+    return [json.loads(unescape(m).replace("<\\/", "</")) for m in
+            re.findall(r'<script type="application/json" class="plot-spec"[^>]*>(.*?)</script>',
+                       text, flags=re.S)]
+
+
 def value_at(folder: Path, key: str):
     """The value a data-key names: ``FILE#/a/b/0`` (a JSON Pointer, RFC 6901, into the
     output folder's FILE)."""

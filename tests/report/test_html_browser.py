@@ -19,6 +19,7 @@ import pytest
 
 from finrocket_sim.cli.entry import main
 from finrocket_sim.report.html import INDEX, REPORT
+from finrocket_sim.report.html.assets import SCRIPTS
 from tests.report.html_pages import REPO, assert_cells_show_files, make_outputs, value_at
 from tests.rig.test_rig_drive import ROBUST_ARGS, EmulatorThread
 
@@ -101,6 +102,8 @@ def _video_outside(out, tmp):
 
 def _open(browser, path, shots, name):
     """Open a page; (the page, what went wrong while it loaded)."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
     page = browser.new_page(viewport={"width": 1280, "height": 900})
     trouble, requests = [], []
     page.on("console", lambda m: trouble.append(f"console {m.type}: {m.text}")
@@ -119,16 +122,29 @@ def _open(browser, path, shots, name):
     videos = page.evaluate("Array.from(document.querySelectorAll('video')).map(v => [v.src, "
                            "v.readyState >= 1 && !v.error])")
     trouble += [f"video not loaded: {src}" for src, ok in videos if not ok]
-    plots = page.evaluate("[document.querySelectorAll('div.plot').length, "
-                          "document.querySelectorAll('div.plot .main-svg').length > 0 ? "
-                          "Array.from(document.querySelectorAll('div.plot')).filter(d => "
-                          "d.querySelector('.main-svg')).length : 0]")
-    if plots[0] != plots[1]:
-        trouble.append(f"{plots[0] - plots[1]} of {plots[0]} plots not drawn")
+    try:  # every plot's canvas painted (at once, as a rule: the page is ready)
+        page.wait_for_function(f"({DRAWN_JS}).every(d => d)", timeout=10_000)
+    except PlaywrightTimeout:
+        drawn = page.evaluate(DRAWN_JS)
+        trouble.append(f"{drawn.count(False)} of {len(drawn)} plots not drawn")
     shot = shots / f"{name}.png"
     page.screenshot(path=str(shot))
     assert shot.stat().st_size > 10_000  # a picture of the page, not an empty frame
     return page, trouble
+
+
+#: per plot (div.plot), whether BokehJS drew it: a figure in it whose canvas (inside its
+#: shadow roots) is at least 100 x 100 pixels and holds non-white pixels
+DRAWN_JS = """Array.from(document.querySelectorAll('div.plot')).map(d => {
+  const canvases = root => Array.from(root.querySelectorAll('*')).reduce((all, e) =>
+    e.shadowRoot ? all.concat(canvases(e.shadowRoot)) : all,
+    Array.from(root.querySelectorAll('canvas')));
+  return d.querySelector('.bk-Figure') !== null && canvases(d).some(c => {
+    if (c.width < 100 || c.height < 100) { return false; }
+    const px = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    for (let i = 0; i < px.length; i += 4) {
+      if (px[i + 3] > 0 && Math.min(px[i], px[i + 1], px[i + 2]) < 200) { return true; } }
+    return false; }); })"""
 
 
 def _dom_numbers(page):
@@ -202,12 +218,12 @@ def test_the_plots_load_as_they_come_into_view(browser, out):
     page.wait_for_timeout(1000)
     top = page.evaluate("document.querySelector('div.plot').getBoundingClientRect().top")
     assert top > 600  # below the window at first (the tables come first)
-    assert not [u for u in requests if u.endswith("plotly.min.js")]
+    assert not [u for u in requests if u.endswith(SCRIPTS)]
     page.locator("table.sortable th", has_text="pitch_overshoot_pct").click()
     assert page.evaluate("document.querySelector('table.sortable th.sort[data-dir]') "
                          "!== null")
     page.evaluate("document.querySelector('div.plot').scrollIntoView()")
-    page.wait_for_function("document.querySelector('div.plot .main-svg') !== null",
-                           timeout=120_000)
-    assert [u for u in requests if u.endswith("plotly.min.js")]
+    page.wait_for_function(f"({DRAWN_JS})[0]", timeout=120_000)
+    loaded = sorted(u.rsplit("/", 1)[-1] for u in requests if u.endswith(SCRIPTS))
+    assert loaded == sorted(SCRIPTS)  # BokehJS and its plotting API, once each
     page.close()

@@ -13,7 +13,7 @@ import pytest
 from finrocket_sim.cli.entry import main
 from finrocket_sim.report.html import REPORT
 from finrocket_sim.runs import regress as R
-from tests.report.html_pages import REPO, assert_cells_show_files, page_cells
+from tests.report.html_pages import REPO, assert_cells_show_files, page_cells, plot_specs
 
 CASE = "pitch_step_30deg"  # one ideal 13 s case, about a second
 DRIFTED = f"{CASE}/nonlinear/pitch/steady_state"
@@ -112,3 +112,15 @@ def test_the_design_page_shows_the_spin_section(tmp_path):
         assert e["roll_rate_deg_s"] in (0.0, 720.0)
     text = (out / REPORT).read_text()
     assert text.count("over the roll rate") == 2  # the trend: disk margin, delay margin
+    # the plots: the poles on the z-plane at equal aspect (x markers, the unit circle), the
+    # two trends as lines with markers, dotted without the lead
+    poles, *trends = plot_specs(out / REPORT)
+    assert poles["equal"] is True and poles["series"][0]["name"] == "unit circle"
+    assert [s["kind"] for s in poles["series"]] == ["line", "markers"]
+    assert poles["series"][1]["marker"] == "x"
+    assert len(poles["series"][1]["x"]) == len(design["plants"]["analytic"]
+                                                 ["closed_loop_poles"])
+    assert len(trends) == 2
+    for spec in trends:
+        assert [(s["dash"], s["markers"]) for s in spec["series"]] == [("dot", True),
+                                                                       ("solid", True)]

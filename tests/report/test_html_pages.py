@@ -14,8 +14,8 @@ import pytest
 
 from finrocket_sim.cli.entry import main
 from finrocket_sim.report.html import INDEX, REPORT
-from finrocket_sim.report.html.assets import SCRIPT, plotly_js
-from tests.report.html_pages import make_outputs, page_cells, value_at
+from finrocket_sim.report.html.assets import SCRIPTS, bokeh_js
+from tests.report.html_pages import make_outputs, page_cells, plot_specs, value_at
 
 
 @pytest.fixture(scope="module")
@@ -57,19 +57,40 @@ def test_every_number_shown_is_the_files_value(out, output, least):
 
 
 def test_the_page_loads_only_the_trees_script(out):
-    # one copy of plotly.js per output tree, the installed plotly's bytes; the page names
+    # one copy of BokehJS per output tree, the installed bokeh's bytes; the page names
     # it relatively and names no other script, style sheet or network address
-    shared = out / SCRIPT
-    assert shared.read_bytes() == plotly_js().read_bytes()
+    for name in SCRIPTS:
+        assert (out / name).read_bytes() == bokeh_js(name).read_bytes()
     for output in ("run/short_pitch", "compare/short_pitch"):
         text = (out / output / REPORT).read_text()
         sources = re.findall(r'<(?:script|img|video|link|iframe)[^>]*\b(?:src|href)="([^"]+)"',
                              text)
-        # the plotting script: loaded by the page's own script once a plot nears the view
-        assert re.findall(r'<body data-plotly="([^"]+)">', text) == [f"../../{SCRIPT}"]
+        # the plotting scripts: loaded by the page's own script once a plot nears the view
+        assert re.findall(r'<body data-plot-scripts="([^"]+)">', text) == [
+            " ".join(f"../../{name}" for name in SCRIPTS)]
         assert not re.findall(r"<script[^>]*\bsrc=", text)
         assert all("://" not in s and not s.startswith("//") for s in sources), sources
-        assert not (out / output / SCRIPT).exists()
+        assert not any((out / output / name).exists() for name in SCRIPTS)
+
+
+def test_the_plots_are_described_not_spelled_in_a_librarys_terms(out):
+    # each plot a frame (title, axis titles) and its series: the run's lines per backend,
+    # decimated to DISPLAY_POINTS at most, the references dashed; no plotting library's
+    # own vocabulary (traces, layouts) in them
+    from finrocket_sim.report.html.series import DISPLAY_POINTS
+
+    specs = plot_specs(out / "run" / "short_pitch" / REPORT)
+    assert len(specs) >= 5
+    for spec in specs:
+        assert set(spec) <= {"title", "x", "y", "hover", "equal", "vlines", "series"}
+        assert spec["x"]["title"] == "t [s]" and spec["y"]["title"] and spec["series"]
+        for line in spec["series"]:
+            assert line["kind"] == "line" and line["dash"] in ("solid", "dash", "dot")
+            assert len(line["x"]) == len(line["y"]) <= DISPLAY_POINTS + 4
+    names = [line["name"] for spec in specs for line in spec["series"]]
+    assert {"linear", "nonlinear"} <= set(names)
+    assert all(line["dash"] == "dash" for spec in specs for line in spec["series"]
+               if line["name"].startswith("reference"))
 
 
 def test_report_rebuilds_every_page_and_the_index(out, capsys):

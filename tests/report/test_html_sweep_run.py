@@ -15,7 +15,7 @@ import pytest
 
 from finrocket_sim.cli.entry import main
 from finrocket_sim.report.html import REPORT
-from tests.report.html_pages import REPO, page_cells, value_at
+from tests.report.html_pages import REPO, page_cells, plot_specs, value_at
 
 SWEEP = REPO / "sweeps" / "lqr_pitch_robustness.yaml"
 
@@ -58,6 +58,33 @@ def test_the_command_of_a_row_flies_that_run_bit_for_bit(sweep, tmp_path):
         assert (exact is None) if value is None else float(exact) == value, key
     man = json.loads((one / "manifest.json").read_text())
     assert man["command"] == "sweep --only" and man["settings"] == {"run": 2, "runs": 4}
+
+
+def test_the_histograms_are_binned_on_the_python_side(sweep):
+    # one histogram per metric, its bars the counts of results.csv's finite values in bins
+    # computed here (the browser bins nothing), a target's limit a dashed vertical line
+    summary = json.loads((sweep / "summary.json").read_text())
+    with (sweep / "results.csv").open() as fh:
+        table = list(csv.DictReader(fh))
+    specs = plot_specs(sweep / REPORT)
+    metrics = [m for m in summary["metrics"] if m in table[0]]
+    assert [s["x"]["title"] for s in specs] == metrics
+    targets = (summary.get("targets") or {}).get("targets") or {}
+    for spec, m in zip(specs, metrics, strict=True):
+        (bars,) = spec["series"]
+        assert bars["kind"] == "histogram" and bars["name"] == m
+        values = np.array([float(r[m]) if r[m] != "" else np.nan for r in table])
+        values = values[np.isfinite(values)]
+        edges = np.array(bars["edges"])
+        assert len(edges) == len(bars["counts"]) + 1 and np.all(np.diff(edges) > 0)
+        assert sum(bars["counts"]) == len(values)
+        assert edges[0] <= values.min() * (1 + 1e-5) + 1e-12
+        assert edges[-1] >= values.max() * (1 - 1e-5) - 1e-12
+        if m in targets:
+            assert spec["vlines"] == [{"x": targets[m]["limit"], "color": "#a01010",
+                                       "dash": "dash"}]
+        else:
+            assert "vlines" not in spec
 
 
 @pytest.mark.parametrize("args", [["--only", "4"], ["--only", "-1"], ["--only", "x"],

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from finrocket_sim.core import jsonio
 from finrocket_sim.core.outputs import MANIFEST, read_manifest, sha256_of
-from finrocket_sim.report.html.assets import SCRIPT, install_script, tree_root
+from finrocket_sim.report.html.assets import SCRIPT, SCRIPTS, install_script, tree_root
 from finrocket_sim.report.html.document import Page, cell, link_cell
 from finrocket_sim.report.html.pages import (
     DRIVE_FORMAT,
@@ -36,7 +36,7 @@ INDEX = "index.html"
 def write_page(folder: str | Path, command: str | None = None, *,
                root: Path | None = None) -> Path:
     """Write ``report.html`` in an output folder (or its staging folder) and make sure the
-    plotting script is where the page looks for it: at the root of its output tree
+    plotting scripts are where the page looks for them: at the root of its output tree
     (``root``, else the ``out`` folder above it, `assets.tree_root`), or in the folder
     itself when it lies in no tree."""
     folder = Path(folder)
@@ -123,8 +123,9 @@ def rebuild(root: str | Path) -> tuple[Path | None, list[Path]]:
     if output_kind(root)[0]:
         page = write_page(root)
         _relist(root, REPORT)
-        if (root / SCRIPT).is_file():
-            _relist(root, SCRIPT)
+        for name in SCRIPTS:
+            if (root / name).is_file():
+                _relist(root, name)
         return None, [page]
     outputs = find_outputs(root)
     install_script(root)

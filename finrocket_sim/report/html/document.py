@@ -19,9 +19,12 @@ import html
 import json
 import math
 import os
+import posixpath
 from pathlib import Path
 
 import numpy as np
+
+from finrocket_sim.report.html.assets import SCRIPTS
 
 __all__ = ["SAMPLE_DIGITS", "Page", "cell", "fmt", "link_cell", "number_cell", "pointer"]
 
@@ -49,8 +52,7 @@ td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
 th{background:#eef1f6}th.sort{cursor:pointer}th.sort:after{content:" \\2195";color:#889}
 tr.off td{color:#999}
 .plot{width:100%;height:330px;background:#fff;border:1px solid #e0e0e8;margin:6px 0}
-.plot:not(.js-plotly-plot)::before{content:"plot: drawn once in view";display:block;
-padding:8px;color:#999}
+.plot:empty::before{content:"plot: drawn once in view";display:block;padding:8px;color:#999}
 .grid{display:grid;grid-template-columns:repeat(auto-fit,minmax(520px,1fr));gap:10px}
 img.fig{max-width:100%;border:1px solid #e0e0e8;background:#fff}
 video{max-width:100%}
@@ -62,32 +64,133 @@ contain-intrinsic-size:auto 560px}
 """
 
 # The page's script. The tables sort on a header click from the start (`start`, run by
-# the script at the end of the body). The plotting script (plotly.js, 4.6 MB: seconds of
-# the main thread to set itself up) is loaded only once a plot comes into view (an
-# IntersectionObserver), so a page opens, reads and sorts without it; the plots in view
-# are drawn first, one at a time, the others as they come into view.
-# `finrocketPage.drawAll()` loads it at once and draws every plot in page order (the
+# the script at the end of the body). The plotting scripts (BokehJS: bokeh.min.js and
+# bokeh-api.min.js, 1.4 MB, a few tenths of a second of the main thread to set themselves
+# up) are loaded only once a plot comes into view (an IntersectionObserver), so a page
+# opens, reads and sorts without them; the plots in view are drawn first, one at a time,
+# the others as they come into view. `draw` turns a plot's spec (`Page.plot`) into a
+# BokehJS figure: lines with their dash, markers, histogram bars (binned in Python), heat
+# maps over categories with their values, vertical marker lines, equal aspect, reversed
+# axes; pan, box zoom, wheel zoom (once chosen in the toolbar), hover values and reset.
+# `finrocketPage.drawAll()` loads them at once and draws every plot in page order (the
 # tests, the benchmark and the screenshots); document.body.dataset.ready is set once every
-# plot is drawn, or at once on a page without plots. Performance marks: "plotly-requested",
-# "plotly" (the script has run), "first-plot", "view-plots" (those in view drawn),
-# "all-plots".
+# plot is drawn, or at once on a page without plots. Performance marks:
+# "plot-script-requested", "plot-script" (the plotting scripts have run), "first-plot",
+# "view-plots" (those in view drawn), "all-plots".
 BOOT = """
 (function(){
-var CONFIG={responsive:true,displaylogo:false,scrollZoom:false};
+var COLORS=["#1f77b4","#ff7f0e","#2ca02c","#d62728","#9467bd","#8c564b","#e377c2",
+            "#7f7f7f","#bcbd22","#17becf"];
+var DASH={solid:"solid",dash:"dashed",dot:"dotted"};
 var specs=[],urgent=[],left=0,busy=false,all=false,state="idle",watch=null;
 function mark(name){if(!performance.getEntriesByName(name).length){performance.mark(name);}}
 function ready(){document.body.dataset.ready="1";}
 function missing(){state="failed";document.getElementById("noscript").hidden=false;ready();}
 function load(){
   if(state!=="idle"){if(state==="loaded"){pump();}return;}
-  if(typeof Plotly!=="undefined"){state="loaded";pump();return;}
-  if(!document.body.dataset.plotly){missing();return;}
-  state="loading";mark("plotly-requested");
-  var s=document.createElement("script");
-  s.src=document.body.dataset.plotly;s.charset="utf-8";
-  s.onload=function(){state="loaded";mark("plotly");pump();};
-  s.onerror=missing;
-  document.head.appendChild(s);
+  if(typeof Bokeh!=="undefined"&&Bokeh.Plotting){state="loaded";pump();return;}
+  var hrefs=(document.body.dataset.plotScripts||"").split(" ").filter(Boolean);
+  if(!hrefs.length){missing();return;}
+  state="loading";mark("plot-script-requested");
+  var waiting=hrefs.length;
+  hrefs.forEach(function(href){
+    var s=document.createElement("script");
+    s.src=href;s.charset="utf-8";s.async=false;  // fetched together, run in order
+    s.onload=function(){waiting-=1;
+      if(!waiting&&state==="loading"){state="loaded";mark("plot-script");pump();}};
+    s.onerror=missing;
+    document.head.appendChild(s);
+  });
+}
+function nums(a){
+  var o=new Float64Array(a.length);
+  for(var i=0;i<a.length;i++){o[i]=a[i]===null?NaN:a[i];}
+  return o;
+}
+function range(ax,from0){
+  if(ax.categories){
+    var f=ax.categories.slice();if(ax.reversed){f.reverse();}
+    return new Bokeh.FactorRange({factors:f});}
+  var r={flipped:!!ax.reversed};if(from0){r.start=0;}
+  return new Bokeh.DataRange1d(r);
+}
+function dark(c){  // a palette's colour (0xRRGGBBAA, or "#RRGGBB"): dark enough for white
+  var v=typeof c==="number"?c>>>8:parseInt(String(c).slice(1,7),16);
+  return 0.299*(v>>16&255)+0.587*(v>>8&255)+0.114*(v&255)<140;
+}
+function draw(div,spec){
+  var series=spec.series,x=spec.x||{},y=spec.y||{},hover=[],items=[],k=0;
+  var bars=series.some(function(s){return s.kind==="histogram";});
+  var cats=!!(x.categories||y.categories);
+  var f=Bokeh.Plotting.figure({title:spec.title||"",x_axis_label:x.title||null,
+    y_axis_label:y.title||null,x_range:range(x,false),y_range:range(y,bars&&!y.reversed),
+    sizing_mode:"stretch_both",match_aspect:!!spec.equal,
+    tools:"pan,box_zoom,wheel_zoom,reset",active_scroll:null,toolbar_location:"right"});
+  f.title.text_font_size="14px";
+  if(cats){f.xgrid.grid_line_color=null;f.ygrid.grid_line_color=null;}
+  var fx=(x.title||"x"),fy=(y.title||"y"),tips,mode=spec.hover==="x"?"vline":"mouse";
+  series.forEach(function(s){
+    var color=s.color||COLORS[k%COLORS.length],r=null,src;
+    if(s.kind==="line"||s.kind==="markers"){
+      k+=1;
+      src=new Bokeh.ColumnDataSource({data:{x:nums(s.x),y:nums(s.y)}});
+      if(s.kind==="line"){
+        r=f.line({field:"x"},{field:"y"},{source:src,name:s.name||"",line_color:color,
+          line_width:s.width||1.5,line_dash:DASH[s.dash||"solid"]});
+        if(s.markers){f.scatter({field:"x"},{field:"y"},{source:src,marker:"circle",size:6,
+          color:color});}
+      }else{
+        r=f.scatter({field:"x"},{field:"y"},{source:src,name:s.name||"",
+          marker:s.marker||"circle",size:s.size||8,color:color,line_width:2});
+      }
+      hover.push([r,[["",s.name||""],[fx,"@x{%.5g}"],[fy,"@y{%.5g}"]],
+                  {"@x":"printf","@y":"printf"}]);
+    }else if(s.kind==="histogram"){
+      k+=1;
+      var e=s.edges,c=s.counts;
+      src=new Bokeh.ColumnDataSource({data:{left:nums(e.slice(0,-1)),right:nums(e.slice(1)),
+        top:nums(c),bottom:new Float64Array(c.length)}});
+      r=f.quad({field:"left"},{field:"right"},{field:"bottom"},{field:"top"},
+        {source:src,name:s.name||"",fill_color:color,fill_alpha:0.75,line_color:"#fff"});
+      hover.push([r,[[fx,"@left{%.5g} to @right{%.5g}"],[fy,"@top"]],
+                  {"@left":"printf","@right":"printf"}]);
+    }else if(s.kind==="heatmap"){
+      var pal=s.palette==="diverging"?Bokeh.Palettes.RdBu11
+                                     :Bokeh.Palettes.Viridis256;
+      var map=new Bokeh.LinearColorMapper({palette:pal,low:s.zmin,high:s.zmax,
+                                           nan_color:"#e8e8e8"});
+      var xs=[],ys=[],zs=[],text=[],ink=[];
+      s.y.forEach(function(b,i){s.x.forEach(function(a,j){
+        var z=s.z[i][j],t=z===null?NaN:(z-s.zmin)/(s.zmax-s.zmin);
+        t=Math.min(Math.max(t,0),1);
+        xs.push(a);ys.push(b);zs.push(z===null?NaN:z);
+        text.push(z===null?"":z.toFixed(s.digits===undefined?2:s.digits));
+        ink.push(z!==null&&dark(pal[Math.round(t*(pal.length-1))])?"#fff":"#000");});});
+      src=new Bokeh.ColumnDataSource({data:{x:xs,y:ys,z:zs,text:text,ink:ink}});
+      r=f.rect({field:"x"},{field:"y"},1,1,{source:src,name:s.name||"",
+        fill_color:{field:"z",transform:map},line_color:"#fff"});
+      f.text({field:"x"},{field:"y"},{field:"text"},{source:src,text_align:"center",
+        text_baseline:"middle",text_color:{field:"ink"},text_font_size:"12px"});
+      f.add_layout(new Bokeh.ColorBar({color_mapper:map,width:12}),"right");
+      hover.push([r,[[fx,"@x"],[fy,"@y"],[s.value||"value","@z{%.5g}"]],{"@z":"printf"}]);
+    }
+    if(r&&s.name&&s.kind!=="heatmap"){
+      items.push(new Bokeh.LegendItem({label:s.name,renderers:[r]}));}
+  });
+  (spec.vlines||[]).forEach(function(v){
+    f.add_layout(new Bokeh.Span({location:v.x,dimension:"height",line_width:2,
+      line_color:v.color||"#a01010",line_dash:DASH[v.dash||"dash"]}));
+    // an invisible point at the line, so that the ranges (and reset) keep it in view
+    f.scatter([v.x],[0],{size:0,alpha:0});
+  });
+  hover.forEach(function(h){
+    f.add_tools(new Bokeh.HoverTool({renderers:[h[0]],tooltips:h[1],formatters:h[2],
+      mode:h[0].glyph.type==="Line"?mode:"mouse"}));});
+  if(items.length>1||(items.length===1&&!bars)){
+    f.add_layout(new Bokeh.Legend({items:items,orientation:"horizontal",click_policy:"hide",
+      ncols:Math.min(items.length,4),label_text_font_size:"12px",spacing:4,padding:4,
+      margin:4,border_line_color:null}),"below");}
+  return Bokeh.Plotting.show(f,div);
 }
 function pump(){
   if(busy||state!=="loaded"){return;}
@@ -97,13 +200,17 @@ function pump(){
   while(!s&&specs.length){s=specs.shift();if(s.dataset.drawn){s=null;}}
   if(!s){return;}
   busy=true;s.dataset.drawn="1";
-  var spec=JSON.parse(s.textContent);
-  Plotly.newPlot(document.getElementById(s.dataset.target),spec.data,spec.layout,CONFIG)
-    .then(function(){
-      mark("first-plot");busy=false;left-=1;
-      if(!urgent.length){mark("view-plots");}
-      if(!left){mark("all-plots");if(watch){watch.disconnect();}ready();return;}
-      setTimeout(pump,0);});
+  var div=document.getElementById(s.dataset.target);
+  function done(){
+    busy=false;left-=1;
+    if(!urgent.length){mark("view-plots");}
+    if(!left){mark("all-plots");if(watch){watch.disconnect();}ready();return;}
+    setTimeout(pump,0);
+  }
+  function failed(e){console.error("plot "+s.dataset.target+" not drawn: "+e);done();}
+  var shown;
+  try{shown=draw(div,JSON.parse(s.textContent));}catch(e){failed(e);return;}
+  shown.then(function(){div.dataset.drawn="1";mark("first-plot");done();},failed);
 }
 function drawAll(){all=true;if(left){load();}}
 function start(){
@@ -279,14 +386,25 @@ class Page:
         markup = f"<table{cls}><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
         self.add(f'<div class="scroll">{markup}</div>' if scroll else markup)
 
-    def plot(self, data: list[dict], layout: dict, *, height: int | None = None) -> None:
-        """An interactive plot (plotly.js traces and layout, drawn in the browser)."""
+    def plot(self, series: list[dict], frame: dict, *, height: int | None = None) -> None:
+        """An interactive plot, drawn in the browser by the page's script (`BOOT`'s
+        ``draw``, with BokehJS) from a small description of what is drawn:
+
+        ``series``: ``{"kind": "line", "name", "x", "y", "dash": "solid"|"dash"|"dot",
+        "color", "width", "markers": bool}``, ``{"kind": "markers", "name", "x", "y",
+        "marker": "x"|"circle"|..., "size"}``, ``{"kind": "histogram", "name", "edges",
+        "counts"}`` (binned here, `pages.common.histogram`), ``{"kind": "heatmap", "x":
+        [category], "y": [category], "z": [[value per x] per y], "zmin", "zmax", "palette":
+        "viridis"|"diverging", "digits", "value": the values' name}``.
+        ``frame``: ``{"title", "x": {"title", "categories", "reversed"}, "y": {...},
+        "hover": "x" (the values under the pointer's abscissa) | "closest", "equal": bool
+        (one unit as long on both axes), "vlines": [{"x", "color", "dash"}]}``."""
         self._plots += 1
         ident = f"plot{self._plots}"
         style = f' style="height:{height}px"' if height else ""
         self.add(f'<div class="plot" id="{ident}"{style}></div>'
                  f'<script type="application/json" class="plot-spec" data-target="{ident}">'
-                 f"{_script_json({'data': data, 'layout': layout})}</script>")
+                 f"{_script_json({**frame, 'series': series})}</script>")
 
     def image(self, src: str, alt: str) -> None:
         self.add(f'<img class="fig" src="{html.escape(src)}" alt="{html.escape(alt)}" '
@@ -297,14 +415,17 @@ class Page:
 
     # -- the file ----------------------------------------------------------------------
     def html(self, script_href: str | None, links: list[tuple[str, str]] = ()) -> str:
-        """The page; ``script_href`` is where the plotting script is, relative to it."""
-        # loaded by BOOT once a plot nears the view (a file: URL, as CSP allows)
-        script = (f' data-plotly="{html.escape(script_href)}"'
-                  if script_href and self._plots else "")
+        """The page; ``script_href`` is where the plotting script (`assets.SCRIPT`) is,
+        relative to it; its companions (`assets.SCRIPTS`) are beside it."""
+        # loaded by BOOT once a plot nears the view (file: URLs, as CSP allows)
+        hrefs = ([posixpath.join(posixpath.dirname(script_href), name) for name in SCRIPTS]
+                 if script_href else [])
+        script = (f' data-plot-scripts="{html.escape(" ".join(hrefs))}"'
+                  if hrefs and self._plots else "")
         nav = " · ".join(f'<a href="{html.escape(h)}">{html.escape(t)}</a>' for t, h in links)
         verdict = f'<div class="verdict">{html.escape(self.verdict)}</div>' if self.verdict else ""
         missing = ('<p id="noscript" class="bad" hidden>The plotting script '
-                   f'{html.escape(script_href or "")} is missing: run '
+                   f'({html.escape(", ".join(hrefs))}) is missing: run '
                    '<code>finrocket-sim report</code> on the output tree to put it back; '
                    'the tables below are complete without it.</p>')
         return ("<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"

@@ -1,6 +1,7 @@
-"""What every page has: its file name, reading the folder's JSON files, the plotted line
-and its layout, the figures a command made, a JSON file as a table of its leaves, and the
-closing sections (the inputs with their SHA-256, the version and command line, the files).
+"""What every page has: its file name, reading the folder's JSON files, the plots' pieces
+(lines, markers, histograms, heat maps, their frame), the figures a command made, a JSON
+file as a table of its leaves, and the closing sections (the inputs with their SHA-256,
+the version and command line, the files).
 """
 
 from __future__ import annotations
@@ -10,13 +11,15 @@ import json
 import shlex
 from pathlib import Path
 
+import numpy as np
+
 from finrocket_sim.core.outputs import MANIFEST
 from finrocket_sim.report.html.document import Page, cell, fmt, link_cell, number_cell, pointer
 from finrocket_sim.report.html.series import decimate
 
 __all__ = ["REPORT", "code_cell", "final_of", "figure_grid", "files_page", "files_section",
-           "inputs_section", "json_rows", "json_section", "page_json", "plot_layout", "read_json",
-           "trace_line"]
+           "heatmap", "histogram", "inputs_section", "json_rows", "json_section", "line",
+           "markers", "page_json", "plot_frame", "read_json"]
 
 
 #: the page's file name in every output folder
@@ -48,19 +51,63 @@ def page_json(page: Page, folder: Path, name: str):
 
 
 # -- pieces every page has ---------------------------------------------------------------
-def trace_line(t, y, name: str, **style) -> dict:
-    td, yd = decimate(t, y)
-    trace = {"type": "scatter", "mode": "lines", "name": name, "x": td, "y": yd}
-    if style:
-        trace["line"] = style
-    return trace
+# A plot is a list of series and a frame (`Page.plot`): what is drawn, not how a plotting
+# library spells it.
+def line(t, y, name: str, *, dash: str = "solid", color: str | None = None,
+         width: float | None = None, markers: bool = False, keep: bool = False) -> dict:
+    """A line of (t, y), decimated for display (`series.decimate`, every peak kept) unless
+    ``keep``; ``dash``: "solid", "dash" or "dot"."""
+    td, yd = (np.asarray(t, dtype=float), np.asarray(y, dtype=float)) if keep else decimate(t, y)
+    out = {"kind": "line", "name": name, "x": td, "y": yd, "dash": dash}
+    if color:
+        out["color"] = color
+    if width:
+        out["width"] = width
+    if markers:
+        out["markers"] = True
+    return out
 
 
-def plot_layout(title: str, ylabel: str, xlabel: str = "t [s]") -> dict:
-    return {"title": {"text": title, "font": {"size": 14}},
-            "xaxis": {"title": {"text": xlabel}}, "yaxis": {"title": {"text": ylabel}},
-            "hovermode": "x", "legend": {"orientation": "h", "y": -0.28},
-            "margin": {"l": 60, "r": 20, "t": 36, "b": 70}}
+def markers(x, y, name: str, *, marker: str = "circle", size: int = 8) -> dict:
+    """Points alone (``marker``: "circle", "x", "square", ...)."""
+    return {"kind": "markers", "name": name, "x": np.asarray(x, dtype=float),
+            "y": np.asarray(y, dtype=float), "marker": marker, "size": size}
+
+
+#: at most this many bars in a histogram
+MAX_BINS = 80
+
+
+def histogram(values, name: str) -> dict:
+    """A histogram of the finite ``values``, binned here (numpy's "auto" bins, at most
+    MAX_BINS): the bin edges and the counts, so the browser draws bars and bins nothing."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return {"kind": "histogram", "name": name, "edges": np.zeros(0), "counts": []}
+    edges = np.histogram_bin_edges(v, bins="auto")
+    if len(edges) - 1 > MAX_BINS:
+        edges = np.histogram_bin_edges(v, bins=MAX_BINS)
+    counts, edges = np.histogram(v, bins=edges)
+    return {"kind": "histogram", "name": name, "edges": edges,
+            "counts": [int(c) for c in counts]}
+
+
+def heatmap(x: list, y: list, z, *, zmin: float, zmax: float, palette: str = "viridis",
+            digits: int = 2, value: str = "value") -> dict:
+    """Values over categories: ``z[i][j]`` at (``x[j]``, ``y[i]``), each cell coloured on
+    [zmin, zmax] (``palette``: "viridis" or "diverging") and its value written in it
+    (``digits`` decimals); None for no value."""
+    return {"kind": "heatmap", "x": [str(a) for a in x], "y": [str(b) for b in y],
+            "z": [[None if v is None else float(v) for v in row] for row in z],
+            "zmin": zmin, "zmax": zmax, "palette": palette, "digits": digits,
+            "value": value}
+
+
+def plot_frame(title: str, ylabel: str, xlabel: str = "t [s]", *, hover: str = "x") -> dict:
+    """A plot's title and axes (`Page.plot`); ``hover``: "x" (the values at the pointer's
+    abscissa) or "closest"."""
+    return {"title": title, "x": {"title": xlabel}, "y": {"title": ylabel}, "hover": hover}
 
 
 def inputs_section(page: Page, folder: Path, man: dict | None) -> None:

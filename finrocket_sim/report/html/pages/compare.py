@@ -11,10 +11,10 @@ from finrocket_sim.core.outputs import sha256_of
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
 from finrocket_sim.report.html.pages.common import (
     figure_grid,
+    line,
     page_json,
-    plot_layout,
+    plot_frame,
     read_json,
-    trace_line,
 )
 from finrocket_sim.report.html.series import read_columns
 
@@ -114,9 +114,9 @@ def _compare_overlays(page: Page, folder: Path, t: dict, man: dict | None) -> No
     page.add('<div class="grid">')
     for axis, a in t["axes"].items():
         col = a["signal"]
-        traces = [trace_line(d["t_s"], d[col], label, **({"dash": "dash"}
+        traces = [line(d["t_s"], d[col], label, **({"dash": "dash"}
                                                      if label == t["reference"]["label"] else {}))
                   for label, d in data.items() if col in d]
         if traces:
-            page.plot(traces, plot_layout(f"{axis}: {col}", f"[{a['unit']}]"))
+            page.plot(traces, plot_frame(f"{axis}: {col}", f"[{a['unit']}]"))
     page.add("</div>")

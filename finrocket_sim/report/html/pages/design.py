@@ -9,7 +9,14 @@ from pathlib import Path
 import numpy as np
 
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
-from finrocket_sim.report.html.pages.common import figure_grid, page_json, plot_layout, read_json
+from finrocket_sim.report.html.pages.common import (
+    figure_grid,
+    line,
+    markers,
+    page_json,
+    plot_frame,
+    read_json,
+)
 from finrocket_sim.report.html.pages.spin import spin_section
 
 __all__ = ["MARGINS", "design_page", "verdict_design"]
@@ -67,15 +74,13 @@ def design_page(page: Page, folder: Path, man: dict | None) -> None:
     if poles:
         page.section("Closed-loop poles (z-plane)", "poles")
         circle = np.linspace(0, 2 * np.pi, 361)
-        traces = [{"type": "scatter", "mode": "lines", "name": "unit circle",
-                   "x": np.cos(circle), "y": np.sin(circle),
-                   "line": {"color": "#999", "width": 1}}]
-        traces += [{"type": "scatter", "mode": "markers", "name": n,
-                    "x": np.array([z[0] for z in zs]), "y": np.array([z[1] for z in zs]),
-                    "marker": {"symbol": "x", "size": 8}} for n, zs in poles.items()]
-        layout = plot_layout("closed-loop poles", "Im z", "Re z")
-        layout["yaxis"]["scaleanchor"] = "x"
-        page.plot(traces, layout, height=420)
+        series = [line(np.cos(circle), np.sin(circle), "unit circle", color="#999", width=1,
+                       keep=True)]
+        series += [markers([z[0] for z in zs], [z[1] for z in zs], n, marker="x")
+                   for n, zs in poles.items()]
+        frame = plot_frame("closed-loop poles", "Im z", "Re z", hover="closest")
+        frame["equal"] = True  # one unit as long on both axes: the circle a circle
+        page.plot(series, frame, height=420)
     steps = [(n, axis, st) for n, p in plants.items() for axis, st in (p.get("step") or {}).items()]
     if steps:
         page.section("Linear closed-loop unit reference steps", "steps")

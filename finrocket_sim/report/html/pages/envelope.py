@@ -7,7 +7,13 @@ import html
 from pathlib import Path
 
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
-from finrocket_sim.report.html.pages.common import figure_grid, page_json, plot_layout, read_json
+from finrocket_sim.report.html.pages.common import (
+    figure_grid,
+    heatmap,
+    page_json,
+    plot_frame,
+    read_json,
+)
 
 __all__ = ["envelope_page", "verdict_envelope"]
 
@@ -33,14 +39,12 @@ def envelope_page(page: Page, folder: Path, man: dict | None) -> None:
     page.add('<div class="grid">')
     for cfg, chans in env["results"].items():
         for ch, r in chans.items():
-            layout = plot_layout(f"{cfg}, {ch} ({r.get('signal')}): fit [%]", "air speed [m/s]",
-                             "step amplitude [deg]")
-            layout["xaxis"]["type"] = layout["yaxis"]["type"] = "category"
-            page.plot([{"type": "heatmap", "x": amps, "y": speeds, "z": r["fit_pct"],
-                        "zmin": 0, "zmax": 100, "colorscale": "Viridis",
-                        "texttemplate": "%{z:.1f}", "hovertemplate":
-                        "amplitude %{x} deg, speed %{y} m/s: fit %{z:.2f} %<extra></extra>"}],
-                      layout, height=300)
+            frame = plot_frame(f"{cfg}, {ch} ({r.get('signal')}): fit [%]", "air speed [m/s]",
+                               "step amplitude [deg]", hover="closest")
+            xs, ys = [fmt(a) for a in amps], [fmt(v) for v in speeds]
+            frame["x"]["categories"], frame["y"]["categories"] = xs, ys
+            page.plot([heatmap(xs, ys, r["fit_pct"], zmin=0, zmax=100, digits=1,
+                               value="fit [%]")], frame, height=300)
     page.add("</div>")
     for cfg, chans in env["results"].items():
         for ch, r in chans.items():

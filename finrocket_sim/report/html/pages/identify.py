@@ -6,7 +6,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
-from finrocket_sim.report.html.pages.common import figure_grid, files_page, plot_layout, read_json
+from finrocket_sim.report.html.pages.common import (
+    figure_grid,
+    files_page,
+    heatmap,
+    plot_frame,
+    read_json,
+)
 
 __all__ = ["identify_page", "verdict_identify"]
 
@@ -46,12 +52,11 @@ def identify_page(page: Page, folder: Path, man: dict | None) -> None:
     keys, matrix = ident["correlation"]["keys"], ident["correlation"]["matrix"]
     if keys:
         page.section("Correlation of the estimates", "correlation")
-        layout = plot_layout("correlation", "", "")
-        layout["yaxis"]["autorange"] = "reversed"
-        layout["margin"] = {**layout["margin"], "l": 40 + 8 * max(len(k) for k in keys)}
-        page.plot([{"type": "heatmap", "x": keys, "y": keys, "z": matrix, "zmin": -1,
-                    "zmax": 1, "colorscale": "RdBu", "texttemplate": "%{z:.2f}"}], layout,
-                  height=120 + 60 * len(keys))
+        frame = plot_frame("correlation", "", "", hover="closest")
+        frame["x"]["categories"] = frame["y"]["categories"] = list(keys)
+        frame["y"]["reversed"] = True  # the first key on top, as in the table below
+        page.plot([heatmap(keys, keys, matrix, zmin=-1, zmax=1, palette="diverging",
+                           value="correlation")], frame, height=120 + 60 * len(keys))
         at = pointer("identify.json", "correlation", "matrix")
         page.table(["", *keys], [[cell(a)] + [number_cell(matrix[i][j], pointer(at, i, j))
                                               for j in range(len(keys))]

@@ -14,10 +14,10 @@ from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, poi
 from finrocket_sim.report.html.pages.common import (
     final_of,
     json_rows,
+    line,
     page_json,
-    plot_layout,
+    plot_frame,
     read_json,
-    trace_line,
 )
 from finrocket_sim.report.html.series import read_columns
 
@@ -203,38 +203,38 @@ def _run_plots(page: Page, folder: Path, backends: list[str], s: dict) -> None:
         for what, label in (("angle", cols["label"]), ("rate", cols["rate_label"])):
             col = cols[what]
             unit = "deg/s" if col.endswith("_deg_s") else "deg"
-            traces = [trace_line(d["t_s"], d[col], name) for name, d in data.items() if col in d]
+            traces = [line(d["t_s"], d[col], name) for name, d in data.items() if col in d]
             for name, d in data.items():
                 ref = cols["ref"]
                 if what == "angle" and ref in d and not ref.endswith("_deg_s"):
-                    traces.append(trace_line(d["t_s"], d[ref], f"reference ({name})", dash="dash"))
+                    traces.append(line(d["t_s"], d[ref], f"reference ({name})", dash="dash"))
                     break
                 if what == "rate" and ref in d and ref.endswith("_deg_s"):
-                    traces.append(trace_line(d["t_s"], d[ref], f"reference ({name})", dash="dash"))
+                    traces.append(line(d["t_s"], d[ref], f"reference ({name})", dash="dash"))
                     break
             if traces:
-                page.plot(traces, plot_layout(f"{axis}: {col}", f"{label} [{unit}]"))
-        errors = [trace_line(d["t_s"], d[cols["err"]], f"error ({name})")
+                page.plot(traces, plot_frame(f"{axis}: {col}", f"{label} [{unit}]"))
+        errors = [line(d["t_s"], d[cols["err"]], f"error ({name})")
                   for name, d in data.items() if cols["err"] in d]
-        errors += [trace_line(d["t_s"], d[cols["cmd"]], f"command {cols['cmd']} ({name})",
+        errors += [line(d["t_s"], d[cols["cmd"]], f"command {cols['cmd']} ({name})",
                          dash="dot") for name, d in data.items() if cols["cmd"] in d]
         if errors:
-            page.plot(errors, plot_layout(f"{axis}: tracking error and channel command", "[deg]"))
+            page.plot(errors, plot_frame(f"{axis}: tracking error and channel command", "[deg]"))
         page.add("</div>")
     page.section("Fins", "fins")
     page.add('<div class="grid">')
-    traces = [trace_line(d["t_s"], d[c], f"{c} ({name})") for name, d in data.items()
+    traces = [line(d["t_s"], d[c], f"{c} ({name})") for name, d in data.items()
               for c in FIN_COMMANDS if c in d]
     if traces:
-        page.plot(traces, plot_layout("fin commands δ1..δ4", "δ [deg]"))
-    traces = [trace_line(d["t_s"], d[c], f"{c} ({name})") for name, d in data.items()
+        page.plot(traces, plot_frame("fin commands δ1..δ4", "δ [deg]"))
+    traces = [line(d["t_s"], d[c], f"{c} ({name})") for name, d in data.items()
               for c in FIN_ANGLES if c in d]
     if traces:
-        page.plot(traces, plot_layout("fin angles (servo output)", "fin [deg]"))
-    traces = [trace_line(d["t_s"], d[c], f"{c} ({name})") for name, d in data.items()
+        page.plot(traces, plot_frame("fin angles (servo output)", "fin [deg]"))
+    traces = [line(d["t_s"], d[c], f"{c} ({name})") for name, d in data.items()
               for c in AIR if c in d]
     if traces:
-        page.plot(traces, plot_layout("air speed and wind", "[m/s]"))
+        page.plot(traces, plot_frame("air speed and wind", "[m/s]"))
     page.add("</div>")
 
 
@@ -299,9 +299,9 @@ def drive_page(page: Page, summary_file: Path) -> None:
         for base, unit in ((c["angle"], "deg"), (c["body"], "deg/s")):
             names = [n for n in cols if n == base or n.endswith("_" + base)]
             if names:
-                page.plot([trace_line(t, cols[n], n, **({} if n == base else {"dash": "dash"}))
-                           for n in names], plot_layout(f"{axis}: {base}", f"[{unit}]"))
+                page.plot([line(t, cols[n], n, **({} if n == base else {"dash": "dash"}))
+                           for n in names], plot_frame(f"{axis}: {base}", f"[{unit}]"))
     fins = [n for n in cols if n.startswith("delta")]
     if fins:
-        page.plot([trace_line(t, cols[n], n) for n in fins], plot_layout("fins", "δ [deg]"))
+        page.plot([line(t, cols[n], n) for n in fins], plot_frame("fins", "δ [deg]"))
     page.add("</div>")

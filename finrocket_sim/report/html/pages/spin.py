@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import html
 
+import numpy as np
+
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
-from finrocket_sim.report.html.pages.common import plot_layout
+from finrocket_sim.report.html.pages.common import line, plot_frame
 
 __all__ = ["spin_section"]
 
@@ -67,11 +69,11 @@ def spin_section(page: Page, spin: dict) -> None:
                        if bool(e.get("resolver_lead")) == lead]
                 if not pts:
                     continue
-                traces.append({"type": "scatter", "mode": "lines+markers",
-                               "name": f"{plant}, {'with' if lead else 'without'} the lead",
-                               "x": [p[0] for p in pts], "y": [p[1] for p in pts],
-                               "line": {"dash": "solid" if lead else "dot"}})
+                traces.append(line([p[0] for p in pts],
+                                   [np.nan if p[1] is None else p[1] for p in pts],
+                                   f"{plant}, {'with' if lead else 'without'} the lead",
+                                   dash="solid" if lead else "dot", markers=True, keep=True))
         if traces:
-            page.plot(traces, {**plot_layout(f"{title} over the roll rate", title,
-                                             "roll rate [deg/s]"), "hovermode": "closest"})
+            page.plot(traces, plot_frame(f"{title} over the roll rate", title,
+                                         "roll rate [deg/s]", hover="closest"))
     page.add("</div>")

@@ -8,7 +8,13 @@ import shlex
 from pathlib import Path
 
 from finrocket_sim.report.html.document import Page, cell, fmt, number_cell, pointer
-from finrocket_sim.report.html.pages.common import figure_grid, page_json, plot_layout, read_json
+from finrocket_sim.report.html.pages.common import (
+    figure_grid,
+    histogram,
+    page_json,
+    plot_frame,
+    read_json,
+)
 from finrocket_sim.report.html.series import read_columns
 
 __all__ = ["sweep_page", "verdict_sweep"]
@@ -66,15 +72,12 @@ def sweep_page(page: Page, folder: Path, man: dict | None) -> None:
         page.section("Histograms", "histograms")
         page.add('<div class="grid">')
         for m in metrics:
-            layout = plot_layout(m, "runs", m)
+            frame = plot_frame(m, "runs", m, hover="closest")
             limit = (targets or {}).get(m, {}).get("limit")
-            if limit is not None:
-                layout["shapes"] = [{"type": "line", "xref": "x", "yref": "paper",
-                                     "x0": limit, "x1": limit, "y0": 0, "y1": 1,
-                                     "line": {"color": "#a01010", "dash": "dash"}}]
-                layout["title"]["text"] = f"{m} (target {fmt(limit)})"
-            page.plot([{"type": "histogram", "x": cols[m], "name": m}], layout,
-                      height=280)
+            if limit is not None:  # the target: a dashed vertical line at its limit
+                frame["vlines"] = [{"x": limit, "color": "#a01010", "dash": "dash"}]
+                frame["title"] = f"{m} (target {fmt(limit)})"
+            page.plot([histogram(cols[m], m)], frame, height=280)
         page.add("</div>")
     figure_grid(page, folder, ["envelope.png", "scatter.png"], "Envelope and scatter")
     sampled = s.get("sampled") or {}
