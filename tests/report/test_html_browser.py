@@ -20,7 +20,13 @@ import pytest
 from finrocket_sim.cli.entry import main
 from finrocket_sim.report.html import INDEX, REPORT
 from finrocket_sim.report.html.assets import SCRIPTS
-from tests.report.html_pages import REPO, assert_cells_show_files, make_outputs, value_at
+from tests.report.html_pages import (
+    REPO,
+    assert_cells_show_files,
+    make_outputs,
+    plot_specs,
+    value_at,
+)
 from tests.rig.test_rig_drive import ROBUST_ARGS, EmulatorThread
 
 pytestmark = pytest.mark.slow
@@ -226,4 +232,81 @@ def test_the_plots_load_as_they_come_into_view(browser, out):
     page.wait_for_function(f"({DRAWN_JS})[0]", timeout=120_000)
     loaded = sorted(u.rsplit("/", 1)[-1] for u in requests if u.endswith(SCRIPTS))
     assert loaded == sorted(SCRIPTS)  # BokehJS and its plotting API, once each
+    page.close()
+
+
+#: the text of every hover tooltip shown (BokehJS draws them inside its shadow roots)
+TOOLTIPS_JS = """() => {
+  const text = root => Array.from(root.childNodes).map(n => n.nodeType === 3 ? n.textContent
+    : (n.shadowRoot ? text(n.shadowRoot) : '') + (n.nodeType === 1 && n.tagName !== 'STYLE'
+       ? text(n) : '')).join(' ');
+  const tips = root => Array.from(root.querySelectorAll('*')).reduce((all, e) =>
+    e.shadowRoot ? all.concat(tips(e.shadowRoot)) : all,
+    Array.from(root.querySelectorAll('.bk-Tooltip')));
+  return tips(document).map(t => text(t.shadowRoot || t).replace(/\\s+/g, ' ').trim())
+    .filter(t => t); }"""
+
+#: the first drawn figure's x range and its tools
+X_RANGE_JS = """() => { const f = Bokeh.documents[0].roots()[0];
+  return [f.x_range.start, f.x_range.end, f.toolbar.tools.map(t => t.type)]; }"""
+
+
+def test_a_plot_shows_the_values_under_the_pointer_pans_and_resets(browser, out):
+    # the run's first plot, opened at it: the pointer over it shows each line's name and
+    # its sample at that time (the page's own numbers, 5 significant digits); a drag pans
+    # the time axis, the toolbar's reset puts it back
+    import re
+
+    import numpy as np
+
+    path = out / "run" / "short_pitch" / REPORT
+    spec = plot_specs(path)[0]
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    page.goto(path.as_uri() + "#plot1")
+    page.wait_for_function("document.querySelector('#plot1[data-drawn]') !== null",
+                           timeout=120_000)
+    box = page.locator("#plot1 .fig").bounding_box()
+    page.mouse.move(box["x"] + 0.4 * box["width"], box["y"] + 0.4 * box["height"])
+    page.wait_for_function(f"({TOOLTIPS_JS})().length > 0", timeout=10_000)
+    shown = page.evaluate(TOOLTIPS_JS)
+    lines = {s["name"]: s for s in spec["series"]}
+    x_title, y_title = spec["x"]["title"], spec["y"]["title"]
+    assert len(shown) >= 1
+    for tip in shown:
+        m = re.fullmatch(rf"(.+) {re.escape(x_title)}: (\S+) {re.escape(y_title)}: (\S+)", tip)
+        assert m, tip
+        line = lines[m[1]]
+        i = int(np.argmin(np.abs(np.array(line["x"], dtype=float) - float(m[2]))))
+        assert f"{line['x'][i]:.5g}" == m[2] and f"{line['y'][i]:.5g}" == m[3], tip
+    start, end, tools = page.evaluate(X_RANGE_JS)
+    assert {"PanTool", "BoxZoomTool", "WheelZoomTool", "ResetTool", "HoverTool"} <= set(tools)
+    page.mouse.move(box["x"] + 300, box["y"] + 150)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 200, box["y"] + 150, steps=5)
+    page.mouse.up()
+    moved = page.evaluate(X_RANGE_JS)
+    assert moved[0] > start + 0.05 * (end - start) and moved[1] > end  # panned later in time
+    page.locator("#plot1 .bk-tool-icon-reset").first.click()
+    page.wait_for_function(f"({X_RANGE_JS})()[0] === {start!r}", timeout=10_000)
+    page.close()
+
+
+def test_a_page_without_its_plotting_script_says_so_and_keeps_its_tables(browser, out,
+                                                                          tmp_path):
+    # a copy of the run's folder whose tree lacks BokehJS's plotting API: the page still
+    # becomes ready, names the missing script, and shows its tables
+    tree = tmp_path / "out"
+    shutil.copytree(out / "run" / "short_pitch", tree / "run" / "short_pitch")
+    shutil.copy(out / SCRIPTS[0], tree / SCRIPTS[0])  # the library, not its API
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto((tree / "run" / "short_pitch" / REPORT).as_uri())
+    page.evaluate("finrocketPage.drawAll()")
+    page.wait_for_function("document.body.dataset.ready === '1'", timeout=60_000)
+    note = page.locator("#noscript")
+    assert note.is_visible() and SCRIPTS[1] in note.text_content()
+    assert page.evaluate("document.querySelectorAll('td[data-key]').length") >= 30
+    assert page.evaluate("document.querySelectorAll('div.plot[data-drawn]').length") == 0
+    assert errors == []
     page.close()

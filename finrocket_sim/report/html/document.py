@@ -1,8 +1,8 @@
 """One HTML page: sections of text, tables, figures and interactive plots, written as one
-self-standing file that needs nothing but the plotting script beside it.
+self-standing file that needs nothing but the plotting scripts (BokehJS) of its tree.
 
 What a page may load is fixed by its Content-Security-Policy: scripts from the page itself
-and from ``file:`` (the plotting script of the output tree), images and videos from
+and from ``file:`` (the plotting scripts of the output tree), images and videos from
 ``file:``; no request to any network address can leave it, whatever a library tries.
 
 Every number a page shows that comes from a file carries where it came from, in
@@ -53,6 +53,12 @@ th{background:#eef1f6}th.sort{cursor:pointer}th.sort:after{content:" \\2195";col
 tr.off td{color:#999}
 .plot{width:100%;height:330px;background:#fff;border:1px solid #e0e0e8;margin:6px 0}
 .plot:empty::before{content:"plot: drawn once in view";display:block;padding:8px;color:#999}
+.plot:not(:empty){display:flex;flex-direction:column}.plot>.fig{flex:1 1 0;min-height:0}
+.legend{display:flex;flex-wrap:wrap;justify-content:center;gap:1px 14px;padding:2px 8px 5px;
+font-size:12px;color:#333}
+.legend span{cursor:pointer;white-space:nowrap;user-select:none}.legend span.off{opacity:.35}
+.legend i{display:inline-block;width:22px;margin-right:5px;vertical-align:middle;font-style:normal}
+.legend i.mark{width:auto;font-size:15px;line-height:1}
 .grid{display:grid;grid-template-columns:repeat(auto-fit,minmax(520px,1fr));gap:10px}
 img.fig{max-width:100%;border:1px solid #e0e0e8;background:#fff}
 video{max-width:100%}
@@ -71,7 +77,8 @@ contain-intrinsic-size:auto 560px}
 # the others as they come into view. `draw` turns a plot's spec (`Page.plot`) into a
 # BokehJS figure: lines with their dash, markers, histogram bars (binned in Python), heat
 # maps over categories with their values, vertical marker lines, equal aspect, reversed
-# axes; pan, box zoom, wheel zoom (once chosen in the toolbar), hover values and reset.
+# axes; pan, box zoom, wheel zoom (once chosen in the toolbar), hover values and reset (the
+# toolbar shows once the pointer is over the plot).
 # `finrocketPage.drawAll()` loads them at once and draws every plot in page order (the
 # tests, the benchmark and the screenshots); document.body.dataset.ready is set once every
 # plot is drawn, or at once on a page without plots. Performance marks:
@@ -97,7 +104,10 @@ function load(){
     var s=document.createElement("script");
     s.src=href;s.charset="utf-8";s.async=false;  // fetched together, run in order
     s.onload=function(){waiting-=1;
-      if(!waiting&&state==="loading"){state="loaded";mark("plot-script");pump();}};
+      if(!waiting&&state==="loading"){
+        state="loaded";mark("plot-script");
+        if(Bokeh.set_log_level){Bokeh.set_log_level("warn");}  // not a line per plot
+        pump();}};
     s.onerror=missing;
     document.head.appendChild(s);
   });
@@ -118,33 +128,52 @@ function dark(c){  // a palette's colour (0xRRGGBBAA, or "#RRGGBB"): dark enough
   var v=typeof c==="number"?c>>>8:parseInt(String(c).slice(1,7),16);
   return 0.299*(v>>16&255)+0.587*(v>>8&255)+0.114*(v&255)<140;
 }
+function legend(div,items){  // HTML, below the figure: a click hides or shows a series
+  var box=document.createElement("div");box.className="legend";
+  items.forEach(function(it){
+    var e=document.createElement("span"),key=document.createElement("i");
+    if(it.marker){key.className="mark";key.textContent=it.marker==="x"?"\u00d7":"\u25cf";
+                  key.style.color=it.color;}
+    else{key.style.borderTop=(it.width||2)+"px "+(it.dash==="solid"?"solid":it.dash==="dash"?
+                                                  "dashed":"dotted")+" "+it.color;}
+    e.appendChild(key);e.appendChild(document.createTextNode(it.name));e.title="hide / show";
+    e.addEventListener("click",function(){
+      var on=!it.renderers[0].visible;
+      it.renderers.forEach(function(r){r.visible=on;});e.classList.toggle("off",!on);});
+    box.appendChild(e);
+  });
+  div.appendChild(box);
+}
 function draw(div,spec){
-  var series=spec.series,x=spec.x||{},y=spec.y||{},hover=[],items=[],k=0;
-  var bars=series.some(function(s){return s.kind==="histogram";});
+  var series=spec.series,x=spec.x||{},y=spec.y||{},items=[],k=0;
+  var points=[],bars=[],cells=[];  // the renderers that show values on hover
+  var hist=series.some(function(s){return s.kind==="histogram";});
   var cats=!!(x.categories||y.categories);
   var f=Bokeh.Plotting.figure({title:spec.title||"",x_axis_label:x.title||null,
-    y_axis_label:y.title||null,x_range:range(x,false),y_range:range(y,bars&&!y.reversed),
+    y_axis_label:y.title||null,x_range:range(x,false),y_range:range(y,hist&&!y.reversed),
     sizing_mode:"stretch_both",match_aspect:!!spec.equal,
-    tools:"pan,box_zoom,wheel_zoom,reset",active_scroll:null,toolbar_location:"right"});
-  f.title.text_font_size="14px";
+    tools:"pan,box_zoom,wheel_zoom,reset",active_scroll:null,toolbar_location:null,
+    toolbar_inner:true});
+  f.title.text_font_size="14px";f.toolbar.logo=null;
   if(cats){f.xgrid.grid_line_color=null;f.ygrid.grid_line_color=null;}
-  var fx=(x.title||"x"),fy=(y.title||"y"),tips,mode=spec.hover==="x"?"vline":"mouse";
+  var fx=(x.title||"x"),fy=(y.title||"y");
   series.forEach(function(s){
-    var color=s.color||COLORS[k%COLORS.length],r=null,src;
+    var color=s.color||COLORS[k%COLORS.length],r=null,src,shown=[];
     if(s.kind==="line"||s.kind==="markers"){
       k+=1;
       src=new Bokeh.ColumnDataSource({data:{x:nums(s.x),y:nums(s.y)}});
       if(s.kind==="line"){
         r=f.line({field:"x"},{field:"y"},{source:src,name:s.name||"",line_color:color,
           line_width:s.width||1.5,line_dash:DASH[s.dash||"solid"]});
-        if(s.markers){f.scatter({field:"x"},{field:"y"},{source:src,marker:"circle",size:6,
-          color:color});}
+        shown.push(r);
+        if(s.markers){shown.push(f.scatter({field:"x"},{field:"y"},{source:src,
+          marker:"circle",size:6,color:color}));}
       }else{
         r=f.scatter({field:"x"},{field:"y"},{source:src,name:s.name||"",
           marker:s.marker||"circle",size:s.size||8,color:color,line_width:2});
+        shown.push(r);
       }
-      hover.push([r,[["",s.name||""],[fx,"@x{%.5g}"],[fy,"@y{%.5g}"]],
-                  {"@x":"printf","@y":"printf"}]);
+      points.push(r);
     }else if(s.kind==="histogram"){
       k+=1;
       var e=s.edges,c=s.counts;
@@ -152,8 +181,7 @@ function draw(div,spec){
         top:nums(c),bottom:new Float64Array(c.length)}});
       r=f.quad({field:"left"},{field:"right"},{field:"bottom"},{field:"top"},
         {source:src,name:s.name||"",fill_color:color,fill_alpha:0.75,line_color:"#fff"});
-      hover.push([r,[[fx,"@left{%.5g} to @right{%.5g}"],[fy,"@top"]],
-                  {"@left":"printf","@right":"printf"}]);
+      bars.push(r);
     }else if(s.kind==="heatmap"){
       var pal=s.palette==="diverging"?Bokeh.Palettes.RdBu11
                                      :Bokeh.Palettes.Viridis256;
@@ -172,10 +200,11 @@ function draw(div,spec){
       f.text({field:"x"},{field:"y"},{field:"text"},{source:src,text_align:"center",
         text_baseline:"middle",text_color:{field:"ink"},text_font_size:"12px"});
       f.add_layout(new Bokeh.ColorBar({color_mapper:map,width:12}),"right");
-      hover.push([r,[[fx,"@x"],[fy,"@y"],[s.value||"value","@z{%.5g}"]],{"@z":"printf"}]);
+      cells.push([r,s.value||"value"]);
     }
-    if(r&&s.name&&s.kind!=="heatmap"){
-      items.push(new Bokeh.LegendItem({label:s.name,renderers:[r]}));}
+    if(s.name&&shown.length){
+      items.push({name:s.name,color:color,dash:s.dash||"solid",width:s.width,renderers:shown,
+                  marker:s.kind==="markers"?(s.marker||"circle"):null});}
   });
   (spec.vlines||[]).forEach(function(v){
     f.add_layout(new Bokeh.Span({location:v.x,dimension:"height",line_width:2,
@@ -183,14 +212,23 @@ function draw(div,spec){
     // an invisible point at the line, so that the ranges (and reset) keep it in view
     f.scatter([v.x],[0],{size:0,alpha:0});
   });
-  hover.forEach(function(h){
-    f.add_tools(new Bokeh.HoverTool({renderers:[h[0]],tooltips:h[1],formatters:h[2],
-      mode:h[0].glyph.type==="Line"?mode:"mouse"}));});
-  if(items.length>1||(items.length===1&&!bars)){
-    f.add_layout(new Bokeh.Legend({items:items,orientation:"horizontal",click_policy:"hide",
-      ncols:Math.min(items.length,4),label_text_font_size:"12px",spacing:4,padding:4,
-      margin:4,border_line_color:null}),"below");}
-  return Bokeh.Plotting.show(f,div);
+  // one hover tool per kind of series (a tool per series would cost each plot its views)
+  if(points.length){f.add_tools(new Bokeh.HoverTool({renderers:points,
+    tooltips:[["","$name"],[fx,"@x{%.5g}"],[fy,"@y{%.5g}"]],
+    formatters:{"@x":"printf","@y":"printf"},mode:spec.hover==="x"?"vline":"mouse"}));}
+  if(bars.length){f.add_tools(new Bokeh.HoverTool({renderers:bars,
+    tooltips:[[fx,"@left{%.5g} to @right{%.5g}"],[fy,"@top"]],
+    formatters:{"@left":"printf","@right":"printf"}}));}
+  cells.forEach(function(c){f.add_tools(new Bokeh.HoverTool({renderers:[c[0]],
+    tooltips:[[fx,"@x"],[fy,"@y"],[c[1],"@z{%.5g}"]],formatters:{"@z":"printf"}}));});
+  // the figure fills the plot's box above its legend (HTML: far cheaper than BokehJS's)
+  var fig=document.createElement("div");fig.className="fig";div.appendChild(fig);
+  // the toolbar (its buttons cost each plot a tenth of its drawing) once the pointer comes
+  // over the plot, inside the frame (nothing moves); pan and hover work from the start
+  fig.addEventListener("pointerenter",function(){
+    if(!f.toolbar_location){f.toolbar_location="right";}});
+  if(items.length>1||(items.length===1&&!hist)){legend(div,items);}
+  return Bokeh.Plotting.show(f,fig);
 }
 function pump(){
   if(busy||state!=="loaded"){return;}
