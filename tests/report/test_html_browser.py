@@ -19,7 +19,14 @@ import pytest
 
 from finrocket_sim.cli.entry import main
 from finrocket_sim.report.html import INDEX, REPORT
-from tests.report.html_pages import REPO, assert_cells_show_files, make_outputs, value_at
+from finrocket_sim.report.html.assets import SCRIPTS
+from tests.report.html_pages import (
+    REPO,
+    assert_cells_show_files,
+    make_outputs,
+    plot_specs,
+    value_at,
+)
 from tests.rig.test_rig_drive import ROBUST_ARGS, EmulatorThread
 
 pytestmark = pytest.mark.slow
@@ -101,6 +108,8 @@ def _video_outside(out, tmp):
 
 def _open(browser, path, shots, name):
     """Open a page; (the page, what went wrong while it loaded)."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
     page = browser.new_page(viewport={"width": 1280, "height": 900})
     trouble, requests = [], []
     page.on("console", lambda m: trouble.append(f"console {m.type}: {m.text}")
@@ -119,16 +128,29 @@ def _open(browser, path, shots, name):
     videos = page.evaluate("Array.from(document.querySelectorAll('video')).map(v => [v.src, "
                            "v.readyState >= 1 && !v.error])")
     trouble += [f"video not loaded: {src}" for src, ok in videos if not ok]
-    plots = page.evaluate("[document.querySelectorAll('div.plot').length, "
-                          "document.querySelectorAll('div.plot .main-svg').length > 0 ? "
-                          "Array.from(document.querySelectorAll('div.plot')).filter(d => "
-                          "d.querySelector('.main-svg')).length : 0]")
-    if plots[0] != plots[1]:
-        trouble.append(f"{plots[0] - plots[1]} of {plots[0]} plots not drawn")
+    try:  # every plot's canvas painted (at once, as a rule: the page is ready)
+        page.wait_for_function(f"({DRAWN_JS}).every(d => d)", timeout=10_000)
+    except PlaywrightTimeout:
+        drawn = page.evaluate(DRAWN_JS)
+        trouble.append(f"{drawn.count(False)} of {len(drawn)} plots not drawn")
     shot = shots / f"{name}.png"
     page.screenshot(path=str(shot))
     assert shot.stat().st_size > 10_000  # a picture of the page, not an empty frame
     return page, trouble
+
+
+#: per plot (div.plot), whether BokehJS drew it: a figure in it whose canvas (inside its
+#: shadow roots) is at least 100 x 100 pixels and holds non-white pixels
+DRAWN_JS = """Array.from(document.querySelectorAll('div.plot')).map(d => {
+  const canvases = root => Array.from(root.querySelectorAll('*')).reduce((all, e) =>
+    e.shadowRoot ? all.concat(canvases(e.shadowRoot)) : all,
+    Array.from(root.querySelectorAll('canvas')));
+  return d.querySelector('.bk-Figure') !== null && canvases(d).some(c => {
+    if (c.width < 100 || c.height < 100) { return false; }
+    const px = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    for (let i = 0; i < px.length; i += 4) {
+      if (px[i + 3] > 0 && Math.min(px[i], px[i + 1], px[i + 2]) < 200) { return true; } }
+    return false; }); })"""
 
 
 def _dom_numbers(page):
@@ -202,12 +224,89 @@ def test_the_plots_load_as_they_come_into_view(browser, out):
     page.wait_for_timeout(1000)
     top = page.evaluate("document.querySelector('div.plot').getBoundingClientRect().top")
     assert top > 600  # below the window at first (the tables come first)
-    assert not [u for u in requests if u.endswith("plotly.min.js")]
+    assert not [u for u in requests if u.endswith(SCRIPTS)]
     page.locator("table.sortable th", has_text="pitch_overshoot_pct").click()
     assert page.evaluate("document.querySelector('table.sortable th.sort[data-dir]') "
                          "!== null")
     page.evaluate("document.querySelector('div.plot').scrollIntoView()")
-    page.wait_for_function("document.querySelector('div.plot .main-svg') !== null",
+    page.wait_for_function(f"({DRAWN_JS})[0]", timeout=120_000)
+    loaded = sorted(u.rsplit("/", 1)[-1] for u in requests if u.endswith(SCRIPTS))
+    assert loaded == sorted(SCRIPTS)  # BokehJS and its plotting API, once each
+    page.close()
+
+
+#: the text of every hover tooltip shown (BokehJS draws them inside its shadow roots)
+TOOLTIPS_JS = """() => {
+  const text = root => Array.from(root.childNodes).map(n => n.nodeType === 3 ? n.textContent
+    : (n.shadowRoot ? text(n.shadowRoot) : '') + (n.nodeType === 1 && n.tagName !== 'STYLE'
+       ? text(n) : '')).join(' ');
+  const tips = root => Array.from(root.querySelectorAll('*')).reduce((all, e) =>
+    e.shadowRoot ? all.concat(tips(e.shadowRoot)) : all,
+    Array.from(root.querySelectorAll('.bk-Tooltip')));
+  return tips(document).map(t => text(t.shadowRoot || t).replace(/\\s+/g, ' ').trim())
+    .filter(t => t); }"""
+
+#: the first drawn figure's x range and its tools
+X_RANGE_JS = """() => { const f = Bokeh.documents[0].roots()[0];
+  return [f.x_range.start, f.x_range.end, f.toolbar.tools.map(t => t.type)]; }"""
+
+
+def test_a_plot_shows_the_values_under_the_pointer_pans_and_resets(browser, out):
+    # the run's first plot, opened at it: the pointer over it shows each line's name and
+    # its sample at that time (the page's own numbers, 5 significant digits); a drag pans
+    # the time axis, the toolbar's reset puts it back
+    import re
+
+    import numpy as np
+
+    path = out / "run" / "short_pitch" / REPORT
+    spec = plot_specs(path)[0]
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    page.goto(path.as_uri() + "#plot1")
+    page.wait_for_function("document.querySelector('#plot1[data-drawn]') !== null",
                            timeout=120_000)
-    assert [u for u in requests if u.endswith("plotly.min.js")]
+    box = page.locator("#plot1 .fig").bounding_box()
+    page.mouse.move(box["x"] + 0.4 * box["width"], box["y"] + 0.4 * box["height"])
+    page.wait_for_function(f"({TOOLTIPS_JS})().length > 0", timeout=10_000)
+    shown = page.evaluate(TOOLTIPS_JS)
+    lines = {s["name"]: s for s in spec["series"]}
+    x_title, y_title = spec["x"]["title"], spec["y"]["title"]
+    assert len(shown) >= 1
+    for tip in shown:
+        m = re.fullmatch(rf"(.+) {re.escape(x_title)}: (\S+) {re.escape(y_title)}: (\S+)", tip)
+        assert m, tip
+        line = lines[m[1]]
+        i = int(np.argmin(np.abs(np.array(line["x"], dtype=float) - float(m[2]))))
+        assert f"{line['x'][i]:.5g}" == m[2] and f"{line['y'][i]:.5g}" == m[3], tip
+    start, end, tools = page.evaluate(X_RANGE_JS)
+    assert {"PanTool", "BoxZoomTool", "WheelZoomTool", "ResetTool", "HoverTool"} <= set(tools)
+    page.mouse.move(box["x"] + 300, box["y"] + 150)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 200, box["y"] + 150, steps=5)
+    page.mouse.up()
+    moved = page.evaluate(X_RANGE_JS)
+    assert moved[0] > start + 0.05 * (end - start) and moved[1] > end  # panned later in time
+    page.locator("#plot1 .bk-tool-icon-reset").first.click()
+    page.wait_for_function(f"({X_RANGE_JS})()[0] === {start!r}", timeout=10_000)
+    page.close()
+
+
+def test_a_page_without_its_plotting_script_says_so_and_keeps_its_tables(browser, out,
+                                                                          tmp_path):
+    # a copy of the run's folder whose tree lacks BokehJS's plotting API: the page still
+    # becomes ready, names the missing script, and shows its tables
+    tree = tmp_path / "out"
+    shutil.copytree(out / "run" / "short_pitch", tree / "run" / "short_pitch")
+    shutil.copy(out / SCRIPTS[0], tree / SCRIPTS[0])  # the library, not its API
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto((tree / "run" / "short_pitch" / REPORT).as_uri())
+    page.evaluate("finrocketPage.drawAll()")
+    page.wait_for_function("document.body.dataset.ready === '1'", timeout=60_000)
+    note = page.locator("#noscript")
+    assert note.is_visible() and SCRIPTS[1] in note.text_content()
+    assert page.evaluate("document.querySelectorAll('td[data-key]').length") >= 30
+    assert page.evaluate("document.querySelectorAll('div.plot[data-drawn]').length") == 0
+    assert errors == []
     page.close()
