@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import signal
+import sys
 import time
 from pathlib import Path
 
@@ -208,7 +209,26 @@ def run(args) -> int:
         raise CheckFailed(f"rig fault: {exc}") from exc
     finally:
         signal.signal(signal.SIGTERM, old)
+        _write_page(log)  # a run that ended on a fault or Ctrl-C gets its page too
     return 0
+
+
+def _write_page(log: Path) -> None:
+    """LOG.report.html beside a finished drive's log and summary. A page that cannot be
+    built costs the run nothing: one warning line (`finrocket-sim report` builds it)."""
+    from finrocket_sim.rig.drive.summary import summary_path
+
+    summary = summary_path(log)
+    if not summary.is_file():  # stopped before the loop ran: nothing to show
+        return
+    from finrocket_sim.report.html import write_drive_page
+
+    try:
+        print(f"wrote {write_drive_page(summary)}")
+    except Exception as exc:  # noqa: BLE001 - the log matters more than its page
+        print(f"finrocket-sim: warning: {log.name}.report.html not written "
+              f"({type(exc).__name__}: {exc}); `finrocket-sim report` builds it",
+              file=sys.stderr)
 
 
 def _check_log(log: Path, overwrite: bool) -> None:

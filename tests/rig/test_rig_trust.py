@@ -89,6 +89,10 @@ def _ended_neutral(rc: int, err: str, log: Path, rec: dict, message: str) -> tup
     assert summary["outcome"] == "fault" and summary["commands"]["neutral_sent"] >= 1
     assert rec["last_command"]["neutral"] is True
     assert rec["fins_cmd_deg"] == [0.0, 0.0, 0.0, 0.0]
+    # the run's page beside its log, its scripts beside it (the log lies in no out/ tree),
+    # saying how it ended
+    page = log.with_name(log.name + ".report.html").read_text(encoding="utf-8")
+    assert "fault" in page and (log.parent / "bokeh.min.js").is_file()
     return data, summary
 
 

@@ -27,7 +27,8 @@ from finrocket_sim.report.html.pages import (
 )
 from finrocket_sim.report.html.pages.common import final_of, read_json
 
-__all__ = ["INDEX", "REPORT", "find_outputs", "rebuild", "write_index", "write_page"]
+__all__ = ["INDEX", "REPORT", "find_outputs", "rebuild", "write_drive_page", "write_index",
+           "write_page"]
 
 #: the index's file name at the root of an output tree
 INDEX = "index.html"
@@ -84,12 +85,23 @@ def drive_page_path(summary_file: Path) -> Path:
     return summary_file.with_name(drive_log_of(summary_file).name + ".report.html")
 
 
-def write_drive_page(summary_file: Path, root: Path) -> Path:
-    """The page of a ``rig drive`` run beside its log (the script at the tree's root)."""
-    href = Path(os.path.relpath(root / SCRIPT, summary_file.parent)).as_posix()
-    index = Path(os.path.relpath(root / INDEX, summary_file.parent)).as_posix()
-    return build_drive_page(summary_file).write(drive_page_path(summary_file), href,
-                                                [("all outputs", index)])
+def write_drive_page(summary_file: Path, root: Path | None = None) -> Path:
+    """The page of a ``rig drive`` run beside its log: the scripts at the root of its
+    output tree (``root``, else the ``out`` folder above the log), or beside the log when
+    it lies in no tree."""
+    summary_file = Path(summary_file)
+    root = root if root is not None else tree_root(summary_file.parent / "log")
+    links = []
+    if root is None:
+        install_script(summary_file.parent)
+        href = SCRIPT
+    else:
+        install_script(root)
+        href = Path(os.path.relpath(root / SCRIPT, summary_file.parent)).as_posix()
+        if (root / INDEX).is_file():
+            links = [("all outputs",
+                      Path(os.path.relpath(root / INDEX, summary_file.parent)).as_posix())]
+    return build_drive_page(summary_file).write(drive_page_path(summary_file), href, links)
 
 
 def _relist(folder: Path, name: str) -> None:
