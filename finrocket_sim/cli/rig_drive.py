@@ -51,7 +51,7 @@ def register(subparsers):
         default=None,
         metavar="FILE",
         help="rig log to write (default out/rig-drive/<scenario name>-YYYYmmdd-HHMMSS.csv); "
-        "FILE.summary.json is written beside it",
+        "FILE.summary.json and its page FILE.report.html are written beside it",
     )
     sp.add_argument("--overwrite", action="store_true", help="replace an existing log")
     sp.add_argument(
