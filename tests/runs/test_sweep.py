@@ -470,7 +470,7 @@ def test_a_cluster_that_loses_a_worker_gives_the_same_table(tmp_path):
         killed = {}
 
         def kill_one(done, total, elapsed):
-            if not killed:
+            if not killed and done > 0:  # after the first chunk (0: the start's report)
                 names = {w: i.get("name") for w, i in client.scheduler_info()["workers"].items()}
                 busy = client.processing()
                 killed["busy"] = [len(v) for w, v in busy.items() if names.get(w) == "wb"]
