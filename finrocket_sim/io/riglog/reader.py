@@ -420,6 +420,30 @@ def read_rig_log(
         return _read(path, f, data, allow_truncated_tail, min_rows, t_from, t_to)
 
 
+def _row_capacity(path: Path, data: bytes, body: int, header_no: int) -> int:
+    """The most rows a whole file's bytes after its header (from `body`) can hold: its
+    lines; RigLogTooLarge when more than `MAX_LOG_ROWS` of them are not blank."""
+    capacity = data.count(b"\n", body) + (not data.endswith(b"\n") and body < len(data))
+    if capacity > MAX_LOG_ROWS:
+        given = data[body:].split(b"\n")
+        if data.endswith(b"\n") or body == len(data):
+            given.pop()  # what follows the last newline is no line
+        rows_given = sum(1 for raw in given if raw.strip())
+        if rows_given > MAX_LOG_ROWS:
+            raise RigLogTooLarge(path, header_no, None,
+                                 f"{rows_given} data rows after the header row; allowed: "
+                                 f"at most {MAX_LOG_ROWS}, the most this reader takes: "
+                                 "cut the log into pieces")
+    return capacity
+
+
+def _line_bytes(piece: bytes, is_tail: bool) -> np.ndarray:
+    """The bytes of each line of a piece, its newline included (the tail: one line)."""
+    if is_tail:
+        return np.array([len(piece)])
+    return np.diff(np.flatnonzero(np.frombuffer(piece, np.uint8) == ord("\n")), prepend=-1)
+
+
 def _read(path: Path, f, data: bytes | None, allow_truncated_tail: bool, min_rows: int,
           t_from: float, t_to: float) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """`read_rig_log` of the open file f: `data` its bytes (read whole and checked against
@@ -451,21 +475,8 @@ def _read(path: Path, f, data: bytes | None, allow_truncated_tail: bool, min_row
     ncol, t_col = len(columns), columns.index(TIME)
     # the rows, read into columns: the text is parsed a piece at a time, no Python object
     # per value or per row is kept
-    capacity = 0  # a window's rows: grown as they come
-    if data is not None:  # the whole file: its lines bound its rows
-        body = f.tell()
-        capacity = data.count(b"\n", body) + (not data.endswith(b"\n") and body < len(data))
-        if capacity > MAX_LOG_ROWS:
-            given = data[body:].split(b"\n")
-            if data.endswith(b"\n") or body == len(data):
-                given.pop()  # what follows the last newline is no line
-            rows_given = sum(1 for raw in given if raw.strip())
-            del given
-            if rows_given > MAX_LOG_ROWS:
-                raise RigLogTooLarge(path, header_no, None,
-                                     f"{rows_given} data rows after the header row; allowed: "
-                                     f"at most {MAX_LOG_ROWS}, the most this reader takes: "
-                                     "cut the log into pieces")
+    # a whole file's lines bound its rows; a window's rows are grown as they come
+    capacity = 0 if data is None else _row_capacity(path, data, f.tell(), header_no)
     values = np.empty((ncol, capacity), dtype=np.float64)
     nrow, kept_bytes, lineno = 0, 0, header_no
     first_row = last_row = None  # (time [s], line) of the log's first row, the last read
@@ -523,12 +534,7 @@ def _read(path: Path, f, data: bytes | None, allow_truncated_tail: bool, min_row
         if k == n:
             continue
         if windowed:  # the bounds, on the rows kept
-            if is_tail:
-                sizes = np.array([len(piece)])
-            else:  # each line's bytes with its newline
-                sizes = np.diff(np.flatnonzero(np.frombuffer(piece, np.uint8) == ord("\n")),
-                                prepend=-1)
-            kept_bytes += int(sizes[row_lines[k:n] - piece_start - 1].sum())
+            kept_bytes += int(_line_bytes(piece, is_tail)[row_lines[k:n] - piece_start - 1].sum())
             too_many = (f"{nrow + n - k} rows" if nrow + n - k > MAX_LOG_ROWS else
                         f"{kept_bytes / 2**20:.1f} MiB" if kept_bytes > MAX_LOG_BYTES else None)
             if too_many:
