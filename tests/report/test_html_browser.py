@@ -235,6 +235,20 @@ def test_the_plots_load_as_they_come_into_view(browser, out):
     page.close()
 
 
+def test_a_page_opened_at_a_plot_asks_for_its_scripts_as_its_body_ends(browser, out):
+    # a link to #plotN: the scripts are requested by the page's script at the end of the
+    # body (before DOMContentLoaded), not once the observer reports, a frame later; opened
+    # at its top with no plot in the window, they are not requested at all (the test above)
+    page = browser.new_page(viewport={"width": 1280, "height": 600})
+    page.goto((out / "sweep" / "lqr_pitch_robustness" / REPORT).as_uri() + "#plot1")
+    page.wait_for_function(f"({DRAWN_JS})[0]", timeout=120_000)
+    asked, parsed = page.evaluate(
+        "[performance.getEntriesByName('plot-script-requested')[0].startTime, "
+        "performance.getEntriesByType('navigation')[0].domContentLoadedEventStart]")
+    assert asked < parsed
+    page.close()
+
+
 #: the text of every hover tooltip shown (BokehJS draws them inside its shadow roots)
 TOOLTIPS_JS = """() => {
   const text = root => Array.from(root.childNodes).map(n => n.nodeType === 3 ? n.textContent

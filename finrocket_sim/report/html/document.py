@@ -72,8 +72,9 @@ contain-intrinsic-size:auto 560px}
 # The page's script. The tables sort on a header click from the start (`start`, run by
 # the script at the end of the body). The plotting scripts (BokehJS: bokeh.min.js and
 # bokeh-api.min.js, 1.4 MB, a few tenths of a second of the main thread to set themselves
-# up) are loaded only once a plot comes into view (an IntersectionObserver), so a page
-# opens, reads and sorts without them; the plots in view are drawn first, one at a time,
+# up) are loaded only once a plot comes into view (an IntersectionObserver; at once when
+# the page opens with a plot in its window, e.g. at #plot3), so a page opens, reads and
+# sorts without them; the plots in view are drawn first, one at a time,
 # the others as they come into view. `draw` turns a plot's spec (`Page.plot`) into a
 # BokehJS figure: lines with their dash, markers, histogram bars (binned in Python), heat
 # maps over categories with their values, vertical marker lines, equal aspect, reversed
@@ -269,6 +270,14 @@ function start(){
   },{rootMargin:"0px"});
   specs.forEach(function(s){
     var d=document.getElementById(s.dataset.target);if(d){watch.observe(d);}});
+  if(opensAtPlot()){load();}  // now, not a frame later when the observer first reports
+}
+function opensAtPlot(){  // a plot in the window the page opens at: its top, or its #target
+  var id=location.hash.slice(1),t=id&&document.getElementById(decodeURIComponent(id));
+  var top=t?t.getBoundingClientRect().top+scrollY:scrollY,h=innerHeight;
+  return specs.some(function(s){
+    var d=document.getElementById(s.dataset.target);if(!d){return false;}
+    var r=d.getBoundingClientRect(),y=r.top+scrollY;return y<top+h&&y+r.height>top;});
 }
 function sortable(){
   document.querySelectorAll('table.sortable').forEach(function(tab){
