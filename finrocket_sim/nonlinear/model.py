@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import glob
 import os
 from pathlib import Path
@@ -112,9 +113,8 @@ def build_spec(p: Params, config: str = "ideal", *, aero: bool = True,
     if config not in CONFIGS:
         raise ValueError(f"config must be one of {CONFIGS}, got {config!r}")
     load_plugins()
-    spec = mujoco.MjSpec.from_file(str(model_path(scene)))
-    for key in list(spec.keys):  # sized for the rig; re-added below for this config
-        spec.delete(key)
+    path = model_path(scene)
+    spec = _parsed(str(path), path.stat().st_mtime_ns).copy()
     spec.option.timestep = p.simulation.timestep
     # Nothing can touch (every geom has contype and conaffinity 0) and the few constraints
     # (bearing friction, joint limits) meet in one chain of bodies: collision detection
@@ -141,6 +141,18 @@ def build_spec(p: Params, config: str = "ideal", *, aero: bool = True,
         spec.body("rocket").plugin = plugin
     njnt = (3 if config == "ideal" else 7) + (3 if free_cm else 0)
     spec.add_key(name="trim", qpos=[0.0] * njnt, ctrl=[0.0] * 4)
+    return spec
+
+
+@functools.lru_cache(maxsize=4)
+def _parsed(path: str, mtime_ns: int) -> mujoco.MjSpec:
+    """The model file parsed, without its keyframes (sized for the rig; `build_spec` adds
+    the one of its configuration), once per file version: a copy costs a tenth of parsing
+    the file again (0.05 against 0.5 ms), which a sweep paid once per run."""
+    del mtime_ns  # the cache's key: a file edited since is parsed again
+    spec = mujoco.MjSpec.from_file(path)
+    for key in list(spec.keys):
+        spec.delete(key)
     return spec
 
 
