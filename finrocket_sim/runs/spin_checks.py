@@ -13,11 +13,12 @@ unperturbed one, so a delay that only the spinning loop cannot take is not confu
 one that upsets the spin-up.
 
 The verdict is `loop_checks`' (divergence, or a sustained oscillation of the channel's
-command over the last 2 s, 4 x the unperturbed run's peak-to-peak). The search is a
-bisection run in batches: each round flies `GRID` delays at once on one rig batch (one
-IMU seed for all) and keeps the bracket between the largest stable and the least unstable;
-two rounds from [0.5, 1.6] x the linear margin resolve it to 1.1 / 64 of the linear margin
-(1.7 %), the resolution the agreement is stated with. `bracket_spin_delay_margin` is the
+command over the last 2 s, 4 x the unperturbed run's peak-to-peak), and so is the search
+(`loop_checks.narrow_brackets`, a bisection run in batches): each round flies `GRID`
+delays at once on one rig batch (one IMU seed for all) and keeps the bracket between the
+largest stable and the least unstable; two rounds from [0.5, 1.6] x the linear margin
+resolve it to 1.1 / 36 of the linear margin (3.1 %, whole steps), the resolution the
+agreement is stated with. `bracket_spin_delay_margin` is the
 quick form of the same question: stable at (1 - tol) x the linear margin and unstable at
 (1 + tol) x it places the rig's margin within tol of the linear one, in three runs.
 """
@@ -121,19 +122,7 @@ def _fly_delays(make, params: Params, axis: str, trial: SpinTrial, delays) -> np
         raise ValueError(f"the rig spins at {np.degrees(reached.min()):.0f} deg/s at "
                          f"{trial.on_s:g} s, not {np.degrees(trial.roll_rate):.0f} deg/s: "
                          "beyond what its fins reach in that time")
-    end = trial.duration_s
-    last = t >= end - loop_checks.WINDOW_S
-    mid = ((t >= end - loop_checks.WINDOW_S - loop_checks.GROWTH_GAP_S)
-           & (t < end - loop_checks.GROWTH_GAP_S))
-    out = np.stack([np.ptp(u[:, last], axis=1), np.ptp(u[:, mid], axis=1)], axis=1)
-    out[rec.diverged | ~np.all(np.isfinite(u), axis=1)] = math.inf
-    return out
-
-
-def _unstable(ptp: np.ndarray, nominal: float) -> np.ndarray:
-    last, mid = ptp[:, 0], ptp[:, 1]
-    return np.isinf(last) | ((last > loop_checks.NOISE_FACTOR * nominal)
-                             & (last >= loop_checks.SUSTAIN * mid))
+    return loop_checks.window_ptp(t, u, trial.duration_s, rec.diverged)
 
 
 def measure_spin_delay_margin(make, params: Params, axis: str, roll_rate: float, *,
@@ -145,30 +134,22 @@ def measure_spin_delay_margin(make, params: Params, axis: str, roll_rate: float,
     without the lead)."""
     ts = params.simulation.timestep
     trial = SpinTrial(roll_rate=roll_rate, on_s=spin_up_s(roll_rate))
-    lo, hi = max(1, int(0.5 * guess_s / ts)), int(math.ceil(1.6 * guess_s / ts))
-    nominal = None
-    for r in range(rounds):
-        grid = np.unique(np.linspace(lo, hi, GRID).round().astype(np.int64))
-        delays = grid if r else np.concatenate([[0], grid])
-        ptp = _fly_delays(make, params, axis, trial, delays)
-        if nominal is None:
-            nominal, ptp = float(ptp[0, 0]), ptp[1:]
-        bad = _unstable(ptp, nominal)
-        if r == 0 and (bad[0] or not bad.any()):
-            return {"delay_margin_s": None, "grid_s": (grid * ts).tolist(),
-                    "unstable": bad.tolist(), "nominal_ptp_deg": nominal,
-                    "note": "the margin is outside [0.5, 1.6] x the linear one"}
-        if not bad.any():  # the round's top (unstable before) came out stable: noise
-            lo = int(grid[-1])
-            break
-        # the least unstable delay of the grid (a longer delay may be stable again: a
-        # delay that turns a crossover a whole turn further)
-        first = max(1, int(np.argmax(bad)))
-        lo, hi = int(grid[first - 1]), int(grid[first])
-        if hi - lo <= 1:
-            break
-    return {"delay_margin_s": hi * ts, "stable_delay_s": lo * ts,
-            "resolution_s": (hi - lo) * ts, "nominal_ptp_deg": nominal,
+    search = loop_checks.Search(max(1, int(0.5 * guess_s / ts)),
+                                int(math.ceil(1.6 * guess_s / ts)), whole=True)
+
+    def fly_batch(which: np.ndarray, delays: np.ndarray) -> np.ndarray:
+        # the unperturbed run (which -1): no delay
+        steps = np.where(which >= 0, delays, 0).astype(np.int64)
+        return _fly_delays(make, params, axis, trial, steps)
+
+    found, = loop_checks.narrow_brackets(fly_batch, [search], grid=GRID, rounds=rounds)
+    if found.unstable is None:
+        return {"delay_margin_s": None, "grid_s": [d * ts for d in found.first_grid],
+                "unstable": list(found.first_unstable), "nominal_ptp_deg": found.nominal_ptp_deg,
+                "note": "the margin is outside [0.5, 1.6] x the linear one"}
+    return {"delay_margin_s": found.unstable * ts, "stable_delay_s": found.stable * ts,
+            "resolution_s": (found.unstable - found.stable) * ts,
+            "nominal_ptp_deg": found.nominal_ptp_deg,
             "spin_up_s": trial.on_s, "duration_s": trial.duration_s}
 
 
@@ -183,7 +164,7 @@ def bracket_spin_delay_margin(make, params: Params, axis: str, roll_rate: float,
                        int(round((1 + tol) * linear_dm_s / ts))])
     ptp = _fly_delays(make, params, axis, trial, delays)
     nominal = float(ptp[0, 0])
-    below, above = _unstable(ptp[1:], nominal).tolist()
+    below, above = loop_checks.loop_unstable(ptp[1:], nominal).tolist()
     return {"stable_below": not below, "unstable_above": above,
             "delays_s": (delays[1:] * ts).tolist(), "ptp_deg": ptp[1:].tolist(),
             "nominal_ptp_deg": nominal}
