@@ -213,6 +213,22 @@ def _libmujoco() -> ctypes.CDLL | None:
     return ctypes.CDLL(found[0]) if found else None
 
 
+def _no_profiler_clock() -> None:
+    """Clear the engine's `mjcb_time`. `import mujoco` points it at the bindings' clock for
+    the profiler timers (`MjData.timer`), which nothing here reads, and the engine calls it
+    at every stage of every step: 15-23 % of a rig step (docs/model.md, section 7). The
+    bindings' `set_mjcb_time(None)` leaves their clock in place, so the C global is cleared
+    on the loaded libmujoco; without that library the clock stays (only slower)."""
+    lib = _libmujoco()
+    if lib is not None:
+        ctypes.c_void_p.in_dll(lib, "mjcb_time").value = None
+
+
+# every path to the engine imports this module: the clock is off in every process that
+# steps it (sweep workers included)
+_no_profiler_clock()
+
+
 TRANSLATION_JOINTS = ("tx", "ty", "tz")
 
 

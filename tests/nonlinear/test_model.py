@@ -254,3 +254,19 @@ def test_rig_roll_reaches_the_papers_peak_rate_at_20_deg():
     _hold(sim, np.radians([-20.0] * 4), 40000)  # 40 s: ~7 roll time constants
     rate = math.degrees(sim.data.qvel[sim.model.joint("roll").dofadr[0]])
     assert rate == pytest.approx(1483.0, rel=0.01)
+
+
+def test_the_engine_steps_without_the_profiler_clock():
+    # importing the model module clears mjcb_time (the bindings' clock for MjData.timer,
+    # called at every stage of a step, which nothing reads): the engine then counts its
+    # stages with zero durations; a clock left in place would give a positive duration
+    import mujoco
+
+    from finrocket_sim.nonlinear.model import build_model
+
+    m = build_model(load_preset("paper"), "rig")
+    d = mujoco.MjData(m)
+    mujoco.mj_step(m, d, 10)
+    step = d.timer[int(mujoco.mjtTimer.mjTIMER_STEP)]
+    assert step.number == 10
+    assert step.duration == 0.0
