@@ -7,8 +7,10 @@
 Measured in this process; the machine may be shared and its load moves from minute to
 minute, so every case is bracketed by its baselines, measured just before and just after
 it, and reported as a ratio to their mean, of steps per wall second and of steps per CPU
-second of this process (which the machine's other users do not add to; the best ratio of
-the repeats is kept; the load average is printed):
+second of this process (which the machine's other users do not add to). The repeats'
+median is reported with their range: on this shared machine the engine's own rate moves by
+up to a fifth between seconds, so the best of a few ratios is the luckiest bracket, not the
+loop (the load average is printed too):
 
 - the baselines, `finrocket_sim.nonlinear.bench`'s on the ``rig`` model: the batch rate
   (64 simulations, 1000 steps per engine call, nothing else: ``bench``'s) and the
@@ -29,7 +31,8 @@ the repeats is kept; the load average is printed):
   on its own models, no controller plugin, which tells what the loop costs from what the
   flown physics and the per-run models cost against ``bench``'s free swing.
 
-Each rate is printed over its baseline; the targets: >= 0.9 of the batch rate for a chunk,
+Each rate is printed over its baseline (the median repeat, and the range of the repeats'
+CPU ratios); the targets: >= 0.9 of the batch rate for a chunk,
 >= 0.85 of the single-run rate for a single run.
 
 BLAS runs on one thread unless OPENBLAS_NUM_THREADS says otherwise: OpenBLAS's workers
@@ -154,24 +157,26 @@ def _single(engine: bool, controller: str | None, steps: int) -> dict:
 class Baseline:
     """The engine's own rates on the rig model, measured just before and just after each
     case (the machine's load moves between minutes; a ratio to its own brackets holds):
-    bench's batch (64 simulations, 1000 steps a call: `mujoco.batch.Batch.step`) and a
-    single run (`mujoco.mj_step` on one MjData), in steps per wall and per CPU second."""
+    bench's batch (64 simulations, 1000 steps a call: `mujoco.batch.Batch.step`, `calls`
+    calls, about a second each side on the quiet machine) and a single run
+    (`mujoco.mj_step` on one MjData), in steps per wall and per CPU second."""
 
-    def __init__(self, nthread: int, steps: int):
+    def __init__(self, nthread: int, steps: int, calls: int = 3):
         self.model = build_model(load_preset("paper"), "rig")
-        self.nthread, self.steps = nthread, steps
+        self.nthread, self.steps, self.calls = nthread, steps, calls
 
     def rates(self) -> tuple[dict, dict]:
         b = mj_batch.Batch(self.model, nsim=64, nthread=self.nthread)
         b.bind("qpos")[:, :3] = np.linspace(0.01, 0.1, 64)[:, None]  # off trim, as bench
         with Clock() as batch:
-            b.step(nstep=1000)
+            for _ in range(self.calls):
+                b.step(nstep=1000)
         d = mujoco.MjData(self.model)
         mujoco.mj_resetDataKeyframe(self.model, d, 0)
         d.qpos[:3] = (0.05, 0.1, 0.02)
         with Clock() as single:
             mujoco.mj_step(self.model, d, self.steps)
-        return _rates(64 * 1000, batch), _rates(self.steps, single)
+        return _rates(64 * 1000 * self.calls, batch), _rates(self.steps, single)
 
     def around(self, f):
         """f()'s result and the baseline rates (batch, single) around it, averaged."""
@@ -201,10 +206,31 @@ def _own_models(nsim: int, steps: int, nthread: int) -> dict:
     return _rates(nsim * (steps // 1000) * 1000, clock)
 
 
+def _first_and(measured: tuple, which: int) -> tuple[dict, dict]:
+    """(the case, baseline `which` of its bracket: 0 batch, 1 single) of `Baseline.around`."""
+    value, baselines = measured
+    return value, baselines[which]
+
+
+def _median_of(cases: list[dict]) -> dict:
+    """The repeat of median CPU ratio, with every repeat's ratios beside it."""
+    ordered = sorted(cases, key=lambda c: c["over_cpu"])
+    return {**ordered[(len(ordered) - 1) // 2],
+            "repeats_over_cpu": [c["over_cpu"] for c in cases],
+            "repeats_over_wall": [c["over_wall"] for c in cases]}
+
+
 def _note(key: str, x: dict) -> None:
     """A case's figures as soon as they are measured (a long run leaves what it measured)."""
-    print(f"# {key}: {x['over_wall']:.3f} / {x['over_cpu']:.3f} (wall / CPU ratio), "
-          f"{x['wall_s']:.1f} s, load {os.getloadavg()[0]:.1f}", file=sys.stderr, flush=True)
+    print(f"# {key}: {x['over_wall']:.3f} / {x['over_cpu']:.3f} (wall / CPU ratio, median; "
+          f"CPU {_spread(x)}), {x['wall_s']:.1f} s, load {os.getloadavg()[0]:.1f}",
+          file=sys.stderr, flush=True)
+
+
+def _spread(x: dict) -> str:
+    """The repeats' CPU ratios as 'lo-hi of n' (or the one)."""
+    r = x.get("repeats_over_cpu") or [x["over_cpu"]]
+    return f"{min(r):.2f}-{max(r):.2f} of {len(r)}" if len(r) > 1 else f"{r[0]:.2f}, one run"
 
 
 def bench(runs: list[int], repeats: int, nthread: int, sil: str | None,
@@ -223,26 +249,21 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None,
     cases = [("lqr", None)] + ([("sil", sil)] if sil else [])
     for name, ctl in cases:
         for engine in (True, False) if single else ():
-            best = None
-            for _ in range(repeats):
-                x, (_, single) = base.around(lambda c=ctl, e=engine: _single(e, c, steps))
-                x = _over(x, single)
-                if best is None or x["over_cpu"] > best["over_cpu"]:
-                    best = x
-            out[f"{name}_single{'' if engine else '_per_sample'}"] = best
-            _note(f"{name}_single{'' if engine else '_per_sample'}", best)
+            key = f"{name}_single{'' if engine else '_per_sample'}"
+            out[key] = _median_of([
+                _over(*_first_and(base.around(lambda c=ctl, e=engine: _single(e, c, steps)), 1))
+                for _ in range(repeats)])
+            _note(key, out[key])
         for n in runs:
             for engine in ((True, False) if n == runs[0] and per_sample else (True,)):
-                best = None
+                key = f"{name}_chunk{n}{'' if engine else '_per_sample'}"
                 reps = repeats if n == runs[0] or large_repeats is None else large_repeats
-                for _ in range(reps if engine else 1):
-                    c, (batch, _) = base.around(
-                        lambda n=n, c=ctl, e=engine: _chunk(n, nthread, engine=e, controller=c))
-                    c = _over(c, batch)
-                    if best is None or c["over_cpu"] > best["over_cpu"]:
-                        best = c
-                out[f"{name}_chunk{n}{'' if engine else '_per_sample'}"] = best
-                _note(f"{name}_chunk{n}{'' if engine else '_per_sample'}", best)
+                def case(n=n, c=ctl, e=engine):
+                    return _chunk(n, nthread, engine=e, controller=c)
+
+                out[key] = _median_of([_over(*_first_and(base.around(case), 0))
+                                       for _ in range(reps if engine else 1)])
+                _note(key, out[key])
     out["loadavg_end"] = os.getloadavg()
     return out
 
@@ -288,7 +309,8 @@ def report(r: dict, runs: list[int]) -> list[str]:
                 continue
             lines.append(f"[{name}] single closed-loop run ({r['single_steps']} steps), {what}: "
                          f"{x['steps_per_s']:,.0f} steps/s = {x['over_wall']:.2f} / "
-                         f"{x['over_cpu']:.2f} x the bare engine (target >= 0.85)")
+                         f"{x['over_cpu']:.2f} x the bare engine (median; CPU {_spread(x)}; "
+                         "target >= 0.85)")
         for n in runs:
             for suffix, what in (("", "inside the engine"), ("_per_sample", "sample by sample")):
                 c = r.get(f"{name}_chunk{n}{suffix}")
@@ -297,8 +319,8 @@ def report(r: dict, runs: list[int]) -> list[str]:
                 lines.append(
                     f"[{name}] closed-loop chunk of {n}, {what}: {c['steps_per_s']:,.0f} "
                     f"steps/s = {c['over_wall']:.2f} / {c['over_cpu']:.2f} x bench's batch "
-                    f"(target >= 0.9), {c['wall_s']:.1f} s ({c['compile_s']:.1f} s of model "
-                    "compiles)")
+                    f"(median; CPU {_spread(c)}; target >= 0.9), {c['wall_s']:.1f} s "
+                    f"({c['compile_s']:.1f} s of model compiles)")
         ps = r.get(f"{name}_chunk{runs[0]}_per_sample") or {}
         for n in runs if "engine_steps_per_cpu_s" in ps else ():
             c, bare = r.get(f"{name}_chunk{n}"), ps["engine_steps_per_cpu_s"]
