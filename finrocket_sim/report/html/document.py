@@ -54,6 +54,7 @@ tr.off td{color:#999}
 .plot{width:100%;height:330px;background:#fff;border:1px solid #e0e0e8;margin:6px 0}
 .plot:empty::before{content:"plot: drawn once in view";display:block;padding:8px;color:#999}
 .plot:not(:empty){display:flex;flex-direction:column}.plot>.fig{flex:1 1 0;min-height:0}
+.plot>.title{font-weight:600;padding:4px 10px 0}
 .legend{display:flex;flex-wrap:wrap;justify-content:center;gap:1px 14px;padding:2px 8px 5px;
 font-size:12px;color:#333}
 .legend span{cursor:pointer;white-space:nowrap;user-select:none}.legend span.off{opacity:.35}
@@ -150,12 +151,12 @@ function draw(div,spec){
   var points=[],bars=[],cells=[];  // the renderers that show values on hover
   var hist=series.some(function(s){return s.kind==="histogram";});
   var cats=!!(x.categories||y.categories);
-  var f=Bokeh.Plotting.figure({title:spec.title||"",x_axis_label:x.title||null,
+  var f=Bokeh.Plotting.figure({x_axis_label:x.title||null,
     y_axis_label:y.title||null,x_range:range(x,false),y_range:range(y,hist&&!y.reversed),
     sizing_mode:"stretch_both",match_aspect:!!spec.equal,
     tools:"pan,box_zoom,wheel_zoom,reset",active_scroll:null,toolbar_location:null,
     toolbar_inner:true});
-  f.title.text_font_size="14px";f.toolbar.logo=null;
+  f.toolbar.logo=null;
   if(cats){f.xgrid.grid_line_color=null;f.ygrid.grid_line_color=null;}
   var fx=(x.title||"x"),fy=(y.title||"y");
   series.forEach(function(s){
@@ -222,7 +223,10 @@ function draw(div,spec){
     formatters:{"@left":"printf","@right":"printf"}}));}
   cells.forEach(function(c){f.add_tools(new Bokeh.HoverTool({renderers:[c[0]],
     tooltips:[[fx,"@x"],[fy,"@y"],[c[1],"@z{%.5g}"]],formatters:{"@z":"printf"}}));});
-  // the figure fills the plot's box above its legend (HTML: far cheaper than BokehJS's)
+  // the figure fills the plot's box between its title and its legend, both HTML (far
+  // cheaper than BokehJS's: its title cost each plot about a sixth of its drawing)
+  if(spec.title){var head=document.createElement("div");head.className="title";
+                 head.textContent=spec.title;div.appendChild(head);}
   var fig=document.createElement("div");fig.className="fig";div.appendChild(fig);
   // the toolbar (its buttons cost each plot a tenth of its drawing) once the pointer comes
   // over the plot, inside the frame (nothing moves); pan and hover work from the start
