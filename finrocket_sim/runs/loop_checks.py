@@ -63,9 +63,8 @@ from finrocket_sim.runs.scenario import ReferenceTerm, reference_values
 
 __all__ = ["AXES", "BRACKET", "GRID", "Bracket", "ChannelPerturbation", "MarginCheck",
            "Search", "check_margins", "fastest_spin_up", "fly_perturbed",
-           "fly_perturbed_loop", "loop_unstable", "measure_delay_margin",
-           "measure_gain_margin", "measure_margins", "narrow_brackets", "spin_up_time",
-           "window_ptp"]
+           "fly_perturbed_loop", "loop_unstable", "measure_margins", "narrow_brackets",
+           "spin_up_time", "window_ptp"]
 
 AXES = ("pitch", "yaw", "roll")
 _CHANNEL = {a: i for i, a in enumerate(mixing.CHANNEL_ORDER)}
@@ -279,8 +278,8 @@ def measure_margins(make, params: Params, axis: str, *, config: str = "rig",
     """The least destabilising extra delay [s] and gain k > 1 on channel `axis`, searched
     from BRACKET x their linear margins guess_s [s] and guess (a factor; None: that margin
     not searched) by `narrow_brackets`, both in the same batches, to rel_tol of the
-    margin. Returns {"delay": ..., "gain": ...} as `measure_delay_margin` and
-    `measure_gain_margin` give them."""
+    margin. Returns {"delay": {...}, "gain": {...}}: the margin (None outside the first
+    bracket, with its grid and verdicts), the bracket around it, the runs flown."""
     ts = params.simulation.timestep
     kinds, searches = [], []
     if guess_s is not None:
@@ -319,20 +318,6 @@ def measure_margins(make, params: Params, axis: str, *, config: str = "rig",
                          "stable_gain": f.stable, "runs": f.runs, "rounds": f.rounds,
                          "nominal_ptp_deg": f.nominal_ptp_deg}
     return out
-
-
-def measure_delay_margin(make, params: Params, axis: str, *, config: str = "rig",
-                         guess_s: float = 0.2, rel_tol: float = 0.01) -> dict:
-    """Least destabilising extra delay on channel `axis` [s] (`measure_margins`)."""
-    return measure_margins(make, params, axis, config=config, guess_s=guess_s, guess=None,
-                           rel_tol=rel_tol)["delay"]
-
-
-def measure_gain_margin(make, params: Params, axis: str, *, config: str = "rig",
-                        guess: float = 10.0, rel_tol: float = 0.01) -> dict:
-    """Least destabilising gain k > 1 on channel `axis` (`measure_margins`)."""
-    return measure_margins(make, params, axis, config=config, guess_s=None, guess=guess,
-                           rel_tol=rel_tol)["gain"]
 
 
 @dataclass(frozen=True)
