@@ -19,8 +19,10 @@ Each page is opened ``--repeat`` times (after one warm-up) in three ways. As ope
 nothing scrolled, times to the first contentful paint (text and tables readable) and to
 the end of DOMContentLoaded (the page's own script has run: the tables sort), and the main
 thread's long tasks (over 50 ms) in its first 2 s, in all. In view: opened at its first
-plot (``report.html#plot1``, as a link to the plots opens it), times to the plotting
-script having run and to the plots in the window drawn (the page's "view-plots" mark).
+plot (``report.html#plot1``, as a link to the plots opens it), times to the previews of
+the plots in the window on screen (the page's own drawing of them before BokehJS, the
+"view-previews" mark: the task after their frame), to the plotting script having run and
+to the interactive plots in the window drawn (the "view-plots" mark).
 Every plot: the page asked to draw all its plots at once (``finrocketPage.drawAll()``; a
 page that draws them all by itself is left to it), times to the plotting script having
 run, to the first plot and to every plot drawn (``document.body.dataset.ready``).
@@ -69,7 +71,7 @@ PLOTS_JS = """() => {
 IN_VIEW_JS = """() => {
   const at = n => { const e = performance.getEntriesByName(n)[0]; return e ? e.startTime : NaN; };
   const script = isNaN(at('plot-script')) ? at('plotly') : at('plot-script');
-  return [script, at('view-plots')];
+  return [at('view-previews'), script, at('view-plots')];
 }"""
 
 #: the page in view is drawn (or has no plot: nothing to wait for)
@@ -197,17 +199,18 @@ def measure(pages: dict[str, Path], repeat: int) -> None:
                     opened, viewed, drawn = [], [], []
             rows.append((name, path.stat().st_size,
                          *[_median_best(opened, i) for i in range(3)],
-                         *[_median_best(viewed, i) for i in range(2)],
+                         *[_median_best(viewed, i) for i in range(3)],
                          *[_median_best(drawn, i) for i in range(3)]))
         browser.close()
     load = os.getloadavg()
     print(f"\nheadless {Path(exe).name}, {repeat} openings per page and way after one "
           f"warm-up, {os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} "
           f"{load[2]:.2f}; ms, median (best)")
-    print(f"{'':<46} {'':>9} | {'as opened':^38} | {'in view (#plot1)':^27} | "
+    print(f"{'':<46} {'':>9} | {'as opened':^38} | {'in view (#plot1)':^41} | "
           f"{'every plot (drawAll)':^41}")
     print(f"{'page':<46} {'bytes':>9} | {'paint':>12} {'DOM ready':>12} {'busy 2 s':>12} | "
-          f"{'script run':>13} {'in view':>13} | {'script run':>13} {'1st plot':>13} "
+          f"{'preview':>13} {'script run':>13} {'in view':>13} | {'script run':>13} "
+          f"{'1st plot':>13} "
           f"{'all plots':>13}")
 
     def f(v):
@@ -215,8 +218,8 @@ def measure(pages: dict[str, Path], repeat: int) -> None:
 
     for name, size, *cols in rows:
         print(f"{name:<46} {size:>9} | {f(cols[0]):>12} {f(cols[1]):>12} {f(cols[2]):>12} | "
-              f"{f(cols[3]):>13} {f(cols[4]):>13} | {f(cols[5]):>13} {f(cols[6]):>13} "
-              f"{f(cols[7]):>13}")
+              f"{f(cols[3]):>13} {f(cols[4]):>13} {f(cols[5]):>13} | {f(cols[6]):>13} "
+              f"{f(cols[7]):>13} {f(cols[8]):>13}")
 
 
 def main() -> None:

@@ -324,3 +324,71 @@ def test_a_page_without_its_plotting_script_says_so_and_keeps_its_tables(browser
     assert page.evaluate("document.querySelectorAll('div.plot[data-drawn]').length") == 0
     assert errors == []
     page.close()
+
+
+#: per plot in the window (div.plot), [its id, whether it holds the page's own preview, the
+#: preview's size against its figure box's, pixels of the first and second series' colours]
+PREVIEWS_JS = """() => Array.from(document.querySelectorAll('div.plot')).filter(d => {
+    const r = d.getBoundingClientRect(); return r.bottom > 0 && r.top < innerHeight; })
+  .map(d => { const c = d.querySelector('.fig > canvas.preview'), f = d.querySelector('.fig');
+    if (!c) { return [d.id, false]; }
+    const px = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    const near = (i, rgb) => Math.abs(px[i] - rgb[0]) < 12 && Math.abs(px[i + 1] - rgb[1]) < 12
+      && Math.abs(px[i + 2] - rgb[2]) < 12;
+    let blue = 0, orange = 0;
+    for (let i = 0; i < px.length; i += 4) {
+      if (near(i, [0x1f, 0x77, 0xb4])) { blue += 1; } else if (near(i, [0xff, 0x7f, 0x0e])) {
+        orange += 1; } }
+    return [d.id, true, [c.clientWidth, c.clientHeight], [f.clientWidth, f.clientHeight],
+            blue, orange, d.querySelector('.title').textContent,
+            Array.from(d.querySelectorAll('.legend span')).map(s => s.textContent)]; })"""
+
+
+def test_a_page_opened_at_its_plots_paints_previews_until_bokehjs_draws(browser, out,
+                                                                        tmp_path):
+    # the plots in the page's first window are painted by the page's own script from its
+    # data (each line in its figure's colour, in a canvas of the figure's size, the title
+    # and legend as HTML) as its body ends, before BokehJS has run: seen in a copy of the
+    # run whose tree has no BokehJS at all, so that nothing else could have drawn them
+    tree = tmp_path / "out"
+    shutil.copytree(out / "run" / "short_pitch", tree / "run" / "short_pitch")
+    path = tree / "run" / "short_pitch" / REPORT
+    specs = {f"plot{i + 1}": s for i, s in enumerate(plot_specs(path))}
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(path.as_uri() + "#plot1")
+    page.wait_for_function("document.body.dataset.ready === '1'", timeout=60_000)
+    page.wait_for_function("performance.getEntriesByName('view-previews').length > 0",
+                           timeout=10_000)
+    shown = page.evaluate(PREVIEWS_JS)
+    assert len(shown) >= 4 and shown[0][0] == "plot1"
+    for ident, preview, size, box, blue, orange, title, keys in shown:
+        spec = specs[ident]
+        assert preview and size == box and box[0] > 300 and box[1] > 200, ident
+        assert blue > 30 and orange > 30 and blue + orange > 300, ident  # both lines
+        assert title == spec["title"]
+        assert keys == [s["name"] for s in spec["series"]]
+    assert page.evaluate("document.querySelectorAll('canvas.preview').length") == len(shown)
+    assert errors == []
+    page.close()
+    # with BokehJS there: the previews are on screen before it has run, and each gives its
+    # place to the interactive figure (no preview left once the plots in view are drawn)
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    trouble = []
+    page.on("console", lambda m: trouble.append(m.text) if m.type in ("error", "warning")
+            else None)
+    page.on("pageerror", lambda e: trouble.append(str(e)))
+    page.goto((out / "run" / "short_pitch" / REPORT).as_uri() + "#plot1")
+    page.wait_for_function("performance.getEntriesByName('view-plots').length > 0",
+                           timeout=120_000)
+    previewed, script = page.evaluate(
+        "['view-previews', 'plot-script'].map(n => performance.getEntriesByName(n)[0]"
+        ".startTime)")
+    assert previewed < script
+    drawn = page.evaluate(PREVIEWS_JS)
+    assert [d[0] for d in drawn] == [s[0] for s in shown]
+    assert not any(d[1] for d in drawn)
+    assert all(page.evaluate(DRAWN_JS)[:len(drawn)])
+    assert trouble == []
+    page.close()
