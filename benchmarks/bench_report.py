@@ -15,13 +15,15 @@ copy of the package writes them (a folder holding its ``finrocket_sim/``, e.g. f
 ``git archive COMMIT finrocket_sim``; the plotly pages of before BokehJS need the plotly
 package installed), in the same browser and run.
 
-Each page is opened ``--repeat`` times (after one warm-up) in three ways. As opened:
+Each page is opened ``--repeat`` times (after one warm-up) in three ways, in rounds (every
+page once in each way a round, so that the pages compared see the same load). As opened:
 nothing scrolled, times to the first contentful paint (text and tables readable) and to
 the end of DOMContentLoaded (the page's own script has run: the tables sort), and the main
 thread's long tasks (over 50 ms) in its first 2 s, in all. In view: opened at its first
 plot (``report.html#plot1``, as a link to the plots opens it), times to the previews of
-the plots in the window on screen (the page's own drawing of them before BokehJS, the
-"view-previews" mark: the task after their frame), to the plotting script having run and
+the plots in the window on screen (the page's own drawing of them before BokehJS: the
+"view-previews" mark, made in the task after their frame, or the first contentful paint
+where that came later), to the plotting script having run and
 to the interactive plots in the window drawn (the "view-plots" mark).
 Every plot: the page asked to draw all its plots at once (``finrocketPage.drawAll()``; a
 page that draws them all by itself is left to it), times to the plotting script having
@@ -71,7 +73,11 @@ PLOTS_JS = """() => {
 IN_VIEW_JS = """() => {
   const at = n => { const e = performance.getEntriesByName(n)[0]; return e ? e.startTime : NaN; };
   const script = isNaN(at('plot-script')) ? at('plotly') : at('plot-script');
-  return [at('view-previews'), script, at('view-plots')];
+  // the previews on screen: their mark (made in the task after their frame), or the first
+  // contentful paint where that came later (the frame presented: the previews in it, the
+  // page's first frame holding them when its body ended before any paint)
+  const preview = Math.max(at('view-previews'), at('first-contentful-paint'));
+  return [preview, script, at('view-plots')];
 }"""
 
 #: the page in view is drawn (or has no plot: nothing to wait for)
@@ -171,12 +177,15 @@ def measure(pages: dict[str, Path], repeat: int) -> None:
            or shutil.which("chromium-browser"))
     if exe is None:
         sys.exit("bench_report: no chromium (apt-get install chromium)")
-    rows = []
+    times = {name: ([], [], []) for name in pages}  # as opened, in view, every plot
+    at_start = os.getloadavg()
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=exe, args=["--no-sandbox"])
-        for name, path in pages.items():
-            opened, viewed, drawn = [], [], []
-            for k in range(repeat + 1):  # the first opening warms the browser's caches
+        # in rounds, each page once in each way a round: a page and its other version (and
+        # the baselines) see the same load, however the machine's other work comes and goes
+        for k in range(repeat + 1):  # the first round warms the browser's caches
+            for name, path in pages.items():
+                opened, viewed, drawn = times[name]
                 page = browser.new_page(viewport={"width": 1280, "height": 900})
                 page.add_init_script(LONG_TASKS_JS)
                 page.goto(path.as_uri())
@@ -196,16 +205,18 @@ def measure(pages: dict[str, Path], repeat: int) -> None:
                 drawn.append(page.evaluate(PLOTS_JS))
                 page.close()
                 if k == 0:
-                    opened, viewed, drawn = [], [], []
-            rows.append((name, path.stat().st_size,
-                         *[_median_best(opened, i) for i in range(3)],
-                         *[_median_best(viewed, i) for i in range(3)],
-                         *[_median_best(drawn, i) for i in range(3)]))
+                    for kept in times[name]:
+                        kept.clear()
         browser.close()
+    rows = [(name, path.stat().st_size,
+             *[_median_best(times[name][0], i) for i in range(3)],
+             *[_median_best(times[name][1], i) for i in range(3)],
+             *[_median_best(times[name][2], i) for i in range(3)])
+            for name, path in pages.items()]
     load = os.getloadavg()
     print(f"\nheadless {Path(exe).name}, {repeat} openings per page and way after one "
-          f"warm-up, {os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} "
-          f"{load[2]:.2f}; ms, median (best)")
+          f"warm-up, in rounds, {os.cpu_count()} CPUs, load average {at_start[0]:.2f} at the "
+          f"start, {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the end; ms, median (best)")
     print(f"{'':<46} {'':>9} | {'as opened':^38} | {'in view (#plot1)':^41} | "
           f"{'every plot (drawAll)':^41}")
     print(f"{'page':<46} {'bytes':>9} | {'paint':>12} {'DOM ready':>12} {'busy 2 s':>12} | "

@@ -351,8 +351,9 @@ function preview(fig,spec,w,h){  // a canvas of the figure's size: see the comme
       for(var q=0;q<s.x.length;q++){
         if(s.x[q]===null||s.y[q]===null){continue;}
         var px=X(s.x[q]),py=Y(s.y[q]);g.beginPath();
-        if(cross){g.moveTo(px-d/2,py-d/2);g.lineTo(px+d/2,py+d/2);
-                  g.moveTo(px-d/2,py+d/2);g.lineTo(px+d/2,py-d/2);g.stroke();}
+        if(cross){var a=0.35*d;  // as wide as BokehJS's cross of that size
+                  g.moveTo(px-a,py-a);g.lineTo(px+a,py+a);
+                  g.moveTo(px-a,py+a);g.lineTo(px+a,py-a);g.stroke();}
         else{g.arc(px,py,d/2,0,2*Math.PI);g.fill();}}
     }
     g.globalAlpha=1;
