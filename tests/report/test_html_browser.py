@@ -370,6 +370,12 @@ def test_a_page_opened_at_its_plots_paints_previews_until_bokehjs_draws(browser,
         assert title == spec["title"]
         assert keys == [s["name"] for s in spec["series"]]
     assert page.evaluate("document.querySelectorAll('canvas.preview').length") == len(shown)
+    # a plot scrolled to later is previewed as it comes into view
+    last = f"plot{len(specs)}"
+    assert last not in [s[0] for s in shown]
+    page.evaluate(f"document.getElementById('{last}').scrollIntoView()")
+    page.wait_for_function(f"document.querySelector('#{last} canvas.preview') !== null",
+                           timeout=10_000)
     assert errors == []
     page.close()
     # with BokehJS there: the previews are on screen before it has run, and each gives its
