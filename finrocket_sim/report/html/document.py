@@ -293,7 +293,8 @@ function ticks(r){  // about 6 round ticks (1, 2 or 5 times a power of ten), as 
   var n=r[1]-r[0],m=Math.pow(10,Math.floor(Math.log10(n/6))),step=m;
   [2,5,10].forEach(function(f){if(Math.abs(6-n/(f*m))<Math.abs(6-n/step)){step=f*m;}});
   var at=[];
-  for(var i=Math.ceil(r[0]/step);i*step<=r[1]+step*1e-9;i++){at.push(i*step);}
+  // (at most 20: far from zero, a span below a double's resolution would stall i)
+  for(var i=Math.ceil(r[0]/step);i*step<=r[1]+step*1e-9&&at.length<20;i++){at.push(i*step);}
   var big=Math.max(Math.abs(r[0]),Math.abs(r[1])),sci=big>=1e5||big<1e-3;
   var d=Math.max(0,-Math.floor(Math.log10(step)+1e-9));
   return {step:step,at:at,text:at.map(function(v){  // BokehJS's look: a true minus
