@@ -61,4 +61,6 @@ def test_a_plain_install_runs_every_command_from_an_empty_folder(installed, tmp_
         r = _cli(installed, tmp_path, *args)
         assert r.returncode == 0 and "Traceback" not in r.stderr, (args, r.stderr[-2000:])
     # it wrote only under the empty folder it ran in
-    assert (tmp_path / "out" / "run" / "lqr_pitch_step" / "summary.json").is_file()
+    run = tmp_path / "out" / "run" / "lqr_pitch_step"
+    assert (run / "summary.json").is_file()
+    assert "finrocketPage" in (run / "report.html").read_text()  # the page's script shipped
