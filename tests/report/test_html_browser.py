@@ -398,3 +398,51 @@ def test_a_page_opened_at_its_plots_paints_previews_until_bokehjs_draws(browser,
     assert all(page.evaluate(DRAWN_JS)[:len(drawn)])
     assert trouble == []
     page.close()
+
+
+def _previewable(spec: dict) -> bool:
+    """A plot the page previews: heat maps and axes over categories wait for BokehJS."""
+    return (not any(s["kind"] == "heatmap" for s in spec["series"])
+            and not (spec.get("x") or {}).get("categories")
+            and not (spec.get("y") or {}).get("categories"))
+
+
+#: how many pixels of a plot's preview are in colour: its axes, grid, ticks and labels are
+#: grey (equal channels), so these are its data (lines, markers, bars, marker lines)
+COLOURED_JS = """id => { const c = document.querySelector('#' + id + ' canvas.preview');
+  const px = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+  let n = 0; for (let i = 0; i < px.length; i += 4) {
+    const hi = Math.max(px[i], px[i + 1], px[i + 2]), lo = Math.min(px[i], px[i + 1], px[i + 2]);
+    if (hi - lo > 40) { n += 1; } }
+  return n; }"""
+
+
+@pytest.mark.parametrize("folder", ["sweep/lqr_pitch_robustness", "design/lqr"])
+def test_every_kind_of_plot_is_previewed_without_an_error(browser, out, tmp_path, folder):
+    # the sweep's histograms with their target lines and the design's z-plane (x markers,
+    # the unit circle, equal aspect) and loop plots: each previewable plot, scrolled to in
+    # a tree without BokehJS, gets a preview with something painted in it, and no preview
+    # fails (the page's script says so on the console when one does)
+    tree = tmp_path / "out"
+    shutil.copytree(out / folder, tree / folder)
+    path = tree / folder / REPORT
+    specs = {f"plot{i + 1}": s for i, s in enumerate(plot_specs(path))}
+    assert any(_previewable(s) for s in specs.values())
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    trouble = []
+    page.on("console", lambda m: trouble.append(m.text) if "not previewed" in m.text else None)
+    page.on("pageerror", lambda e: trouble.append(str(e)))
+    page.goto(path.as_uri() + "#plot1")
+    page.wait_for_function("document.body.dataset.ready === '1'", timeout=60_000)
+    counts = []
+    for ident, spec in specs.items():
+        page.evaluate(f"document.getElementById('{ident}').scrollIntoView()")
+        if not _previewable(spec):
+            continue
+        page.wait_for_function(f"document.querySelector('#{ident} canvas.preview') !== null",
+                               timeout=10_000)
+        coloured = page.evaluate(COLOURED_JS, ident)
+        counts.append(coloured)
+        assert coloured > 100, (ident, coloured)  # a thin line across the plot: ~500
+    assert trouble == []
+    page.close()

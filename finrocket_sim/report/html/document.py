@@ -73,8 +73,11 @@ contain-intrinsic-size:auto 560px}
 """
 
 #: the page's script (page.js beside this file: the tables' sorting, the plots' loading,
-#: previews and drawing), inlined into every page
-PAGE_SCRIPT = (Path(__file__).with_name("page.js")).read_text(encoding="utf-8")
+#: previews and drawing), inlined into every page without its whole-line comments (half
+#: its text: they are for its readers here, not for the browser)
+PAGE_SCRIPT = "\n".join(
+    line for line in Path(__file__).with_name("page.js").read_text(encoding="utf-8").splitlines()
+    if not line.lstrip().startswith("//"))
 
 
 def fmt(value, digits: int = 4) -> str:

@@ -267,7 +267,7 @@ function preview(fig,spec,w,h){  // a canvas of the figure's size: see the comme
         g.globalAlpha=0.75;g.fillRect(x0,y1,x1-x0,y0-y1);
         g.globalAlpha=1;g.strokeRect(x0,y1,x1-x0,y0-y1);}
     }else if(s.kind==="line"){
-      g.lineWidth=s.width||1.5;g.setLineDash(DASHES[s.dash||"solid"]);
+      g.lineWidth=s.width||1.5;g.setLineDash(DASHES[s.dash]||[]);
       g.beginPath();var on=false,xs=s.x,ys=s.y;
       for(var j=0;j<xs.length;j++){
         var xv=xs[j],yv=ys[j];
@@ -290,7 +290,7 @@ function preview(fig,spec,w,h){  // a canvas of the figure's size: see the comme
   });
   (spec.vlines||[]).forEach(function(v){
     g.strokeStyle=v.color||"#a01010";g.lineWidth=2;
-    g.setLineDash(DASHES[v.dash||"dash"]);
+    g.setLineDash(DASHES[v.dash||"dash"]||[]);
     g.beginPath();g.moveTo(X(v.x),T);g.lineTo(X(v.x),B);g.stroke();});
   g.restore();
   g.strokeStyle="#000";g.fillStyle="#444";g.lineWidth=1;g.beginPath();  // axes and ticks
@@ -309,16 +309,20 @@ function preview(fig,spec,w,h){  // a canvas of the figure's size: see the comme
   fig.appendChild(c);
 }
 function previews(list){  // the previews of these plots (their spec elements) not drawn yet
-  var todo=[];
+  var todo=[],n=0;
+  function failed(s,e){console.error("plot "+s.dataset.target+" not previewed: "+e);}
   list.forEach(function(s){
-    var div=document.getElementById(s.dataset.target),spec=parsed(s);
-    if(!div||div._fig||spec.series.some(function(t){return t.kind==="heatmap";})||
-       (spec.x||{}).categories||(spec.y||{}).categories){return;}
-    todo.push([shell(div,spec),spec]);});
+    try{
+      var div=document.getElementById(s.dataset.target),spec=parsed(s);
+      if(!div||div._fig||spec.series.some(function(t){return t.kind==="heatmap";})||
+         (spec.x||{}).categories||(spec.y||{}).categories){return;}
+      todo.push([shell(div,spec),spec,s]);
+    }catch(e){failed(s,e);}});  // its figure is still drawn: a preview is only a head start
   // every box first, then their sizes (one layout for all), then the canvases
   todo.forEach(function(t){t.push(t[0].clientWidth,t[0].clientHeight);});
-  todo.forEach(function(t){preview(t[0],t[1],t[2],t[3]);});
-  return todo.length;
+  todo.forEach(function(t){
+    try{preview(t[0],t[1],t[3],t[4]);n+=1;}catch(e){failed(t[2],e);}});
+  return n;
 }
 function parsed(s){return s._spec||(s._spec=JSON.parse(s.textContent));}
 function onScreen(name){  // a mark in the task after the next frame (what was drawn is shown)
@@ -336,7 +340,7 @@ function pump(){
   busy=true;s.dataset.drawn="1";
   var div=document.getElementById(s.dataset.target);
   function done(){
-    busy=false;left-=1;
+    busy=false;left-=1;s._spec=null;  // drawn: its parsed copy is not needed again
     if(!urgent.length){mark("view-plots");}
     if(!left){mark("all-plots");if(watch){watch.disconnect();}ready();return;}
     setTimeout(pump,0);
