@@ -156,7 +156,9 @@ class Flown:
     """Every engine call of a case (`Batch.rollout`), kept while installed, so that the bare
     engine can step the same steps again (`replay`): the batch (its models and data), the
     call's steps and simulations, its state rows before and after, and the controls the
-    engine applied at each of its steps (``ctrl``, recorded)."""
+    engine applied at each of its steps (``ctrl``, recorded after each). The calls of the
+    engine-side loop take user data, and the loop writes ``ctrl`` after a step for the next
+    one; a call that took ``ctrl`` itself would not replay as flown, and `replay` says so."""
 
     def __enter__(self):
         self.calls = []
@@ -165,8 +167,11 @@ class Flown:
         def kept(batch, nstep, control=None, control_spec=CTRL, record=("qpos",), ids=None,
                  out=None):
             start = batch.state.copy()
-            rec = saved(batch, nstep, control, control_spec, [*record, "ctrl"], ids, out)
-            self.calls.append((batch, nstep, ids, start, rec.pop("ctrl"), batch.state.copy()))
+            asked = "ctrl" in record
+            rec = saved(batch, nstep, control, control_spec,
+                        [*record] if asked else [*record, "ctrl"], ids, out)
+            ctrl = rec["ctrl"].copy() if asked else rec.pop("ctrl")
+            self.calls.append((batch, nstep, ids, start, ctrl, batch.state.copy()))
             return rec
 
         mj_batch.Batch.rollout = kept
@@ -183,14 +188,16 @@ def _flown(f) -> list:
     return flown.calls
 
 
-def replay(calls: list, steps: int) -> dict:
+def replay(calls: list) -> dict:
     """The bare engine stepping the same steps as `calls` (`Flown`): each call again from
     its state before, with the engine-side loop disarmed (its plugin then returns at once
     and writes nothing) and the recorded controls applied, one call for one call,
-    recording only the clock. Rates per `steps`; ``same``: whether every call ended in its
-    flown state, qpos and qvel bit for bit (the check that these are the same steps)."""
-    same, wall, cpu = True, 0.0, 0.0
+    recording only the clock. Rates per simulated step of the calls; ``same``: whether
+    every call ended in its flown state, qpos and qvel bit for bit (the check that these
+    are the same steps)."""
+    same, wall, cpu, steps = True, 0.0, 0.0, 0
     for batch, nstep, ids, start, ctrl, end in calls:
+        steps += nstep * (batch.nsim if ids is None else len(ids))
         m = batch.model
         rows = slice(None) if ids is None else np.asarray(ids)
         batch.state[rows] = start[rows]
@@ -240,15 +247,15 @@ def _over(case: dict, base: dict, name: str = "") -> dict:
             at + "cpu": case["steps_per_cpu_s"] / base["steps_per_cpu_s"]}
 
 
-def _bracketed(case, base: Baseline | None, calls: list | None, steps: int) -> dict:
+def _bracketed(case, base: Baseline | None, calls: list | None) -> dict:
     """One repeat of case(): its rates over `bench`'s batch (``over_*``, with `base`) and over
     the bare engine stepping its own steps again (``over_same_*``, with the `calls` `Flown`
     kept of it; the bare engine's over `bench`'s as ``same_over_bench_cpu``), each baseline
     measured just before and just after it."""
     b0 = base.rates() if base else None
-    s0 = replay(calls, steps) if calls else None
+    s0 = replay(calls) if calls else None
     value = case()
-    s1 = replay(calls, steps) if calls else None
+    s1 = replay(calls) if calls else None
     b1 = base.rates() if base else None
     if calls:
         same = _mean(s0, s1)
@@ -303,7 +310,7 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None,
         for engine in (True, False) if single else ():
             key = f"{name}_single{'' if engine else '_per_sample'}"
             out[key] = _median_of([
-                _bracketed(lambda c=ctl, e=engine: _single(e, c, steps), None, flown, steps)
+                _bracketed(lambda c=ctl, e=engine: _single(e, c, steps), None, flown)
                 for _ in range(repeats)], "over_same_cpu")
             _note(key, out[key])
         for n in runs:
@@ -315,7 +322,7 @@ def bench(runs: list[int], repeats: int, nthread: int, sil: str | None,
                     return _chunk(n, nthread, engine=e, controller=c)
 
                 flown = _flown(case) if engine else None
-                out[key] = _median_of([_bracketed(case, base, flown, n * steps)
+                out[key] = _median_of([_bracketed(case, base, flown)
                                        for _ in range(reps if engine else 1)])
                 del flown  # a chunk's models and controls: 0.4 GB at 1024 runs
                 _note(key, out[key])
