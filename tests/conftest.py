@@ -1,8 +1,11 @@
-"""Shared helpers: the paper preset as a mutable document, and presets written to tmp files."""
+"""Shared helpers: the paper preset as a mutable document, presets written to tmp files, and
+one spinning-rocket design run shared by the tests that read it."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import io
 import resource
 import time
 
@@ -98,3 +101,19 @@ def within_trust_bounds():
     children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     if children > children_before:
         assert children * 1024 < TRUST_PEAK_BYTES, children * 1024
+
+
+@pytest.fixture(scope="session")
+def spin_design(tmp_path_factory):
+    """(folder, what it printed) of ``design lqr --plant analytic --spin 0,720,1200`` (a
+    bare name: the shipped file), run once for the tests that read its table, design.json
+    and report page: about 10 s idle."""
+    from finrocket_sim.cli.entry import main
+
+    out = tmp_path_factory.mktemp("spin_design") / "d"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main(["design", "lqr", "--plant", "analytic", "--spin", "0,720,1200",
+                     "--out", str(out)])
+    assert code == 0
+    return out, printed.getvalue()

@@ -194,14 +194,12 @@ def brute_force_disk_alpha(loop, w: np.ndarray, n_radius: int = 800,
 
 
 @pytest.mark.slow
-def test_design_spin_cli_and_the_dumped_loop_recomputed(tmp_path, capsys):
-    """design lqr --spin 0,720,1200 (a bare name: the shipped file): the table, design.json's
-    "spin" section and its trend figure; at 0 deg/s the plain design's margins in the same
-    report; the disk margin recomputed from the dumped loop by brute force."""
-    out = tmp_path / "d"
-    code, text, err = _cli(capsys, "design", "lqr", "--plant", "analytic",
-                           "--spin", "0,720,1200", "--out", str(out))
-    assert code == 0, err
+def test_design_spin_cli_and_the_dumped_loop_recomputed(spin_design):
+    """design lqr --spin 0,720,1200 (a bare name: the shipped file; tests/conftest.py): the
+    table, design.json's "spin" section and its trend figure; at 0 deg/s the plain design's
+    margins in the same report; the disk margin recomputed from the dumped loop by brute
+    force."""
+    out, text = spin_design
     assert "roll_rate_deg_s" in text and "dm_ms" in text
     assert (out / "spin_margins.png").stat().st_size > 10_000
     report = json.loads((out / "design.json").read_text())

@@ -13,7 +13,7 @@ import pytest
 from finrocket_sim.cli.entry import main
 from finrocket_sim.report.html import REPORT
 from finrocket_sim.runs import regress as R
-from tests.report.html_pages import REPO, assert_cells_show_files, page_cells, plot_specs
+from tests.report.html_pages import assert_cells_show_files, page_cells, plot_specs
 
 CASE = "pitch_step_30deg"  # one ideal 13 s case, about a second
 DRIFTED = f"{CASE}/nonlinear/pitch/steady_state"
@@ -95,21 +95,19 @@ def test_a_copy_of_the_check_elsewhere_rebuilds(check, tmp_path):
     assert "regress/drift/report.html" in index and "1 of 18 metrics drifted" in index
 
 
-@pytest.mark.slow  # design --spin on the analytic plant: about 20 s idle, minutes loaded
-def test_the_design_page_shows_the_spin_section(tmp_path):
-    out = tmp_path / "design"
-    assert main(["design", str(REPO / "controllers" / "lqr.yaml"), "--plant", "analytic",
-                 "--spin", "0,720", "--out", str(out)]) == 0
+@pytest.mark.slow  # design --spin on the analytic plant (tests/conftest.py): about 10 s idle
+def test_the_design_page_shows_the_spin_section(spin_design):
+    out, _ = spin_design
     design = json.loads((out / "design.json").read_text())
     cells = _same_numbers(out, 30)
     entries = design["spin"]["plants"]["analytic"]
-    assert len(entries) == 4  # two rates, without and with the lead
+    assert len(entries) == 6  # three rates, without and with the lead
     keys = {c[0] for c in cells}
     for i, e in enumerate(entries):
         at = f"design.json#/spin/plants/analytic/{i}"
         assert {f"{at}/roll_rate_deg_s", f"{at}/disk/alpha", f"{at}/common_delay/dm_ms",
                 f"{at}/loops/pitch/pm_deg"} <= keys
-        assert e["roll_rate_deg_s"] in (0.0, 720.0)
+        assert e["roll_rate_deg_s"] in (0.0, 720.0, 1200.0)
     text = (out / REPORT).read_text()
     assert text.count("over the roll rate") == 2  # the trend: disk margin, delay margin
     # the plots: the poles on the z-plane at equal aspect (x markers, the unit circle), the
