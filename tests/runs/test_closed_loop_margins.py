@@ -72,8 +72,7 @@ def test_a_perturbed_run_gives_the_same_bits_alone_as_in_a_batch():
 def test_nonlinear_margins_match_the_linear_design_within_8_percent_and_1_5_db():
     """About 45 s: three axes, the delay and the gain search of each flown together, two
     rounds of one rig batch each (about 20 and 14 runs of 12 s)."""
-    checks = check_margins(lambda: load_controller(ROOT / "controllers" / "lqr.yaml", P), P,
-                           rel_tol=0.02)
+    checks = check_margins(_lqr, P, rel_tol=0.02)
     for c in checks:
         print(f"{c.axis}: DM {c.nonlinear_dm_s * 1e3:.0f} ms (linear {c.linear_dm_s * 1e3:.0f}),"
               f" GM {c.nonlinear_gm_db:.1f} dB (linear {c.linear_gm_db:.1f})")
